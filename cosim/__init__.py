@@ -1,0 +1,3 @@
+"""gnc-cosim: closed-loop GNC co-simulator of an autonomous electric car."""
+
+__version__ = "0.1.0"

@@ -1,0 +1,138 @@
+"""The `cosim` command. Each command is a thin shell over the parts; errors exit non-zero."""
+
+from __future__ import annotations
+
+import sys
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from cosim.errors import CosimError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="gnc-cosim: closed-loop GNC co-simulation of an autonomous electric car.")
+import_app = typer.Typer(no_args_is_help=True, help="Import a map: OSM extract, drawn map, or a seed map folder.")
+app.add_typer(import_app, name="import")
+
+
+class Transport(str, Enum):
+    zenoh = "zenoh"
+    inprocess = "inprocess"
+
+
+class FmiVersion(str, Enum):
+    two = "2"
+    three = "3"
+    both = "both"
+
+
+def _fail(message: str, code: int = 2) -> None:
+    typer.secho(message, err=True, fg=typer.colors.RED)
+    raise typer.Exit(code)
+
+
+@app.command()
+def run(
+    scenario: Annotated[Optional[str], typer.Argument(help="scenario file or name (default: the campus scenario)")] = None,
+    transport: Annotated[Optional[Transport], typer.Option(help="override the scenario's transport")] = None,
+    out: Annotated[Optional[Path], typer.Option(help="output folder (default runs/<scenario>-<time>)")] = None,
+    gui: Annotated[bool, typer.Option(help="show the run live in sumo-gui")] = False,
+    real_time: Annotated[bool, typer.Option("--real-time", help="pace the loop to the wall clock")] = False,
+    progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
+) -> None:
+    """Run a scenario closed-loop and write the run's outputs."""
+    from cosim.master import run_command
+
+    run_command(scenario, transport=transport.value if transport else None, out=out, gui=gui,
+                real_time=real_time, progress=progress)
+
+
+@app.command()
+def plan(
+    scenario: Annotated[str, typer.Argument(help="scenario file or name")],
+    json_out: Annotated[bool, typer.Option("--json", help="print the figures as JSON (DESIGN keys)")] = False,
+    plot: Annotated[Optional[Path], typer.Option(help="where to write the plan plot (PNG)")] = None,
+) -> None:
+    """Guidance only: plan, smooth, print the predicted table."""
+    _fail("cosim plan: guidance is not available yet in this build", 3)
+
+
+@app.command()
+def check(scenario: Annotated[str, typer.Argument(help="scenario file or name")]) -> None:
+    """Validate a scenario and everything it points to, and print a summary."""
+    _fail("cosim check: not available yet in this build", 3)
+
+
+@app.command()
+def show(
+    target: Annotated[str, typer.Argument(help="a map name/folder or a scenario")],
+    out: Annotated[Path, typer.Option(help="PNG to write")],
+) -> None:
+    """Draw a map (or a scenario's map with its checkpoints) in the seed's colours."""
+    _fail("cosim show: not available yet in this build", 3)
+
+
+@import_app.command("osm")
+def import_osm(
+    file: Annotated[Path, typer.Argument(help=".osm, .osm.xml or .osm.gz extract")],
+    name: Annotated[str, typer.Option(help="name of the map (sumo_nets/NAME, maps/NAME)")],
+    resolution: Annotated[float, typer.Option(help="grid resolution, m per cell")] = 0.2,
+    bbox: Annotated[Optional[str], typer.Option(help="south,west,north,east: download from Overpass first")] = None,
+) -> None:
+    """OSM extract -> sumo_nets/NAME (netconvert) and maps/NAME (rasterised grid)."""
+    _fail("cosim import osm: not available yet in this build", 3)
+
+
+@import_app.command("drawing")
+def import_drawing(
+    folder: Annotated[Path, typer.Argument(help="folder with the image and its annotation JSON")],
+    name: Annotated[str, typer.Option(help="name of the map")],
+) -> None:
+    """Drawn map (image + annotation polygons) -> grid + SUMO net."""
+    _fail("cosim import drawing: not available yet in this build", 3)
+
+
+@import_app.command("seed")
+def import_seed(
+    folder: Annotated[Path, typer.Argument(help="a seed map folder (occupancy_matrix.mat, ...)")],
+    name: Annotated[str, typer.Option(help="name of the map")],
+) -> None:
+    """A seed simulator map folder -> grid (+ scenario replaying its route)."""
+    _fail("cosim import seed: not available yet in this build", 3)
+
+
+@app.command("build-fmu")
+def build_fmu(
+    fmi: Annotated[FmiVersion, typer.Option(help="FMI version to build")] = FmiVersion.both,
+    force: Annotated[bool, typer.Option(help="rebuild even if up to date")] = False,
+) -> None:
+    """Build the vehicle FMU(s) from fmu/ into fmu/build/."""
+    _fail("cosim build-fmu: not available yet in this build", 3)
+
+
+@app.command()
+def node(
+    name: Annotated[str, typer.Argument(help="guidance, sensors, navigation or control")],
+    connect: Annotated[str, typer.Option(help="Zenoh endpoint of the master, e.g. tcp/127.0.0.1:7447")] = "tcp/127.0.0.1:7447",
+    zenoh_config: Annotated[Optional[Path], typer.Option(help="Zenoh JSON5 config (TLS, auth)")] = None,
+) -> None:
+    """Serve one node over Zenoh for a run started elsewhere."""
+    _fail("cosim node: not available yet in this build", 3)
+
+
+def main() -> None:
+    """Console entry point: user errors print one clear message and exit non-zero."""
+    try:
+        app()
+    except CosimError as e:
+        typer.secho(f"error: {e}", err=True, fg=typer.colors.RED)
+        sys.exit(e.exit_code)
+    except KeyboardInterrupt:
+        typer.secho("interrupted", err=True)
+        sys.exit(130)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""Control: avatar follower, Stanley, pure pursuit, speed law and traffic rules. Pure; imports only world."""

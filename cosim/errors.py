@@ -1,0 +1,21 @@
+"""Errors a user can act on: each message names the thing and the fix; the CLI exits non-zero."""
+
+from __future__ import annotations
+
+
+class CosimError(Exception):
+    """Base of user-facing errors. ``exit_code`` is what `cosim` exits with."""
+
+    exit_code = 2
+
+
+class MissingPartError(CosimError):
+    """A part of the system the command needs is not available (not built, not installed)."""
+
+    exit_code = 3
+
+
+class NodeError(CosimError):
+    """A node did not answer, died, or answered wrongly during a run."""
+
+    exit_code = 4

@@ -1,0 +1,1 @@
+"""Guidance: safety matrix, dynamical Dijkstra, smoothing, path metrics. Pure; imports only world."""

@@ -1,0 +1,1 @@
+"""Report: run log, summary, plots, animation, map drawings."""

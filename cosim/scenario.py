@@ -1,0 +1,298 @@
+"""Scenario files (TOML): schema, defaults and validation.
+
+Every field has a default; unknown fields and bad values are errors naming the
+file and the field. Units: SI, except where the field name says otherwise
+(``_kmh``, ``_deg``, ``_kwh``); those are converted at the edge by callers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import tomllib
+from dataclasses import field
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import ConfigDict, Field, TypeAdapter, ValidationError
+from pydantic.dataclasses import dataclass
+
+from cosim import paths
+from cosim.errors import CosimError
+
+_STRICT = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+Point = tuple[float, float]
+
+
+class ScenarioError(CosimError, ValueError):
+    """A scenario file (or something it points to) is invalid; the message says where and how to fix it."""
+
+
+# --------------------------------------------------------------------------- sections
+@dataclass(config=_STRICT)
+class RouteConfig:
+    """Checkpoints in world metres, start first, goal last."""
+
+    checkpoints: list[Point] = field(default_factory=list)
+    start_heading_deg: float = 0.0
+    end_heading_deg: float = 0.0
+
+
+@dataclass(config=_STRICT)
+class PlannerConfig:
+    """Guidance: safety matrix, dynamical Dijkstra, smoothing."""
+
+    mode: Literal["default", "seed"] = "default"
+    loss: Literal["velocity", "distance"] = "velocity"
+    headings: Literal[8, 16] = 8
+    #: planner grid spacing; None = the seed's floor(1 m / resolution) cells
+    grid_spacing_m: float | None = Field(default=None, gt=0)
+    #: cost weight rises towards road borders within this distance
+    safe_distance_m: float = Field(default=0.5, ge=0)
+    #: cells closer than this to off-road are forbidden; None = car half-width + position margin
+    forbidden_distance_m: float | None = Field(default=None, ge=0)
+    position_margin_m: float = Field(default=0.2, ge=0)
+    sample_spacing_m: float = Field(default=0.05, gt=0)
+    aware_distance_m: float = Field(default=10.0, gt=0)
+
+
+@dataclass(config=_STRICT)
+class VehicleConfig:
+    """The ego car: which FMU, how its variables are named, car figures."""
+
+    #: "builtin" = our vehicle FMU built from fmu/; else a path to any FMI 2/3 Co-Simulation FMU
+    fmu: str = "builtin"
+    fmi_version: Literal[2, 3] = 2
+    #: our variable name -> the FMU's name, for FMUs that name things differently
+    variables: dict[str, str] = field(default_factory=dict)
+    #: extra FMU parameters by (FMU) name, SI
+    parameters: dict[str, float] = field(default_factory=dict)
+    energy_J: float = Field(default=5e6, ge=0)
+    max_speed_kmh: float = Field(default=20.0, gt=0)
+    collision_threshold_m: float = Field(default=0.1, ge=0)
+    wheelbase_m: float = Field(default=2.2, gt=0)
+    rear_overhang_m: float = Field(default=0.566, ge=0)
+    front_overhang_m: float = Field(default=0.566, ge=0)
+    width_m: float = Field(default=1.508, gt=0)
+    mass_kg: float = Field(default=810.0, gt=0)
+    idle_power_W: float = Field(default=1000.0, ge=0)
+    max_accel_mps2: float = Field(default=3.3, gt=0)
+    max_steer_rad: float = Field(default=0.7853981633974483, gt=0)
+    max_steer_rate_radps: float = Field(default=1.5, gt=0)
+
+
+@dataclass(config=_STRICT)
+class ControllerConfig:
+    kind: Literal["avatar", "stanley", "pure_pursuit"] = "avatar"
+    #: avatar look-ahead step; "auto" = tune by simulation (the seed's stp search)
+    stp: float | Literal["auto"] = "auto"
+    steering_gain: float = Field(default=10.0, gt=0)
+
+
+@dataclass(config=_STRICT)
+class CameraConfig:
+    """Camera footprint ahead of the car's front (seed: 3 m x 8 m)."""
+
+    range_m: float = Field(default=3.0, gt=0)
+    width_m: float = Field(default=8.0, gt=0)
+    spacing_m: float = Field(default=0.1763, gt=0)
+
+
+@dataclass(config=_STRICT)
+class LidarConfig:
+    """Lidar trapezoid ahead of the car's front (seed: 0.25-2.75 m, 0.8 -> 4.8 m wide)."""
+
+    min_range_m: float = Field(default=0.25, ge=0)
+    range_m: float = Field(default=2.75, gt=0)
+    near_width_m: float = Field(default=0.8, gt=0)
+    far_width_m: float = Field(default=4.8, gt=0)
+
+
+@dataclass(config=_STRICT)
+class SensorsConfig:
+    gps_sigma_m: float = Field(default=0.1, ge=0)
+    gps_rate_hz: float = Field(default=10.0, gt=0, le=10.0)
+    gps_latency_s: float = Field(default=0.0, ge=0)
+    compass_sigma_rad: float = Field(default=0.01, ge=0)
+    odometry_drift_m: float = Field(default=0.005, ge=0)
+    visual_odometry_sigma_rad: float = Field(default=0.001, ge=0)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    lidar: LidarConfig = field(default_factory=LidarConfig)
+
+
+@dataclass(config=_STRICT)
+class NavigationConfig:
+    filter: Literal["ekf", "ukf"] = "ekf"
+    #: chi-square probability beyond which a GPS fix is an outlier (kidnap detection)
+    gate_probability: float = Field(default=0.9999, gt=0, lt=1)
+
+
+@dataclass(config=_STRICT)
+class PedestrianEvent:
+    """A scripted pedestrian (the seed's kind): walks 20 m in duration_s from start."""
+
+    start: Point
+    heading_deg: float = 180.0
+    start_time_s: float = Field(default=30.0, ge=0)
+    duration_s: float = Field(default=5.0, gt=0)
+    distance_m: float = Field(default=20.0, gt=0)
+
+
+@dataclass(config=_STRICT)
+class WetRoadEvent:
+    start_time_s: float = Field(default=0.0, ge=0)
+    end_time_s: float = float("inf")
+    mu: float = Field(default=0.5, gt=0, le=1.5)
+
+
+@dataclass(config=_STRICT)
+class KidnapEvent:
+    time_s: float
+    to: Point
+    heading_deg: float = 0.0
+
+
+@dataclass(config=_STRICT)
+class EventsConfig:
+    wet_road: list[WetRoadEvent] = field(default_factory=list)
+    dry_mu: float = Field(default=0.7, gt=0, le=1.5)
+    speed_limit_kmh: float = Field(default=10.0, gt=0)
+    pedestrians: list[PedestrianEvent] = field(default_factory=list)
+    #: extra GPS-breakup polygons (world metres), added to the map's own zones
+    gps_breakup_zones: list[list[Point]] = field(default_factory=list)
+    random_breakup_probability: float = Field(default=0.0, ge=0, le=1)
+    random_breakup_duration_s: float = Field(default=1.0, ge=0)
+    kidnap: list[KidnapEvent] = field(default_factory=list)
+
+
+@dataclass(config=_STRICT)
+class TrafficConfig:
+    vehicles_per_hour: float = Field(default=0.0, ge=0)
+    persons_per_hour: float = Field(default=0.0, ge=0)
+    #: a SUMO route file instead of (or on top of) the random demand; relative to the scenario
+    route_file: str | None = None
+    #: other traffic starts this many seconds before the ego (warm-up)
+    warmup_s: float = Field(default=0.0, ge=0)
+
+
+@dataclass(config=_STRICT)
+class SimulationConfig:
+    dt_s: float = Field(default=0.1, gt=0)
+    seed: int = Field(default=1, ge=0)
+    end_time_s: float = Field(default=600.0, gt=0)
+    real_time: bool = False
+
+
+@dataclass(config=_STRICT)
+class TransportConfig:
+    kind: Literal["zenoh", "inprocess"] = "zenoh"
+    #: Zenoh endpoint the master listens on (loopback unless asked otherwise)
+    endpoint: str = "tcp/127.0.0.1:7447"
+    #: a Zenoh JSON5 config file (TLS, user/password) for runs across machines
+    zenoh_config: str | None = None
+    node_timeout_s: float = Field(default=5.0, gt=0)
+    #: nodes started by hand (`cosim node NAME`) instead of by the master
+    external_nodes: list[str] = field(default_factory=list)
+
+
+@dataclass(config=_STRICT)
+class Scenario:
+    name: str = "scenario"
+    description: str = ""
+    #: a map name under maps/ (and sumo_nets/), or a path to a map folder
+    map: str = "campus"
+    route: RouteConfig = field(default_factory=RouteConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    vehicle: VehicleConfig = field(default_factory=VehicleConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    sensors: SensorsConfig = field(default_factory=SensorsConfig)
+    navigation: NavigationConfig = field(default_factory=NavigationConfig)
+    events: EventsConfig = field(default_factory=EventsConfig)
+    traffic: TrafficConfig = field(default_factory=TrafficConfig)
+    simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    transport: TransportConfig = field(default_factory=TransportConfig)
+    #: the file it was read from (set by load_scenario; not a TOML field)
+    source_path: str | None = None
+
+
+_ADAPTER = TypeAdapter(Scenario)
+
+
+def _format_errors(where: str, err: ValidationError) -> str:
+    lines = [f"{where}: invalid scenario"]
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"]) or "(top level)"
+        if e["type"] == "extra_forbidden" or e["type"] == "unexpected_keyword_argument":
+            lines.append(f"  {loc}: unknown field (check the spelling; see scenarios/*.toml for the fields)")
+        else:
+            got = e.get("input")
+            got_s = "" if isinstance(got, dict) else f" (got {got!r})"
+            lines.append(f"  {loc}: {e['msg']}{got_s}")
+    return "\n".join(lines)
+
+
+def scenario_from_dict(data: dict[str, Any], where: str = "<scenario>") -> Scenario:
+    if "source_path" in data:
+        raise ScenarioError(f"{where}: source_path: unknown field")
+    try:
+        return _ADAPTER.validate_python(data)
+    except ValidationError as e:
+        raise ScenarioError(_format_errors(where, e)) from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file. A bare name looks in scenarios/."""
+    p = resolve_scenario_path(path)
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError(f"{p}: not valid TOML: {e}") from None
+    sc = scenario_from_dict(data, where=str(p))
+    return dataclasses.replace(sc, source_path=str(p))
+
+
+def resolve_scenario_path(path: str | Path) -> Path:
+    p = Path(path)
+    if p.is_file():
+        return p
+    for cand in (paths.SCENARIOS_DIR / p, paths.SCENARIOS_DIR / f"{p}.toml"):
+        if cand.is_file():
+            return cand
+    raise ScenarioError(f"scenario {path}: no such file (looked in . and {paths.SCENARIOS_DIR})")
+
+
+def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
+    """The scenario as plain data (what was run), without source_path, infinities as strings."""
+    d = dataclasses.asdict(sc)
+    d.pop("source_path", None)
+    return json.loads(json.dumps(d, default=str, allow_nan=True).replace("Infinity", '"inf"'))
+
+
+def scenario_hash(sc: Scenario) -> str:
+    return hashlib.sha256(json.dumps(scenario_to_dict(sc), sort_keys=True).encode()).hexdigest()
+
+
+def resolve_map_dir(sc: Scenario) -> Path:
+    """The map folder a scenario names: a path (relative to the scenario file) or maps/NAME."""
+    cands = []
+    if sc.source_path:
+        cands.append(Path(sc.source_path).parent / sc.map)
+    cands += [Path(sc.map), paths.MAPS_DIR / sc.map]
+    for c in cands:
+        if (c / "grid.json").is_file():
+            return c
+    raise ScenarioError(
+        f"{sc.source_path or '<scenario>'}: map: {sc.map!r} is not a map folder "
+        f"(looked for grid.json in {', '.join(str(c) for c in cands)}); "
+        "build it with `cosim import` or `python maps/make_maps.py`")
+
+
+def resolve_net_file(sc: Scenario) -> Path | None:
+    """The SUMO net of the scenario's map (sumo_nets/NAME/NAME.net.xml), or None if there is none."""
+    name = Path(sc.map).name
+    for c in (paths.SUMO_NETS_DIR / name / f"{name}.net.xml", paths.SUMO_NETS_DIR / name / f"{name}.net.xml.gz"):
+        if c.is_file():
+            return c
+    return None

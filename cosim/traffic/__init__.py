@@ -1,0 +1,1 @@
+"""Traffic: the SUMO bridge (libsumo): lights, persons, other vehicles, the ego car."""

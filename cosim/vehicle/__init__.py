@@ -1,0 +1,1 @@
+"""Vehicle: loading, checking and stepping an FMI Co-Simulation FMU with fmpy."""

@@ -1,0 +1,114 @@
+"""Value types that cross part boundaries (vehicle -> sensors -> navigation -> control).
+
+They live in ``world`` because every part may import it and it imports none of
+them. SI units; headings in radians, CCW from +x, wrapped to (-pi, pi].
+Each type is owned by the part that produces it (named in its docstring).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+def wrap_angle(a):
+    """Wrap radians to (-pi, pi] (scalars or arrays)."""
+    w = np.mod(np.asarray(a, dtype=float) + np.pi, 2.0 * np.pi) - np.pi
+    w = np.where(w == -np.pi, np.pi, w)
+    return float(w) if np.ndim(w) == 0 else w
+
+
+@dataclass
+class VehicleState:
+    """True state of the ego car, produced by the vehicle FMU each tick."""
+
+    x: float
+    y: float
+    theta: float
+    phi: float = 0.0
+    v: float = 0.0
+    a: float = 0.0
+    energy_J: float = 0.0
+    power_W: float = 0.0
+
+
+@dataclass
+class ReferencePath:
+    """The smoothed reference path produced by guidance, one row per sample."""
+
+    xy: np.ndarray                 # (N, 2) world metres
+    heading: np.ndarray            # (N,) rad
+    curvature: np.ndarray          # (N,) 1/m, signed (left positive)
+    s_m: np.ndarray                # (N,) arc length from the first sample
+    v_hat: np.ndarray | None = None  # (N,) planner's simulated velocity, 1 = map maximum
+    checkpoints_xy: np.ndarray | None = None  # (K, 2) checkpoints the path passes
+    sample_spacing_m: float = 0.05
+
+    def __len__(self) -> int:
+        return int(self.xy.shape[0])
+
+    @property
+    def length_m(self) -> float:
+        return float(self.s_m[-1]) if len(self) else 0.0
+
+
+@dataclass
+class TrafficSnapshot:
+    """What SUMO shows at one tick, produced by the traffic bridge."""
+
+    time_s: float = 0.0
+    #: light colour per grid light-zone index: 'r', 'y' or 'g' (SUMO's state letter, lower-cased)
+    light_states: dict[int, str] = field(default_factory=dict)
+    person_ids: tuple[str, ...] = ()
+    persons_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    persons_heading: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    persons_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    vehicle_ids: tuple[str, ...] = ()
+    #: (V, 4, 2) corners of each other vehicle's footprint, world metres
+    vehicle_footprints: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 2)))
+    vehicle_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+@dataclass
+class EventFlags:
+    """Flags and distances the sensors raise for control (distances in metres ahead, inf = none)."""
+
+    red_light: bool = False
+    red_light_distance_m: float = float("inf")
+    crosswalk: bool = False
+    crosswalk_distance_m: float = float("inf")
+    stop_sign: bool = False
+    stop_sign_distance_m: float = float("inf")
+    person: bool = False
+    person_distance_m: float = float("inf")
+    obstacle_distance_m: float = float("inf")
+    speed_limit: bool = False
+    speed_limit_mps: float = float("inf")
+    inherent_collision: bool = False
+    proximity_collision: bool = False
+    energy_empty: bool = False
+    gps_lost: bool = False
+
+
+@dataclass
+class Estimate:
+    """Navigation's output: pose estimate, covariance and the energy speed cap."""
+
+    x: float
+    y: float
+    theta: float
+    covariance: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
+    speed_cap_mps: float = float("inf")
+    kidnap_detected: bool = False
+
+
+@dataclass
+class ControlCommand:
+    """Control's output for the vehicle."""
+
+    v_cmd: float
+    steer_rate_cmd: float
+    #: why the speed is what it is ('cruise', 'red_light', 'stop_sign', 'person', 'goal', ...)
+    reason: str = "cruise"
+    done: bool = False
