@@ -59,3 +59,17 @@ def test_wrap_angle():
     assert wrap_angle(-np.pi) == pytest.approx(np.pi)
     assert wrap_angle(3 * np.pi / 2) == pytest.approx(-np.pi / 2)
     assert np.allclose(wrap_angle(np.array([0.0, 2 * np.pi, -7.0])), [0.0, 0.0, -7.0 + 2 * np.pi])
+
+
+def test_dynamic_layer_paints_persons_and_vehicles():
+    from cosim.world.dynamic import paint_dynamic_layer
+    from cosim.world.state import TrafficSnapshot
+
+    g = make_grid()
+    p = g.cell_to_world([12, 40])
+    car = g.cell_to_world(np.array([[25, 10], [25, 16], [28, 16], [28, 10]]))
+    snap = TrafficSnapshot(persons_xy=p[None, :], vehicle_footprints=car[None, :, :])
+    layer = paint_dynamic_layer(g, snap)
+    assert layer[12, 40] == Code.PERSON and layer[12, 41] == Code.PERSON  # 0.3 m radius > 1 cell
+    assert layer[26, 13] == Code.OFF_ROAD and g.codes[26, 13] == Code.ROAD
+    assert np.array_equal(paint_dynamic_layer(g, TrafficSnapshot()), g.codes)
