@@ -1,0 +1,120 @@
+"""Safety matrix: where the car's reference point may go, and how much a cell costs.
+
+Two builders over a road mask (every non-zero occupancy code is road):
+
+* :func:`seed_safety_matrix` — the seed's rule (spec G4), bit for bit: a
+  forbidden disk of ``ceil(d_f/s)`` px must be all road, then an admissible
+  mask convolved with a log-shaped kernel, scaled to 0..255.
+* :func:`safety_layers` — the default: Euclidean distance transforms in
+  metres. A cell is admissible when every off-road cell is farther than the
+  forbidden distance (a disk around each off-road cell); the cost weight rises
+  from 0 (deeper than the safe distance inside the admissible area) to 1 at its
+  border, so a cost multiplier ``1 + w`` reaches 2x, as in the seed.
+
+Both return the same :class:`SafetyLayers` so the planner and the plots do not
+care which one made them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+
+@dataclass
+class SafetyLayers:
+    """Per-pixel planning layers, all of the grid's shape.
+
+    ``safe`` is the seed-style 0..255 matrix (0 = not drivable); ``weight`` is
+    ``w`` in [0, 1] (cost multiplier ``1 + w``; 1 where not admissible);
+    ``admissible`` is where the reference point may be.
+    """
+
+    safe: np.ndarray        # uint8
+    weight: np.ndarray      # float64
+    admissible: np.ndarray  # bool
+    forbidden_distance_m: float
+    safe_distance_m: float
+
+
+def _disk_offsets_kernel(radius_px: int) -> np.ndarray:
+    """(2R+1)^2 window, 1 where dx^2 + dy^2 < R^2 (strict), as the seed builds it."""
+    o = np.arange(-radius_px, radius_px + 1)
+    xx, yy = np.meshgrid(o, o)
+    return (xx * xx + yy * yy < radius_px * radius_px).astype(np.int32)
+
+
+def _seed_safety_kernel(safe_distance_m: float, resolution_m: float) -> np.ndarray:
+    """u(r) = f(sqrt(2) R_s - r), f(z) = ln(1+z)/ln(1+S) capped at 1 (spec G4 step 4)."""
+    radius_px = math.ceil(safe_distance_m / resolution_m)
+    s_px = safe_distance_m / resolution_m
+    o = np.arange(-radius_px, radius_px + 1)
+    xx, yy = np.meshgrid(o, o)
+    z = math.sqrt(2.0) * radius_px - np.sqrt(xx * xx + yy * yy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = np.log1p(z) / math.log1p(s_px) if s_px > 0 else np.ones_like(z)
+    return np.where(z >= s_px, 1.0, f)
+
+
+def seed_admissible(road: np.ndarray, resolution_m: float, forbidden_distance_m: float) -> np.ndarray:
+    """Seed G4 steps 1-3: pixels whose whole forbidden disk is road (exact integer convolution)."""
+    road_i = road.astype(np.int32)
+    radius_px = math.ceil(forbidden_distance_m / resolution_m)
+    disk = _disk_offsets_kernel(radius_px)
+    count = ndimage.correlate(road_i, disk, mode="constant", cval=0) * road_i
+    top = int(count.max())
+    if top == 0:
+        return np.zeros(road.shape, dtype=bool)
+    return count == top
+
+
+def seed_safety_matrix(occupancy: np.ndarray, resolution_m: float,
+                       safe_distance_m: float = 0.5, forbidden_distance_m: float = 1.0) -> np.ndarray:
+    """The seed's safety matrix (0..255, 0 = not drivable), reproducing ``safe_matrix.mat`` exactly."""
+    admissible = seed_admissible(occupancy != 0, resolution_m, forbidden_distance_m)
+    if not admissible.any():
+        return np.zeros(occupancy.shape, dtype=np.uint8)
+    adm_f = admissible.astype(np.float64)
+    kernel = _seed_safety_kernel(safe_distance_m, resolution_m)
+    # float64 direct summation, as MATLAB's conv2 (an FFT would move values across .5 roundings)
+    conv = ndimage.correlate(adm_f, kernel, mode="constant", cval=0.0)
+    safe = np.round(conv / conv.max() * 255.0 * adm_f)
+    return safe.astype(np.uint8)
+
+
+def layers_from_safe(safe: np.ndarray, forbidden_distance_m: float, safe_distance_m: float) -> SafetyLayers:
+    """Seed G4 step 6: ``w = 1 - safe/max(safe)``; drivable where ``safe > 0``."""
+    top = float(safe.max()) if safe.size else 0.0
+    weight = np.ones(safe.shape) if top == 0 else 1.0 - safe.astype(np.float64) / top
+    return SafetyLayers(safe=safe, weight=weight, admissible=safe > 0,
+                        forbidden_distance_m=forbidden_distance_m, safe_distance_m=safe_distance_m)
+
+
+def safety_layers(occupancy: np.ndarray, resolution_m: float,
+                  safe_distance_m: float, forbidden_distance_m: float) -> SafetyLayers:
+    """Default safety layers from distance transforms (metres, no rounding of radii to pixels).
+
+    Off-grid counts as off-road (the map edge is a border). A cell is
+    admissible when its distance to the nearest off-road cell centre is greater
+    than ``forbidden_distance_m``. Inside the admissible area, ``w`` falls
+    linearly from 1 at its border to 0 at ``safe_distance_m`` from it.
+    """
+    road = np.pad(occupancy != 0, 1, constant_values=False)
+    dist_road_m = ndimage.distance_transform_edt(road, sampling=resolution_m)[1:-1, 1:-1]
+    admissible = dist_road_m > forbidden_distance_m
+    if safe_distance_m > 0 and admissible.any():
+        inner = np.pad(admissible, 1, constant_values=False)
+        depth_m = ndimage.distance_transform_edt(inner, sampling=resolution_m)[1:-1, 1:-1]
+        # depth is one cell at the border of the admissible area
+        weight = np.clip(1.0 - (depth_m - resolution_m) / safe_distance_m, 0.0, 1.0)
+    else:
+        weight = np.zeros(occupancy.shape)
+    weight[~admissible] = 1.0
+    safe = np.where(admissible, np.maximum(1, np.round(255.0 * (1.0 - weight))), 0).astype(np.uint8)
+    # admissible cells keep w < 1 so that 'w != 1' and 'safe > 0' agree, as in the seed
+    weight = np.where(admissible, np.minimum(weight, 1.0 - 1.0 / 255.0), 1.0)
+    return SafetyLayers(safe=safe, weight=weight, admissible=admissible,
+                        forbidden_distance_m=forbidden_distance_m, safe_distance_m=safe_distance_m)
