@@ -80,9 +80,20 @@ def import_osm(
     name: Annotated[str, typer.Option(help="name of the map (sumo_nets/NAME, maps/NAME)")],
     resolution: Annotated[float, typer.Option(help="grid resolution, m per cell")] = 0.2,
     bbox: Annotated[Optional[str], typer.Option(help="south,west,north,east: download from Overpass first")] = None,
+    out_root: Annotated[Optional[Path], typer.Option(help="write DIR/sumo_nets/NAME and DIR/maps/NAME (default: the project)")] = None,
+    crop: Annotated[bool, typer.Option(help="crop the net to the extract's <bounds>")] = False,
+    overpass_url: Annotated[str, typer.Option(help="Overpass API endpoint for --bbox")] = "https://overpass-api.de/api/interpreter",
 ) -> None:
-    """OSM extract -> sumo_nets/NAME (netconvert) and maps/NAME (rasterised grid)."""
-    _fail("cosim import osm: not available yet in this build", 3)
+    """OSM extract -> sumo_nets/NAME (netconvert) and maps/NAME (rasterised grid). With --bbox, FILE is where the download goes."""
+    from cosim.world.osm import download_overpass, import_osm, parse_bbox
+
+    if bbox is not None:
+        box = parse_bbox(bbox)
+        typer.echo(f"downloading {bbox} from {overpass_url} -> {file}")
+        download_overpass(box, file, url=overpass_url)
+    result = import_osm(file, name, resolution_m=resolution, out_root=out_root, crop_to_bounds=crop)
+    for line in result.report_lines():
+        typer.echo(line)
 
 
 @import_app.command("drawing")

@@ -1,0 +1,307 @@
+"""OpenStreetMap extract -> SUMO net (netconvert) -> occupancy grid, plus an optional Overpass download.
+
+The net is built with sidewalks, crossings (guessed and from OSM) and guessed signals; campus
+service roads are opened to cars. Before netconvert the extract is cleaned of what is known to
+crash it (``highway=crossing`` nodes on no imported road: netconvert 1.28 segfaults on them with
+``--osm.crossings``). OSM stop signs (``highway=stop``) become stop zones on the approach they
+stand on. The grid keeps the net's projection (georeference kind ``sumo_proj``), so world metres
+<-> lat/lon is exact.
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+import tempfile
+import time
+import urllib.error
+import urllib.parse
+import urllib.request
+import warnings
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cosim import paths
+from cosim.errors import CosimError
+from cosim.world.grid import OccupancyGrid
+from cosim.world.sumo_net import (NetLint, RasterOptions, copy_tree_atomic, is_car_lane, lint_net,
+                                  net_georeference, rasterise_net, read_net, run_netconvert, sumo_home,
+                                  sumo_proj_lonlat_to_xy)
+
+OVERPASS_URL = "https://overpass-api.de/api/interpreter"
+OSM_SUFFIXES = (".osm", ".osm.xml", ".xml", ".osm.gz", ".osm.xml.gz", ".osm.pbf", ".pbf")
+
+#: Campus roads: OSM service roads (campus drives, parking aisles) open to cars, which SUMO's default
+#: typemap reserves for delivery vehicles.
+CAMPUS_TYPES_XML = """<types>
+    <type id="highway.service" numLanes="1" speed="5.56" priority="1" oneway="false"
+          allow="passenger delivery pedestrian bicycle"/>
+</types>
+"""
+
+#: The netconvert options of every OSM import (fixed, so results compare between runs).
+NETCONVERT_OSM_OPTIONS = (
+    "--sidewalks.guess", "--crossings.guess", "--tls.guess-signals",
+    "--osm.sidewalks", "--osm.crossings",
+    "--geometry.remove", "--junctions.join", "--remove-edges.isolated",
+    "--keep-edges.by-vclass", "passenger,pedestrian",
+    "--tls.default-type", "static",
+    "--output.street-names",
+)
+
+#: A stop sign applies to the junction at most this far ahead of it.
+STOP_SIGN_REACH_M = 30.0
+
+
+class OsmError(CosimError):
+    """A bad OSM input, bbox or download."""
+
+
+# --------------------------------------------------------------------------- reading and cleaning
+def _open_osm_text(path: Path) -> bytes:
+    try:
+        raw = path.read_bytes()
+    except OSError as e:
+        raise OsmError(f"cannot read OSM file {path}: {e}") from e
+    if raw[:2] == b"\x1f\x8b":
+        try:
+            raw = gzip.decompress(raw)
+        except OSError as e:
+            raise OsmError(f"{path}: a broken gzip file ({e})") from e
+    return raw
+
+
+@dataclass
+class OsmCleaning:
+    """What :func:`clean_osm` changed and found."""
+
+    nodes: int = 0
+    ways: int = 0
+    orphan_crossings_untagged: list[str] = field(default_factory=list)
+    #: OSM stop signs: (node id, lon, lat)
+    stop_signs: list[tuple[str, float, float]] = field(default_factory=list)
+    bounds: tuple[float, float, float, float] | None = None  # minlat, minlon, maxlat, maxlon
+
+
+def clean_osm(src: Path, dst: Path) -> OsmCleaning:
+    """Write a netconvert-safe copy of an OSM XML extract (.osm, .osm.xml, .osm.gz) to ``dst``.
+
+    ``highway=crossing`` tags on nodes that lie on no highway way are removed (they crash netconvert
+    with ``--osm.crossings``); stop signs and bounds are collected.
+    """
+    raw = _open_osm_text(src)
+    try:
+        root = ET.fromstring(raw)
+    except ET.ParseError as e:
+        raise OsmError(f"{src}: not valid OSM XML ({e}); expected an OSM API or Overpass XML export") from e
+    if root.tag != "osm":
+        raise OsmError(f"{src}: root element is <{root.tag}>, expected <osm>")
+    info = OsmCleaning()
+    on_highway: set[str] = set()
+    for way in root.iter("way"):
+        info.ways += 1
+        if any(t.get("k") == "highway" for t in way.findall("tag")):
+            on_highway.update(nd.get("ref") for nd in way.findall("nd"))
+    for node in root.iter("node"):
+        info.nodes += 1
+        tags = {t.get("k"): t for t in node.findall("tag")}
+        hw = tags.get("highway")
+        if hw is None:
+            continue
+        nid = node.get("id")
+        if hw.get("v") == "crossing" and nid not in on_highway:
+            node.remove(hw)
+            info.orphan_crossings_untagged.append(nid)
+        elif hw.get("v") == "stop" and nid in on_highway:
+            info.stop_signs.append((nid, float(node.get("lon")), float(node.get("lat"))))
+    b = root.find("bounds")
+    if b is not None:
+        try:
+            info.bounds = (float(b.get("minlat")), float(b.get("minlon")), float(b.get("maxlat")), float(b.get("maxlon")))
+        except (TypeError, ValueError):
+            info.bounds = None
+    if info.nodes == 0:
+        raise OsmError(f"{src}: the extract has no nodes (empty download or wrong bbox?)")
+    ET.ElementTree(root).write(dst, encoding="utf-8", xml_declaration=True)
+    return info
+
+
+# --------------------------------------------------------------------------- Overpass download
+def parse_bbox(text: str) -> tuple[float, float, float, float]:
+    """'south,west,north,east' (degrees) -> a checked tuple."""
+    try:
+        s, w, n, e = (float(v) for v in text.split(","))
+    except ValueError:
+        raise OsmError(f"--bbox {text!r}: expected four numbers south,west,north,east in degrees") from None
+    if not (-90 <= s < n <= 90 and -180 <= w < e <= 180):
+        raise OsmError(f"--bbox {text!r}: need -90 <= south < north <= 90 and -180 <= west < east <= 180")
+    if (n - s) * (e - w) > 0.01:
+        raise OsmError(f"--bbox {text!r}: larger than 0.01 square degrees; Overpass would refuse it, use a smaller box")
+    return s, w, n, e
+
+
+def overpass_query(bbox: tuple[float, float, float, float]) -> str:
+    s, w, n, e = bbox
+    return (f"[out:xml][timeout:120];(nwr({s},{w},{n},{e}););(._;>;);out meta;")
+
+
+def download_overpass(bbox: tuple[float, float, float, float], dest: Path, *, url: str = OVERPASS_URL,
+                      timeout_s: float = 180.0) -> Path:
+    """Fetch the OSM data inside ``bbox`` from an Overpass API endpoint into ``dest`` (atomically)."""
+    data = urllib.parse.urlencode({"data": overpass_query(bbox)}).encode()
+    req = urllib.request.Request(url, data=data, headers={"User-Agent": "gnc-cosim/0.1 (OSM import)"})
+    try:
+        with urllib.request.urlopen(req, timeout=timeout_s) as r:
+            body = r.read()
+    except urllib.error.HTTPError as e:
+        raise OsmError(f"Overpass download from {url} failed: HTTP {e.code} {e.reason}") from e
+    except (urllib.error.URLError, OSError) as e:
+        raise OsmError(f"Overpass download from {url} failed: {e}; are you online? "
+                       "(or download the extract yourself and pass the file)") from e
+    if b"<osm" not in body[:2000]:
+        raise OsmError(f"Overpass at {url} did not return OSM XML: {body[:300]!r}")
+    dest = Path(dest)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dest.with_name(dest.name + ".part")
+    tmp.write_bytes(body)
+    tmp.replace(dest)
+    return dest
+
+
+# --------------------------------------------------------------------------- stop signs
+def stop_sign_lanes(net, stops_lonlat: list[tuple[str, float, float]]) -> set[str]:
+    """Car lanes that approach, within :data:`STOP_SIGN_REACH_M`, the junction an OSM stop sign guards."""
+    geo = net_georeference(net)
+    if geo is None or not stops_lonlat:
+        return set()
+    lanes: set[str] = set()
+    xy = sumo_proj_lonlat_to_xy(geo, np.array([[lon, lat] for _, lon, lat in stops_lonlat]))
+    for x, y in xy:
+        best = None
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # sumolib's note that rtree is absent (a brute-force search is fine here)
+            near = net.getNeighboringEdges(float(x), float(y), r=15.0)
+        for edge, dist in near:
+            if edge.getFunction() or not any(is_car_lane(l) for l in edge.getLanes()):
+                continue
+            if len(edge.getToNode().getIncoming()) + len(edge.getToNode().getOutgoing()) < 5:
+                continue  # not a junction (two-way road end or a plain bend)
+            tx, ty = edge.getToNode().getCoord()
+            ahead = float(np.hypot(tx - x, ty - y))
+            if ahead <= STOP_SIGN_REACH_M and (best is None or ahead + dist < best[0]):
+                best = (ahead + dist, edge)
+        if best is not None:
+            lanes.update(l.getID() for l in best[1].getLanes() if is_car_lane(l))
+    return lanes
+
+
+# --------------------------------------------------------------------------- import
+@dataclass
+class OsmImportResult:
+    name: str
+    net_file: Path
+    map_dir: Path
+    grid: OccupancyGrid
+    lint: NetLint
+    netconvert_s: float
+    raster_s: float
+    total_s: float
+    cleaning: OsmCleaning
+    netconvert_warnings: int = 0
+
+    def report_lines(self) -> list[str]:
+        g = self.grid
+        counts = np.bincount(g.codes.ravel(), minlength=8)
+        kinds = {3: "light", 4: "stop", 7: "speed"}
+        zone_counts = ", ".join(f"{sum(1 for z in g.zones if z.code == c)} {n}" for c, n in kinds.items())
+        return [
+            f"net:  {self.net_file}  (netconvert {self.netconvert_s:.2f} s, {self.netconvert_warnings} warnings)",
+            f"grid: {self.map_dir}  {g.width} x {g.height} cells at {g.resolution_m} m "
+            f"(rasterised in {self.raster_s:.2f} s); road {counts[1]}, crosswalk {counts[2]}, light {counts[3]}, "
+            f"stop {counts[4]}, speed {counts[7]} cells; zones: {zone_counts}",
+            *("lint: " + s for s in self.lint.lines()),
+            f"cleaned: {len(self.cleaning.orphan_crossings_untagged)} orphan crossing node(s) untagged, "
+            f"{len(self.cleaning.stop_signs)} OSM stop sign(s)",
+            f"total {self.total_s:.2f} s",
+        ]
+
+
+def check_osm_path(path: Path) -> Path:
+    path = Path(path)
+    if not path.is_file():
+        raise OsmError(f"OSM file {path} not found (give an .osm, .osm.xml or .osm.gz extract, or --bbox to download)")
+    if not path.name.lower().endswith(OSM_SUFFIXES):
+        raise OsmError(f"{path}: unknown OSM file type; expected one of {', '.join(OSM_SUFFIXES)}")
+    return path
+
+
+def import_osm(osm_file: str | Path, name: str, *, resolution_m: float = 0.2, out_root: str | Path | None = None,
+               crop_to_bounds: bool = False, raster: RasterOptions | None = None) -> OsmImportResult:
+    """OSM extract -> ``<root>/sumo_nets/NAME/NAME.net.xml`` and ``<root>/maps/NAME/`` (grid with linked zones).
+
+    ``out_root`` defaults to the project root. Both folders are built aside and moved into place only
+    when everything succeeded.
+    """
+    t0 = time.perf_counter()
+    if not name or any(c in name for c in "/\\ ") or name.startswith("."):
+        raise OsmError(f"--name {name!r}: use a plain folder name (letters, digits, - or _)")
+    src = check_osm_path(Path(osm_file))
+    root = Path(out_root) if out_root is not None else paths.PROJECT_ROOT
+    nets_dir, maps_dir = root / "sumo_nets", root / "maps"
+    nets_dir.mkdir(parents=True, exist_ok=True)
+    maps_dir.mkdir(parents=True, exist_ok=True)
+    home = sumo_home()
+    with tempfile.TemporaryDirectory(prefix=f".import-{name}-", dir=nets_dir) as tmp_s:
+        tmp = Path(tmp_s)
+        is_pbf = src.name.lower().endswith(".pbf")
+        if is_pbf:
+            clean_src, cleaning = src, OsmCleaning()
+        else:
+            clean_src = tmp / "clean.osm.xml"
+            cleaning = clean_osm(src, clean_src)
+        types = tmp / "campus.typ.xml"
+        types.write_text(CAMPUS_TYPES_XML)
+        args = ["--osm-files", str(clean_src),
+                "--type-files", f"{home / 'data' / 'typemap' / 'osmNetconvert.typ.xml'},{types}",
+                *NETCONVERT_OSM_OPTIONS]
+        if crop_to_bounds:
+            if cleaning.bounds is None:
+                raise OsmError(f"{src}: no <bounds> element to crop to; drop --crop")
+            s, w, n, e = cleaning.bounds
+            args += ["--keep-edges.in-geo-boundary", f"{w},{s},{e},{n}"]
+        net_build = tmp / "net" / f"{name}.net.xml"
+        t_nc = time.perf_counter()
+        log = run_netconvert(args, net_build, what=f"net of {src.name}")
+        netconvert_s = time.perf_counter() - t_nc
+        (net_build.parent / "netconvert.log").write_text(log)
+        t_r = time.perf_counter()
+        net = read_net(net_build)
+        opt = raster or RasterOptions()
+        opt.resolution_m = resolution_m
+        opt.stop_lanes = sorted(set(opt.stop_lanes) | stop_sign_lanes(net, cleaning.stop_signs))
+        grid = rasterise_net(net, opt, name=name, source={
+            "kind": "osm", "file": src.name, "net": f"sumo_nets/{name}/{name}.net.xml",
+            "netconvert_options": list(NETCONVERT_OSM_OPTIONS) + (["--keep-edges.in-geo-boundary"] if crop_to_bounds else []),
+            "attribution": "(c) OpenStreetMap contributors, ODbL"})
+        lint = lint_net(net)
+        grid.source["lint"] = lint.to_json()
+        grid_build = tmp / "map"
+        grid.save(grid_build)
+        raster_s = time.perf_counter() - t_r
+        (net_build.parent / "import.json").write_text(json.dumps({
+            "source": src.name, "lint": lint.to_json(), "netconvert_s": round(netconvert_s, 3),
+            "raster_s": round(raster_s, 3), "resolution_m": resolution_m,
+            "orphan_crossings_untagged": cleaning.orphan_crossings_untagged,
+            "stop_signs": [s[0] for s in cleaning.stop_signs],
+            "attribution": "(c) OpenStreetMap contributors, ODbL"}, indent=1))
+        copy_tree_atomic(net_build.parent, nets_dir / name)
+        copy_tree_atomic(grid_build, maps_dir / name)
+    warnings = sum(1 for line in log.splitlines() if line.startswith("Warning"))
+    return OsmImportResult(name=name, net_file=nets_dir / name / f"{name}.net.xml", map_dir=maps_dir / name,
+                           grid=grid, lint=lint, netconvert_s=netconvert_s, raster_s=raster_s,
+                           total_s=time.perf_counter() - t0, cleaning=cleaning, netconvert_warnings=warnings)
+
