@@ -120,7 +120,11 @@ def build_fmu(
     force: Annotated[bool, typer.Option(help="rebuild even if up to date")] = False,
 ) -> None:
     """Build the vehicle FMU(s) from fmu/ into fmu/build/."""
-    _fail("cosim build-fmu: not available yet in this build", 3)
+    from cosim.vehicle.build import build_all
+
+    versions = (2, 3) if fmi == FmiVersion.both else (int(fmi.value),)
+    for result in build_all(versions, force=force):
+        typer.echo(f"{'built' if result.built else 'up to date'}: {result.path}")
 
 
 @app.command()

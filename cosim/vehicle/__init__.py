@@ -1,1 +1,61 @@
-"""Vehicle: loading, checking and stepping an FMI Co-Simulation FMU with fmpy."""
+"""Vehicle: loading, checking and stepping an FMI Co-Simulation FMU with fmpy.
+
+    from cosim.vehicle import VehicleFMU, ensure_fmu, open_vehicle
+    with open_vehicle(scenario.vehicle, x0, y0, theta0, scenario_dir=dir) as car:
+        state = car.step(v_cmd, steer_rate_cmd, mu, dt)
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from cosim.vehicle.build import MODELS, build_all, build_fmu, ensure_fmu, fmu_path
+from cosim.vehicle.errors import FmuCallError, FmuFileError, FmuInterfaceError, VehicleFmuError
+from cosim.vehicle.fmu import VehicleFMU, inspect_fmu
+from cosim.vehicle.interface import INTERFACE, ResolvedInterface, resolve_interface
+
+__all__ = [
+    "VehicleFMU", "ensure_fmu", "open_vehicle", "resolve_fmu_path", "vehicle_parameters",
+    "build_fmu", "build_all", "fmu_path", "MODELS", "inspect_fmu", "resolve_interface", "INTERFACE",
+    "ResolvedInterface", "VehicleFmuError", "FmuFileError", "FmuInterfaceError", "FmuCallError",
+]
+
+BUILTIN = "builtin"
+
+
+def resolve_fmu_path(fmu: str, fmi_version: int = 2, scenario_dir: Path | None = None) -> Path:
+    """The FMU a scenario's ``vehicle.fmu`` names, building built-in ones when missing or stale.
+
+    ``"builtin"`` is our simple car; ``"builtin:<model>"`` another model of fmu/ (e.g.
+    ``builtin:dynamic_bicycle``); anything else is a path, relative to the scenario's folder.
+    """
+    if fmu == BUILTIN or fmu.startswith(BUILTIN + ":"):
+        model = fmu.partition(":")[2] or "vehicle"
+        return ensure_fmu(model, fmi_version)
+    p = Path(fmu).expanduser()
+    if not p.is_absolute() and scenario_dir is not None:
+        p = Path(scenario_dir) / p
+    return p
+
+
+def vehicle_parameters(vehicle, x0: float, y0: float, theta0: float) -> dict[str, float]:
+    """Our FMU parameters (DESIGN names, SI) from a scenario's VehicleConfig and the start pose."""
+    return {
+        "x0": float(x0), "y0": float(y0), "theta0": float(theta0),
+        "energy0": vehicle.energy_J,
+        "L": vehicle.wheelbase_m,
+        "mass": vehicle.mass_kg,
+        "P0": vehicle.idle_power_W,
+        "a_max": vehicle.max_accel_mps2,
+        "v_max": vehicle.max_speed_kmh / 3.6,
+        "phi_max": vehicle.max_steer_rad,
+        "steer_rate_max": vehicle.max_steer_rate_radps,
+    }
+
+
+def open_vehicle(vehicle, x0: float, y0: float, theta0: float, *, scenario_dir: Path | None = None,
+                 instance_name: str = "ego", logging_on: bool = False) -> VehicleFMU:
+    """Open, check and initialise the scenario's vehicle FMU at the start pose (rear axle, world frame)."""
+    path = resolve_fmu_path(vehicle.fmu, vehicle.fmi_version, scenario_dir)
+    return VehicleFMU(path, variables=vehicle.variables, parameters=vehicle_parameters(vehicle, x0, y0, theta0),
+                      fmu_parameters=vehicle.parameters, instance_name=instance_name, logging_on=logging_on)

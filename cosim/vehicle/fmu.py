@@ -1,0 +1,391 @@
+"""Open and step a vehicle FMU (any FMI 2.0 or 3.0 Co-Simulation FMU) through fmpy.
+
+The FMU is checked (file, archive, Co-Simulation, binary for this machine,
+variables through the scenario's map) before anything runs, extracted once and
+instantiated once. The hot path (`VehicleFMU.step`) calls the FMI functions
+through ctypes prototypes bound once, with pre-allocated value-reference and
+value arrays: set inputs, doStep, get outputs, about 10 us a tick.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import logging
+import shutil
+import tempfile
+import zipfile
+from collections import deque
+from collections.abc import Mapping
+from ctypes import POINTER, byref, c_bool, c_double, c_int, c_size_t, c_uint, c_void_p
+from pathlib import Path
+
+from cosim.vehicle.errors import FmuCallError, FmuFileError, VehicleFmuError
+from cosim.vehicle.interface import OUTPUTS, PARAMETERS, ResolvedInterface, resolve_interface
+from cosim.world.state import VehicleState
+
+log = logging.getLogger(__name__)
+
+_STATUS_NAMES = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
+#: default input values set before initialisation (still, dry road)
+DEFAULT_INPUTS = (0.0, 0.0, 0.7)
+
+
+def _library_suffix() -> str:
+    import fmpy
+
+    return fmpy.sharedLibraryExtension
+
+
+def inspect_fmu(path: str | Path):
+    """Check that `path` is a Co-Simulation FMU with a binary for this machine; its fmpy ModelDescription."""
+    import fmpy
+    from fmpy import read_model_description
+
+    p = Path(path)
+    if not p.exists():
+        raise FmuFileError(f"vehicle FMU {p}: no such file; build the built-in one with `cosim build-fmu`, "
+                           "or fix [vehicle] fmu in the scenario")
+    if p.is_dir() or not zipfile.is_zipfile(p):
+        raise FmuFileError(f"vehicle FMU {p}: not an FMU (an FMU is a zip archive with a modelDescription.xml)")
+    with zipfile.ZipFile(p) as zf:
+        names = zf.namelist()
+    if "modelDescription.xml" not in names:
+        raise FmuFileError(f"vehicle FMU {p}: not an FMU: the archive has no modelDescription.xml")
+    try:
+        md = read_model_description(str(p), validate=False)
+    except Exception as e:  # fmpy raises plain Exceptions / lxml errors for broken XML
+        raise FmuFileError(f"vehicle FMU {p}: invalid modelDescription.xml: {e}") from None
+    version = str(md.fmiVersion)
+    if not (version.startswith("2.") or version.startswith("3.")):
+        raise FmuFileError(f"vehicle FMU {p}: FMI {version} is not supported; export it as FMI 2.0 or 3.0")
+    if md.coSimulation is None:
+        kind = "Model Exchange only" if md.modelExchange is not None else "neither Co-Simulation nor Model Exchange"
+        raise FmuFileError(f"vehicle FMU {p}: {kind}; we need an FMI Co-Simulation FMU: "
+                           "export it with Co-Simulation enabled in the tool that made it")
+    folder = fmpy.platform if version.startswith("2.") else fmpy.platform_tuple
+    binary = f"binaries/{folder}/{md.coSimulation.modelIdentifier}{_library_suffix()}"
+    if binary not in names:
+        have = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
+        raise FmuFileError(
+            f"vehicle FMU {p}: no binary for this platform ({folder}): expected {binary}, the FMU has "
+            f"{', '.join(have) if have else 'no binaries'}; export or compile it for {folder}")
+    return md
+
+
+class _Fmi2Logs:
+    """fmpy's native logger proxy (which formats the variadic FMI 2 message) keeps one Python logger for
+    the whole process; this dispatcher routes each message to its instance by componentEnvironment."""
+
+    sinks: dict[int, deque] = {}
+    _next_key = 1
+    _callback = None
+
+    @classmethod
+    def register(cls, sink: deque) -> int:
+        key = cls._next_key
+        cls._next_key += 1
+        cls.sinks[key] = sink
+        return key
+
+    @classmethod
+    def callback(cls):
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+
+        if cls._callback is None:
+            def dispatch(env, instance_name, status, category, message):
+                sink = cls.sinks.get(int(env or 0))
+                text = _format_log(status, category, message)
+                if sink is None:
+                    log.info("FMU %s: %s", (instance_name or b"").decode("utf-8", "replace"), text)
+                else:
+                    sink.append(text)
+            cls._callback = fmi2CallbackLoggerTYPE(dispatch)
+        return cls._callback
+
+
+def _format_log(status, category, message) -> str:
+    cat = category.decode("utf-8", "replace") if isinstance(category, bytes) else str(category or "")
+    msg = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message or "")
+    return f"[{_STATUS_NAMES.get(int(status), status)}] {cat}: {msg}"
+
+
+class VehicleFMU:
+    """One vehicle FMU instance, stepped in lock step by the master.
+
+    ``parameters`` are by our names (DESIGN: x0, y0, theta0, energy0, L, mass, ...),
+    ``fmu_parameters`` by the FMU's own names; ``variables`` maps our names to the FMU's.
+    """
+
+    def __init__(self, path: str | Path, *, variables: Mapping[str, str] | None = None,
+                 parameters: Mapping[str, float] | None = None,
+                 fmu_parameters: Mapping[str, float] | None = None,
+                 instance_name: str = "ego", logging_on: bool = False, log_size: int = 200) -> None:
+        from fmpy import extract
+
+        self.path = Path(path)
+        self._closed = True
+        self._unzip_dir: str | None = None
+        self._fmu = None
+        where = f"vehicle FMU {self.path}"
+        md = inspect_fmu(self.path)
+        self.model_description = md
+        self.interface: ResolvedInterface = resolve_interface(md, variables, fmu_parameters, where=where)
+        self.fmi_version = self.interface.fmi_version
+        parameters = dict(parameters or {})
+        unknown = sorted(set(parameters) - {p.name for p in PARAMETERS})
+        if unknown:
+            raise VehicleFmuError(f"{where}: unknown parameter name(s) {unknown}; ours are "
+                                  f"{', '.join(p.name for p in PARAMETERS)}")
+        self._parameters = parameters
+        self._fmu_parameters = dict(fmu_parameters or {})
+        self.instance_name = instance_name
+        self.logging_on = logging_on
+        self.messages: deque[str] = deque(maxlen=log_size)
+
+        self._unzip_dir = tempfile.mkdtemp(prefix="cosim-fmu-")
+        try:
+            extract(str(self.path), unzipdir=self._unzip_dir)
+            self._load(md)
+            self._closed = False
+            self._instantiate()
+            self._bind_hot_path()
+            self._initialize(self._parameter_pairs())
+        except BaseException:
+            self._closed = False
+            self.close()
+            raise
+
+    # ------------------------------------------------------------------ setup
+    def _load(self, md) -> None:
+        from fmpy.fmi2 import FMU2Slave
+        from fmpy.fmi3 import FMU3Slave
+
+        cls = FMU2Slave if self.fmi_version == 2 else FMU3Slave
+        guid = md.guid if self.fmi_version == 2 else md.instantiationToken
+        try:
+            self._fmu = cls(guid=guid, unzipDirectory=self._unzip_dir,
+                            modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.instance_name)
+        except Exception as e:
+            raise FmuFileError(f"vehicle FMU {self.path}: cannot load its binary ({e}); "
+                               "it may be built for another platform or miss FMI functions") from None
+
+    def _instantiate(self) -> None:
+        fmu = self._fmu
+        if self.fmi_version == 2:
+            from fmpy.fmi2 import defaultCallbacks, fmi2CallbackFunctions
+            from fmpy.logging import addLoggerProxy
+
+            cb = fmi2CallbackFunctions()
+            cb.logger = _Fmi2Logs.callback()
+            cb.allocateMemory = defaultCallbacks.allocateMemory
+            cb.freeMemory = defaultCallbacks.freeMemory
+            self._log_key = _Fmi2Logs.register(self.messages)
+            cb.componentEnvironment = self._log_key
+            addLoggerProxy(byref(cb))
+            self._callbacks = cb
+            self._call("fmi2Instantiate", lambda: fmu.instantiate(callbacks=cb, loggingOn=self.logging_on))
+        else:
+            sink = self.messages
+
+            def on_log(env, status, category, message):
+                sink.append(_format_log(status, category, message))
+            self._call("fmi3InstantiateCoSimulation",
+                       lambda: fmu.instantiate(loggingOn=self.logging_on, logMessage=on_log))
+        if not fmu.component:
+            raise self._error("instantiate", None)
+
+    def _parameter_pairs(self) -> list[tuple[int, float]]:
+        pairs = {}
+        for name, value in self._parameters.items():
+            vr = self.interface.parameter_vrs.get(name)
+            if vr is not None:
+                pairs[vr] = float(value)
+        for name, value in self._fmu_parameters.items():
+            pairs[self.interface.extra_parameter_vrs[name]] = float(value)  # explicit FMU names win
+        return sorted(pairs.items())
+
+    def _initialize(self, pairs: list[tuple[int, float]]) -> None:
+        fmu = self._fmu
+        vrs = [vr for vr, _ in pairs] + list(self.interface.input_vrs)
+        values = [v for _, v in pairs] + list(DEFAULT_INPUTS)
+        if self.fmi_version == 2:
+            self._call("fmi2SetupExperiment", lambda: fmu.setupExperiment(startTime=0.0))
+            self._call("fmi2SetReal (parameters)", lambda: fmu.setReal(vrs, values))
+            self._call("fmi2EnterInitializationMode", fmu.enterInitializationMode)
+            self._call("fmi2ExitInitializationMode", fmu.exitInitializationMode)
+        else:
+            self._call("fmi3SetFloat64 (parameters)", lambda: fmu.setFloat64(vrs, values))
+            self._call("fmi3EnterInitializationMode", lambda: fmu.enterInitializationMode(startTime=0.0))
+            self._call("fmi3ExitInitializationMode", fmu.exitInitializationMode)
+        self._fmu_time = 0.0
+        self._read_outputs()
+
+    def _bind_hot_path(self) -> None:
+        """ctypes prototypes bound once, and the arrays they read and write."""
+        dll = self._fmu.dll
+        self._c = c_void_p(self._fmu.component)
+        self._in_vrs = (c_uint * 3)(*self.interface.input_vrs)
+        self._in_values = (c_double * 3)(*DEFAULT_INPUTS)
+        present = [(i, vr) for i, vr in enumerate(self.interface.output_vrs) if vr is not None]
+        self._out_positions = tuple(i for i, _ in present)
+        self._all_outputs = len(present) == len(OUTPUTS)
+        self._n_out = len(present)
+        self._out_vrs = (c_uint * self._n_out)(*[vr for _, vr in present])
+        self._out_values = (c_double * self._n_out)()
+        status = c_int
+        if self.fmi_version == 2:
+            rw = ctypes.CFUNCTYPE(status, c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double))
+            self._set = rw(("fmi2SetReal", dll))
+            self._get = rw(("fmi2GetReal", dll))
+            self._do_step_fn = ctypes.CFUNCTYPE(status, c_void_p, c_double, c_double, c_int)(("fmi2DoStep", dll))
+        else:
+            rw = ctypes.CFUNCTYPE(status, c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double), c_size_t)
+            self._set = rw(("fmi3SetFloat64", dll))
+            self._get = rw(("fmi3GetFloat64", dll))
+            self._do_step_fn = ctypes.CFUNCTYPE(
+                status, c_void_p, c_double, c_double, c_bool, POINTER(c_bool), POINTER(c_bool), POINTER(c_bool),
+                POINTER(c_double))(("fmi3DoStep", dll))
+            self._event, self._terminate, self._early = c_bool(), c_bool(), c_bool()
+            self._last_time = c_double()
+            self._step_refs = (byref(self._event), byref(self._terminate), byref(self._early),
+                               byref(self._last_time))
+
+    # ------------------------------------------------------------------ errors
+    def _error(self, what: str, status: int | None) -> FmuCallError:
+        st = "" if status is None else f" returned {_STATUS_NAMES.get(status, status)}"
+        tail = list(self.messages)[-20:]
+        logs = ("; the FMU logged:\n    " + "\n    ".join(tail)) if tail else "; the FMU logged nothing"
+        return FmuCallError(f"vehicle FMU {self.path}: {what}{st} at t={getattr(self, '_fmu_time', 0.0):.6g} s"
+                            + logs)
+
+    def _call(self, what: str, fn):
+        from fmpy.fmi1 import FMICallException
+
+        try:
+            return fn()
+        except FMICallException as e:
+            raise self._error(what, getattr(e, "status", None)) from None
+        except VehicleFmuError:
+            raise
+        except Exception as e:
+            raise FmuCallError(f"vehicle FMU {self.path}: {what} failed: {e}") from None
+
+    # ------------------------------------------------------------------ stepping
+    def _read_outputs(self) -> VehicleState:
+        if self.fmi_version == 2:
+            st = self._get(self._c, self._out_vrs, self._n_out, self._out_values)
+        else:
+            st = self._get(self._c, self._out_vrs, self._n_out, self._out_values, self._n_out)
+        if st > 1:
+            raise self._error("getting the outputs", st)
+        o = self._out_values
+        if self._all_outputs:
+            state = VehicleState(o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7])
+        else:
+            full = [0.0] * len(OUTPUTS)
+            for k, pos in enumerate(self._out_positions):
+                full[pos] = o[k]
+            state = VehicleState(*full)
+        self._state = state
+        return state
+
+    def step(self, v_cmd: float, steer_rate_cmd: float, mu: float, dt: float) -> VehicleState:
+        """Set the inputs, advance the FMU by dt seconds, return the new true state."""
+        if self._closed:
+            raise VehicleFmuError(f"vehicle FMU {self.path}: step() after close()")
+        values = self._in_values
+        values[0] = v_cmd
+        values[1] = steer_rate_cmd
+        values[2] = mu
+        c = self._c
+        if self.fmi_version == 2:
+            st = self._set(c, self._in_vrs, 3, values)
+            if st > 1:
+                raise self._error("setting the inputs (fmi2SetReal)", st)
+            st = self._do_step_fn(c, self._fmu_time, dt, 1)
+        else:
+            st = self._set(c, self._in_vrs, 3, values, 3)
+            if st > 1:
+                raise self._error("setting the inputs (fmi3SetFloat64)", st)
+            st = self._do_step_fn(c, self._fmu_time, dt, True, *self._step_refs)
+        if st > 1:
+            raise self._error(f"doStep(dt={dt:g} s)", st)
+        self._fmu_time += dt
+        self.time_s += dt
+        return self._read_outputs()
+
+    @property
+    def state(self) -> VehicleState:
+        """The FMU's current outputs."""
+        return self._state
+
+    # ------------------------------------------------------------------ reset / relocate
+    def _reset(self, overrides: Mapping[str, float]) -> None:
+        if self._closed:
+            raise VehicleFmuError(f"vehicle FMU {self.path}: reset() after close()")
+        fmu = self._fmu
+        self._call("reset", fmu.reset)
+        pairs = dict(self._parameter_pairs())
+        for name, value in overrides.items():
+            vr = self.interface.parameter_vrs.get(name)
+            if vr is not None:
+                pairs[vr] = float(value)
+        self._initialize(sorted(pairs.items()))
+
+    def reset(self) -> VehicleState:
+        """Back to the initial state (time 0, the parameters it was opened with)."""
+        self._reset({})
+        self.time_s = 0.0
+        return self._state
+
+    def relocate(self, x: float, y: float, theta: float) -> VehicleState:
+        """Move the car to a new pose at rest, keeping the battery's energy and the run clock (kidnap).
+        Re-initialises the FMU from its parameters x0, y0, theta0, energy0."""
+        energy = self._state.energy_J
+        self._reset({"x0": x, "y0": y, "theta0": theta, "energy0": energy})
+        return self._state
+
+    # ------------------------------------------------------------------ lifetime
+    def close(self) -> None:
+        """Terminate and free the instance, unload the binary, delete the extracted files (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        fmu, self._fmu = self._fmu, None
+        if fmu is not None:
+            if fmu.component:
+                try:
+                    fmu.terminate()
+                except Exception:
+                    pass
+                try:
+                    fmu.freeInstance()
+                except Exception:
+                    pass
+            else:
+                try:
+                    fmu.freeLibrary()
+                except Exception:
+                    pass
+        if getattr(self, "_log_key", None) is not None:
+            _Fmi2Logs.sinks.pop(self._log_key, None)
+        if self._unzip_dir:
+            shutil.rmtree(self._unzip_dir, ignore_errors=True)
+            self._unzip_dir = None
+
+    def __enter__(self) -> "VehicleFMU":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    time_s: float = 0.0
+    _fmu_time: float = 0.0
+    _state: VehicleState | None = None
+    _log_key: int | None = None
