@@ -98,6 +98,8 @@ class CameraConfig:
     range_m: float = Field(default=3.0, gt=0)
     width_m: float = Field(default=8.0, gt=0)
     spacing_m: float = Field(default=0.1763, gt=0)
+    #: a person in view raises the person flag when within the car's half-width plus this, sideways
+    person_corridor_m: float = Field(default=1.0, ge=0)
 
 
 @dataclass(config=_STRICT)
@@ -108,6 +110,8 @@ class LidarConfig:
     range_m: float = Field(default=2.75, gt=0)
     near_width_m: float = Field(default=0.8, gt=0)
     far_width_m: float = Field(default=4.8, gt=0)
+    #: sampling step of the footprint; None = fine enough to touch every grid cell (distances good to one cell)
+    spacing_m: float | None = Field(default=None, gt=0)
 
 
 @dataclass(config=_STRICT)
@@ -124,9 +128,14 @@ class SensorsConfig:
 
 @dataclass(config=_STRICT)
 class NavigationConfig:
-    filter: Literal["ekf", "ukf"] = "ekf"
+    #: "ekf" = the fast unrolled EKF, "ekf_filterpy" = filterpy's EKF (reference), "ukf" = filterpy's UKF
+    filter: Literal["ekf", "ekf_filterpy", "ukf"] = "ekf"
     #: chi-square probability beyond which a GPS fix is an outlier (kidnap detection)
     gate_probability: float = Field(default=0.9999, gt=0, lt=1)
+    #: this many consecutive gated fixes that agree with each other = a kidnap (reset to GPS)
+    kidnap_fixes: int = Field(default=3, ge=1)
+    #: std of one odometry increment assumed by the filter; None = 3 x sensors.odometry_drift_m + 1 mm
+    odometry_sigma_m: float | None = Field(default=None, gt=0)
 
 
 @dataclass(config=_STRICT)

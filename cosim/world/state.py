@@ -85,6 +85,7 @@ class EventFlags:
     obstacle_distance_m: float = float("inf")
     speed_limit: bool = False
     speed_limit_mps: float = float("inf")
+    speed_limit_distance_m: float = float("inf")
     inherent_collision: bool = False
     proximity_collision: bool = False
     energy_empty: bool = False
@@ -101,6 +102,9 @@ class Estimate:
     covariance: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
     speed_cap_mps: float = float("inf")
     kidnap_detected: bool = False
+    #: a GPS fix was fused this tick / a fix was rejected by the Mahalanobis gate this tick
+    gps_used: bool = False
+    gps_rejected: bool = False
 
 
 @dataclass

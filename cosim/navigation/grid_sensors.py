@@ -1,0 +1,189 @@
+"""Grid sensors: camera, lidar, proximity and inherent-collision prediction on the occupancy grid.
+
+Pure and vectorised: a :class:`GridSampler` holds every footprint's points in
+the car frame, pre-scaled to cells; each tick it rotates and translates them
+with the pose and reads the (dynamic) layer with one ``np.take``. The
+evaluation functions below turn the sampled codes into detections and flags.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cosim.world.codes import Code
+from cosim.world.grid import OccupancyGrid
+
+#: Code used for other vehicles in the sensors' own dynamic layer (an obstacle the lidar can name).
+VEHICLE_CODE = 8
+#: Codes the camera reports (the seed's N5).
+CAMERA_CODES = (Code.CROSSWALK, Code.TRAFFIC_LIGHT, Code.STOP_SIGN, Code.PERSON, Code.SPEED_LIMIT)
+#: Codes that are solid to the lidar, the proximity sensor and collision prediction.
+OBSTACLE_CODES = (Code.OFF_ROAD, Code.PERSON, VEHICLE_CODE)
+
+#: Seed N7: thr(n) = 1.0630 - 1.0630/(11 - n) m for n = 1..10, tested on the distance of step n-1.
+INHERENT_STEPS = 10
+INHERENT_THRESHOLDS_M = np.array([1.0630 - 1.0630 / (11 - n) for n in range(1, INHERENT_STEPS + 1)])
+
+
+class GridSampler:
+    """Reads a grid-shaped layer at a fixed set of car-frame points, for any pose, with one gather.
+
+    ``point_sets`` maps a name to (N, 2) car-frame points (x forward, y left,
+    rear-axle origin). Points off the grid read ``outside_code``. The layer
+    buffer (:attr:`layer`) is a view of a flat array with one extra sentinel
+    cell at the end, so off-grid points need no masking at gather time.
+    """
+
+    def __init__(self, grid: OccupancyGrid, point_sets: dict[str, np.ndarray], outside_code: int = Code.OFF_ROAD):
+        self.grid = grid
+        self.names = list(point_sets)
+        self.slices: dict[str, slice] = {}
+        start = 0
+        for name in self.names:
+            n = len(point_sets[name])
+            self.slices[name] = slice(start, start + n)
+            start += n
+        self.points_car = np.concatenate([np.asarray(point_sets[n], float).reshape(-1, 2) for n in self.names])
+        self._px = self.points_car[:, 0] / grid.resolution_m
+        self._py = self.points_car[:, 1] / grid.resolution_m
+        h, w = grid.shape
+        self._flat = np.empty(h * w + 1, dtype=np.uint8)
+        self._flat[-1] = outside_code
+        #: the layer to paint into each tick (a (H, W) view of the flat buffer)
+        self.layer = self._flat[: h * w].reshape(h, w)
+        self.layer[...] = grid.codes
+        self._zone_flat = None
+        if grid.zone_index is not None:
+            self._zone_flat = np.zeros(h * w + 1, dtype=np.uint16)
+            self._zone_flat[: h * w] = grid.zone_index.ravel()
+        self._sentinel = h * w
+        self._n = len(self.points_car)
+        self._col = np.empty(self._n)
+        self._row = np.empty(self._n)
+        self._tmp = np.empty(self._n)
+
+    def flat_indices(self, x: float, y: float, theta: float) -> np.ndarray:
+        """Flat cell index of every point at pose (x, y, theta); the sentinel where off the grid."""
+        g = self.grid
+        c, s = np.cos(theta), np.sin(theta)
+        ox, oy = g.origin_xy_m
+        res = g.resolution_m
+        col, row, tmp = self._col, self._row, self._tmp
+        # col = (c*px - s*py) + (x - ox)/res ; row = -(s*px + c*py) + (oy - y)/res ; then round half up
+        np.multiply(self._px, c, out=col)
+        np.multiply(self._py, s, out=tmp)
+        col -= tmp
+        col += (x - ox) / res + 0.5
+        np.multiply(self._px, -s, out=row)
+        np.multiply(self._py, c, out=tmp)
+        row -= tmp
+        row += (oy - y) / res + 0.5
+        np.floor(col, out=col)
+        np.floor(row, out=row)
+        h, w = g.shape
+        inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)
+        idx = (row * w + col).astype(np.int64)
+        idx[~inside] = self._sentinel
+        return idx
+
+    def sample(self, x: float, y: float, theta: float) -> tuple[np.ndarray, np.ndarray]:
+        """(codes, flat indices) at every point for the pose, read from :attr:`layer`."""
+        idx = self.flat_indices(x, y, theta)
+        return np.take(self._flat, idx), idx
+
+    def zones(self, idx: np.ndarray) -> np.ndarray:
+        """Zone index (0 = none) at flat indices from :meth:`sample`."""
+        if self._zone_flat is None:
+            return np.zeros(len(idx), dtype=np.uint16)
+        return np.take(self._zone_flat, idx)
+
+    def world_points(self, name: str, x: float, y: float, theta: float) -> np.ndarray:
+        """World positions of one point set (for plots and tests; not used in the hot path)."""
+        p = self.points_car[self.slices[name]]
+        c, s = np.cos(theta), np.sin(theta)
+        return np.stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]], axis=-1)
+
+
+@dataclass
+class CameraDetection:
+    """The nearest point of one marked zone (or of the persons) in the camera footprint."""
+
+    code: int
+    distance_m: float          # ahead of the car's front, along the car's axis
+    lateral_m: float           # left positive
+    zone_index: int = 0        # 0 = no zone
+    light: str | None = None   # traffic lights: SUMO's colour letter, lower-cased ('r', 'y', 'g', ...)
+
+
+@dataclass
+class LidarReturns:
+    """Lidar hits this tick: per hit, the distance to the front-centre point and the code hit."""
+
+    distances_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    codes: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.uint8))
+    points_car: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # relative to the front, car frame
+
+    def nearest_m(self, *codes: int) -> float:
+        """Nearest hit among ``codes`` (all solid codes when none given); inf when none."""
+        if not len(self.distances_m):
+            return float("inf")
+        d = self.distances_m if not codes else self.distances_m[np.isin(self.codes, codes)]
+        return float(d.min()) if len(d) else float("inf")
+
+
+def camera_detections(codes: np.ndarray, zones: np.ndarray, points_car: np.ndarray, front_offset_m: float,
+                      light_of_zone) -> list[CameraDetection]:
+    """One detection per (code, zone) seen, at its nearest point; persons one per code.
+
+    ``light_of_zone(zone_index) -> letter`` gives the colour of a light zone.
+    """
+    seen = np.isin(codes, CAMERA_CODES)
+    if not seen.any():
+        return []
+    sel = np.flatnonzero(seen)
+    c = codes[sel].astype(np.int64)
+    z = zones[sel].astype(np.int64)
+    z[c == Code.PERSON] = 0
+    dist = points_car[sel, 0] - front_offset_m
+    key = c * 65536 + z
+    order = np.lexsort((dist, key))           # by key, then by distance
+    key_sorted = key[order]
+    first = np.flatnonzero(np.r_[True, key_sorted[1:] != key_sorted[:-1]])
+    out = []
+    for i in order[first]:
+        code, zone = int(c[i]), int(z[i])
+        light = light_of_zone(zone) if code == Code.TRAFFIC_LIGHT else None
+        out.append(CameraDetection(code, float(dist[i]), float(points_car[sel[i], 1]), zone, light))
+    out.sort(key=lambda d: d.distance_m)
+    return out
+
+
+def lidar_returns(codes: np.ndarray, points_car: np.ndarray, front_offset_m: float) -> LidarReturns:
+    """Hits on solid codes (off-road/obstacle, person, vehicle) with their distance to the front-centre point."""
+    hit = np.isin(codes, OBSTACLE_CODES)
+    if not hit.any():
+        return LidarReturns()
+    rel = points_car[hit] - (front_offset_m, 0.0)
+    return LidarReturns(np.hypot(rel[:, 0], rel[:, 1]), codes[hit], rel)
+
+
+def inherent_collision(rel_points_car: np.ndarray, speed_mps: float, dt_s: float) -> bool:
+    """Seed N7: will the front-centre point, moving straight at ``speed_mps``, come within the shrinking threshold?
+
+    ``rel_points_car`` are static objects relative to the front-centre point in
+    the car frame, so the car's own motion is a shift along x. As in the seed's
+    code, step n (1..10) compares the distance of step n-1 with thr(n).
+    """
+    if not len(rel_points_car):
+        return False
+    n = np.arange(INHERENT_STEPS)[:, None]
+    dx = rel_points_car[None, :, 0] - n * speed_mps * dt_s
+    d2 = dx * dx + rel_points_car[None, :, 1] ** 2
+    return bool((d2 < (INHERENT_THRESHOLDS_M[:, None] ** 2)).any())
+
+
+def any_contact(codes: np.ndarray) -> bool:
+    """Proximity: True when any sample of the grown car box lies on a solid code."""
+    return bool(np.isin(codes, OBSTACLE_CODES).any())

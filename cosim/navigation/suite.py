@@ -1,0 +1,233 @@
+"""The sensor suite: every sensor of the car, read once per tick from the true state and the traffic snapshot.
+
+Randomness: one numpy Generator per noisy sensor, spawned from
+``SeedSequence([scenario.simulation.seed, NAVIGATION_STREAM])`` in a fixed
+order, so the same seed gives the same readings and adding a sensor later
+does not shift the others' streams.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cosim.navigation.footprints import CarGeometry, body_points, camera_points, lidar_points
+from cosim.navigation.gps import BreakupZones, GpsReceiver
+from cosim.navigation.grid_sensors import (
+    OBSTACLE_CODES, VEHICLE_CODE, CameraDetection, GridSampler, LidarReturns, any_contact, camera_detections,
+    inherent_collision, lidar_returns)
+from cosim.scenario import Scenario
+from cosim.world.codes import Code
+from cosim.world.dynamic import paint_dynamic_layer
+from cosim.world.grid import OccupancyGrid
+from cosim.world.state import EventFlags, ReferencePath, TrafficSnapshot, VehicleState, wrap_angle
+
+#: Tags the navigation streams so they differ from other parts' streams drawn from the same seed.
+NAVIGATION_STREAM = 0x4E4156  # "NAV"
+#: Stream order (append only).
+STREAMS = ("gps_noise", "gps_breakup", "compass", "visual_odometry")
+#: Light letters that mean "stop" (SUMO: red, red-yellow, amber).
+STOP_LIGHTS = frozenset("ryu")
+#: Seed W1 cycle for a light zone SUMO does not drive: 99 ticks red, then 100 green.
+SEED_LIGHT_RED_TICKS, SEED_LIGHT_PERIOD_TICKS = 99, 199
+
+
+def seed_light_colour(tick: int) -> str:
+    """The seed's one-counter light cycle (starts red), for light zones without a SUMO light."""
+    return "r" if tick % SEED_LIGHT_PERIOD_TICKS < SEED_LIGHT_RED_TICKS else "g"
+
+
+def kidnap_pose(scenario: Scenario, tick: int) -> tuple[float, float, float] | None:
+    """The pose a scenario's kidnap event moves the car to at this tick (the master applies it), else None."""
+    dt = scenario.simulation.dt_s
+    for ev in scenario.events.kidnap:
+        if int(round(ev.time_s / dt)) == tick:
+            return float(ev.to[0]), float(ev.to[1]), float(wrap_angle(math.radians(ev.heading_deg)))
+    return None
+
+
+@dataclass
+class SensorReadings:
+    """Everything the sensors report at one tick (SI; headings rad CCW from +x)."""
+
+    tick: int
+    time_s: float
+    #: GPS fix (x, y) delivered this tick, None when none (breakup, between fixes at a low rate, latency)
+    gps_xy: np.ndarray | None
+    #: time the delivered fix was measured (earlier than time_s under latency); nan without a fix
+    gps_time_s: float
+    compass_rad: float
+    #: length travelled since the previous tick as the wheels count it (with the seed's drift)
+    odometry_increment_m: float
+    #: heading change since the previous tick from visual odometry
+    visual_heading_increment_rad: float
+    energy_J: float
+    speed_mps: float
+    camera: list[CameraDetection] = field(default_factory=list)
+    lidar: LidarReturns = field(default_factory=LidarReturns)
+    flags: EventFlags = field(default_factory=EventFlags)
+    #: contact episodes so far (a contact counts once, however many ticks it lasts)
+    collisions: int = 0
+    #: consecutive ticks of the current contact (0 when free; the seed aborts at 41)
+    contact_ticks: int = 0
+    #: the true pose jumped farther than the car can drive in a tick (a kidnap): odometry saw nothing
+    teleported: bool = False
+    #: cumulative odometry position (the seed's x_odo, y_odo)
+    odometry_xy: tuple[float, float] = (0.0, 0.0)
+
+
+class SensorSuite:
+    """GPS, compass, odometry, visual odometry, camera, lidar, proximity and collision prediction."""
+
+    def __init__(self, grid: OccupancyGrid, scenario: Scenario, path: ReferencePath | None = None,
+                 ego_vehicle_id: str = "ego"):
+        sc, s = scenario, scenario.sensors
+        self.grid = grid
+        self.scenario = scenario
+        self.dt_s = sc.simulation.dt_s
+        self.car = CarGeometry.from_vehicle(sc.vehicle)
+        self.ego_vehicle_id = ego_vehicle_id
+        fine = grid.resolution_m / math.sqrt(2.0) * 0.99   # a rotated lattice this fine touches every cell
+        self.sampler = GridSampler(grid, {
+            "camera": camera_points(s.camera, self.car),
+            "lidar": lidar_points(s.lidar, self.car, s.lidar.spacing_m or fine),
+            "body": body_points(self.car, sc.vehicle.collision_threshold_m, fine),
+        })
+        sl = self.sampler.slices
+        self._cam, self._lid, self._body = sl["camera"], sl["lidar"], sl["body"]
+        pts = self.sampler.points_car
+        self._cam_pts, self._lid_pts = pts[self._cam], pts[self._lid]
+        self._person_corridor_m = 0.5 * self.car.width_m + s.camera.person_corridor_m
+        streams = np.random.SeedSequence([sc.simulation.seed, NAVIGATION_STREAM]).spawn(len(STREAMS))
+        rng = {name: np.random.default_rng(ss) for name, ss in zip(STREAMS, streams)}
+        self._compass_rng, self._vo_rng = rng["compass"], rng["visual_odometry"]
+        ev = sc.events
+        self.gps = GpsReceiver(s.gps_sigma_m, s.gps_rate_hz, s.gps_latency_s, self.dt_s,
+                               BreakupZones(grid, ev.gps_breakup_zones), ev.random_breakup_probability,
+                               ev.random_breakup_duration_s, rng["gps_noise"], rng["gps_breakup"])
+        self.compass_sigma_rad = s.compass_sigma_rad
+        self.vo_sigma_rad = s.visual_odometry_sigma_rad
+        self.odometry_drift_m = s.odometry_drift_m
+        self.max_step_m = 2.0 * sc.vehicle.max_speed_kmh / 3.6 * self.dt_s + 0.5
+        self._speed_limit_of_zone = {z.index: (z.speed_limit_kmh or ev.speed_limit_kmh) / 3.6
+                                     for z in grid.zones if z.code == Code.SPEED_LIMIT}
+        self._default_limit_mps = ev.speed_limit_kmh / 3.6
+        self.route_zones: frozenset[int] | None = None
+        self.set_path(path)
+        self._prev: tuple[float, float, float] | None = None
+        self._odo_x = self._odo_y = 0.0
+        self._tick = 0
+        self._light_states: dict[int, str] = {}
+        self._painted = False
+        self.collisions = 0
+        self.contact_ticks = 0
+
+    # ------------------------------------------------------------------ configuration
+    def set_path(self, path: ReferencePath | None) -> None:
+        """Zones the path passes through: lights, stop signs, crosswalks and speed zones off it raise no flag."""
+        if path is None or not len(path) or self.grid.zone_index is None:
+            self.route_zones = None
+            return
+        z = self.grid.zone_at(np.asarray(path.xy, float))
+        self.route_zones = frozenset(int(v) for v in np.unique(z) if v)
+
+    def _on_route(self, zone: int) -> bool:
+        return zone == 0 or self.route_zones is None or zone in self.route_zones
+
+    def _light(self, zone: int) -> str:
+        colour = self._light_states.get(zone)
+        return colour if colour is not None else seed_light_colour(self._tick)
+
+    # ------------------------------------------------------------------ one tick
+    def measure(self, tick: int, true_state: VehicleState, snapshot: TrafficSnapshot) -> SensorReadings:
+        x, y, th = float(true_state.x), float(true_state.y), float(true_state.theta)
+        self._tick = tick
+        # odometry (seed C3: drift eps*(sin, cos) in its y-down frame = -eps*(sin, cos) here) and visual odometry
+        teleported = False
+        increment = dth_true = 0.0
+        if self._prev is not None:
+            dx, dy = x - self._prev[0], y - self._prev[1]
+            step = math.hypot(dx, dy)
+            if step > self.max_step_m:
+                teleported = True
+            elif step > 0.0:
+                dx -= self.odometry_drift_m * math.sin(th)
+                dy -= self.odometry_drift_m * math.cos(th)
+                self._odo_x += dx
+                self._odo_y += dy
+                increment = math.hypot(dx, dy)
+                dth_true = float(wrap_angle(th - self._prev[2]))
+        self._prev = (x, y, th)
+        vo = dth_true + self.vo_sigma_rad * float(self._vo_rng.standard_normal())
+        compass = float(wrap_angle(th + self.compass_sigma_rad * float(self._compass_rng.standard_normal())))
+        fix = self.gps.step(tick, x, y)
+        # grid sensors on the static grid + persons and other vehicles
+        snap = snapshot
+        if self.ego_vehicle_id in snapshot.vehicle_ids:
+            keep = [i for i, v in enumerate(snapshot.vehicle_ids) if v != self.ego_vehicle_id]
+            snap = dataclasses.replace(snapshot, vehicle_ids=tuple(snapshot.vehicle_ids[i] for i in keep),
+                                       vehicle_footprints=snapshot.vehicle_footprints[keep])
+        dynamic = bool(len(snap.persons_xy) or len(snap.vehicle_footprints))
+        if dynamic or self._painted:
+            paint_dynamic_layer(self.grid, snap, out=self.sampler.layer, vehicle_code=VEHICLE_CODE)
+            self._painted = dynamic
+        self._light_states = snapshot.light_states
+        codes, idx = self.sampler.sample(x, y, th)
+        front = self.car.front_offset_m
+        cam_codes, cam_idx = codes[self._cam], idx[self._cam]
+        cam_zones = self.sampler.zones(cam_idx)
+        detections = camera_detections(cam_codes, cam_zones, self._cam_pts, front, self._light)
+        lidar = lidar_returns(codes[self._lid], self._lid_pts, front)
+        body_codes = codes[self._body]
+        contact = any_contact(body_codes)
+        if contact:
+            if self.contact_ticks == 0:
+                self.collisions += 1
+            self.contact_ticks += 1
+        else:
+            self.contact_ticks = 0
+        flags = self._flags(detections, cam_codes, lidar, body_codes, idx[self._body], true_state)
+        flags.proximity_collision = contact
+        flags.inherent_collision = inherent_collision(lidar.points_car, float(true_state.v), self.dt_s)
+        flags.gps_lost = self.gps.in_breakup
+        return SensorReadings(
+            tick=tick, time_s=tick * self.dt_s,
+            gps_xy=None if fix is None else fix.xy, gps_time_s=float("nan") if fix is None else fix.measured_time_s,
+            compass_rad=compass, odometry_increment_m=increment, visual_heading_increment_rad=vo,
+            energy_J=float(true_state.energy_J), speed_mps=float(true_state.v), camera=detections, lidar=lidar,
+            flags=flags, collisions=self.collisions, contact_ticks=self.contact_ticks, teleported=teleported,
+            odometry_xy=(self._odo_x, self._odo_y))
+
+    def _flags(self, detections: list[CameraDetection], cam_codes: np.ndarray, lidar: LidarReturns,
+               body_codes: np.ndarray, body_idx: np.ndarray, true_state: VehicleState) -> EventFlags:
+        f = EventFlags()
+        limits: list[tuple[float, float]] = []
+        for d in detections:                       # sorted nearest first
+            if d.code == Code.PERSON or not self._on_route(d.zone_index):
+                continue
+            if d.code == Code.CROSSWALK and not f.crosswalk:
+                f.crosswalk, f.crosswalk_distance_m = True, d.distance_m
+            elif d.code == Code.TRAFFIC_LIGHT and not f.red_light and d.light in STOP_LIGHTS:
+                f.red_light, f.red_light_distance_m = True, d.distance_m
+            elif d.code == Code.STOP_SIGN and not f.stop_sign:
+                f.stop_sign, f.stop_sign_distance_m = True, d.distance_m
+            elif d.code == Code.SPEED_LIMIT:
+                limits.append((d.distance_m, self._speed_limit_of_zone.get(d.zone_index, self._default_limit_mps)))
+        in_zone = body_codes == Code.SPEED_LIMIT
+        if in_zone.any():
+            for z in np.unique(self.sampler.zones(body_idx[in_zone])):
+                limits.append((0.0, self._speed_limit_of_zone.get(int(z), self._default_limit_mps)))
+        if limits:
+            f.speed_limit = True
+            f.speed_limit_mps = min(v for _, v in limits)
+            f.speed_limit_distance_m = min(d for d, _ in limits)
+        persons = (cam_codes == Code.PERSON) & (np.abs(self._cam_pts[:, 1]) <= self._person_corridor_m)
+        if persons.any():
+            f.person = True
+            f.person_distance_m = float(self._cam_pts[persons, 0].min() - self.car.front_offset_m)
+        f.obstacle_distance_m = lidar.nearest_m(*OBSTACLE_CODES)
+        f.energy_empty = float(true_state.energy_J) <= 0.0
+        return f
