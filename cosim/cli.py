@@ -62,7 +62,17 @@ def plan(
 @app.command()
 def check(scenario: Annotated[str, typer.Argument(help="scenario file or name")]) -> None:
     """Validate a scenario and everything it points to, and print a summary."""
-    _fail("cosim check: not available yet in this build", 3)
+    from cosim.report.scenario_check import check_scenario
+    from cosim.scenario import ScenarioError
+
+    report = check_scenario(scenario)
+    for line in report.summary:
+        typer.echo(line)
+    for w in report.warnings:
+        typer.secho(f"warning: {w}", err=True, fg=typer.colors.YELLOW)
+    if report.errors:
+        raise ScenarioError(f"{len(report.errors)} problem(s):\n" + "\n".join(f"  {e}" for e in report.errors))
+    typer.secho(f"ok: {report.where}", fg=typer.colors.GREEN)
 
 
 @app.command()
@@ -71,7 +81,12 @@ def show(
     out: Annotated[Path, typer.Option(help="PNG to write")],
 ) -> None:
     """Draw a map (or a scenario's map with its checkpoints) in the seed's colours."""
-    _fail("cosim show: not available yet in this build", 3)
+    from cosim.report.scenario_check import show as show_map
+
+    path, grid, sc, (w, h) = show_map(target, out)
+    what = f"scenario {sc.name}, {len(sc.route.checkpoints)} checkpoints, on " if sc else ""
+    typer.echo(f"wrote {path} ({w} x {h} px): {what}map {grid.name}, "
+               f"{grid.extent_m[0]:.1f} m x {grid.extent_m[1]:.1f} m")
 
 
 @import_app.command("osm")
@@ -109,9 +124,21 @@ def import_drawing(
 def import_seed(
     folder: Annotated[Path, typer.Argument(help="a seed map folder (occupancy_matrix.mat, ...)")],
     name: Annotated[str, typer.Option(help="name of the map")],
+    out_dir: Annotated[Optional[Path], typer.Option(
+        help="write DIR/maps/NAME and DIR/scenarios/NAME.toml instead of the project's maps/ and scenarios/")] = None,
 ) -> None:
     """A seed simulator map folder -> grid (+ scenario replaying its route)."""
-    _fail("cosim import seed: not available yet in this build", 3)
+    from cosim import paths
+    from cosim.world.seed_import import import_seed as run_import
+
+    maps_dir = out_dir / "maps" if out_dir else paths.MAPS_DIR
+    scenarios_dir = out_dir / "scenarios" if out_dir else paths.SCENARIOS_DIR
+    seed, map_dir, scen_path = run_import(folder, name, maps_dir, scenarios_dir)
+    g = seed.grid
+    typer.echo(f"map {map_dir}: {g.extent_m[0]:.1f} m x {g.extent_m[1]:.1f} m, {g.width} x {g.height} cells at "
+               f"{g.resolution_m} m, {len(g.zones)} zones, georeference {'yes' if g.georeference else 'no'}")
+    typer.echo(f"scenario {scen_path}: {len(seed.checkpoints_xy_m)} checkpoints, replays the seed's route")
+    typer.echo(f"SUMO net: build it with `cosim import drawing {map_dir} --name {name}` (from the seed's polygons)")
 
 
 @app.command("build-fmu")

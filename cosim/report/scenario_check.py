@@ -1,0 +1,294 @@
+"""`cosim check` and `cosim show`: validate a scenario and everything it points to, summarise it.
+
+A scenario that loads (cosim.scenario validates fields and types) can still point
+at things that do not work: a map folder that is missing, a checkpoint off the
+road, a pedestrian outside the map, a SUMO net or an FMU that is not there. The
+check collects every such problem (errors and warnings, each naming the file,
+the field and the fix) instead of stopping at the first.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from cosim import paths
+from cosim.scenario import Scenario, ScenarioError, load_scenario, resolve_map_dir, resolve_net_file
+from cosim.world.codes import Code
+from cosim.world.grid import OccupancyGrid
+
+#: Where the builtin vehicle FMU's own sources live (the shared FMI glue is in fmu/common).
+BUILTIN_FMU_SOURCES = ("vehicle/model.c", "common/fmi2.c")
+C_COMPILERS = ("cc", "gcc", "clang")
+
+
+@dataclass
+class CheckReport:
+    """What `cosim check` found. ``ok`` when there are no errors (warnings are allowed)."""
+
+    scenario: Scenario
+    where: str
+    grid: OccupancyGrid | None = None
+    map_dir: Path | None = None
+    net_file: Path | None = None
+    errors: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    summary: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.errors
+
+
+def load_map_of(sc: Scenario) -> tuple[Path, OccupancyGrid]:
+    """The scenario's map folder and grid; a broken folder is a ScenarioError naming both."""
+    where = sc.source_path or "<scenario>"
+    map_dir = resolve_map_dir(sc)
+    try:
+        return map_dir, OccupancyGrid.load(map_dir)
+    except (OSError, ValueError, KeyError) as e:
+        raise ScenarioError(f"{where}: map: {sc.map!r} -> {map_dir} does not load: {e}") from None
+
+
+def route_length_m(checkpoints_xy_m: np.ndarray) -> float:
+    """Straight-line length through the checkpoints (m)."""
+    cps = np.asarray(checkpoints_xy_m, dtype=float).reshape(-1, 2)
+    return float(np.linalg.norm(np.diff(cps, axis=0), axis=1).sum()) if len(cps) > 1 else 0.0
+
+
+def nearest_drivable_xy(grid: OccupancyGrid, xy: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """The centre of the drivable cell nearest to ``xy`` and its distance, or None if the map has no road."""
+    rc = np.argwhere(grid.drivable())
+    if len(rc) == 0:
+        return None
+    cells_xy = grid.cell_to_world(rc)
+    d2 = np.sum((cells_xy - np.asarray(xy, dtype=float)) ** 2, axis=1)
+    i = int(np.argmin(d2))
+    return cells_xy[i], math.sqrt(float(d2[i]))
+
+
+def road_clearance_m(grid: OccupancyGrid) -> np.ndarray:
+    """Per-cell distance (m) from a drivable cell's centre to the nearest off-road cell (0 off-road)."""
+    drivable = grid.drivable().astype(np.uint8)
+    # cells beyond the border count as off-road: pad with a ring of zeros
+    padded = np.pad(drivable, 1)
+    dist = cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+    return dist * grid.resolution_m
+
+
+def _fmt(xy) -> str:
+    return f"({float(xy[0]):.2f}, {float(xy[1]):.2f})"
+
+
+def _check_route(sc: Scenario, grid: OccupancyGrid, rep: CheckReport) -> None:
+    where = rep.where
+    cps = np.asarray(sc.route.checkpoints, dtype=float).reshape(-1, 2)
+    if len(cps) < 2:
+        rep.errors.append(f"{where}: route.checkpoints: needs at least two points (start and goal) in world "
+                          f"metres, got {len(cps)}")
+        return
+    codes = grid.lookup(cps)
+    inside = grid.contains(cps)
+    clearance = road_clearance_m(grid)
+    forbidden = sc.planner.forbidden_distance_m
+    if forbidden is None:
+        forbidden = 0.5 * sc.vehicle.width_m + sc.planner.position_margin_m
+    for i, (xy, code, on_map) in enumerate(zip(cps, codes, inside)):
+        if not on_map or code == Code.OFF_ROAD:
+            near = nearest_drivable_xy(grid, xy)
+            hint = (f"; nearest road point {_fmt(near[0])}, {near[1]:.2f} m away" if near else "; the map has no road")
+            what = "outside the map" if not on_map else "off the road (code 0)"
+            rep.errors.append(f"{where}: route.checkpoints[{i}] {_fmt(xy)} is {what}{hint}")
+            continue
+        r, c = grid.world_to_cell(xy)
+        if clearance[r, c] < forbidden:
+            rep.warnings.append(
+                f"{where}: route.checkpoints[{i}] {_fmt(xy)} is {clearance[r, c]:.2f} m from the road edge, closer "
+                f"than the planner's forbidden distance {forbidden:.2f} m; the planner will snap or drop it")
+    if len(cps) and np.linalg.norm(cps[0] - cps[-1]) < 1e-9 and len(cps) == 2:
+        rep.errors.append(f"{where}: route.checkpoints: start and goal are the same point")
+    names = {int(c): Code(int(c)).name.lower() if int(c) in Code._value2member_map_ else str(int(c)) for c in codes}
+    rep.summary.append(
+        f"route:     {len(cps)} checkpoints, {route_length_m(cps):.1f} m straight-line; start heading "
+        f"{sc.route.start_heading_deg:g} deg, end heading {sc.route.end_heading_deg:g} deg; cells under them: "
+        + ", ".join(names[int(c)] for c in codes))
+
+
+def _check_events(sc: Scenario, grid: OccupancyGrid, rep: CheckReport) -> None:
+    where, ev = rep.where, sc.events
+    for i, p in enumerate(ev.pedestrians):
+        if not bool(grid.contains(np.asarray(p.start, dtype=float))):
+            rep.errors.append(f"{where}: events.pedestrians[{i}].start {_fmt(p.start)} is outside the map "
+                              f"(x {grid.bounds_xy_m[0]:.1f}..{grid.bounds_xy_m[2]:.1f}, "
+                              f"y {grid.bounds_xy_m[1]:.1f}..{grid.bounds_xy_m[3]:.1f} m)")
+    for i, k in enumerate(ev.kidnap):
+        to = np.asarray(k.to, dtype=float)
+        if not bool(grid.contains(to)) or grid.lookup(to) == Code.OFF_ROAD:
+            rep.errors.append(f"{where}: events.kidnap[{i}].to {_fmt(k.to)} is not on a road of the map")
+        if k.time_s >= sc.simulation.end_time_s:
+            rep.warnings.append(f"{where}: events.kidnap[{i}].time_s {k.time_s:g} s is after simulation.end_time_s")
+    for i, w in enumerate(ev.wet_road):
+        if w.end_time_s <= w.start_time_s:
+            rep.errors.append(f"{where}: events.wet_road[{i}]: end_time_s must be after start_time_s")
+    x0, y0, x1, y1 = grid.bounds_xy_m
+    for i, poly in enumerate(ev.gps_breakup_zones):
+        p = np.asarray(poly, dtype=float).reshape(-1, 2)
+        if len(p) < 3:
+            rep.errors.append(f"{where}: events.gps_breakup_zones[{i}]: a polygon needs at least 3 points")
+        elif not np.any((p[:, 0] >= x0) & (p[:, 0] <= x1) & (p[:, 1] >= y0) & (p[:, 1] <= y1)):
+            rep.warnings.append(f"{where}: events.gps_breakup_zones[{i}] lies entirely outside the map")
+    map_breakups = sum(1 for z in grid.zones if z.code == Code.GPS_BREAKUP)
+    parts = [f"{len(ev.pedestrians)} scripted pedestrians",
+             f"GPS breakup zones {map_breakups} in the map + {len(ev.gps_breakup_zones)} extra",
+             f"random breakup p={ev.random_breakup_probability:g}/tick",
+             f"{len(ev.wet_road)} wet-road spells", f"{len(ev.kidnap)} kidnaps",
+             f"speed limit {ev.speed_limit_kmh:g} km/h"]
+    rep.summary.append("events:    " + ", ".join(parts))
+
+
+def _check_files(sc: Scenario, rep: CheckReport) -> None:
+    where = rep.where
+    base = Path(sc.source_path).parent if sc.source_path else Path(".")
+    net = resolve_net_file(sc)
+    rep.net_file = net
+    map_name = Path(sc.map).name
+    if net is None:
+        how = f"`cosim import drawing maps/{map_name} --name {map_name}`"
+        if rep.map_dir is not None and not (rep.map_dir / "drawing.json").is_file():
+            how = f"`cosim import osm FILE --name {map_name}`"
+        rep.errors.append(f"{where}: map {map_name!r} has no SUMO net ({paths.SUMO_NETS_DIR / map_name / (map_name + '.net.xml')} "
+                          f"not found); build it with {how}")
+    if sc.traffic.route_file:
+        rf = base / sc.traffic.route_file
+        if not rf.is_file():
+            rep.errors.append(f"{where}: traffic.route_file: {rf} not found (paths are relative to the scenario file)")
+    if sc.transport.zenoh_config:
+        zc = base / sc.transport.zenoh_config
+        if not zc.is_file():
+            rep.errors.append(f"{where}: transport.zenoh_config: {zc} not found (relative to the scenario file)")
+
+    fmu_state = _check_fmu(sc, base, rep)
+    t = sc.traffic
+    rep.summary.append(f"traffic:   {t.vehicles_per_hour:g} vehicles/h, {t.persons_per_hour:g} persons/h"
+                       + (f", route file {t.route_file}" if t.route_file else "")
+                       + f"; SUMO net: {net if net else 'missing'}")
+    v = sc.vehicle
+    rep.summary.append(f"vehicle:   FMU {v.fmu} (FMI {v.fmi_version}, {fmu_state}); max {v.max_speed_kmh:g} km/h, "
+                       f"energy {v.energy_J:g} J, collision threshold {v.collision_threshold_m:g} m")
+    rep.summary.append(f"control:   planner {sc.planner.mode}/{sc.planner.loss}, controller {sc.controller.kind}, "
+                       f"filter {sc.navigation.filter}")
+    s = sc.simulation
+    rep.summary.append(f"run:       dt {s.dt_s:g} s, end {s.end_time_s:g} s, seed {s.seed}; transport "
+                       f"{sc.transport.kind}" + (f" at {sc.transport.endpoint}" if sc.transport.kind == "zenoh" else ""))
+
+
+def _check_fmu(sc: Scenario, base: Path, rep: CheckReport) -> str:
+    where, v = rep.where, sc.vehicle
+    if v.fmu == "builtin":
+        missing = [s for s in BUILTIN_FMU_SOURCES if not (paths.FMU_DIR / s).is_file()]
+        xml = paths.FMU_DIR / "vehicle" / f"FMI{v.fmi_version}.xml"
+        if not xml.is_file():
+            missing.append(str(xml.relative_to(paths.FMU_DIR)))
+        if missing:
+            rep.errors.append(f"{where}: vehicle.fmu = 'builtin' but its sources are missing in {paths.FMU_DIR}: "
+                              + ", ".join(missing))
+            return "sources missing"
+        built = sorted(paths.FMU_BUILD_DIR.glob(f"vehicle*fmi{v.fmi_version}*.fmu")) if paths.FMU_BUILD_DIR.is_dir() else []
+        if built:
+            return f"built: {built[0]}"
+        cc = next((shutil.which(c) for c in C_COMPILERS if shutil.which(c)), None)
+        if cc is None:
+            rep.errors.append(f"{where}: vehicle.fmu = 'builtin' is not built and no C compiler "
+                              f"({', '.join(C_COMPILERS)}) is on PATH to build it; install one, or give a built FMU path")
+            return "not built, no compiler"
+        return f"not built yet: `cosim build-fmu` (or `cosim run`) builds it with {cc}"
+    p = Path(v.fmu)
+    if not p.is_absolute():
+        p = base / p
+    if not p.is_file():
+        rep.errors.append(f"{where}: vehicle.fmu: {p} not found (a path relative to the scenario file, or 'builtin')")
+        return "missing"
+    if not zipfile.is_zipfile(p):
+        rep.errors.append(f"{where}: vehicle.fmu: {p} is not an FMU (an FMU is a zip archive)")
+        return "not an FMU"
+    with zipfile.ZipFile(p) as z:
+        if "modelDescription.xml" not in z.namelist():
+            rep.errors.append(f"{where}: vehicle.fmu: {p} has no modelDescription.xml")
+            return "not an FMU"
+    return f"found {p}"
+
+
+def describe_grid(grid: OccupancyGrid, map_dir: Path | None = None) -> str:
+    w_m, h_m = grid.extent_m
+    kinds: dict[str, int] = {}
+    for z in grid.zones:
+        name = Code(z.code).name.lower() if z.code in Code._value2member_map_ else str(z.code)
+        kinds[name] = kinds.get(name, 0) + 1
+    zones = ", ".join(f"{n} {c}" for n, c in kinds.items()) or "none"
+    return (f"map:       {grid.name or '?'}" + (f" ({map_dir})" if map_dir else "")
+            + f": {w_m:.1f} m x {h_m:.1f} m, {grid.width} x {grid.height} cells at {grid.resolution_m:.4g} m; "
+            f"zones: {zones}; georeference: {'yes' if grid.georeference else 'no'}")
+
+
+def check_scenario(path: str | Path) -> CheckReport:
+    """Load a scenario and check everything it refers to. Raises ScenarioError when it cannot even load."""
+    sc = load_scenario(path)
+    rep = CheckReport(scenario=sc, where=sc.source_path or str(path))
+    rep.summary.append(f"scenario:  {sc.name} ({rep.where})" + (f": {sc.description}" if sc.description else ""))
+    try:
+        rep.map_dir, rep.grid = load_map_of(sc)
+    except ScenarioError as e:
+        rep.errors.append(str(e))
+    if rep.grid is not None:
+        rep.summary.append(describe_grid(rep.grid, rep.map_dir))
+        _check_route(sc, rep.grid, rep)
+        _check_events(sc, rep.grid, rep)
+    _check_files(sc, rep)
+    if sc.simulation.end_time_s < sc.simulation.dt_s:
+        rep.errors.append(f"{rep.where}: simulation.end_time_s must be at least one step (dt_s)")
+    return rep
+
+
+# --------------------------------------------------------------------------- show
+def resolve_show_target(target: str) -> tuple[OccupancyGrid, Scenario | None, Path]:
+    """A map (folder with grid.json, or a name under maps/) or a scenario -> (grid, scenario or None, map dir)."""
+    p = Path(target)
+    for cand in (p, paths.MAPS_DIR / target):
+        if cand.is_dir() and (cand / "grid.json").is_file():
+            try:
+                return OccupancyGrid.load(cand), None, cand
+            except (OSError, ValueError, KeyError) as e:
+                raise ScenarioError(f"map {cand}: does not load: {e}") from None
+    if p.suffix == ".toml" or p.is_file() or (paths.SCENARIOS_DIR / f"{target}.toml").is_file() \
+            or (paths.SCENARIOS_DIR / target).is_file():
+        sc = load_scenario(target)
+        map_dir, grid = load_map_of(sc)
+        return grid, sc, map_dir
+    raise ScenarioError(f"{target}: neither a map (a folder with grid.json, or a name under {paths.MAPS_DIR}) "
+                        f"nor a scenario file (looked in . and {paths.SCENARIOS_DIR})")
+
+
+def show(target: str, out: str | Path) -> tuple[Path, OccupancyGrid, Scenario | None, tuple[int, int]]:
+    """Draw ``target`` into ``out`` (PNG); returns (path, grid, scenario, (width, height) px)."""
+    from cosim.report.map_render import render_map, write_png
+
+    grid, sc, _ = resolve_show_target(target)
+    kwargs = {}
+    if sc is not None:
+        kwargs = dict(
+            checkpoints_xy_m=np.asarray(sc.route.checkpoints, dtype=float).reshape(-1, 2),
+            start_heading_deg=sc.route.start_heading_deg, end_heading_deg=sc.route.end_heading_deg,
+            pedestrians_xy_m=np.asarray([p.start for p in sc.events.pedestrians], dtype=float).reshape(-1, 2),
+            extra_breakups_xy_m=[np.asarray(z, dtype=float) for z in sc.events.gps_breakup_zones])
+    img = render_map(grid, **kwargs)
+    try:
+        path = write_png(out, img)
+    except ValueError as e:
+        raise ScenarioError(f"--out: {e}") from None
+    return path, grid, sc, (img.shape[1], img.shape[0])
