@@ -85,10 +85,42 @@ class VehicleConfig:
 
 @dataclass(config=_STRICT)
 class ControllerConfig:
+    """Control: steering law, speed law and traffic-rule figures (SI)."""
+
     kind: Literal["avatar", "stanley", "pure_pursuit"] = "avatar"
-    #: avatar look-ahead step; "auto" = tune by simulation (the seed's stp search)
+    #: avatar look-ahead step (the avatar runs ceil(1/stp) samples ahead); "auto" = tune by simulation
     stp: float | Literal["auto"] = "auto"
+    #: P gain of the steering-rate law: rate = gain * (target wheel angle - wheel angle), seed 10 1/s
     steering_gain: float = Field(default=10.0, gt=0)
+    #: avatar wheel law: "distance" atan(L*dtheta/(0.75*d_avatar)), no offset on circles;
+    #: "speed" the seed's atan(L*dtheta/v)
+    avatar_wheel_law: Literal["distance", "speed"] = "distance"
+    #: the wheel angle the seed's speed tiers judge: "path" the one the path needs over the next 2 m
+    #: (noise-free), "command" the commanded one (seed)
+    speed_tier_wheel: Literal["path", "command"] = "path"
+    #: speed floor in the "speed" wheel law atan(L*dtheta/v), so a standing start does not saturate
+    steer_speed_floor_mps: float = Field(default=1.0, gt=0)
+    #: the energy speed cap is never below this (seed 1 m/s), except when a rule stops the car
+    min_speed_cap_mps: float = Field(default=1.0, ge=0)
+    #: planned stops use this share of the friction mu*g (the rest is margin for lag); 1 = full mu*g
+    brake_planning_fraction: float = Field(default=0.8, gt=0, le=1)
+    #: the car's front stops this far before a red-light or stop-sign zone
+    stop_margin_m: float = Field(default=0.5, ge=0)
+    #: the car's front stops this far before a person ahead
+    person_margin_m: float = Field(default=1.5, ge=0)
+    stop_sign_wait_s: float = Field(default=2.0, ge=0)
+    #: a stop-sign detection this far (along the path) beyond the last sign stopped at is a new sign
+    stop_sign_rearm_m: float = Field(default=3.0, ge=0)
+    crosswalk_speed_mps: float = Field(default=2.0, gt=0)
+    inherent_collision_speed_mps: float = Field(default=1.0, gt=0)
+    #: done when stopped within this distance of the goal (path end)
+    goal_tolerance_m: float = Field(default=0.5, gt=0)
+    #: Stanley cross-track gain k and softening speed: delta = dpsi + atan(k*e / (soft + v))
+    stanley_gain: float = Field(default=1.0, gt=0)
+    stanley_softening_mps: float = Field(default=1.0, gt=0)
+    #: pure-pursuit look-ahead distance = max(min, gain*v)
+    pure_pursuit_lookahead_gain_s: float = Field(default=1.0, ge=0)
+    pure_pursuit_min_lookahead_m: float = Field(default=2.0, gt=0)
 
 
 @dataclass(config=_STRICT)
