@@ -1,1 +1,10 @@
-"""Guidance: safety matrix, dynamical Dijkstra, smoothing, path metrics. Pure; imports only world."""
+"""Guidance: safety matrix, dynamical Dijkstra, smoothing, path metrics. Pure; imports only world.
+
+    from cosim.guidance import plan_route, PlanResult, PlanningError
+"""
+
+from cosim.guidance.metrics import PlanMetrics
+from cosim.guidance.planner import PlanningError, PlanResult, forbidden_distance_m, plan_route
+from cosim.guidance.safety import SafetyLayers
+
+__all__ = ["plan_route", "PlanResult", "PlanningError", "PlanMetrics", "SafetyLayers", "forbidden_distance_m"]

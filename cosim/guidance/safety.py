@@ -20,8 +20,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from scipy import ndimage
+
+#: cv2.filter2D switches to a DFT (inexact) from this kernel area on; below it sums directly
+_CV2_DIRECT_MAX_AREA = 49
 
 
 @dataclass
@@ -61,9 +65,14 @@ def _seed_safety_kernel(safe_distance_m: float, resolution_m: float) -> np.ndarr
 
 def seed_admissible(road: np.ndarray, resolution_m: float, forbidden_distance_m: float) -> np.ndarray:
     """Seed G4 steps 1-3: pixels whose whole forbidden disk is road (exact integer convolution)."""
-    road_i = road.astype(np.int32)
     radius_px = math.ceil(forbidden_distance_m / resolution_m)
     disk = _disk_offsets_kernel(radius_px)
+    road_u8 = road.astype(np.uint8)
+    # where some pixel has its whole disk on road, "count == max" is exactly a binary erosion
+    eroded = cv2.erode(road_u8, disk.astype(np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    if eroded.any() or int(disk.sum()) == 0:
+        return eroded.astype(bool)
+    road_i = road.astype(np.int32)
     count = ndimage.correlate(road_i, disk, mode="constant", cval=0) * road_i
     top = int(count.max())
     if top == 0:
@@ -80,9 +89,19 @@ def seed_safety_matrix(occupancy: np.ndarray, resolution_m: float,
     adm_f = admissible.astype(np.float64)
     kernel = _seed_safety_kernel(safe_distance_m, resolution_m)
     # float64 direct summation, as MATLAB's conv2 (an FFT would move values across .5 roundings)
-    conv = ndimage.correlate(adm_f, kernel, mode="constant", cval=0.0)
+    if kernel.size <= _CV2_DIRECT_MAX_AREA:
+        conv = cv2.filter2D(adm_f, cv2.CV_64F, kernel, borderType=cv2.BORDER_CONSTANT)
+    else:
+        conv = ndimage.correlate(adm_f, kernel, mode="constant", cval=0.0)
     safe = np.round(conv / conv.max() * 255.0 * adm_f)
     return safe.astype(np.uint8)
+
+
+def _edt_m(mask: np.ndarray, resolution_m: float) -> np.ndarray:
+    """Exact Euclidean distance (m) from each True cell to the nearest False cell or the grid's outside."""
+    padded = np.pad(mask, 1, constant_values=False).astype(np.uint8)
+    d = cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return d[1:-1, 1:-1].astype(np.float64) * resolution_m
 
 
 def layers_from_safe(safe: np.ndarray, forbidden_distance_m: float, safe_distance_m: float) -> SafetyLayers:
@@ -102,12 +121,10 @@ def safety_layers(occupancy: np.ndarray, resolution_m: float,
     than ``forbidden_distance_m``. Inside the admissible area, ``w`` falls
     linearly from 1 at its border to 0 at ``safe_distance_m`` from it.
     """
-    road = np.pad(occupancy != 0, 1, constant_values=False)
-    dist_road_m = ndimage.distance_transform_edt(road, sampling=resolution_m)[1:-1, 1:-1]
+    dist_road_m = _edt_m(occupancy != 0, resolution_m)
     admissible = dist_road_m > forbidden_distance_m
     if safe_distance_m > 0 and admissible.any():
-        inner = np.pad(admissible, 1, constant_values=False)
-        depth_m = ndimage.distance_transform_edt(inner, sampling=resolution_m)[1:-1, 1:-1]
+        depth_m = _edt_m(admissible, resolution_m)
         # depth is one cell at the border of the admissible area
         weight = np.clip(1.0 - (depth_m - resolution_m) / safe_distance_m, 0.0, 1.0)
     else:

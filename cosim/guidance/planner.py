@@ -1,0 +1,397 @@
+"""plan_route: checkpoints in, smoothed reference path and predicted figures out.
+
+Two modes (``planner.mode``):
+
+* ``default`` — distance-transform safety layers, A* over (node, heading)
+  with 8 or 16 headings and the seed's simulated velocities, per-edge
+  collision checks, clamped cubic B-splines checked against the map, exact
+  start/end headings through straight lead-in/lead-out pieces.
+* ``seed`` — the seed's exact rules (safety matrix, cell-only Dijkstra with its
+  heap, quadratic rational B-spline, 0.05 m resampling); see :mod:`.seed`.
+
+Forbidden distance: the path is the rear-axle centre, so a point of the path
+must keep the car's sides on the road: half the body width plus a margin for
+the position error (``planner.position_margin_m``). The front overhang
+follows the path ahead of the axle and so sweeps cells the path itself has
+just been checked on (cutting a corner by at most a fraction of the overhang
+in the tightest turns, which the margin absorbs); a full footprint disk
+(centre-to-corner, about 2.9 m) would close most of our 6-7 m roads. In seed
+mode the unset default is the seed's own 1.0 m.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from cosim.errors import CosimError
+from cosim.guidance.core import LOSS_DISTANCE, LOSS_VELOCITY, lattice_backtrack, lattice_search
+from cosim.guidance.lattice import Lattice, build_lattice, cells_admissible, segment_admissible
+from cosim.guidance.metrics import (PlanMetrics, duration_s, orientation_errors_deg, speed_profile)
+from cosim.guidance.safety import SafetyLayers, layers_from_safe, safety_layers, seed_safety_matrix
+from cosim.guidance.seed import grid_gap_px, road_mark_weights, seed_plan, seed_smooth
+from cosim.guidance.smoothing import heading_and_curvature, resample, smooth_polyline
+from cosim.scenario import PlannerConfig, VehicleConfig
+from cosim.world.grid import OccupancyGrid
+from cosim.world.state import ReferencePath, wrap_angle
+
+#: the seed's forbidden distance, the seed-mode default (m)
+SEED_FORBIDDEN_DISTANCE_M = 1.0
+
+
+class PlanningError(CosimError):
+    """No plan: a checkpoint off the grid or the road, or an unreachable first leg."""
+
+
+@dataclass
+class PlanResult:
+    """A plan: the reference path, its predicted figures, what was skipped and why, and plot data."""
+
+    path: ReferencePath
+    metrics: PlanMetrics
+    warnings: list[str]
+    checkpoints_skipped: list[int]
+    #: the search's route (planner nodes, world m) with its cumulative cost and simulated velocity
+    route_xy: np.ndarray
+    route_cost: np.ndarray
+    route_v_hat: np.ndarray
+    safety: SafetyLayers
+    mode: str = "default"
+    grid_spacing_m: float = 0.0
+    extras: dict = field(default_factory=dict)
+
+
+def forbidden_distance_m(planner: PlannerConfig, vehicle: VehicleConfig) -> float:
+    """The forbidden distance in use: the scenario's, else half-width + margin (seed mode: 1.0 m)."""
+    if planner.forbidden_distance_m is not None:
+        return float(planner.forbidden_distance_m)
+    if planner.mode == "seed":
+        return SEED_FORBIDDEN_DISTANCE_M
+    return vehicle.width_m / 2.0 + planner.position_margin_m
+
+
+def grid_gap_cells(grid: OccupancyGrid, planner: PlannerConfig) -> int:
+    """Planner node spacing in cells: the scenario's grid_spacing_m, else the seed's floor(1 m / resolution)."""
+    if planner.grid_spacing_m is None or planner.mode == "seed":
+        return grid_gap_px(grid.resolution_m)
+    return max(1, int(round(planner.grid_spacing_m / grid.resolution_m)))
+
+
+def _check_checkpoints(grid: OccupancyGrid, checkpoints_xy: np.ndarray) -> np.ndarray:
+    cps = np.asarray(checkpoints_xy, dtype=float)
+    if cps.ndim != 2 or cps.shape[1] != 2 or len(cps) < 2:
+        raise PlanningError(f"route.checkpoints: need at least two [x, y] points in metres, got shape {cps.shape}")
+    if not np.isfinite(cps).all():
+        raise PlanningError("route.checkpoints: every coordinate must be a finite number")
+    inside = grid.contains(cps)
+    codes = grid.lookup(cps)
+    x0, y0, x1, y1 = grid.bounds_xy_m
+    for i, (p, ok, code) in enumerate(zip(cps, inside, codes)):
+        if not ok:
+            raise PlanningError(
+                f"checkpoint {i} at ({p[0]:.2f}, {p[1]:.2f}) m is off the map {grid.name!r} "
+                f"(x {x0:.1f}..{x1:.1f}, y {y0:.1f}..{y1:.1f} m): move it onto the map in route.checkpoints")
+        if code == 0:
+            raise PlanningError(
+                f"checkpoint {i} at ({p[0]:.2f}, {p[1]:.2f}) m is off the road on map {grid.name!r}: "
+                "move it onto a road in route.checkpoints (`cosim show` draws the map)")
+    return cps
+
+
+def plan_route(grid: OccupancyGrid, checkpoints_xy: np.ndarray, start_heading_rad: float, end_heading_rad: float,
+               planner: PlannerConfig, vehicle: VehicleConfig) -> PlanResult:
+    """Plan, smooth and measure a route through ``checkpoints_xy`` (world m, start first)."""
+    t0 = time.perf_counter()
+    cps = _check_checkpoints(grid, checkpoints_xy)
+    if planner.mode == "seed":
+        result = _plan_seed(grid, cps, start_heading_rad, end_heading_rad, planner, vehicle)
+    else:
+        result = _plan_default(grid, cps, start_heading_rad, end_heading_rad, planner, vehicle)
+    result.metrics.plan_time_s = time.perf_counter() - t0
+    return result
+
+
+# ============================================================================ default mode
+def _snap_node(lat: Lattice, grid: OccupancyGrid, xy: np.ndarray, radius_cells: float) -> int | None:
+    """Nearest admissible planner node to a world point within ``radius_cells``, or None."""
+    rc = grid.world_to_cell_float(xy)
+    g = lat.gap
+    r_nodes = int(math.ceil(radius_cells / g)) + 1
+    cr, cc = rc[0] / g, rc[1] / g
+    r0, r1 = max(0, int(math.floor(cr)) - r_nodes), min(lat.rows - 1, int(math.ceil(cr)) + r_nodes)
+    c0, c1 = max(0, int(math.floor(cc)) - r_nodes), min(lat.cols - 1, int(math.ceil(cc)) + r_nodes)
+    if r0 > r1 or c0 > c1:
+        return None
+    rr, ccs = np.mgrid[r0:r1 + 1, c0:c1 + 1]
+    d = np.hypot(rr * g - rc[0], ccs * g - rc[1])
+    ok = lat.node_admissible[r0:r1 + 1, c0:c1 + 1] & (d <= radius_cells)
+    if not ok.any():
+        return None
+    d = np.where(ok, d, np.inf)
+    k = int(np.argmin(d))  # ties: first in row-major order (deterministic)
+    return int(rr.ravel()[k] * lat.cols + ccs.ravel()[k])
+
+
+def _lead_anchor(grid: OccupancyGrid, adm: np.ndarray, p: np.ndarray, direction: np.ndarray,
+                 lead_m: float) -> tuple[np.ndarray, float]:
+    """The farthest point up to ``lead_m`` along ``direction`` from ``p`` whose segment is admissible."""
+    a_rc = grid.world_to_cell_float(p)
+    length = lead_m
+    while length > 0.2 * lead_m:
+        q = p + direction * length
+        if segment_admissible(adm, a_rc, grid.world_to_cell_float(q)):
+            return q, length
+        length *= 0.5
+    return p.copy(), 0.0
+
+
+def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> PlanResult:
+    res = grid.resolution_m
+    forbidden = forbidden_distance_m(planner, vehicle)
+    layers = safety_layers(grid.codes, res, planner.safe_distance_m, forbidden)
+    adm = layers.admissible
+    gap = grid_gap_cells(grid, planner)
+    spacing_m = gap * res
+    mark_px = road_mark_weights(grid.codes)
+    lat = build_lattice(adm, layers.weight, mark_px, gap, planner.headings)
+    H = lat.headings
+    warnings: list[str] = []
+    skipped: list[int] = []
+    K = len(cps)
+
+    on_adm = cells_admissible(adm, grid.world_to_cell_float(cps))
+    for i in np.nonzero(~on_adm)[0]:
+        warnings.append(f"checkpoint {i} at ({cps[i][0]:.2f}, {cps[i][1]:.2f}) m is closer than the forbidden "
+                        f"distance {forbidden:.2f} m to the road border; the path starts/ends/passes there anyway")
+
+    # straight lead-in and lead-out hold the requested headings exactly
+    lead_m = max(1.0, 1.5 * spacing_m)
+    d_start = np.array([math.cos(start_heading), math.sin(start_heading)])
+    d_end = np.array([math.cos(end_heading), math.sin(end_heading)])
+    a0, lead_in = _lead_anchor(grid, adm, cps[0], d_start, lead_m)
+    b0, lead_out = _lead_anchor(grid, adm, cps[-1], -d_end, lead_m)
+    if lead_in < lead_m:
+        warnings.append(f"start heading: only {lead_in:.2f} m of straight road ahead of checkpoint 0 "
+                        f"(wanted {lead_m:.2f} m); the start heading error may exceed a few degrees")
+    if lead_out < lead_m:
+        warnings.append(f"end heading: only {lead_out:.2f} m of straight road before the last checkpoint "
+                        f"(wanted {lead_m:.2f} m); the final heading error may exceed a few degrees")
+
+    radius = max(3.0 * gap, (forbidden + 2 * spacing_m) / res)
+    anchors = [a0] + [cps[i] for i in range(1, K - 1)] + [b0]
+    nodes = []
+    for i, p in enumerate(anchors):
+        n = _snap_node(lat, grid, p, radius)
+        if n is None:
+            raise PlanningError(
+                f"checkpoint {i} at ({cps[i][0]:.2f}, {cps[i][1]:.2f}) m: no admissible planner node within "
+                f"{radius * res:.1f} m (the road there is narrower than twice the forbidden distance "
+                f"{forbidden:.2f} m): move it towards the road centre, or lower planner.forbidden_distance_m "
+                "or planner.position_margin_m")
+        nodes.append(n)
+
+    loss = LOSS_VELOCITY if planner.loss == "velocity" else LOSS_DISTANCE
+    gain = spacing_m / 10.0
+    h_start = lat.nearest_heading(start_heading)
+    h_end = lat.nearest_heading(end_heading)
+    state = (h_start, 0.0, 0.0, 0.0, False)   # heading, v, omega, cost, free start
+    route_states = [np.array([nodes[0] * H + h_start])]
+    route_fields = [(np.zeros(1), np.zeros(1))]  # (v_hat, cost) per route state
+    kept = [0]
+    cur = 0
+    i = 1
+    while i < K:
+        last = i == K - 1
+        tgt_heading = h_end if last else -1
+        found = _search_leg(lat, nodes[cur], state, nodes[i], tgt_heading, loss, gain)
+        if found is None and last:
+            found = _search_leg(lat, nodes[cur], state, nodes[i], -1, loss, gain)
+            if found is not None:
+                warnings.append(f"last checkpoint {i}: no approach along the end heading "
+                                f"{math.degrees(end_heading):.1f} deg; arriving from another direction")
+        if found is None:
+            if cur == 0 and last:
+                # the first leg: no checkpoint at all can be reached from the start
+                raise PlanningError(
+                    f"checkpoint {i} at ({cps[i][0]:.2f}, {cps[i][1]:.2f}) m"
+                    f"{' (and every checkpoint before it)' if i > 1 else ''} cannot be reached from checkpoint 0 at "
+                    f"({cps[0][0]:.2f}, {cps[0][1]:.2f}) m leaving along the start heading "
+                    f"{math.degrees(start_heading):.1f} deg: check that a road joins them, the start heading, "
+                    "and that the road is wider than twice the forbidden distance "
+                    f"{forbidden:.2f} m (planner.forbidden_distance_m)")
+            skipped.append(i)
+            if last:
+                warnings.append(f"last checkpoint {i} at ({cps[i][0]:.2f}, {cps[i][1]:.2f}) m is unreachable; "
+                                f"the route ends at checkpoint {kept[-1]}")
+                break
+            warnings.append(f"checkpoint {i} at ({cps[i][0]:.2f}, {cps[i][1]:.2f}) m is unreachable; skipped")
+            i += 1
+            continue
+        states, v_leg, cost_leg, final = found
+        route_states.append(states)
+        route_fields.append((v_leg, cost_leg))
+        state = final
+        kept.append(i)
+        cur = i
+        i += 1
+
+    all_states = np.concatenate(route_states)
+    route_nodes = all_states // H
+    route_cells = lat.node_cell(route_nodes)
+    route_xy = grid.cell_to_world(route_cells.astype(float))
+    route_v = np.concatenate([f[0] for f in route_fields])
+    route_cost = np.concatenate([f[1] for f in route_fields])
+
+    # --- the polyline to smooth: checkpoints back in, straight leads at both ends
+    ended_at_goal = kept[-1] == K - 1
+    leg_bounds = np.cumsum([1] + [len(s) for s in route_states[1:]])  # index in route of each kept checkpoint
+    poly = [cps[0]]
+    fixed = [0]
+    if lead_in > 0:
+        poly += [a0]
+        fixed.append(len(poly) - 1)
+        poly.append(a0 + 0.5 * spacing_m * d_start)
+    body_start = 1
+    while body_start < len(route_xy) - 1 and np.dot(route_xy[body_start] - a0, d_start) < 0.75 * spacing_m:
+        body_start += 1
+    end_xy = cps[-1] if ended_at_goal else (cps[kept[-1]] if on_adm[kept[-1]] else route_xy[-1])
+    body_end = len(route_xy) - 1
+    if ended_at_goal:
+        while body_end > body_start and np.dot(b0 - route_xy[body_end - 1], d_end) < 0.75 * spacing_m:
+            body_end -= 1
+    inter = {int(leg_bounds[j]) - 1: kept[j] for j in range(1, len(kept) - 1)}
+    for k in range(body_start, body_end):
+        if k in inter and on_adm[inter[k]]:
+            cp = cps[inter[k]]
+            prev_p = poly[-1]
+            nxt = route_xy[min(k + 1, len(route_xy) - 1)]
+            t = nxt - prev_p
+            t = t / (np.hypot(*t) or 1.0)
+            poly += [cp - 0.5 * spacing_m * t, cp]
+            fixed.append(len(poly) - 1)
+            poly.append(cp + 0.5 * spacing_m * t)
+        else:
+            poly.append(route_xy[k])
+    if ended_at_goal:
+        if lead_out > 0:
+            poly += [b0 - 0.5 * spacing_m * d_end, b0]
+            fixed.append(len(poly) - 1)
+        poly.append(cps[-1])
+    else:
+        poly.append(end_xy)
+    poly = np.array(poly)
+
+    def admissible_of(xy):
+        return cells_admissible(adm, grid.world_to_cell_float(xy))
+
+    dense, refits = smooth_polyline(poly, admissible_of, planner.aware_distance_m, tuple(fixed))
+    xy, s_m = resample(dense, planner.sample_spacing_m)
+    heading, curvature = heading_and_curvature(xy, s_m)
+    on_samples = admissible_of(xy)
+    # the checkpoints themselves may sit in the forbidden band (warned above); judge the rest
+    on_road = bool(on_samples.all())
+    if not on_road:
+        bad = xy[~on_samples]
+        warnings.append(f"{len(bad)} path samples lie on forbidden or off-road cells "
+                        f"(first at ({bad[0][0]:.2f}, {bad[0][1]:.2f}) m)")
+    if refits:
+        warnings.append(f"smoothing: {refits} spline refits to keep the path on admissible cells")
+    v_max = vehicle.max_speed_kmh / 3.6
+    v, n_stops = speed_profile(s_m, curvature, grid.lookup(xy), v_max, vehicle.max_accel_mps2)
+    path = ReferencePath(xy=xy, heading=heading, curvature=curvature, s_m=s_m, v_hat=v / v_max,
+                         checkpoints_xy=cps[kept], sample_spacing_m=planner.sample_spacing_m)
+    e0, e1 = orientation_errors_deg(xy, s_m, start_heading, end_heading)
+    dur = duration_s(s_m, v, n_stops)
+    metrics = PlanMetrics(
+        distance_m=float(s_m[-1]), predicted_duration_s=dur,
+        mean_velocity_kmh=3.6 * s_m[-1] / dur if dur > 0 else 0.0,
+        speed_kmh=3.6 * float(np.hypot(*(xy[-1] - xy[0]))) / dur if dur > 0 else 0.0,
+        initial_orientation_error_deg=e0, final_orientation_error_deg=e1, plan_time_s=0.0,
+        n_samples=len(xy), sample_spacing_m=planner.sample_spacing_m, checkpoints_skipped=sorted(skipped),
+        on_road=on_road)
+    return PlanResult(path=path, metrics=metrics, warnings=warnings, checkpoints_skipped=sorted(skipped),
+                      route_xy=route_xy, route_cost=route_cost, route_v_hat=route_v, safety=layers,
+                      mode="default", grid_spacing_m=spacing_m,
+                      extras={"headings": H, "lead_in_m": lead_in, "lead_out_m": lead_out, "refits": refits})
+
+
+def _search_leg(lat: Lattice, start_node: int, state, target_node: int, target_heading: int, loss: int, gain: float):
+    """One leg; returns (states after the start, their v_hat, their cost, final state) or None."""
+    h0, v0, om0, c0, free = state
+    H = lat.headings
+    if start_node == target_node and (target_heading < 0 or target_heading == h0):
+        return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0), state
+    reached, goal, cost, parent, vel, om = lattice_search(
+        lat.edge_ok, lat.weight, lat.mark, lat.moves, lat.move_len, lat.move_angle, lat.max_turn,
+        start_node, h0, v0, om0, c0, free, target_node, target_heading, loss, gain, 1.0)
+    if not reached:
+        return None
+    states = lattice_backtrack(parent, goal)
+    return states, vel[states], cost[states], (int(goal % H), float(vel[goal]), float(om[goal]), float(cost[goal]), True)
+
+
+# ============================================================================ seed mode
+def _plan_seed(grid, cps, start_heading, end_heading, planner, vehicle) -> PlanResult:
+    res = grid.resolution_m
+    warnings: list[str] = []
+    if planner.headings != 8:
+        warnings.append("seed mode: planner.headings is ignored (the seed has 8 moves)")
+    if planner.grid_spacing_m is not None:
+        warnings.append("seed mode: planner.grid_spacing_m is ignored (the seed uses floor(1 m / resolution))")
+    forbidden = forbidden_distance_m(planner, vehicle)
+    safe = seed_safety_matrix(grid.codes, res, planner.safe_distance_m, forbidden)
+    layers = layers_from_safe(safe, forbidden, planner.safe_distance_m)
+    rc = grid.world_to_cell(cps)
+    points_px = np.column_stack([rc[:, 1] + 1, rc[:, 0] + 1]).astype(float)
+    a_start = math.degrees(start_heading) % 360.0
+    a_end = math.degrees(end_heading) % 360.0
+    route = seed_plan(grid.codes, safe, res, points_px, a_start, a_end, planner.loss)
+    warnings += route.warnings
+    if not route.reached:
+        raise PlanningError(
+            f"seed planner: no route from checkpoint 0 at ({cps[0][0]:.2f}, {cps[0][1]:.2f}) m to the next "
+            "checkpoint (the seed plans nothing when its first sub-path fails): check the road joins them, the "
+            "start heading, and planner.forbidden_distance_m")
+    samples_px = seed_smooth(route.run_points_px, route.checkpoints_px, res, planner.sample_spacing_m,
+                             planner.aware_distance_m)
+    xy = grid.cell_to_world(samples_px[:, ::-1] - 1.0)
+    seg = np.hypot(*np.diff(xy, axis=0).T)
+    s_m = np.concatenate([[0.0], np.cumsum(seg)])
+    d = np.diff(xy, axis=0)
+    th = np.arctan2(d[:, 1], d[:, 0])
+    heading = wrap_angle(np.append(th, th[-1]))
+    un = np.unwrap(heading)
+    curvature = np.gradient(un, s_m) if len(xy) > 2 else np.zeros(len(xy))
+    route_xy = grid.cell_to_world(route.run_points_px[:, ::-1] - 1.0)
+    # per sample: the simulated velocity of the nearest route point
+    v_hat = route.rows[cKDTree(route_xy).query(xy)[1], 3]
+    on_samples = cells_admissible(layers.admissible, grid.world_to_cell_float(xy))
+    on_road = bool(on_samples.all())
+    if not on_road:
+        warnings.append(f"seed mode: {int((~on_samples).sum())} path samples lie on forbidden or off-road cells "
+                        "(the seed does not check its spline against the map)")
+    gap = grid_gap_px(res)
+    distance = gap * res * float(route.rows[-1, 4])
+    v_max_kmh = vehicle.max_speed_kmh
+    mean_kmh = v_max_kmh * float(np.mean(route.rows[:, 3]))
+    dur = 3.6 * distance / mean_kmh if mean_kmh > 0 else float("inf")
+    straight = float(np.hypot(*(route.run_points_px[-1] - route.run_points_px[0]))) * res
+    e0, e1 = orientation_errors_deg(xy, s_m, start_heading, end_heading)
+    skipped = route.skipped_indices
+    metrics = PlanMetrics(
+        distance_m=distance, predicted_duration_s=dur, mean_velocity_kmh=mean_kmh,
+        speed_kmh=3.6 * straight / dur if dur > 0 else 0.0,
+        initial_orientation_error_deg=e0, final_orientation_error_deg=e1, plan_time_s=0.0,
+        n_samples=len(xy), sample_spacing_m=planner.sample_spacing_m, checkpoints_skipped=skipped,
+        on_road=on_road)
+    path = ReferencePath(xy=xy, heading=heading, curvature=curvature, s_m=s_m, v_hat=v_hat,
+                         checkpoints_xy=cps[route.kept_indices], sample_spacing_m=planner.sample_spacing_m)
+    return PlanResult(path=path, metrics=metrics, warnings=warnings, checkpoints_skipped=skipped,
+                      route_xy=route_xy, route_cost=route.rows[:, 2], route_v_hat=route.rows[:, 3],
+                      safety=layers, mode="seed", grid_spacing_m=gap * res,
+                      extras={"run_points_px": route.run_points_px, "samples_px": samples_px,
+                              "distance_cells": float(route.rows[-1, 4])})

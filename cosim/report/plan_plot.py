@@ -1,0 +1,107 @@
+"""The plan plot: the path over the map with the checkpoints, and the cost and simulated velocities along it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from cosim.guidance import PlanResult
+from cosim.world.codes import CODE_COLOURS_RGB
+from cosim.world.grid import OccupancyGrid
+
+#: tint of the road cells the reference point may not enter (closer than the forbidden distance)
+FORBIDDEN_RGB = (150, 70, 70)
+
+
+def map_image(grid: OccupancyGrid, admissible: np.ndarray | None = None) -> np.ndarray:
+    """RGB image (H, W, 3) of the grid in the seed's colours, the forbidden road band tinted."""
+    lut = np.zeros((256, 3), dtype=np.uint8)
+    for code, rgb in CODE_COLOURS_RGB.items():
+        lut[int(code)] = rgb
+    img = lut[grid.codes]
+    if admissible is not None:
+        band = (grid.codes != 0) & ~admissible
+        img[band] = FORBIDDEN_RGB
+    return img
+
+
+def _route_arclength(xy: np.ndarray) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))]) if len(xy) else np.zeros(0)
+
+
+def plot_plan(grid: OccupancyGrid, result: PlanResult, out_path: str | Path, max_speed_kmh: float,
+              title: str | None = None, dpi: int = 130) -> Path:
+    """Write the plan plot as a PNG and return its path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+
+    out_path = Path(out_path)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    path = result.path
+    m = result.metrics
+    fig = plt.figure(figsize=(13, 7.5))
+    gs = fig.add_gridspec(2, 2, width_ratios=[1.35, 1.0], hspace=0.3, wspace=0.18)
+    ax_map = fig.add_subplot(gs[:, 0])
+    x0, y0, x1, y1 = grid.bounds_xy_m
+    ax_map.imshow(map_image(grid, result.safety.admissible), extent=(x0, x1, y0, y1), interpolation="nearest")
+    ax_map.plot(result.route_xy[:, 0], result.route_xy[:, 1], color="white", lw=0.6, alpha=0.6,
+                label="search route")
+    if len(path) > 1:
+        seg = np.stack([path.xy[:-1], path.xy[1:]], axis=1)
+        v = path.v_hat[:-1] * max_speed_kmh if path.v_hat is not None else np.zeros(len(seg))
+        lc = LineCollection(seg, cmap="viridis", linewidths=2.0)
+        lc.set_array(v)
+        lc.set_clim(0, max_speed_kmh)
+        ax_map.add_collection(lc)
+        fig.colorbar(lc, ax=ax_map, orientation="horizontal", fraction=0.04, pad=0.08,
+                     label="predicted speed [km/h]")
+    cps = path.checkpoints_xy if path.checkpoints_xy is not None else np.zeros((0, 2))
+    ax_map.scatter(cps[:, 0], cps[:, 1], s=60, c="red", marker="o", edgecolors="white", zorder=5,
+                   label="checkpoints")
+    for i, p in enumerate(cps):
+        ax_map.annotate(str(i), p, xytext=(4, 4), textcoords="offset points", color="red", fontsize=9)
+    # zoom on the route with a margin
+    pad = 15.0
+    pts = np.vstack([path.xy, result.route_xy]) if len(result.route_xy) else path.xy
+    ax_map.set_xlim(max(x0, pts[:, 0].min() - pad), min(x1, pts[:, 0].max() + pad))
+    ax_map.set_ylim(max(y0, pts[:, 1].min() - pad), min(y1, pts[:, 1].max() + pad))
+    ax_map.set_xlabel("x [m]")
+    ax_map.set_ylabel("y [m]")
+    ax_map.set_aspect("equal")
+    ax_map.legend(loc="lower right", fontsize=8)
+    ax_map.set_title(title or f"plan on {grid.name} ({result.mode} mode)")
+
+    s_route = _route_arclength(result.route_xy)
+    ax_cost = fig.add_subplot(gs[0, 1])
+    ax_cost.plot(s_route, result.route_cost, color="tab:red", lw=1.2)
+    ax_cost.set_ylabel("search cost (cumulative)")
+    ax_cost.set_xlabel("distance along the search route [m]")
+    ax_cost.grid(alpha=0.3)
+    ax_w = ax_cost.twinx()
+    rc = grid.world_to_cell(result.route_xy)
+    rc[:, 0] = np.clip(rc[:, 0], 0, grid.height - 1)
+    rc[:, 1] = np.clip(rc[:, 1], 0, grid.width - 1)
+    ax_w.plot(s_route, 1.0 + result.safety.weight[rc[:, 0], rc[:, 1]], color="tab:gray", lw=0.8, alpha=0.8)
+    ax_w.set_ylabel("cost multiplier 1 + w", color="tab:gray")
+    ax_cost.set_title("cost along the path")
+
+    ax_v = fig.add_subplot(gs[1, 1])
+    ax_v.plot(s_route, result.route_v_hat * max_speed_kmh, color="tab:orange", lw=1.0,
+              label="search: simulated v")
+    if path.v_hat is not None:
+        ax_v.plot(path.s_m, path.v_hat * max_speed_kmh, color="tab:blue", lw=1.2, label="path: predicted speed")
+    ax_v.set_xlabel("distance [m]")
+    ax_v.set_ylabel("velocity [km/h]")
+    ax_v.set_ylim(0, max_speed_kmh * 1.08)
+    ax_v.grid(alpha=0.3)
+    ax_v.legend(fontsize=8, loc="lower center")
+    ax_v.set_title(f"{m.distance_m:.1f} m, {m.predicted_duration_s:.1f} s, mean {m.mean_velocity_kmh:.1f} km/h, "
+                   f"heading errors {m.initial_orientation_error_deg:.1f} / {m.final_orientation_error_deg:.1f} deg",
+                   fontsize=9)
+    fig.savefig(out_path, dpi=dpi, bbox_inches="tight")
+    plt.close(fig)
+    return out_path
