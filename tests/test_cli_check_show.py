@@ -110,3 +110,10 @@ def test_import_seed_cli_into_out_dir(tmp_path, monkeypatch, capsys):
     code, out, err = run_cli(monkeypatch, capsys, "check", str(tmp_path / "scenarios" / "car_track.toml"))
     assert "route:     3 checkpoints" in out
     assert code == 2 and err.count("\n  ") == 1 and "has no SUMO net" in err
+
+
+def test_check_warns_about_a_heading_across_the_road(tmp_path, monkeypatch, capsys):
+    p = write_scenario(tmp_path, "[route]\ncheckpoints = [[60.0, 147.5], [140.0, 147.5]]\nstart_heading_deg = 90.0\n")
+    code, out, err = run_cli(monkeypatch, capsys, "check", str(p))
+    assert "warning:" in err and "route.start_heading_deg = 90 deg: the road ends" in err
+    assert "route.end_heading_deg" not in err

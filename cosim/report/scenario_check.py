@@ -111,6 +111,8 @@ def _check_route(sc: Scenario, grid: OccupancyGrid, rep: CheckReport) -> None:
             rep.warnings.append(
                 f"{where}: route.checkpoints[{i}] {_fmt(xy)} is {clearance[r, c]:.2f} m from the road edge, closer "
                 f"than the planner's forbidden distance {forbidden:.2f} m; the planner will snap or drop it")
+    _check_heading(grid, cps[0], sc.route.start_heading_deg, 1.0, "start_heading_deg", rep)
+    _check_heading(grid, cps[-1], sc.route.end_heading_deg, -1.0, "end_heading_deg", rep)
     if len(cps) and np.linalg.norm(cps[0] - cps[-1]) < 1e-9 and len(cps) == 2:
         rep.errors.append(f"{where}: route.checkpoints: start and goal are the same point")
     names = {int(c): Code(int(c)).name.lower() if int(c) in Code._value2member_map_ else str(int(c)) for c in codes}
@@ -118,6 +120,25 @@ def _check_route(sc: Scenario, grid: OccupancyGrid, rep: CheckReport) -> None:
         f"route:     {len(cps)} checkpoints, {route_length_m(cps):.1f} m straight-line; start heading "
         f"{sc.route.start_heading_deg:g} deg, end heading {sc.route.end_heading_deg:g} deg; cells under them: "
         + ", ".join(names[int(c)] for c in codes))
+
+
+#: A start (goal) heading should have this much road ahead of the start (behind the goal).
+HEADING_ROAD_AHEAD_M = 8.0
+
+
+def _check_heading(grid: OccupancyGrid, xy: np.ndarray, heading_deg: float, sign: float, field_name: str,
+                   rep: CheckReport) -> None:
+    """Warn when the road ends within a few metres along a start heading (or before a goal heading)."""
+    if grid.lookup(xy) == Code.OFF_ROAD:
+        return  # already an error
+    u = np.array([math.cos(math.radians(heading_deg)), math.sin(math.radians(heading_deg))])
+    d = np.arange(grid.resolution_m, HEADING_ROAD_AHEAD_M + 1e-9, grid.resolution_m)
+    off = grid.lookup(xy + sign * d[:, None] * u) == Code.OFF_ROAD
+    if off.any():
+        where = "ahead of the start" if sign > 0 else "behind the goal"
+        rep.warnings.append(
+            f"{rep.where}: route.{field_name} = {heading_deg:g} deg: the road ends {d[int(np.argmax(off))]:.1f} m "
+            f"{where}; give the heading along the road there (degrees CCW from east)")
 
 
 def _check_events(sc: Scenario, grid: OccupancyGrid, rep: CheckReport) -> None:
