@@ -58,9 +58,13 @@ def write_crossroads_osm(folder: Path, name: str = "crossroads.osm") -> Path:
 
 
 def write_straight_osm(folder: Path, length_m: float = 400.0, name: str = "straight.osm") -> Path:
-    """A single two-way residential road along +x (no sidewalks): the simplest car-following net."""
-    nodes = {1: (0.0, 0.0, {}), 2: (length_m / 2, 0.0, {}), 3: (length_m, 0.0, {})}
-    ways = [(100, [1, 2, 3], {"highway": "residential", "sidewalk": "no"})]
+    """A straight two-way residential road along +x (no sidewalks) with a side road north at its far end.
+
+    (netconvert drops a road with no junction, hence the side road.)
+    """
+    nodes = {1: (0.0, 0.0, {}), 2: (length_m, 0.0, {}), 3: (length_m + 50.0, 0.0, {}), 4: (length_m, 60.0, {})}
+    ways = [(100, [1, 2, 3], {"highway": "residential", "sidewalk": "no"}),
+            (101, [2, 4], {"highway": "residential", "sidewalk": "no"})]
     p = Path(folder) / name
     p.write_text(osm_xml(nodes, ways))
     return p

@@ -553,3 +553,73 @@ def copy_tree_atomic(src: Path, dst: Path) -> None:
     shutil.move(str(src), str(dst))
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+# --------------------------------------------------------------------------- path -> edges
+class LaneMatcher:
+    """Maps world points with headings onto the net's car lanes (vectorised nearest segment).
+
+    Used to give the ego car a SUMO route along its planned path: each sample picks the nearest car
+    lane whose direction agrees with the path's heading (within ``max_heading_error_rad``).
+    """
+
+    def __init__(self, net, max_heading_error_rad: float = 1.0, max_distance_m: float = 8.0):
+        starts, ends, owner = [], [], []
+        self.edge_ids: list[str] = []
+        for e in _car_edges(net, internal=False):
+            k = len(self.edge_ids)
+            self.edge_ids.append(e.getID())
+            for lane in e.getLanes():
+                if is_car_lane(lane):
+                    shp = np.asarray(lane.getShape(), dtype=float)
+                    if len(shp) >= 2:
+                        starts.append(shp[:-1])
+                        ends.append(shp[1:])
+                        owner.append(np.full(len(shp) - 1, k))
+        if not starts:
+            raise CosimError("the SUMO net has no car lanes to match a path onto")
+        self.a = np.concatenate(starts)
+        self.b = np.concatenate(ends)
+        self.owner = np.concatenate(owner)
+        d = self.b - self.a
+        self.len2 = np.maximum(np.sum(d * d, axis=1), 1e-12)
+        self.heading = np.arctan2(d[:, 1], d[:, 0])
+        self.cos_max = float(np.cos(max_heading_error_rad))
+        self.max_distance_m = float(max_distance_m)
+
+    def match(self, xy: np.ndarray, heading_rad: np.ndarray) -> list[str | None]:
+        """Edge id per point (None where no lane of the right direction is near)."""
+        out: list[str | None] = []
+        d = self.b - self.a
+        for (x, y), h in zip(np.asarray(xy, float), np.asarray(heading_rad, float)):
+            t = np.clip(((x - self.a[:, 0]) * d[:, 0] + (y - self.a[:, 1]) * d[:, 1]) / self.len2, 0.0, 1.0)
+            px = self.a[:, 0] + t * d[:, 0] - x
+            py = self.a[:, 1] + t * d[:, 1] - y
+            dist = np.hypot(px, py)
+            ok = np.cos(self.heading - h) >= self.cos_max
+            dist = np.where(ok, dist, np.inf)
+            i = int(np.argmin(dist))
+            out.append(self.edge_ids[self.owner[i]] if dist[i] <= self.max_distance_m else None)
+        return out
+
+    def edge_sequence(self, path_xy: np.ndarray, spacing_m: float = 2.0) -> list[str]:
+        """Distinct consecutive edges a path runs along (resampled every ``spacing_m``)."""
+        xy = np.asarray(path_xy, dtype=float).reshape(-1, 2)
+        if len(xy) < 2:
+            return [e for e in self.match(xy, np.zeros(len(xy))) if e][:1]
+        seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+        s = np.concatenate([[0.0], np.cumsum(seg)])
+        keep = np.concatenate([[True], seg > 1e-9])
+        xy, s = xy[keep], s[keep]
+        if len(xy) < 2:
+            return [e for e in self.match(xy[:1], np.zeros(1)) if e][:1]
+        samples = np.arange(0.0, s[-1] + 1e-9, spacing_m)
+        px = np.interp(samples, s, xy[:, 0])
+        py = np.interp(samples, s, xy[:, 1])
+        idx = np.clip(np.searchsorted(s, samples, side="right") - 1, 0, len(xy) - 2)
+        hd = np.arctan2(xy[idx + 1, 1] - xy[idx, 1], xy[idx + 1, 0] - xy[idx, 0])
+        seq: list[str] = []
+        for e in self.match(np.stack([px, py], axis=1), hd):
+            if e is not None and (not seq or seq[-1] != e):
+                seq.append(e)
+        return seq
