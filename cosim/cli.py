@@ -56,7 +56,24 @@ def plan(
     plot: Annotated[Optional[Path], typer.Option(help="where to write the plan plot (PNG)")] = None,
 ) -> None:
     """Guidance only: plan, smooth, print the predicted table."""
-    _fail("cosim plan: guidance is not available yet in this build", 3)
+    import json
+
+    from cosim.report.plan_plot import plan_scenario, plan_table, plot_plan, plot_target
+    from cosim.scenario import load_scenario
+
+    sc = load_scenario(scenario)
+    grid, result = plan_scenario(sc)
+    for w in result.warnings:
+        typer.secho(f"warning: {w}", err=True, fg=typer.colors.YELLOW)
+    figures = result.metrics.to_json()
+    if json_out:
+        typer.echo(json.dumps(figures, indent=1))
+    else:
+        typer.echo(plan_table(figures, f"plan {sc.name} on {grid.name} ({result.mode} mode, "
+                                       f"{sc.planner.loss} loss, {len(result.path.checkpoints_xy)} checkpoints)"))
+    if plot is not None:
+        out = plot_plan(grid, result, plot_target(plot, sc.name), sc.vehicle.max_speed_kmh, title=f"{sc.name}")
+        typer.secho(f"plot: {out}", err=True)
 
 
 @app.command()

@@ -26,6 +26,7 @@ class Lattice:
     """Planner nodes over a grid plus what the search core needs per node and heading."""
 
     gap: int                 # cells between nodes
+    offset: tuple[int, int]  # cell (row, col) of node 0
     rows: int
     cols: int
     moves: np.ndarray        # (H, 2) node steps
@@ -44,7 +45,8 @@ class Lattice:
     def node_cell(self, node: np.ndarray) -> np.ndarray:
         """Node index (...) -> grid cell (row, col) (..., 2)."""
         node = np.asarray(node)
-        return np.stack([(node // self.cols) * self.gap, (node % self.cols) * self.gap], axis=-1)
+        return np.stack([(node // self.cols) * self.gap + self.offset[0],
+                         (node % self.cols) * self.gap + self.offset[1]], axis=-1)
 
     def nearest_heading(self, heading_rad: float) -> int:
         """Heading index whose move direction is closest to ``heading_rad``."""
@@ -60,13 +62,19 @@ def heading_moves(headings: int) -> np.ndarray:
     raise ValueError(f"planner headings must be 8 or 16, got {headings}")
 
 
-def build_lattice(admissible: np.ndarray, weight: np.ndarray, mark: np.ndarray, gap: int, headings: int) -> Lattice:
-    """Sub-sample the layers at the node cells and check every edge's segment against ``admissible``."""
+def build_lattice(admissible: np.ndarray, weight: np.ndarray, mark: np.ndarray, gap: int, headings: int,
+                  offset: tuple[int, int] = (0, 0)) -> Lattice:
+    """Sub-sample the layers at the node cells and check every edge's segment against ``admissible``.
+
+    ``offset`` (0 <= offset < gap) is the cell of node 0, so the lattice can be
+    aligned with the start of the route.
+    """
     moves = heading_moves(headings)
     h_px, w_px = admissible.shape
-    rows = (h_px - 1) // gap + 1
-    cols = (w_px - 1) // gap + 1
-    node_adm = np.ascontiguousarray(admissible[::gap, ::gap][:rows, :cols])
+    o_r, o_c = int(offset[0]) % gap, int(offset[1]) % gap
+    rows = (h_px - 1 - o_r) // gap + 1
+    cols = (w_px - 1 - o_c) // gap + 1
+    node_adm = np.ascontiguousarray(admissible[o_r::gap, o_c::gap][:rows, :cols])
     margin = 2 * gap + 1
     pad = np.zeros((h_px + 2 * margin + gap * 2, w_px + 2 * margin + gap * 2), dtype=bool)
     pad[margin:margin + h_px, margin:margin + w_px] = admissible
@@ -77,15 +85,15 @@ def build_lattice(admissible: np.ndarray, weight: np.ndarray, mark: np.ndarray, 
         offs = np.unique(np.stack([np.rint(t * dr * gap), np.rint(t * dc * gap)], axis=1).astype(int), axis=0)
         ok = node_adm.copy()
         for oy, ox in offs:
-            sl = pad[margin + oy::gap, margin + ox::gap][:rows, :cols]
+            sl = pad[margin + o_r + oy::gap, margin + o_c + ox::gap][:rows, :cols]
             ok &= sl
         edge_ok[:, :, h] = ok
     move_len = np.hypot(moves[:, 0], moves[:, 1]).astype(float)
     move_angle = np.arctan2(-moves[:, 0], moves[:, 1]).astype(float)
-    return Lattice(gap=gap, rows=rows, cols=cols, moves=moves, move_len=move_len, move_angle=move_angle,
+    return Lattice(gap=gap, offset=(o_r, o_c), rows=rows, cols=cols, moves=moves, move_len=move_len, move_angle=move_angle,
                    max_turn=headings // 8, node_admissible=node_adm,
-                   weight=np.ascontiguousarray(weight[::gap, ::gap][:rows, :cols]),
-                   mark=np.ascontiguousarray(mark[::gap, ::gap][:rows, :cols]),
+                   weight=np.ascontiguousarray(weight[o_r::gap, o_c::gap][:rows, :cols]),
+                   mark=np.ascontiguousarray(mark[o_r::gap, o_c::gap][:rows, :cols]),
                    edge_ok=edge_ok.reshape(rows * cols, len(moves)))
 
 

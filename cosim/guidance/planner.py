@@ -120,6 +120,7 @@ def _snap_node(lat: Lattice, grid: OccupancyGrid, xy: np.ndarray, radius_cells: 
     """Nearest admissible planner node to a world point within ``radius_cells``, or None."""
     rc = grid.world_to_cell_float(xy)
     g = lat.gap
+    rc = rc - np.asarray(lat.offset, dtype=float)
     r_nodes = int(math.ceil(radius_cells / g)) + 1
     cr, cc = rc[0] / g, rc[1] / g
     r0, r1 = max(0, int(math.floor(cr)) - r_nodes), min(lat.rows - 1, int(math.ceil(cr)) + r_nodes)
@@ -157,8 +158,6 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
     gap = grid_gap_cells(grid, planner)
     spacing_m = gap * res
     mark_px = road_mark_weights(grid.codes)
-    lat = build_lattice(adm, layers.weight, mark_px, gap, planner.headings)
-    H = lat.headings
     warnings: list[str] = []
     skipped: list[int] = []
     K = len(cps)
@@ -181,6 +180,10 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
         warnings.append(f"end heading: only {lead_out:.2f} m of straight road before the last checkpoint "
                         f"(wanted {lead_m:.2f} m); the final heading error may exceed a few degrees")
 
+    # align the lattice with the start anchor, so a straight start is on nodes
+    lat = build_lattice(adm, layers.weight, mark_px, gap, planner.headings,
+                        offset=tuple(int(v) for v in grid.world_to_cell(a0)))
+    H = lat.headings
     radius = max(3.0 * gap, (forbidden + 2 * spacing_m) / res)
     anchors = [a0] + [cps[i] for i in range(1, K - 1)] + [b0]
     nodes = []
@@ -298,8 +301,6 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
         bad = xy[~on_samples]
         warnings.append(f"{len(bad)} path samples lie on forbidden or off-road cells "
                         f"(first at ({bad[0][0]:.2f}, {bad[0][1]:.2f}) m)")
-    if refits:
-        warnings.append(f"smoothing: {refits} spline refits to keep the path on admissible cells")
     v_max = vehicle.max_speed_kmh / 3.6
     v, n_stops = speed_profile(s_m, curvature, grid.lookup(xy), v_max, vehicle.max_accel_mps2)
     path = ReferencePath(xy=xy, heading=heading, curvature=curvature, s_m=s_m, v_hat=v / v_max,

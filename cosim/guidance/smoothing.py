@@ -136,8 +136,10 @@ def resample(dense_xy: np.ndarray, spacing_m: float) -> tuple[np.ndarray, np.nda
     total = s[-1]
     n = int(math.floor(total / spacing_m + 1e-9))
     targets = np.arange(n + 1) * spacing_m
-    if total - targets[-1] > 1e-6 * spacing_m:
+    if total - targets[-1] > 1e-3 * spacing_m:
         targets = np.append(targets, total)
+    else:  # the end lands on the spacing (to rounding): it is the last sample
+        targets[-1] = total
     x = np.interp(targets, s, dense_xy[:, 0])
     y = np.interp(targets, s, dense_xy[:, 1])
     return np.column_stack([x, y]), targets

@@ -105,3 +105,58 @@ def plot_plan(grid: OccupancyGrid, result: PlanResult, out_path: str | Path, max
     fig.savefig(out_path, dpi=dpi, bbox_inches="tight")
     plt.close(fig)
     return out_path
+
+
+# ----------------------------------------------------------------------------- `cosim plan` helpers
+#: table rows: (DESIGN key, label, unit, format)
+_TABLE_ROWS = (
+    ("distance_m", "distance", "m", "{:.2f}"),
+    ("predicted_duration_s", "predicted duration", "s", "{:.2f}"),
+    ("mean_velocity_kmh", "mean velocity", "km/h", "{:.2f}"),
+    ("speed_kmh", "straight-line speed", "km/h", "{:.2f}"),
+    ("initial_orientation_error_deg", "initial orientation error", "deg", "{:.2f}"),
+    ("final_orientation_error_deg", "final orientation error", "deg", "{:.2f}"),
+    ("plan_time_s", "plan time", "s", "{:.3f}"),
+    ("n_samples", "samples", "", "{}"),
+    ("sample_spacing_m", "sample spacing", "m", "{:.3f}"),
+    ("checkpoints_skipped", "checkpoints skipped", "", "{}"),
+    ("on_road", "on road (drivable, not forbidden)", "", "{}"),
+)
+
+
+def plan_table(metrics_json: dict, title: str = "") -> str:
+    """The predicted figures as an aligned text table (the seed's Table XI plus our keys)."""
+    lines = [title] if title else []
+    width = max(len(label) for _, label, _, _ in _TABLE_ROWS)
+    for key, label, unit, fmt in _TABLE_ROWS:
+        v = metrics_json[key]
+        if key == "checkpoints_skipped":
+            v = ", ".join(str(i) for i in v) if v else "none"
+            text = str(v)
+        else:
+            text = fmt.format(v)
+        lines.append(f"  {label:<{width}}  {text:>10} {unit}".rstrip())
+    return "\n".join(lines)
+
+
+def plan_scenario(scenario) -> tuple[OccupancyGrid, PlanResult]:
+    """Load the scenario's map and plan its route (what `cosim plan` and the master do before tick 0)."""
+    import math
+
+    from cosim.guidance import plan_route
+    from cosim.scenario import resolve_map_dir
+
+    grid = OccupancyGrid.load(resolve_map_dir(scenario))
+    route = scenario.route
+    result = plan_route(grid, np.asarray(route.checkpoints, dtype=float).reshape(-1, 2),
+                        math.radians(route.start_heading_deg), math.radians(route.end_heading_deg),
+                        scenario.planner, scenario.vehicle)
+    return grid, result
+
+
+def plot_target(plot: str | Path, scenario_name: str) -> Path:
+    """`--plot PATH`: a PNG file, or a folder (existing, or written with a trailing slash) to put it in."""
+    p = Path(plot)
+    if p.is_dir() or str(plot).endswith(("/", "\\")) or p.suffix == "":
+        return p / f"{scenario_name}_plan.png"
+    return p
