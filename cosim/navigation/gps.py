@@ -40,21 +40,28 @@ class BreakupZones:
         for i, p in enumerate(self.polygons):
             if p.ndim != 2 or p.shape[1] != 2 or len(p) < 3:
                 raise ValueError(f"events.gps_breakup_zones[{i}]: a polygon needs at least 3 [x, y] points")
-        self._zone_codes = np.zeros(1, dtype=np.uint8)
+        self._boxes = [(p[:, 0].min(), p[:, 1].min(), p[:, 0].max(), p[:, 1].max()) for p in self.polygons]
+        self._zone_is_breakup = np.zeros(1, dtype=bool)
         if grid.zones:
-            self._zone_codes = np.zeros(max(z.index for z in grid.zones) + 1, dtype=np.uint8)
+            self._zone_is_breakup = np.zeros(max(z.index for z in grid.zones) + 1, dtype=bool)
             for z in grid.zones:
-                self._zone_codes[z.index] = z.code
+                self._zone_is_breakup[z.index] = z.code == Code.GPS_BREAKUP
 
     def contains(self, x: float, y: float) -> bool:
-        xy = np.array([x, y])
-        if self.grid.contains(xy):
-            if int(self.grid.lookup(xy)) == Code.GPS_BREAKUP:
+        g = self.grid
+        col = math.floor((x - g.origin_xy_m[0]) / g.resolution_m + 0.5)
+        row = math.floor((g.origin_xy_m[1] - y) / g.resolution_m + 0.5)
+        if 0 <= row < g.height and 0 <= col < g.width:
+            if g.codes[row, col] == Code.GPS_BREAKUP:
                 return True
-            zi = int(self.grid.zone_at(xy))
-            if 0 < zi < len(self._zone_codes) and self._zone_codes[zi] == Code.GPS_BREAKUP:
+            if g.zone_index is not None:
+                zi = int(g.zone_index[row, col])
+                if 0 < zi < len(self._zone_is_breakup) and self._zone_is_breakup[zi]:
+                    return True
+        for (x0, y0, x1, y1), p in zip(self._boxes, self.polygons):
+            if x0 <= x <= x1 and y0 <= y <= y1 and points_in_polygon(np.array([[x, y]]), p)[0]:
                 return True
-        return any(points_in_polygon(xy, p)[0] for p in self.polygons)
+        return False
 
 
 @dataclass

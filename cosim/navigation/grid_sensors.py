@@ -8,6 +8,7 @@ evaluation functions below turn the sampled codes into detections and flags.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,22 +23,31 @@ CAMERA_CODES = (Code.CROSSWALK, Code.TRAFFIC_LIGHT, Code.STOP_SIGN, Code.PERSON,
 #: Codes that are solid to the lidar, the proximity sensor and collision prediction.
 OBSTACLE_CODES = (Code.OFF_ROAD, Code.PERSON, VEHICLE_CODE)
 
+#: Look-up tables code -> bool (one fancy index instead of np.isin in the hot path).
+CAMERA_LUT = np.zeros(256, dtype=bool)
+CAMERA_LUT[list(CAMERA_CODES)] = True
+SOLID_LUT = np.zeros(256, dtype=bool)
+SOLID_LUT[list(OBSTACLE_CODES)] = True
+
 #: Seed N7: thr(n) = 1.0630 - 1.0630/(11 - n) m for n = 1..10, tested on the distance of step n-1.
 INHERENT_STEPS = 10
 INHERENT_THRESHOLDS_M = np.array([1.0630 - 1.0630 / (11 - n) for n in range(1, INHERENT_STEPS + 1)])
 
 
 class GridSampler:
-    """Reads a grid-shaped layer at a fixed set of car-frame points, for any pose, with one gather.
+    """Reads the grid at a fixed set of car-frame points, for any pose, with one gather.
 
     ``point_sets`` maps a name to (N, 2) car-frame points (x forward, y left,
-    rear-axle origin). Points off the grid read ``outside_code``. The layer
-    buffer (:attr:`layer`) is a view of a flat array with one extra sentinel
-    cell at the end, so off-grid points need no masking at gather time.
+    rear-axle origin). Points off the grid read ``outside_code``. The static
+    codes are kept flat with one sentinel cell at the end, so off-grid points
+    need no masking. Dynamic objects are painted (``paint``) only into the
+    window of the grid the points cover this tick, never into a copy of the
+    whole grid.
     """
 
     def __init__(self, grid: OccupancyGrid, point_sets: dict[str, np.ndarray], outside_code: int = Code.OFF_ROAD):
         self.grid = grid
+        self.outside_code = int(outside_code)
         self.names = list(point_sets)
         self.slices: dict[str, slice] = {}
         start = 0
@@ -50,10 +60,8 @@ class GridSampler:
         self._py = self.points_car[:, 1] / grid.resolution_m
         h, w = grid.shape
         self._flat = np.empty(h * w + 1, dtype=np.uint8)
+        self._flat[: h * w] = grid.codes.ravel()
         self._flat[-1] = outside_code
-        #: the layer to paint into each tick (a (H, W) view of the flat buffer)
-        self.layer = self._flat[: h * w].reshape(h, w)
-        self.layer[...] = grid.codes
         self._zone_flat = None
         if grid.zone_index is not None:
             self._zone_flat = np.zeros(h * w + 1, dtype=np.uint16)
@@ -64,10 +72,10 @@ class GridSampler:
         self._row = np.empty(self._n)
         self._tmp = np.empty(self._n)
 
-    def flat_indices(self, x: float, y: float, theta: float) -> np.ndarray:
-        """Flat cell index of every point at pose (x, y, theta); the sentinel where off the grid."""
+    def _cells(self, x: float, y: float, theta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(row, col, inside) of every point at pose (x, y, theta); row/col are whole floats."""
         g = self.grid
-        c, s = np.cos(theta), np.sin(theta)
+        c, s = math.cos(theta), math.sin(theta)
         ox, oy = g.origin_xy_m
         res = g.resolution_m
         col, row, tmp = self._col, self._row, self._tmp
@@ -84,14 +92,43 @@ class GridSampler:
         np.floor(row, out=row)
         h, w = g.shape
         inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)
-        idx = (row * w + col).astype(np.int64)
-        idx[~inside] = self._sentinel
-        return idx
+        return row, col, inside
 
-    def sample(self, x: float, y: float, theta: float) -> tuple[np.ndarray, np.ndarray]:
-        """(codes, flat indices) at every point for the pose, read from :attr:`layer`."""
-        idx = self.flat_indices(x, y, theta)
-        return np.take(self._flat, idx), idx
+    def _indices(self, x: float, y: float, theta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        row, col, inside = self._cells(x, y, theta)
+        ri, ci = row.astype(np.int64), col.astype(np.int64)
+        idx = ri * self.grid.width + ci
+        idx[~inside] = self._sentinel
+        return idx, ri, ci, inside
+
+    def flat_indices(self, x: float, y: float, theta: float) -> np.ndarray:
+        """Flat cell index of every point at pose (x, y, theta); the sentinel where off the grid."""
+        return self._indices(x, y, theta)[0]
+
+    def sample(self, x: float, y: float, theta: float, paint=None) -> tuple[np.ndarray, np.ndarray]:
+        """(codes, flat indices) at every point for the pose.
+
+        ``paint(window_grid) -> codes`` adds the dynamic layer: it gets an
+        :class:`OccupancyGrid` of just the cells the points cover (static codes,
+        its own origin) and returns that window's codes with persons and
+        vehicles painted in (e.g. :func:`cosim.world.dynamic.paint_dynamic_layer`).
+        """
+        idx, ri, ci, inside = self._indices(x, y, theta)
+        if paint is None or not inside.any():
+            return np.take(self._flat, idx), idx
+        g = self.grid
+        rin, cin = ri[inside], ci[inside]
+        r0, r1, c0, c1 = int(rin.min()), int(rin.max()) + 1, int(cin.min()), int(cin.max()) + 1
+        window = OccupancyGrid(codes=g.codes[r0:r1, c0:c1], resolution_m=g.resolution_m,
+                               origin_xy_m=(g.origin_xy_m[0] + c0 * g.resolution_m,
+                                            g.origin_xy_m[1] - r0 * g.resolution_m))
+        size = (r1 - r0) * (c1 - c0)
+        layer = np.empty(size + 1, dtype=np.uint8)
+        layer[-1] = self.outside_code
+        layer[:size] = paint(window).ravel()
+        local = (ri - r0) * (c1 - c0) + (ci - c0)
+        local[~inside] = size
+        return np.take(layer, local), idx
 
     def zones(self, idx: np.ndarray) -> np.ndarray:
         """Zone index (0 = none) at flat indices from :meth:`sample`."""
@@ -133,19 +170,22 @@ class LidarReturns:
         return float(d.min()) if len(d) else float("inf")
 
 
+_PERSON, _LIGHT = int(Code.PERSON), int(Code.TRAFFIC_LIGHT)
+
+
 def camera_detections(codes: np.ndarray, zones: np.ndarray, points_car: np.ndarray, front_offset_m: float,
                       light_of_zone) -> list[CameraDetection]:
     """One detection per (code, zone) seen, at its nearest point; persons one per code.
 
     ``light_of_zone(zone_index) -> letter`` gives the colour of a light zone.
     """
-    seen = np.isin(codes, CAMERA_CODES)
+    seen = CAMERA_LUT[codes]
     if not seen.any():
         return []
     sel = np.flatnonzero(seen)
     c = codes[sel].astype(np.int64)
     z = zones[sel].astype(np.int64)
-    z[c == Code.PERSON] = 0
+    z[c == _PERSON] = 0
     dist = points_car[sel, 0] - front_offset_m
     key = c * 65536 + z
     order = np.lexsort((dist, key))           # by key, then by distance
@@ -154,7 +194,7 @@ def camera_detections(codes: np.ndarray, zones: np.ndarray, points_car: np.ndarr
     out = []
     for i in order[first]:
         code, zone = int(c[i]), int(z[i])
-        light = light_of_zone(zone) if code == Code.TRAFFIC_LIGHT else None
+        light = light_of_zone(zone) if code == _LIGHT else None
         out.append(CameraDetection(code, float(dist[i]), float(points_car[sel[i], 1]), zone, light))
     out.sort(key=lambda d: d.distance_m)
     return out
@@ -162,7 +202,7 @@ def camera_detections(codes: np.ndarray, zones: np.ndarray, points_car: np.ndarr
 
 def lidar_returns(codes: np.ndarray, points_car: np.ndarray, front_offset_m: float) -> LidarReturns:
     """Hits on solid codes (off-road/obstacle, person, vehicle) with their distance to the front-centre point."""
-    hit = np.isin(codes, OBSTACLE_CODES)
+    hit = SOLID_LUT[codes]
     if not hit.any():
         return LidarReturns()
     rel = points_car[hit] - (front_offset_m, 0.0)
@@ -186,4 +226,4 @@ def inherent_collision(rel_points_car: np.ndarray, speed_mps: float, dt_s: float
 
 def any_contact(codes: np.ndarray) -> bool:
     """Proximity: True when any sample of the grown car box lies on a solid code."""
-    return bool(np.isin(codes, OBSTACLE_CODES).any())
+    return bool(SOLID_LUT[codes].any())

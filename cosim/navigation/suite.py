@@ -14,10 +14,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cosim.navigation.filters import _wrap
 from cosim.navigation.footprints import CarGeometry, body_points, camera_points, lidar_points
 from cosim.navigation.gps import BreakupZones, GpsReceiver
 from cosim.navigation.grid_sensors import (
-    OBSTACLE_CODES, VEHICLE_CODE, CameraDetection, GridSampler, LidarReturns, any_contact, camera_detections,
+    VEHICLE_CODE, CameraDetection, GridSampler, LidarReturns, any_contact, camera_detections,
     inherent_collision, lidar_returns)
 from cosim.scenario import Scenario
 from cosim.world.codes import Code
@@ -33,6 +34,8 @@ STREAMS = ("gps_noise", "gps_breakup", "compass", "visual_odometry")
 STOP_LIGHTS = frozenset("ryu")
 #: Seed W1 cycle for a light zone SUMO does not drive: 99 ticks red, then 100 green.
 SEED_LIGHT_RED_TICKS, SEED_LIGHT_PERIOD_TICKS = 99, 199
+_PERSON, _CROSSWALK, _LIGHT, _STOP, _LIMIT = (int(c) for c in (Code.PERSON, Code.CROSSWALK, Code.TRAFFIC_LIGHT,
+                                                                 Code.STOP_SIGN, Code.SPEED_LIMIT))
 
 
 def seed_light_colour(tick: int) -> str:
@@ -121,7 +124,6 @@ class SensorSuite:
         self._odo_x = self._odo_y = 0.0
         self._tick = 0
         self._light_states: dict[int, str] = {}
-        self._painted = False
         self.collisions = 0
         self.contact_ticks = 0
 
@@ -159,10 +161,10 @@ class SensorSuite:
                 self._odo_x += dx
                 self._odo_y += dy
                 increment = math.hypot(dx, dy)
-                dth_true = float(wrap_angle(th - self._prev[2]))
+                dth_true = _wrap(th - self._prev[2])
         self._prev = (x, y, th)
         vo = dth_true + self.vo_sigma_rad * float(self._vo_rng.standard_normal())
-        compass = float(wrap_angle(th + self.compass_sigma_rad * float(self._compass_rng.standard_normal())))
+        compass = _wrap(th + self.compass_sigma_rad * float(self._compass_rng.standard_normal()))
         fix = self.gps.step(tick, x, y)
         # grid sensors on the static grid + persons and other vehicles
         snap = snapshot
@@ -170,12 +172,12 @@ class SensorSuite:
             keep = [i for i, v in enumerate(snapshot.vehicle_ids) if v != self.ego_vehicle_id]
             snap = dataclasses.replace(snapshot, vehicle_ids=tuple(snapshot.vehicle_ids[i] for i in keep),
                                        vehicle_footprints=snapshot.vehicle_footprints[keep])
-        dynamic = bool(len(snap.persons_xy) or len(snap.vehicle_footprints))
-        if dynamic or self._painted:
-            paint_dynamic_layer(self.grid, snap, out=self.sampler.layer, vehicle_code=VEHICLE_CODE)
-            self._painted = dynamic
+        paint = None
+        if len(snap.persons_xy) or len(snap.vehicle_footprints):
+            def paint(window: OccupancyGrid) -> np.ndarray:
+                return paint_dynamic_layer(window, snap, vehicle_code=VEHICLE_CODE)
         self._light_states = snapshot.light_states
-        codes, idx = self.sampler.sample(x, y, th)
+        codes, idx = self.sampler.sample(x, y, th, paint)
         front = self.car.front_offset_m
         cam_codes, cam_idx = codes[self._cam], idx[self._cam]
         cam_zones = self.sampler.zones(cam_idx)
@@ -206,15 +208,16 @@ class SensorSuite:
         f = EventFlags()
         limits: list[tuple[float, float]] = []
         for d in detections:                       # sorted nearest first
-            if d.code == Code.PERSON or not self._on_route(d.zone_index):
+            code = d.code
+            if code == _PERSON or not self._on_route(d.zone_index):
                 continue
-            if d.code == Code.CROSSWALK and not f.crosswalk:
+            if code == _CROSSWALK and not f.crosswalk:
                 f.crosswalk, f.crosswalk_distance_m = True, d.distance_m
-            elif d.code == Code.TRAFFIC_LIGHT and not f.red_light and d.light in STOP_LIGHTS:
+            elif code == _LIGHT and not f.red_light and d.light in STOP_LIGHTS:
                 f.red_light, f.red_light_distance_m = True, d.distance_m
-            elif d.code == Code.STOP_SIGN and not f.stop_sign:
+            elif code == _STOP and not f.stop_sign:
                 f.stop_sign, f.stop_sign_distance_m = True, d.distance_m
-            elif d.code == Code.SPEED_LIMIT:
+            elif code == _LIMIT:
                 limits.append((d.distance_m, self._speed_limit_of_zone.get(d.zone_index, self._default_limit_mps)))
         in_zone = body_codes == Code.SPEED_LIMIT
         if in_zone.any():
@@ -228,6 +231,6 @@ class SensorSuite:
         if persons.any():
             f.person = True
             f.person_distance_m = float(self._cam_pts[persons, 0].min() - self.car.front_offset_m)
-        f.obstacle_distance_m = lidar.nearest_m(*OBSTACLE_CODES)
+        f.obstacle_distance_m = lidar.nearest_m()
         f.energy_empty = float(true_state.energy_J) <= 0.0
         return f
