@@ -13,12 +13,15 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
+	$(VENV)/bin/cosim build-fmu
 	$(VENV)/bin/cosim run $(SCENARIO)
 
 test: $(STAMP)
+	$(VENV)/bin/cosim build-fmu
 	$(PY) -m pytest -q -n 2
 
 bench: $(STAMP)
+	$(VENV)/bin/cosim build-fmu
 	@for b in benchmarks/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
 
 fmu: $(STAMP)

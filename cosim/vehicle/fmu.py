@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ctypes
 import logging
+import os
 import shutil
 import tempfile
 import zipfile
@@ -162,12 +163,15 @@ class VehicleFMU:
 
         cls = FMU2Slave if self.fmi_version == 2 else FMU3Slave
         guid = md.guid if self.fmi_version == 2 else md.instantiationToken
+        cwd = os.getcwd()  # fmpy changes into the binary's folder to load it and stays there if that fails
         try:
             self._fmu = cls(guid=guid, unzipDirectory=self._unzip_dir,
                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.instance_name)
         except Exception as e:
             raise FmuFileError(f"vehicle FMU {self.path}: cannot load its binary ({e}); "
                                "it may be built for another platform or miss FMI functions") from None
+        finally:
+            os.chdir(cwd)
 
     def _instantiate(self) -> None:
         fmu = self._fmu

@@ -1,0 +1,192 @@
+"""Every way a vehicle FMU can be unusable gives a clear error naming the thing and the fix."""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from cosim.errors import CosimError
+from cosim.scenario import VehicleConfig
+from cosim.vehicle import (FmuCallError, FmuFileError, FmuInterfaceError, VehicleFMU, VehicleFmuError,
+                           ensure_fmu, open_vehicle)
+
+START = {"x0": 0.0, "y0": 0.0, "theta0": 0.0}
+
+
+@pytest.fixture(scope="session")
+def fmu2() -> Path:
+    return ensure_fmu("vehicle", 2)
+
+
+@pytest.fixture(scope="session")
+def fmu3() -> Path:
+    return ensure_fmu("vehicle", 3)
+
+
+def rewrite(src: Path, dst: Path, xml=None, rename=None, drop=()) -> Path:
+    """Copy an FMU, transforming its modelDescription text and renaming or dropping members."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for name in zin.namelist():
+            if name in drop:
+                continue
+            data = zin.read(name)
+            if name == "modelDescription.xml" and xml is not None:
+                data = xml(data.decode()).encode()
+            zout.writestr(rename(name) if rename else name, data)
+    return dst
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(FmuFileError, match="no such file.*cosim build-fmu"):
+        VehicleFMU(tmp_path / "nope.fmu", parameters=START)
+
+
+def test_not_a_zip(tmp_path):
+    p = tmp_path / "car.fmu"
+    p.write_text("this is not an FMU")
+    with pytest.raises(FmuFileError, match="not an FMU.*zip archive"):
+        VehicleFMU(p, parameters=START)
+
+
+def test_zip_without_model_description(tmp_path, fmu2):
+    p = rewrite(fmu2, tmp_path / "car.fmu", drop=("modelDescription.xml",))
+    with pytest.raises(FmuFileError, match="no modelDescription.xml"):
+        VehicleFMU(p, parameters=START)
+
+
+def test_broken_model_description(tmp_path, fmu2):
+    p = rewrite(fmu2, tmp_path / "car.fmu", xml=lambda s: s[: len(s) // 2])
+    with pytest.raises(FmuFileError, match="invalid modelDescription.xml"):
+        VehicleFMU(p, parameters=START)
+
+
+def test_model_exchange_only(tmp_path, fmu2):
+    def to_me(s: str) -> str:
+        start = s.index("<CoSimulation")
+        end = s.index("/>", start) + 2
+        return s[:start] + '<ModelExchange modelIdentifier="vehicle"/>' + s[end:]
+
+    p = rewrite(fmu2, tmp_path / "car.fmu", xml=to_me)
+    with pytest.raises(FmuFileError, match="Model Exchange only.*Co-Simulation"):
+        VehicleFMU(p, parameters=START)
+
+
+@pytest.mark.parametrize("which", [2, 3])
+def test_binary_for_another_platform(tmp_path, fmu2, fmu3, which):
+    src = fmu2 if which == 2 else fmu3
+    folder = "win64" if which == 2 else "x86_64-windows"
+    p = rewrite(src, tmp_path / "car.fmu",
+                rename=lambda n: f"binaries/{folder}/vehicle.dll" if n.startswith("binaries/") else n)
+    with pytest.raises(FmuFileError, match=f"no binary for this platform.*the FMU has {folder}"):
+        VehicleFMU(p, parameters=START)
+
+
+def test_binary_that_does_not_load(tmp_path, fmu2):
+    with zipfile.ZipFile(fmu2) as z:
+        lib = next(n for n in z.namelist() if n.startswith("binaries/"))
+    p = tmp_path / "car.fmu"
+    with zipfile.ZipFile(fmu2) as zin, zipfile.ZipFile(p, "w") as zout:
+        for n in zin.namelist():
+            zout.writestr(n, b"\x7fELF garbage" if n == lib else zin.read(n))
+    with pytest.raises(FmuFileError, match="cannot load its binary"):
+        VehicleFMU(p, parameters=START)
+
+
+def test_missing_variable_names_it_and_the_fix(tmp_path, fmu2):
+    p = rewrite(fmu2, tmp_path / "car.fmu", xml=lambda s: s.replace('name="mu"', 'name="road_friction"'))
+    with pytest.raises(FmuInterfaceError) as e:
+        VehicleFMU(p, parameters=START)
+    msg = str(e.value)
+    assert "has no variable 'mu'" in msg and "[vehicle.variables] mu =" in msg
+    # mapped, the same FMU works (the binary does not care about names)
+    with VehicleFMU(p, variables={"mu": "road_friction"}, parameters=START) as car:
+        assert car.step(1.0, 0.0, 0.7, 0.1).v > 0
+        assert car.interface.fmu_names["mu"] == "road_friction"
+
+
+def test_mapped_name_missing(fmu2):
+    with pytest.raises(FmuInterfaceError, match="has no variable 'speed' \\(our 'v'\\)"):
+        VehicleFMU(fmu2, variables={"v": "speed"}, parameters=START)
+
+
+def test_wrong_type(tmp_path, fmu2):
+    def x_as_integer(s: str) -> str:
+        i = s.index('name="x"')
+        j = s.index("<Real", i)
+        return s[:j] + "<Integer" + s[j + len("<Real"):]
+
+    p = rewrite(fmu2, tmp_path / "car.fmu", xml=x_as_integer)
+    with pytest.raises(FmuInterfaceError, match="variable 'x' is of type Integer, must be Real"):
+        VehicleFMU(p, parameters=START)
+
+
+def test_wrong_causality(tmp_path, fmu3):
+    p = rewrite(fmu3, tmp_path / "car.fmu",
+                xml=lambda s: s.replace('name="energy" valueReference="10" causality="output"',
+                                        'name="energy" valueReference="10" causality="local"'))
+    with pytest.raises(FmuInterfaceError, match="variable 'energy' has causality 'local', must be 'output'"):
+        VehicleFMU(p, parameters=START)
+
+
+def test_all_problems_reported_at_once(fmu2):
+    with pytest.raises(FmuInterfaceError) as e:
+        VehicleFMU(fmu2, variables={"x": "px", "y": "py", "energy": ""}, parameters=START)
+    msg = str(e.value)
+    assert "'px'" in msg and "'py'" in msg and "energy (energy left in the battery) is required" in msg
+
+
+def test_optional_variables_may_be_absent(fmu2):
+    with VehicleFMU(fmu2, variables={"power": "", "a": "", "L": ""}, parameters={**START, "L": 99.0}) as car:
+        s = car.step(2.0, 0.0, 0.7, 0.1)
+        assert s.power_W == 0.0 and s.a == 0.0 and s.v > 0  # not read
+        assert car.interface.parameter_vrs["L"] is None      # and L=99 not set (the FMU keeps 2.2)
+
+
+def test_unknown_map_key_and_unknown_fmu_parameter(fmu2):
+    with pytest.raises(FmuInterfaceError, match="unknown name.*'speed'"):
+        VehicleFMU(fmu2, variables={"speed": "v"}, parameters=START)
+    with pytest.raises(FmuInterfaceError, match=r"\[vehicle.parameters\] names 'turbo'"):
+        VehicleFMU(fmu2, parameters=START, fmu_parameters={"turbo": 1.0})
+    with pytest.raises(FmuInterfaceError, match=r"\[vehicle.parameters\] 'x' is not a real parameter"):
+        VehicleFMU(fmu2, parameters=START, fmu_parameters={"x": 1.0})
+
+
+def test_bad_parameter_fails_initialisation_with_the_fmu_log(fmu2):
+    with pytest.raises(FmuCallError) as e:
+        VehicleFMU(fmu2, parameters={**START, "L": -1.0})
+    assert "invalid parameter: L (wheelbase) must be > 0" in str(e.value)
+
+
+@pytest.mark.parametrize("which", [2, 3])
+def test_do_step_failure_carries_the_fmu_log(fmu2, fmu3, which):
+    car = VehicleFMU(fmu2 if which == 2 else fmu3, parameters=START)
+    car.step(1.0, 0.0, 0.7, 0.1)
+    with pytest.raises(FmuCallError) as e:
+        car.step(1.0, 0.0, 0.0, 0.1)
+    msg = str(e.value)
+    assert "doStep(dt=0.1 s) returned Error at t=0.1 s" in msg
+    assert "input mu must be in (0, 2]" in msg and "got 0" in msg
+    with pytest.raises(FmuCallError, match="not a finite number"):
+        car.reset()
+        car.step(float("nan"), 0.0, 0.7, 0.1)
+    car.close()
+    car.close()  # idempotent
+    with pytest.raises(VehicleFmuError, match="after close"):
+        car.step(1.0, 0.0, 0.7, 0.1)
+
+
+def test_errors_are_cosim_errors_with_exit_code(fmu2, tmp_path):
+    cfg = VehicleConfig(fmu=str(tmp_path / "missing.fmu"))
+    with pytest.raises(CosimError) as e:
+        open_vehicle(cfg, 0.0, 0.0, 0.0, scenario_dir=None)
+    assert e.value.exit_code == 2
+
+
+def test_scenario_relative_fmu_path(fmu2, tmp_path):
+    (tmp_path / "cars").mkdir()
+    rewrite(fmu2, tmp_path / "cars" / "mine.fmu")
+    cfg = VehicleConfig(fmu="cars/mine.fmu")
+    with open_vehicle(cfg, 1.0, 2.0, 0.0, scenario_dir=tmp_path) as car:
+        assert car.state.x == 1.0
