@@ -200,8 +200,19 @@ def test_generated_maps_have_the_promised_content():
     track = OccupancyGrid.load(ROOT / "maps" / "track")
     assert track.resolution_m == 0.2 and track.extent_m == pytest.approx((150.0, 250.0))
     assert sorted(z.code for z in track.zones) == [2, 3, 4, 7]
+    # a closed circuit with a ring: one road region; off-road splits into outside, the two inner
+    # fields of the loop (cut by the spurs and the ring) and the ring's island
+    import cv2
+    road = (track.codes != 0).astype(np.uint8)
+    assert cv2.connectedComponents(road, connectivity=4)[0] - 1 == 1
+    assert cv2.connectedComponents(1 - road, connectivity=4)[0] - 1 == 4
+    assert track.lookup([[75.0, 165.0], [75.0, 190.0], [75.0, 140.0]]).tolist() == [0, 1, 1]
     campus = OccupancyGrid.load(ROOT / "maps" / "campus")
     assert campus.shape == (1500, 1500) and campus.resolution_m == 0.2
+    # one connected street network; the avenues cut the map into 4 quadrants, each with a block inside
+    road = (campus.codes != 0).astype(np.uint8)
+    assert cv2.connectedComponents(road, connectivity=4)[0] - 1 == 1
+    assert cv2.connectedComponents(1 - road, connectivity=4)[0] - 1 == 8
     codes = [z.code for z in campus.zones]
     assert codes.count(Code.CROSSWALK) >= 4 and codes.count(Code.TRAFFIC_LIGHT) >= 2
     assert codes.count(Code.STOP_SIGN) == 2 and codes.count(Code.SPEED_LIMIT) >= 1
