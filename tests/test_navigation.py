@@ -220,9 +220,10 @@ def test_gps_latency_compensated():
     assert rms(pos_err(X)) < sc.sensors.gps_sigma_m
 
 
-def test_low_gps_rate_still_beats_raw_gps():
+@pytest.mark.parametrize("filt", ["ekf", "ukf"])
+def test_low_gps_rate_still_beats_raw_gps(filt):
     sc = scenario(seed=2, sensors={"gps_rate_hz": 1.0})
-    X, _, G, info = run(sc)
+    X, _, G, info = run(sc, filter=filt)
     fixes = np.isfinite(G[:, 0]).sum()
     assert fixes == 40                               # 400 ticks at 1 Hz
     assert rms(pos_err(X)) < rms(pos_err(G))

@@ -160,14 +160,10 @@ class _ModelEKF(ExtendedKalmanFilter):
         self.x = np.array([self.x[0] + n_m * math.cos(th), self.x[1] + n_m * math.sin(th), th + dtheta])
 
 
-class FilterpyEKF:
-    """filterpy.kalman.ExtendedKalmanFilter used as documented (the reference the fast EKF is checked against)."""
+class _FilterpyCore:
+    """What filterpy's EKF and UKF share here: state access, reset, gating and the update calls."""
 
-    name = "ekf_filterpy"
-
-    def __init__(self, x0, P0):
-        self.kf = _ModelEKF(dim_x=3, dim_z=3)
-        self.reset(x0, P0)
+    kf = None
 
     def reset(self, x0, P0) -> None:
         self.kf.x = np.array([float(x0[0]), float(x0[1]), _wrap(float(x0[2]))])
@@ -181,19 +177,15 @@ class FilterpyEKF:
     def P(self) -> np.ndarray:
         return self.kf.P.copy()
 
-    def predict(self, n_m: float, dtheta_rad: float, q_along: float, q_theta: float) -> None:
-        th = self.kf.x[2]
-        self.kf.F = np.array([[1.0, 0.0, -n_m * math.sin(th)], [0.0, 1.0, n_m * math.cos(th)], [0.0, 0.0, 1.0]])
-        self.kf.Q = process_noise(th, q_along, q_theta)
-        self.kf.predict(u=(n_m, dtheta_rad))
-        self.kf.x[2] = _wrap(self.kf.x[2])
+    def _update(self, z: np.ndarray, R: np.ndarray, heading_only: bool) -> None:
+        raise NotImplementedError
 
     def update_pose(self, z, r0: float, r1: float, r2: float, gate_d2: float) -> float:
         R = np.diag([r0, r1, r2])
-        d2 = _mahalanobis2(_residual_pose(np.asarray(z, float), self.kf.x), self.kf.P + R)
+        z = np.asarray(z, float)
+        d2 = _mahalanobis2(_residual_pose(z, self.kf.x), self.kf.P + R)
         if d2 <= gate_d2:
-            self.kf.update(np.asarray(z, float), HJacobian=lambda x: _H_POSE, Hx=lambda x: x, R=R,
-                           residual=_residual_pose)
+            self._update(z, R, heading_only=False)
             self.kf.x[2] = _wrap(self.kf.x[2])
         return d2
 
@@ -201,10 +193,32 @@ class FilterpyEKF:
         y = _wrap(z_theta - self.kf.x[2])
         d2 = y * y / (self.kf.P[2, 2] + r2)
         if d2 <= gate_d2:
-            self.kf.update(np.array([z_theta]), HJacobian=lambda x: _H_HEADING, Hx=lambda x: x[2:3],
-                           R=np.array([[r2]]), residual=_residual_pose)
+            self._update(np.array([z_theta]), np.array([[r2]]), heading_only=True)
             self.kf.x[2] = _wrap(self.kf.x[2])
         return d2
+
+
+class FilterpyEKF(_FilterpyCore):
+    """filterpy.kalman.ExtendedKalmanFilter used as documented (the reference the fast EKF is checked against)."""
+
+    name = "ekf_filterpy"
+
+    def __init__(self, x0, P0):
+        self.kf = _ModelEKF(dim_x=3, dim_z=3)
+        self.reset(x0, P0)
+
+    def predict(self, n_m: float, dtheta_rad: float, q_along: float, q_theta: float) -> None:
+        th = self.kf.x[2]
+        self.kf.F = np.array([[1.0, 0.0, -n_m * math.sin(th)], [0.0, 1.0, n_m * math.cos(th)], [0.0, 0.0, 1.0]])
+        self.kf.Q = process_noise(th, q_along, q_theta)
+        self.kf.predict(u=(n_m, dtheta_rad))
+        self.kf.x[2] = _wrap(self.kf.x[2])
+
+    def _update(self, z: np.ndarray, R: np.ndarray, heading_only: bool) -> None:
+        if heading_only:
+            self.kf.update(z, HJacobian=lambda x: _H_HEADING, Hx=lambda x: x[2:3], R=R, residual=_residual_pose)
+        else:
+            self.kf.update(z, HJacobian=lambda x: _H_POSE, Hx=lambda x: x, R=R, residual=_residual_pose)
 
 
 def _fx(x, dt, n_m=0.0, dtheta=0.0):
@@ -218,7 +232,7 @@ def _circular_last_mean(sigmas, Wm):
     return m
 
 
-class FilterpyUKF:
+class FilterpyUKF(_FilterpyCore):
     """filterpy.kalman.UnscentedKalmanFilter (Merwe scaled sigma points) on the same model."""
 
     name = "ukf"
@@ -230,35 +244,10 @@ class FilterpyUKF:
                                         residual_x=_residual_pose, residual_z=_residual_pose)
         self.reset(x0, P0)
 
-    def reset(self, x0, P0) -> None:
-        self.kf.x = np.array([float(x0[0]), float(x0[1]), _wrap(float(x0[2]))])
-        self.kf.P = np.array(P0, float)
-
-    @property
-    def x(self) -> np.ndarray:
-        return self.kf.x.copy()
-
-    @property
-    def P(self) -> np.ndarray:
-        return self.kf.P.copy()
-
     def predict(self, n_m: float, dtheta_rad: float, q_along: float, q_theta: float) -> None:
         self.kf.Q = process_noise(self.kf.x[2], q_along, q_theta)
         self.kf.predict(n_m=n_m, dtheta=dtheta_rad)
         self.kf.x[2] = _wrap(self.kf.x[2])
 
-    def update_pose(self, z, r0: float, r1: float, r2: float, gate_d2: float) -> float:
-        R = np.diag([r0, r1, r2])
-        d2 = _mahalanobis2(_residual_pose(np.asarray(z, float), self.kf.x), self.kf.P + R)
-        if d2 <= gate_d2:
-            self.kf.update(np.asarray(z, float), R=R)
-            self.kf.x[2] = _wrap(self.kf.x[2])
-        return d2
-
-    def update_heading(self, z_theta: float, r2: float, gate_d2: float) -> float:
-        y = _wrap(z_theta - self.kf.x[2])
-        d2 = y * y / (self.kf.P[2, 2] + r2)
-        if d2 <= gate_d2:
-            self.kf.update(np.array([z_theta]), R=np.array([[r2]]), hx=lambda x: x[2:3])
-            self.kf.x[2] = _wrap(self.kf.x[2])
-        return d2
+    def _update(self, z: np.ndarray, R: np.ndarray, heading_only: bool) -> None:
+        self.kf.update(z, R=R, hx=(lambda x: x[2:3]) if heading_only else None)

@@ -4,6 +4,23 @@ Randomness: one numpy Generator per noisy sensor, spawned from
 ``SeedSequence([scenario.simulation.seed, NAVIGATION_STREAM])`` in a fixed
 order, so the same seed gives the same readings and adding a sensor later
 does not shift the others' streams.
+
+Departures from the seed (N1-N8, W, X), on purpose:
+- flags hold for the tick they are seen (the seed kept red light, inherent
+  collision and the speed-limit popup until overwritten); a person in view
+  no longer hides the speed-limit check; timing (stop-sign wait) is control's;
+- camera, lidar and proximity footprints come from the scenario and cover
+  their region exactly on any grid; distances are measured, not only flags;
+- lights, stop signs, crosswalks and speed zones raise flags only when the
+  reference path passes through their zone (a wide camera also sees the
+  crossing road's light); persons only within the car's corridor;
+- the proximity box is the body (width 1.508 m), filled, not the 1.28 m
+  outline; collision prediction also counts persons and other vehicles;
+- GPS breakups: the map's code-6 cells and zones, scenario polygons, and
+  random ones with the scenario's probability and duration (the seed: fixed
+  0.001, the first one 10 steps, the bounds test with swapped axes);
+- wheel odometry reads nothing while the car stands or is moved bodily
+  (kidnap): the seed's drift is added only to real motion.
 """
 
 from __future__ import annotations
