@@ -264,3 +264,43 @@ def test_default_path_never_enters_forbidden_cells_on_our_maps(scenario):
         assert r.metrics.on_road
         assert_clear_of_forbidden(grid, r.path.xy, forbidden_distance_m(pc, sc.vehicle))
         assert r.metrics.final_orientation_error_deg < 3.0
+
+
+# ----------------------------------------------------------------------------- compiled cores vs plain Python
+def test_compiled_cores_match_the_heapq_baselines():
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+    from plan_baseline import lattice_search_heapq, seed_search_heapq
+
+    from cosim.guidance.core import LOSS_VELOCITY, lattice_backtrack, lattice_search, seed_backtrack, seed_search
+    from cosim.guidance.lattice import build_lattice
+
+    rng = np.random.default_rng(7)
+    adm = np.ones((150, 150), dtype=bool)
+    for _ in range(25):
+        r, c = rng.integers(0, 140, 2)
+        adm[r:r + 10, c:c + 10] = False
+    weight = rng.random(adm.shape) * 0.9
+    for headings in (8, 16):
+        lat = build_lattice(adm, weight, np.ones(adm.shape), 5, headings)
+        goal_node = lat.rows * lat.cols - 1
+        args = (lat.edge_ok, lat.weight, lat.mark, lat.moves, lat.move_len, lat.move_angle, lat.max_turn,
+                0, 0, 0.0, 0.0, 0.0, True, goal_node, -1, LOSS_VELOCITY, 0.1)
+        ok, goal, cost, parent, _, _ = lattice_search(*args, 1.0)
+        ok_b, states_b = lattice_search_heapq(*args)
+        assert ok and ok_b
+        assert list(lattice_backtrack(parent, goal)) == states_b
+        assert goal // headings == goal_node
+    # seed cells: same route (no ties in random weights)
+    free = adm[::5, ::5].copy()
+    w = np.where(free, weight[::5, ::5], 1.0)
+    mark = np.ones(free.shape)
+    target = (free.shape[0] - 1, free.shape[1] - 1)
+    res = seed_search(free, w != 1.0, w, mark, 0, 0, target[0], target[1], 0.0, 0.0, -1, 0.0, 0.0,
+                      True, 2, LOSS_VELOCITY, 1.1)
+    ok_b, cells_b = seed_search_heapq(free, w != 1.0, w, mark, (0, 0), target, 2, LOSS_VELOCITY, 1.1)
+    assert res[0] and ok_b
+    nodes = seed_backtrack(res[3], free.shape[1], 0, target[0] * free.shape[1] + target[1])
+    assert [divmod(int(n), free.shape[1]) for n in nodes] == cells_b
