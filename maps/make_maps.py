@@ -117,7 +117,7 @@ def build_track() -> Drawing:
 
 
 # --------------------------------------------------------------------------- campus
-#: Where the campus is placed on the globe (the seed's IST reference point): its south-west corner.
+#: Where the campus is placed on the globe (near the seed's IST campus, Lisbon): its south-west corner.
 CAMPUS_ANCHOR_LATLON_DEG = (38.7350, -9.1410)
 
 

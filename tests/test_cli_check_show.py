@@ -117,3 +117,9 @@ def test_check_warns_about_a_heading_across_the_road(tmp_path, monkeypatch, caps
     code, out, err = run_cli(monkeypatch, capsys, "check", str(p))
     assert "warning:" in err and "route.start_heading_deg = 90 deg: the road ends" in err
     assert "route.end_heading_deg" not in err
+
+
+def test_check_warns_about_a_pedestrian_walking_off_the_map(tmp_path, monkeypatch, capsys):
+    p = write_scenario(tmp_path, GOOD_ROUTE + "[[events.pedestrians]]\nstart = [5.0, 150.0]\nheading_deg = 180.0\n")
+    code, out, err = run_cli(monkeypatch, capsys, "check", str(p))
+    assert "warning:" in err and "events.pedestrians[0] walks off the map" in err

@@ -148,6 +148,11 @@ def _check_events(sc: Scenario, grid: OccupancyGrid, rep: CheckReport) -> None:
             rep.errors.append(f"{where}: events.pedestrians[{i}].start {_fmt(p.start)} is outside the map "
                               f"(x {grid.bounds_xy_m[0]:.1f}..{grid.bounds_xy_m[2]:.1f}, "
                               f"y {grid.bounds_xy_m[1]:.1f}..{grid.bounds_xy_m[3]:.1f} m)")
+        else:
+            a = math.radians(p.heading_deg)
+            end = np.asarray(p.start, dtype=float) + p.distance_m * np.array([math.cos(a), math.sin(a)])
+            if not bool(grid.contains(end)):
+                rep.warnings.append(f"{where}: events.pedestrians[{i}] walks off the map (ends at {_fmt(end)})")
     for i, k in enumerate(ev.kidnap):
         to = np.asarray(k.to, dtype=float)
         if not bool(grid.contains(to)) or grid.lookup(to) == Code.OFF_ROAD:
@@ -185,6 +190,12 @@ def _check_files(sc: Scenario, rep: CheckReport) -> None:
             how = f"`cosim import osm FILE --name {map_name}`"
         rep.errors.append(f"{where}: map {map_name!r} has no SUMO net ({paths.SUMO_NETS_DIR / map_name / (map_name + '.net.xml')} "
                           f"not found); build it with {how}")
+    elif rep.grid is not None:
+        unlinked = [z.name for z in rep.grid.zones if z.code == Code.TRAFFIC_LIGHT and not z.tls_id]
+        if unlinked:
+            rep.warnings.append(
+                f"{where}: map {map_name!r}: light zone(s) {', '.join(unlinked)} are not linked to a SUMO traffic "
+                f"light (grid.json zones have no tls_id); rebuild the map and its net together")
     if sc.traffic.route_file:
         rf = base / sc.traffic.route_file
         if not rf.is_file():
