@@ -132,7 +132,8 @@ def _scale_bar(img: np.ndarray, grid: OccupancyGrid, cv: _Canvas, side: int) -> 
     margin = max(10, side // 50)
     bar_h = max(4, side // 150)
     x0, y1 = margin, h - margin
-    cv2.rectangle(img, (x0 - 4, y1 - bar_h - int(side / 25)), (x0 + length_px + 4, y1 + 4), (0, 0, 0), -1)
+    # white bar with a black rim (no filled backdrop, so the map under it stays visible)
+    cv2.rectangle(img, (x0 - 1, y1 - bar_h - 1), (x0 + length_px + 1, y1 + 1), (0, 0, 0), 2)
     cv2.rectangle(img, (x0, y1 - bar_h), (x0 + length_px, y1), (255, 255, 255), -1)
     label = f"{length_m:g} m"
     _text(img, label, (x0, y1 - bar_h - 4), side)
