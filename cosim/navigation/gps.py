@@ -17,6 +17,8 @@ import numpy as np
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
 
+_BREAKUP = int(Code.GPS_BREAKUP)
+
 
 def points_in_polygon(xy: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """Even-odd rule: which of the points (N, 2) lie inside the polygon (M, 2)."""
@@ -52,7 +54,7 @@ class BreakupZones:
         col = math.floor((x - g.origin_xy_m[0]) / g.resolution_m + 0.5)
         row = math.floor((g.origin_xy_m[1] - y) / g.resolution_m + 0.5)
         if 0 <= row < g.height and 0 <= col < g.width:
-            if g.codes[row, col] == Code.GPS_BREAKUP:
+            if g.codes[row, col] == _BREAKUP:
                 return True
             if g.zone_index is not None:
                 zi = int(g.zone_index[row, col])

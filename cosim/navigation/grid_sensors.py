@@ -190,7 +190,7 @@ def camera_detections(codes: np.ndarray, zones: np.ndarray, points_car: np.ndarr
     key = c * 65536 + z
     order = np.lexsort((dist, key))           # by key, then by distance
     key_sorted = key[order]
-    first = np.flatnonzero(np.r_[True, key_sorted[1:] != key_sorted[:-1]])
+    first = np.flatnonzero(np.concatenate(([True], key_sorted[1:] != key_sorted[:-1])))
     out = []
     for i in order[first]:
         code, zone = int(c[i]), int(z[i])

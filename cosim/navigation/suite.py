@@ -236,7 +236,7 @@ class SensorSuite:
                 f.stop_sign, f.stop_sign_distance_m = True, d.distance_m
             elif code == _LIMIT:
                 limits.append((d.distance_m, self._speed_limit_of_zone.get(d.zone_index, self._default_limit_mps)))
-        in_zone = body_codes == Code.SPEED_LIMIT
+        in_zone = body_codes == _LIMIT
         if in_zone.any():
             for z in np.unique(self.sampler.zones(body_idx[in_zone])):
                 limits.append((0.0, self._speed_limit_of_zone.get(int(z), self._default_limit_mps)))
@@ -244,7 +244,7 @@ class SensorSuite:
             f.speed_limit = True
             f.speed_limit_mps = min(v for _, v in limits)
             f.speed_limit_distance_m = min(d for d, _ in limits)
-        persons = (cam_codes == Code.PERSON) & (np.abs(self._cam_pts[:, 1]) <= self._person_corridor_m)
+        persons = (cam_codes == _PERSON) & (np.abs(self._cam_pts[:, 1]) <= self._person_corridor_m)
         if persons.any():
             f.person = True
             f.person_distance_m = float(self._cam_pts[persons, 0].min() - self.car.front_offset_m)
