@@ -66,3 +66,25 @@ def test_plan_off_road_checkpoint_exits_2_with_the_fix(tmp_path):
                           capture_output=True, text=True)
     assert proc.returncode == 2
     assert "checkpoint 1 at (45.00, 1.00) m is off the road" in proc.stderr
+
+
+def test_plan_of_an_imported_seed_map_reproduces_the_seed_route(tmp_path, seed_maps_dir):
+    """`cosim import seed` + `cosim plan`: the imported scenario (seed mode) gives the seed's stored path."""
+    import scipy.io as sio
+
+    from cosim.report.plan_plot import plan_scenario
+    from cosim.scenario import load_scenario
+    from cosim.world.seed_import import import_seed
+
+    for name, n_samples in (("IST_campus", 7850), ("car_track", 6227)):
+        _, _, scen = import_seed(seed_maps_dir / name, name, tmp_path / "maps", tmp_path / "scenarios")
+        res = CliRunner().invoke(app, ["plan", str(scen), "--json"])
+        assert res.exit_code == 0, res.output
+        data = json.loads(res.stdout)
+        assert data["n_samples"] == n_samples and data["on_road"] is True
+        grid, result = plan_scenario(load_scenario(scen))
+        ref = sio.loadmat(seed_maps_dir / name / "sampled_path_0.05_meters.mat")["sampled_path"]
+        assert np.abs(result.extras["samples_px"] - ref).max() < 1e-9
+        if name == "IST_campus":
+            # the report's Table XI distance: 392.42 m (gap * s * cells of the Dijkstra route)
+            assert abs(data["distance_m"] - 392.42) < 0.2

@@ -243,10 +243,12 @@ def test_seed_mode_through_plan_route_reproduces_the_stored_path(seed_maps_dir, 
     assert np.array_equal(r.extras["run_points_px"], run_ref)
     ref_xy = grid.cell_to_world(path_ref[:, ::-1] - 1.0)
     assert np.abs(r.path.xy - ref_xy).max() < 1e-9
-    # the seed's printed prediction: distance = gap * s * cells (IST: 392.42 m in the report's Table XI)
-    if name == "IST_campus":
-        assert r.metrics.distance_m == pytest.approx(5 * grid.resolution_m * r.extras["distance_cells"])
-        assert len(r.path) == 7850
+    # the seed's Table XI distance is the length of its sampled path (IST: 392.42 m)
+    ref_len = {"IST_campus": 392.4228, "car_track": 311.3569}[name]
+    assert abs(r.metrics.distance_m - ref_len) < 1e-3
+    assert len(r.path) == len(path_ref)
+    # the Dijkstra's own printed distance (G9) is longer: it counts grid steps
+    assert r.extras["dijkstra_distance_m"] > r.metrics.distance_m
 
 
 # ----------------------------------------------------------------------------- our maps

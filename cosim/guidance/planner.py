@@ -26,14 +26,13 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from cosim.errors import CosimError
 from cosim.guidance.core import LOSS_DISTANCE, LOSS_VELOCITY, lattice_backtrack, lattice_search
 from cosim.guidance.lattice import Lattice, build_lattice, cells_admissible, segment_admissible
 from cosim.guidance.metrics import (PlanMetrics, duration_s, orientation_errors_deg, speed_profile)
 from cosim.guidance.safety import SafetyLayers, layers_from_safe, safety_layers, seed_safety_matrix
-from cosim.guidance.seed import grid_gap_px, road_mark_weights, seed_plan, seed_smooth
+from cosim.guidance.seed import grid_gap_px, road_mark_weights, seed_plan, seed_smooth, seed_speed_profile
 from cosim.guidance.smoothing import heading_and_curvature, resample, smooth_polyline
 from cosim.scenario import PlannerConfig, VehicleConfig
 from cosim.world.grid import OccupancyGrid
@@ -368,19 +367,18 @@ def _plan_seed(grid, cps, start_heading, end_heading, planner, vehicle) -> PlanR
     un = np.unwrap(heading)
     curvature = np.gradient(un, s_m) if len(xy) > 2 else np.zeros(len(xy))
     route_xy = grid.cell_to_world(route.run_points_px[:, ::-1] - 1.0)
-    # per sample: the simulated velocity of the nearest route point
-    v_hat = route.rows[cKDTree(route_xy).query(xy)[1], 3]
+    v_hat = seed_speed_profile(samples_px, grid.codes, planner.sample_spacing_m)
     on_samples = cells_admissible(layers.admissible, grid.world_to_cell_float(xy))
     on_road = bool(on_samples.all())
     if not on_road:
         warnings.append(f"seed mode: {int((~on_samples).sum())} path samples lie on forbidden or off-road cells "
                         "(the seed does not check its spline against the map)")
+    # the seed's Table XI figures are its smoothing statistics (G10 step 8), on the sampled path
     gap = grid_gap_px(res)
-    distance = gap * res * float(route.rows[-1, 4])
-    v_max_kmh = vehicle.max_speed_kmh
-    mean_kmh = v_max_kmh * float(np.mean(route.rows[:, 3]))
+    distance = float(s_m[-1])
+    mean_kmh = vehicle.max_speed_kmh * float(np.mean(v_hat))
     dur = 3.6 * distance / mean_kmh if mean_kmh > 0 else float("inf")
-    straight = float(np.hypot(*(route.run_points_px[-1] - route.run_points_px[0]))) * res
+    straight = float(np.hypot(*(xy[-1] - xy[0])))
     e0, e1 = orientation_errors_deg(xy, s_m, start_heading, end_heading)
     skipped = route.skipped_indices
     metrics = PlanMetrics(
@@ -395,4 +393,5 @@ def _plan_seed(grid, cps, start_heading, end_heading, planner, vehicle) -> PlanR
                       route_xy=route_xy, route_cost=route.rows[:, 2], route_v_hat=route.rows[:, 3],
                       safety=layers, mode="seed", grid_spacing_m=gap * res,
                       extras={"run_points_px": route.run_points_px, "samples_px": samples_px,
-                              "distance_cells": float(route.rows[-1, 4])})
+                              "dijkstra_distance_m": gap * res * float(route.rows[-1, 4]),
+                              "dijkstra_mean_velocity_kmh": vehicle.max_speed_kmh * float(np.mean(route.rows[:, 3]))})

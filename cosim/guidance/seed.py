@@ -284,3 +284,36 @@ def seed_smooth(run_points_px: np.ndarray, checkpoints_px: np.ndarray, resolutio
     pieces.append(cps[-1:])
     poly = np.vstack(pieces)
     return resample_polyline_seed(poly, sample_spacing_m / resolution_m)
+
+
+def seed_speed_profile(samples_px: np.ndarray, occupancy: np.ndarray, sample_spacing_m: float = 0.05) -> np.ndarray:
+    """Seed G10 step 8: simulated velocity (1 = map maximum) per sample of the smoothed path.
+
+    Floor 0.05; a curve when the heading change summed since the last curve
+    exceeds 5 deg (v <- v cos(sum), sum reset); otherwise v <- min(1, v (1 + spacing/10));
+    then times the road-mark weight of the sample's pixel.
+    """
+    n = len(samples_px)
+    d = np.diff(samples_px, axis=0)
+    th = np.arctan2(d[:, 1], d[:, 0])
+    th = np.append(th, th[-1]) if n > 1 else np.zeros(n)
+    dth = np.concatenate([[0.0], np.angle(np.exp(1j * np.diff(th)))])
+    rc = np.clip(np.rint(samples_px[:, ::-1]).astype(int) - 1, 0, np.array(occupancy.shape) - 1)
+    mark = road_mark_weights(occupancy)[rc[:, 0], rc[:, 1]]
+    gain = 1.0 + sample_spacing_m / 10.0
+    limit = math.radians(5.0)
+    v = np.empty(n)
+    vp, acc = 0.0, 0.0
+    for i in range(n):
+        acc += dth[i]
+        if vp < 0.05:
+            vi = 0.05
+        elif abs(acc) > limit:
+            vi = vp * math.cos(acc)
+            acc = 0.0
+        else:
+            vi = min(1.0, vp * gain)
+        vi *= mark[i]
+        v[i] = vi
+        vp = vi
+    return v
