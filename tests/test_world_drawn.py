@@ -191,9 +191,21 @@ def _make_maps_module():
 def test_make_maps_is_deterministic_and_matches_the_committed_maps(tmp_path):
     mm = _make_maps_module()
     assert mm.main(["--out", str(tmp_path)]) == 0
+    import cv2
     for name in ("track", "campus"):
-        for f in ("drawing.json", "grid.json", "grid.png", "zones.png", "map.png"):
-            assert (tmp_path / name / f).read_bytes() == (ROOT / "maps" / name / f).read_bytes(), f"{name}/{f}"
+        new, old = tmp_path / name, ROOT / "maps" / name
+        for f in ("drawing.json", "grid.json"):
+            assert json.loads((new / f).read_text()) == json.loads((old / f).read_text()), f"{name}/{f}"
+        for f in ("grid.png", "zones.png"):
+            a, b = (cv2.imread(str(d / f), cv2.IMREAD_UNCHANGED) for d in (new, old))
+            assert a.dtype == b.dtype and np.array_equal(a, b), f"{name}/{f}"
+        # the picture is anti-aliased: allow another OpenCV build to differ on a few edge pixels
+        a, b = (cv2.imread(str(d / "map.png")).astype(int) for d in (new, old))
+        assert a.shape == b.shape and np.mean(np.any(np.abs(a - b) > 8, axis=-1)) < 1e-3
+    # and a rerun writes the same bytes (deterministic within one installation)
+    assert mm.main(["--out", str(tmp_path / "again"), "--only", "track"]) == 0
+    for f in ("drawing.json", "grid.json", "grid.png", "zones.png", "map.png"):
+        assert (tmp_path / "again" / "track" / f).read_bytes() == (tmp_path / "track" / f).read_bytes()
 
 
 def test_generated_maps_have_the_promised_content():
