@@ -243,3 +243,17 @@ def test_generated_maps_have_the_promised_content():
     ll = world_to_latlon(campus.georeference, [[0, 0], [100, 0]])
     from cosim.world.georef import haversine_m
     assert haversine_m(*ll[0], *ll[1]) == pytest.approx(100.0, rel=1e-4)
+
+
+def test_a_sketch_with_an_anchor_is_georeferenced_at_that_pixel():
+    ann = small_annotation()
+    ann["anchor"] = {"px": [10, 20], "lat_deg": 52.0, "lon_deg": 4.5}
+    d = drawing_from_dict(ann)
+    g = rasterise_drawing(d)
+    assert g.georeference["kind"] == "anchor" and d.metres_per_pixel == 0.5
+    assert world_to_latlon(g.georeference, d.pixel_to_world(np.array([10.0, 20.0]))) == pytest.approx([52.0, 4.5])
+    # written and read back, the annotation keeps it
+    d2 = drawing_from_dict(json.loads(json.dumps(d.to_json())))
+    assert d2.anchor == d.anchor and d2.georeference() == d.georeference()
+    assert [p.id for p in d2.roads] == ["ew", "ns"] and d2.speed_limits[0].limit_kmh == 15
+    assert np.array_equal(rasterise_drawing(d2).codes, g.codes)
