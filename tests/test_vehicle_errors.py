@@ -190,3 +190,32 @@ def test_scenario_relative_fmu_path(fmu2, tmp_path):
     cfg = VehicleConfig(fmu="cars/mine.fmu")
     with open_vehicle(cfg, 1.0, 2.0, 0.0, scenario_dir=tmp_path) as car:
         assert car.state.x == 1.0
+
+
+@pytest.mark.parametrize("which", [2, 3])
+def test_instantiate_failure_carries_the_fmu_log(tmp_path, fmu2, fmu3, which):
+    # a modelDescription that does not belong to the binary (another GUID / instantiation token)
+    p = rewrite(fmu2 if which == 2 else fmu3, tmp_path / "car.fmu",
+                xml=lambda s: s.replace("{5b0c7e2a-", "{6b0c7e2a-"))
+    with pytest.raises(FmuCallError) as e:
+        VehicleFMU(p, parameters=START)
+    assert "does not match this binary" in str(e.value)
+
+
+def test_check_vehicle_without_running(tmp_path, fmu2, monkeypatch):
+    from cosim import paths
+    from cosim.scenario import load_scenario
+    from cosim.vehicle import check_vehicle
+
+    sc = load_scenario(Path(__file__).resolve().parent.parent / "scenarios" / "track_heavy_car.toml")
+    monkeypatch.setattr(paths, "FMU_BUILD_DIR", tmp_path / "empty")  # nothing built: checks the XML source
+    assert "interface ok; not built yet" in check_vehicle(sc.vehicle)
+    bad = VehicleConfig(fmu="builtin:dynamic_bicycle", variables={"x": "pos_x"})
+    with pytest.raises(FmuInterfaceError, match="has no variable 'v_cmd'"):
+        check_vehicle(bad)
+    with pytest.raises(CosimError, match="unknown built-in vehicle model 'bus'"):
+        check_vehicle(VehicleConfig(fmu="builtin:bus"))
+    monkeypatch.undo()
+    assert "interface ok" in check_vehicle(VehicleConfig(fmu=str(fmu2)))
+    with pytest.raises(FmuFileError, match="no such file"):
+        check_vehicle(VehicleConfig(fmu="nowhere.fmu"), scenario_dir=tmp_path)

@@ -9,18 +9,26 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cosim.vehicle.build import MODELS, build_all, build_fmu, ensure_fmu, fmu_path
+from cosim import paths
+from cosim.vehicle.build import MODELS, build_all, build_fmu, ensure_fmu, fmu_path, is_stale
 from cosim.vehicle.errors import FmuCallError, FmuFileError, FmuInterfaceError, VehicleFmuError
 from cosim.vehicle.fmu import VehicleFMU, inspect_fmu
 from cosim.vehicle.interface import INTERFACE, ResolvedInterface, resolve_interface
 
 __all__ = [
-    "VehicleFMU", "ensure_fmu", "open_vehicle", "resolve_fmu_path", "vehicle_parameters",
+    "VehicleFMU", "ensure_fmu", "open_vehicle", "check_vehicle", "resolve_fmu_path", "vehicle_parameters",
     "build_fmu", "build_all", "fmu_path", "MODELS", "inspect_fmu", "resolve_interface", "INTERFACE",
     "ResolvedInterface", "VehicleFmuError", "FmuFileError", "FmuInterfaceError", "FmuCallError",
 ]
 
 BUILTIN = "builtin"
+
+
+def builtin_model(fmu: str) -> str | None:
+    """The fmu/ model a ``vehicle.fmu`` value names ("builtin" -> "vehicle"), or None for a path."""
+    if fmu == BUILTIN or fmu.startswith(BUILTIN + ":"):
+        return fmu.partition(":")[2] or "vehicle"
+    return None
 
 
 def resolve_fmu_path(fmu: str, fmi_version: int = 2, scenario_dir: Path | None = None) -> Path:
@@ -29,8 +37,8 @@ def resolve_fmu_path(fmu: str, fmi_version: int = 2, scenario_dir: Path | None =
     ``"builtin"`` is our simple car; ``"builtin:<model>"`` another model of fmu/ (e.g.
     ``builtin:dynamic_bicycle``); anything else is a path, relative to the scenario's folder.
     """
-    if fmu == BUILTIN or fmu.startswith(BUILTIN + ":"):
-        model = fmu.partition(":")[2] or "vehicle"
+    model = builtin_model(fmu)
+    if model is not None:
         return ensure_fmu(model, fmi_version)
     p = Path(fmu).expanduser()
     if not p.is_absolute() and scenario_dir is not None:
@@ -59,3 +67,25 @@ def open_vehicle(vehicle, x0: float, y0: float, theta0: float, *, scenario_dir: 
     path = resolve_fmu_path(vehicle.fmu, vehicle.fmi_version, scenario_dir)
     return VehicleFMU(path, variables=vehicle.variables, parameters=vehicle_parameters(vehicle, x0, y0, theta0),
                       fmu_parameters=vehicle.parameters, instance_name=instance_name, logging_on=logging_on)
+
+
+def check_vehicle(vehicle, scenario_dir: Path | None = None, *, build: bool = False) -> str:
+    """Check a scenario's vehicle before running it: the FMU file and its variables through the map.
+
+    A built-in model that is not built (or stale) is checked against its modelDescription source in
+    fmu/<model>/ unless ``build`` is true. Returns a one-line description; raises VehicleFmuError.
+    """
+    from fmpy import read_model_description
+
+    model = builtin_model(vehicle.fmu)
+    if model is not None and not build:
+        fmu_path(model, vehicle.fmi_version)  # validates the model name
+        if is_stale(model, vehicle.fmi_version):
+            xml = paths.FMU_DIR / model / f"FMI{vehicle.fmi_version}.xml"
+            md = read_model_description(str(xml), validate=False)
+            resolve_interface(md, vehicle.variables, vehicle.parameters, where=f"vehicle {vehicle.fmu}")
+            return f"{vehicle.fmu} (FMI {vehicle.fmi_version}): interface ok; not built yet (`cosim build-fmu`)"
+    path = resolve_fmu_path(vehicle.fmu, vehicle.fmi_version, scenario_dir)
+    md = inspect_fmu(path)
+    resolve_interface(md, vehicle.variables, vehicle.parameters, where=f"vehicle FMU {path}")
+    return f"{path} (FMI {md.fmiVersion} Co-Simulation, {md.modelName}): interface ok"

@@ -60,7 +60,7 @@ def source_files(model: str, fmi_version: int) -> list[Path]:
     model_dir = paths.FMU_DIR / model
     common = paths.FMU_DIR / "common"
     files = [model_dir / "model.c", model_dir / "config.h", model_dir / f"FMI{fmi_version}.xml",
-             common / "model.h", common / "instance.h", common / f"fmi{fmi_version}.c", Path(__file__)]
+             common / "model.h", common / "instance.h", common / "mathutil.h", common / f"fmi{fmi_version}.c", Path(__file__)]
     missing = [str(f) for f in files if not f.is_file()]
     if missing:
         raise MissingPartError(f"FMU sources missing: {', '.join(missing)} (is the fmu/ folder complete?)")

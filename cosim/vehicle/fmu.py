@@ -255,8 +255,8 @@ class VehicleFMU:
                                byref(self._last_time))
 
     # ------------------------------------------------------------------ errors
-    def _error(self, what: str, status: int | None) -> FmuCallError:
-        st = "" if status is None else f" returned {_STATUS_NAMES.get(status, status)}"
+    def _error(self, what: str, status: int | None, detail: str = "") -> FmuCallError:
+        st = f" failed ({detail})" if detail else "" if status is None else f" returned {_STATUS_NAMES.get(status, status)}"
         tail = list(self.messages)[-20:]
         logs = ("; the FMU logged:\n    " + "\n    ".join(tail)) if tail else "; the FMU logged nothing"
         return FmuCallError(f"vehicle FMU {self.path}: {what}{st} at t={getattr(self, '_fmu_time', 0.0):.6g} s"
@@ -272,7 +272,7 @@ class VehicleFMU:
         except VehicleFmuError:
             raise
         except Exception as e:
-            raise FmuCallError(f"vehicle FMU {self.path}: {what} failed: {e}") from None
+            raise self._error(what, None, str(e)) from None
 
     # ------------------------------------------------------------------ stepping
     def _read_outputs(self) -> VehicleState:

@@ -177,34 +177,18 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     Instance *inst = (Instance *)c;
     if (!instance_allowed(inst, "fmi2GetFMUstate", MODE_INITIALIZATION | MODE_STEP | MODE_TERMINATED | MODE_INSTANTIATED))
         return fail(inst);
-    if (!FMUstate) return fmi2Error;
-    SavedState *s = (SavedState *)(*FMUstate ? *FMUstate : calloc(1, sizeof(SavedState)));
-    if (!s) return fmi2Error;
-    s->magic = STATE_MAGIC;
-    s->size = (unsigned int)sizeof(SavedState);
-    s->mode = (int)inst->mode;
-    s->data = inst->data;
-    *FMUstate = s;
-    return fmi2OK;
+    return instance_save_state(inst, FMUstate) ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     Instance *inst = (Instance *)c;
-    if (!instance_allowed(inst, "fmi2SetFMUstate", MODE_INITIALIZATION | MODE_STEP | MODE_TERMINATED | MODE_INSTANTIATED | MODE_ERROR))
-        return fail(inst);
-    const SavedState *s = (const SavedState *)FMUstate;
-    if (!s || s->magic != STATE_MAGIC || s->size != sizeof(SavedState)) {
-        instance_logf(inst, 2, "logStatusError", "fmi2SetFMUstate: not a state of this FMU");
-        return fmi2Error;
-    }
-    inst->mode = (Mode)s->mode;
-    inst->data = s->data;
-    return fmi2OK;
+    if (!instance_allowed(inst, "fmi2SetFMUstate", ALL_MODES)) return fail(inst);
+    return instance_restore_state(inst, "fmi2SetFMUstate", FMUstate) ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     (void)c;
-    if (FMUstate && *FMUstate) { free(*FMUstate); *FMUstate = NULL; }
+    instance_free_state(FMUstate);
     return fmi2OK;
 }
 
@@ -217,32 +201,16 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, si
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
     Instance *inst = (Instance *)c;
-    if (!inst || !FMUstate || !serializedState || size < sizeof(SavedState)) {
-        if (inst) instance_logf(inst, 2, "logStatusError", "fmi2SerializeFMUstate: buffer too small");
-        return fmi2Error;
-    }
-    memcpy(serializedState, FMUstate, sizeof(SavedState));
-    return fmi2OK;
+    if (!inst) return fmi2Error;
+    return instance_serialize_state(inst, "fmi2SerializeFMUstate", FMUstate, serializedState, size) ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
     Instance *inst = (Instance *)c;
-    if (!inst || !serializedState || !FMUstate || size != sizeof(SavedState)) {
-        if (inst) instance_logf(inst, 2, "logStatusError", "fmi2DeSerializeFMUstate: wrong size");
-        return fmi2Error;
-    }
-    SavedState tmp;
-    memcpy(&tmp, serializedState, sizeof tmp);
-    if (tmp.magic != STATE_MAGIC || tmp.size != sizeof(SavedState)) {
-        instance_logf(inst, 2, "logStatusError", "fmi2DeSerializeFMUstate: not a state of this FMU");
-        return fmi2Error;
-    }
-    SavedState *s = (SavedState *)(*FMUstate ? *FMUstate : malloc(sizeof(SavedState)));
-    if (!s) return fmi2Error;
-    *s = tmp;
-    *FMUstate = s;
-    return fmi2OK;
+    if (!inst) return fmi2Error;
+    return instance_deserialize_state(inst, "fmi2DeSerializeFMUstate", serializedState, size, FMUstate)
+               ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,

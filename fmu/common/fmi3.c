@@ -274,33 +274,18 @@ fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     Instance *inst = (Instance *)instance;
     if (!instance_allowed(inst, "fmi3GetFMUState", MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP | MODE_TERMINATED))
         return fmi3Error;
-    if (!FMUState) return fmi3Error;
-    SavedState *s = (SavedState *)(*FMUState ? *FMUState : calloc(1, sizeof(SavedState)));
-    if (!s) return fmi3Error;
-    s->magic = STATE_MAGIC;
-    s->size = (unsigned int)sizeof(SavedState);
-    s->mode = (int)inst->mode;
-    s->data = inst->data;
-    *FMUState = s;
-    return fmi3OK;
+    return instance_save_state(inst, FMUState) ? fmi3OK : fmi3Error;
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
     Instance *inst = (Instance *)instance;
     if (!instance_allowed(inst, "fmi3SetFMUState", ALL_MODES)) return fmi3Error;
-    const SavedState *s = (const SavedState *)FMUState;
-    if (!s || s->magic != STATE_MAGIC || s->size != sizeof(SavedState)) {
-        instance_logf(inst, 2, "logStatusError", "fmi3SetFMUState: not a state of this FMU");
-        return fmi3Error;
-    }
-    inst->mode = (Mode)s->mode;
-    inst->data = s->data;
-    return fmi3OK;
+    return instance_restore_state(inst, "fmi3SetFMUState", FMUState) ? fmi3OK : fmi3Error;
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     (void)instance;
-    if (FMUState && *FMUState) { free(*FMUState); *FMUState = NULL; }
+    instance_free_state(FMUState);
     return fmi3OK;
 }
 
@@ -314,32 +299,16 @@ fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUSta
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                  size_t size) {
     Instance *inst = (Instance *)instance;
-    if (!inst || !FMUState || !serializedState || size < sizeof(SavedState)) {
-        if (inst) instance_logf(inst, 2, "logStatusError", "fmi3SerializeFMUState: buffer too small");
-        return fmi3Error;
-    }
-    memcpy(serializedState, FMUState, sizeof(SavedState));
-    return fmi3OK;
+    if (!inst) return fmi3Error;
+    return instance_serialize_state(inst, "fmi3SerializeFMUState", FMUState, serializedState, size) ? fmi3OK : fmi3Error;
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState *FMUState) {
     Instance *inst = (Instance *)instance;
-    if (!inst || !serializedState || !FMUState || size != sizeof(SavedState)) {
-        if (inst) instance_logf(inst, 2, "logStatusError", "fmi3DeserializeFMUState: wrong size");
-        return fmi3Error;
-    }
-    SavedState tmp;
-    memcpy(&tmp, serializedState, sizeof tmp);
-    if (tmp.magic != STATE_MAGIC || tmp.size != sizeof(SavedState)) {
-        instance_logf(inst, 2, "logStatusError", "fmi3DeserializeFMUState: not a state of this FMU");
-        return fmi3Error;
-    }
-    SavedState *s = (SavedState *)(*FMUState ? *FMUState : malloc(sizeof(SavedState)));
-    if (!s) return fmi3Error;
-    *s = tmp;
-    *FMUState = s;
-    return fmi3OK;
+    if (!inst) return fmi3Error;
+    return instance_deserialize_state(inst, "fmi3DeserializeFMUState", serializedState, size, FMUState)
+               ? fmi3OK : fmi3Error;
 }
 
 fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,

@@ -144,4 +144,65 @@ static int instance_do_step(Instance *inst, double t, double h) {
     return 0;
 }
 
+/* ---- FMU state (fmiGetFMUstate & co): a copy of the mode and the model data ---- */
+
+/* Save into *state (allocated when NULL); 1 on success. */
+static int instance_save_state(Instance *inst, void **state) {
+    if (!state) return 0;
+    SavedState *s = (SavedState *)(*state ? *state : calloc(1, sizeof(SavedState)));
+    if (!s) return 0;
+    s->magic = STATE_MAGIC;
+    s->size = (unsigned int)sizeof(SavedState);
+    s->mode = (int)inst->mode;
+    s->data = inst->data;
+    *state = s;
+    return 1;
+}
+
+static int instance_is_state(const SavedState *s) {
+    return s && s->magic == STATE_MAGIC && s->size == sizeof(SavedState);
+}
+
+static int instance_restore_state(Instance *inst, const char *fn, const void *state) {
+    const SavedState *s = (const SavedState *)state;
+    if (!instance_is_state(s)) {
+        instance_logf(inst, 2, "logStatusError", "%s: not a state of this FMU", fn);
+        return 0;
+    }
+    inst->mode = (Mode)s->mode;
+    inst->data = s->data;
+    return 1;
+}
+
+static void instance_free_state(void **state) {
+    if (state && *state) { free(*state); *state = NULL; }
+}
+
+static int instance_serialize_state(Instance *inst, const char *fn, const void *state, void *bytes, size_t size) {
+    if (!instance_is_state((const SavedState *)state) || !bytes || size < sizeof(SavedState)) {
+        instance_logf(inst, 2, "logStatusError", "%s: not a state of this FMU, or the buffer is too small", fn);
+        return 0;
+    }
+    memcpy(bytes, state, sizeof(SavedState));
+    return 1;
+}
+
+static int instance_deserialize_state(Instance *inst, const char *fn, const void *bytes, size_t size, void **state) {
+    SavedState tmp;
+    if (!bytes || !state || size != sizeof(SavedState)) {
+        instance_logf(inst, 2, "logStatusError", "%s: %zu bytes is not a serialized state of this FMU", fn, size);
+        return 0;
+    }
+    memcpy(&tmp, bytes, sizeof tmp);
+    if (!instance_is_state(&tmp)) {
+        instance_logf(inst, 2, "logStatusError", "%s: not a serialized state of this FMU", fn);
+        return 0;
+    }
+    SavedState *s = (SavedState *)(*state ? *state : malloc(sizeof(SavedState)));
+    if (!s) return 0;
+    *s = tmp;
+    *state = s;
+    return 1;
+}
+
 #endif

@@ -23,9 +23,9 @@
 #include <math.h>
 #include <stdio.h>
 
+#include "mathutil.h"
 #include "model.h"
 
-#define PI 3.14159265358979323846
 
 const VariableInfo MODEL_VARIABLES[N_VARIABLES + 1] = {
     {"time", CAUSALITY_OUTPUT, 0.0},
@@ -64,24 +64,15 @@ const VariableInfo MODEL_VARIABLES[N_VARIABLES + 1] = {
     [VR_INTERNAL_STEP] = {"internal_step", CAUSALITY_PARAMETER, 0.002},
 };
 
-static double wrap_pi(double a) {
-    double w = remainder(a, 2.0 * PI);
-    return (w <= -PI) ? w + 2.0 * PI : w;
-}
-
-static double clamp(double v, double lo, double hi) {
-    return v < lo ? lo : (v > hi ? hi : v);
-}
-
 /* Everything the derivative needs during one sub-step. */
 typedef struct {
     double vx0, ax, delta0, rate, w;
     double L, lf, lr, m, Iz, Cf, Cr, Fyf_max, Fyr_max;
 } SubStep;
 
-/* s = (X, Y, psi, vy, r); ds = d/dt s at time t into the sub-step.
- * eff_vy, eff_r (optional): the blended velocities the pose uses. */
-static void derivative(const SubStep *k, double t, const double s[5], double ds[5], double *eff_vy, double *eff_r) {
+/* s = (X, Y, psi, vy, r); ds = d/dt s at time t into the sub-step. The pose moves with the
+ * blend of the dynamic (vy, r) and the kinematic velocities. */
+static void derivative(const SubStep *k, double t, const double s[5], double ds[5]) {
     const double vx = k->vx0 + k->ax * t;
     const double delta = k->delta0 + k->rate * t;
     const double tan_d = tan(delta);
@@ -104,8 +95,6 @@ static void derivative(const SubStep *k, double t, const double s[5], double ds[
         ds[3] = 0.0;
         ds[4] = 0.0;
     }
-    if (eff_vy) *eff_vy = vy;
-    if (eff_r) *eff_r = r;
 }
 
 static void write_outputs(ModelData *m, double psi) {
@@ -202,13 +191,13 @@ ModelStatus model_do_step(ModelData *m, double h, char *msg, size_t n,
         k.w = clamp((vx - lo) / (hi - lo), 0.0, 1.0);
 
         double k1[5], k2[5], k3[5], k4[5], tmp[5];
-        derivative(&k, 0.0, s, k1, NULL, NULL);
+        derivative(&k, 0.0, s, k1);
         for (int j = 0; j < 5; j++) tmp[j] = s[j] + 0.5 * hs * k1[j];
-        derivative(&k, 0.5 * hs, tmp, k2, NULL, NULL);
+        derivative(&k, 0.5 * hs, tmp, k2);
         for (int j = 0; j < 5; j++) tmp[j] = s[j] + 0.5 * hs * k2[j];
-        derivative(&k, 0.5 * hs, tmp, k3, NULL, NULL);
+        derivative(&k, 0.5 * hs, tmp, k3);
         for (int j = 0; j < 5; j++) tmp[j] = s[j] + hs * k3[j];
-        derivative(&k, hs, tmp, k4, NULL, NULL);
+        derivative(&k, hs, tmp, k4);
         for (int j = 0; j < 5; j++) s[j] += hs * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]) / 6.0;
 
         const double vx_new = (ax != 0.0 && fabs(vx + ax * hs - target) < 1e-12) ? target : fmax(vx + ax * hs, 0.0);

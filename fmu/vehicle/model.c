@@ -25,9 +25,9 @@
 #include <math.h>
 #include <stdio.h>
 
+#include "mathutil.h"
 #include "model.h"
 
-#define PI 3.14159265358979323846
 #define STEER_SUBSTEP_S 0.005
 #define MAX_SEGMENTS 16
 
@@ -59,15 +59,6 @@ const VariableInfo MODEL_VARIABLES[N_VARIABLES + 1] = {
     [VR_V0] = {"v0", CAUSALITY_PARAMETER, 0.0},
     [VR_PHI0] = {"phi0", CAUSALITY_PARAMETER, 0.0},
 };
-
-static double wrap_pi(double a) {
-    double w = remainder(a, 2.0 * PI);  /* [-pi, pi] */
-    return (w <= -PI) ? w + 2.0 * PI : w;
-}
-
-static double clamp(double v, double lo, double hi) {
-    return v < lo ? lo : (v > hi ? hi : v);
-}
 
 /* sin(u)/u, accurate near 0 */
 static double sinc(double u) {
