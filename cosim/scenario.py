@@ -95,6 +95,8 @@ class ControllerConfig:
     #: avatar wheel law: "distance" atan(L*dtheta/(0.75*d_avatar)), no offset on circles;
     #: "speed" the seed's atan(L*dtheta/v)
     avatar_wheel_law: Literal["distance", "speed"] = "distance"
+    #: the avatar runs at least this time ahead at the car's speed (0 = the seed's fixed distance)
+    avatar_min_lead_s: float = Field(default=0.5, ge=0)
     #: the wheel angle the seed's speed tiers judge: "path" the one the path needs over the next 2 m
     #: (noise-free), "command" the commanded one (seed)
     speed_tier_wheel: Literal["path", "command"] = "path"
@@ -115,8 +117,10 @@ class ControllerConfig:
     inherent_collision_speed_mps: float = Field(default=1.0, gt=0)
     #: done when stopped within this distance of the goal (path end)
     goal_tolerance_m: float = Field(default=0.5, gt=0)
+    #: farther than this from the path (estimate), the car stops until it is back or the path is replaced
+    off_path_stop_m: float = Field(default=3.0, gt=0)
     #: Stanley cross-track gain k and softening speed: delta = dpsi + atan(k*e / (soft + v))
-    stanley_gain: float = Field(default=1.0, gt=0)
+    stanley_gain: float = Field(default=2.5, gt=0)
     stanley_softening_mps: float = Field(default=1.0, gt=0)
     #: pure-pursuit look-ahead distance = max(min, gain*v)
     pure_pursuit_lookahead_gain_s: float = Field(default=1.0, ge=0)

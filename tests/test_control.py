@@ -80,7 +80,7 @@ def test_avatar_tracks_within_bounds_and_stops_at_goal(name, path, max_bound, rm
     assert max(log.v) <= V_MAX + 1e-9
 
 
-@pytest.mark.parametrize("kind, bound", [("stanley", 0.5), ("pure_pursuit", 0.12)])
+@pytest.mark.parametrize("kind, bound", [("stanley", 0.2), ("pure_pursuit", 0.12)])
 @pytest.mark.parametrize("path", [sy.circle_path(), sy.s_curve_path(), sy.u_turn_path()], ids=["circle", "s", "u"])
 def test_stanley_and_pure_pursuit_follow_too(kind, bound, path):
     ctrl, car, log = drive(path, kind=kind)
@@ -182,11 +182,13 @@ def test_state_is_logged_and_replace_path_follows_the_new_path():
     ctrl = make_controller(SC, path, stp=0.05)
     car = KinematicCar.on_path_start(path)
     for k in range(50):
-        x_seen = car.x
+        x_seen, v_seen = car.x, car.v
         cmd = ctrl.step(k * 0.1, Estimate(x=car.x, y=car.y, theta=car.theta), EventFlags(), car.v, car.phi, 0.7)
         car.step(cmd.v_cmd, cmd.steer_rate_cmd)
     st = ctrl.state
-    assert st.kind == "avatar" and st.path_index > 0 and st.avatar_index == st.path_index + 20
+    # the avatar: 1/stp = 20 samples ahead, or the 0.5 s lead at the car's speed when farther
+    ahead_m = max(20 * 0.05, v_seen * SC.controller.avatar_min_lead_s)
+    assert st.kind == "avatar" and st.path_index > 0 and st.avatar_index == st.path_index + round(ahead_m / 0.05)
     assert st.remaining_m == pytest.approx(30.0 - x_seen, abs=1e-9)
     assert st.cross_track_error_m == pytest.approx(0.0, abs=1e-9) and st.reason == "cruise"
     # kidnapped 10 m to the side: a new path from there, heading along +x, 3 m lateral offset at the start
@@ -229,3 +231,53 @@ def test_tune_stp_default_grid_is_the_seeds():
     assert len(c) == 100 and c[0] == 0.001 and c[-1] == 0.1
     with pytest.raises(ControlError):
         tune_stp(sy.straight_path(5.0), SC, candidates=[0.0])
+
+
+def test_short_look_ahead_stays_stable_at_full_speed_with_noise():
+    """A 0.5 m look-ahead at 20 km/h oscillated and left the road before the avatar kept a 0.5 s lead."""
+    rng = np.random.default_rng(3)
+    path = sy.straight_path(80.0)
+
+    def noisy(car):
+        return Estimate(x=car.x + 0.05 * rng.standard_normal(), y=car.y + 0.05 * rng.standard_normal(),
+                        theta=car.theta + 0.005 * rng.standard_normal())
+
+    _, _, log = drive(path, stp=0.1, estimate_fn=noisy)
+    assert log.done and max(log.v) == pytest.approx(V_MAX)
+    assert err_stats(log)[1] < 0.1
+
+
+def test_stanley_follows_the_front_axle_trace_so_the_rear_axle_stays_on_the_path():
+    """On the rear-axle path itself Stanley would cut a 6 m U-turn by about L^2/(2R) = 0.4 m."""
+    _, _, log = drive(sy.u_turn_path(radius_m=6.0), kind="stanley")
+    e = log.array("cross_track_error_m")
+    assert np.abs(e).max() < 0.2 and np.sqrt(np.mean(e ** 2)) < 0.05
+
+
+def test_far_from_the_path_the_car_stops_instead_of_chasing_it():
+    path = sy.straight_path(50.0)
+    ctrl = make_controller(SC, path, stp=0.05)
+    car = KinematicCar.on_path_start(path)
+    for k in range(40):
+        cmd = ctrl.step(k * 0.1, Estimate(x=car.x, y=car.y, theta=car.theta), EventFlags(), car.v, car.phi, 0.7)
+        car.step(cmd.v_cmd, cmd.steer_rate_cmd)
+    assert car.v > 4
+    jumped = Estimate(x=car.x, y=car.y + SC.controller.off_path_stop_m + 1.0, theta=car.theta)
+    reasons = []
+    for k in range(40, 80):
+        cmd = ctrl.step(k * 0.1, jumped, EventFlags(), car.v, car.phi, 0.7)
+        reasons.append(cmd.reason)
+        car.step(cmd.v_cmd, cmd.steer_rate_cmd)
+    assert car.v == 0.0 and set(reasons) == {"off_path"} and not cmd.done
+
+
+def test_tune_stp_default_workers_and_noise_runs():
+    path = sy.s_curve_path(radius_m=8.0, straight_m=5.0)
+    cands = [0.02, 0.04, 0.06, 0.08]
+    auto = tune_stp(path, SC, candidates=cands)            # small job: stays in this process
+    one = tune_stp(path, SC, workers=1, candidates=cands)
+    assert auto.workers == 1 and auto.table == one.table
+    single = tune_stp(path, SC, workers=1, candidates=cands, noise_runs=1)
+    assert single.table != one.table                        # three realisations are averaged
+    with pytest.raises(ControlError):
+        tune_stp(path, SC, candidates=cands, noise_runs=0)

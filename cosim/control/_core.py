@@ -45,7 +45,8 @@ P_AVATAR_HORIZON = 16     # 0: the seed's wheel law atan(L*dtheta/v); > 0: atan(
 #: heading errors it gives exactly the circle's wheel angle atan(L/R) on a circle of any radius
 DISTANCE_LAW_HORIZON = 0.75
 P_SPEED_WHEEL = 17        # 0: speed tiers use the commanded wheel angle (seed); 1: the path's
-N_PARAMS = 18
+P_AVATAR_LEAD_S = 18      # the avatar is at least v * lead ahead (a time gap at the car's speed)
+N_PARAMS = 19
 
 #: stretch ahead of the car over which the path's own wheel angle is measured (speed tiers)
 PATH_WHEEL_STRETCH_M = 2.0
@@ -215,8 +216,23 @@ def avatar_wheel_angle(x, y, theta, v, phi, ax, ay, ah, p):
 
 
 @njit(cache=True)
-def track(kind, xy, heading, s_m, k_ref, k_front, x, y, theta, v, phi, p):
+def front_axle_path(xy, heading, wheelbase_m):
+    """Where the front axle is when the rear axle is on each path sample with its heading (Stanley's path)."""
+    out = np.empty_like(xy)
+    for k in range(xy.shape[0]):
+        out[k, 0] = xy[k, 0] + wheelbase_m * math.cos(heading[k])
+        out[k, 1] = xy[k, 1] + wheelbase_m * math.sin(heading[k])
+    return out
+
+
+@njit(cache=True)
+def track(kind, xy, heading, s_m, xy_front, k_ref, k_front, x, y, theta, v, phi, p):
     """One tick of path geometry and steering for controller ``kind``.
+
+    ``xy_front`` is :func:`front_axle_path` of the path (used by Stanley only):
+    the path is the rear axle's, and Stanley steers the front axle, so it
+    follows the front axle's trace; on the rear-axle path itself it would cut
+    every curve by about L^2/(2R).
 
     Returns (k_ref, k_front, target index, lateral offset [m, left +],
     heading error [rad, path - car], target wheel angle [rad], heading change
@@ -242,18 +258,21 @@ def track(kind, xy, heading, s_m, k_ref, k_front, x, y, theta, v, phi, p):
     wheelbase = p[P_WHEELBASE]
     target_index = k_ref
     if kind == KIND_AVATAR:
-        s_av = s_car + p[P_AHEAD_M]
-        ax, ay, ah = point_at(xy, heading, s_m, s_av)
-        target_index = min(n - 1, k_ref + int(round(p[P_AHEAD_M] / max(spacing, 1e-9))))
+        # DEPART: the seed's look-ahead is ceil(1/stp) samples at any speed; here it is at least the
+        # distance the car covers in P_AVATAR_LEAD_S, which keeps short look-aheads stable at speed
+        ahead = max(p[P_AHEAD_M], v * p[P_AVATAR_LEAD_S])
+        ax, ay, ah = point_at(xy, heading, s_m, s_car + ahead)
+        target_index = min(n - 1, k_ref + int(round(ahead / max(spacing, 1e-9))))
         phi_target = avatar_wheel_angle(x, y, theta, v, phi, ax, ay, ah, p)
         dist_target = math.hypot(ax - x, ay - y)
     elif kind == KIND_STANLEY:
         fx = x + wheelbase * math.cos(theta)
         fy = y + wheelbase * math.sin(theta)
-        k_front = nearest_index(xy, max(k_front, k_ref), fx, fy, window + int(wheelbase / max(spacing, 1e-9)) + 1)
-        _, lat_f, _ = project(xy, s_m, k_front, fx, fy)
+        k_front = nearest_index(xy_front, max(k_front, k_ref - 2), fx, fy, window + 2)
+        _, lat_f, tangent_f = project(xy_front, s_m, k_front, fx, fy)
         target_index = k_front
-        psi = wrap(heading[k_front] - theta)
+        # heading error against the front trace's tangent: on a circle it already holds the wheel angle
+        psi = wrap(tangent_f - theta)
         phi_target = psi - math.atan2(p[P_STANLEY_K] * lat_f, p[P_STANLEY_SOFT] + v)
         phi_target = clamp(phi_target, -phi_max, phi_max)
         dist_target = math.inf
@@ -379,6 +398,7 @@ def simulate_path(kind, xy, heading, s_m, p, mu, max_ticks, abort_error_m,
     window = int(math.ceil(2.0 * dt * p[P_V_MAX] / max(spacing, 1e-9))) + 1
     brake = mu * GRAVITY_MPS2
     brake_plan = brake * p[P_BRAKE_FRACTION]
+    xy_front = front_axle_path(xy, heading, p[P_WHEELBASE])
     noisy = position_sigma_m > 0.0 or heading_sigma_rad > 0.0
     ticks = 0
     reached = False
@@ -403,7 +423,8 @@ def simulate_path(kind, xy, heading, s_m, p, mu, max_ticks, abort_error_m,
             ey += position_sigma_m * np.random.standard_normal()
             eth = wrap(eth + heading_sigma_rad * np.random.standard_normal())
         (k_ref, k_front, _, _, _, phi_target, theta_safe,
-         dist_target, remaining, _, phi_speed) = track(kind, xy, heading, s_m, k_ref, k_front, ex, ey, eth, v, phi, p)
+         dist_target, remaining, _, phi_speed) = track(kind, xy, heading, s_m, xy_front, k_ref, k_front,
+                                                      ex, ey, eth, v, phi, p)
         v_tier, _ = seed_speed(theta_safe, phi_speed, dist_target)
         v_target = min(v_tier, p[P_V_MAX], stop_speed(remaining, brake_plan, dt))
         v_cmd, rate = finish(v_target, v_cmd, phi_target, phi, p[P_ACCEL], brake, dt, p[P_GAIN], p[P_RATE_MAX])

@@ -10,6 +10,13 @@ change over the next 10 m and the target wheel angle), the car's maximum, the
 energy speed cap (floored at 1 m/s as in the seed), the planned stop at the
 goal, and every active traffic rule (:mod:`cosim.control.rules`); then the
 acceleration limit and the braking limit mu*g per tick.
+
+The command's ``reason`` names the binding limit: 'cruise' (straight tier or
+the car's maximum), 'curve' (a curve tier), 'energy_cap', 'speed_limit',
+'crosswalk', 'inherent_collision', 'goal', 'stop_sign', 'red_light', 'person',
+'off_path' (the estimate is farther than off_path_stop_m from the path: stop
+and wait for a replan), 'energy_empty'. ``done`` latches once the car stands
+within goal_tolerance_m of the goal, or stands with the battery empty.
 """
 
 from __future__ import annotations
@@ -85,6 +92,7 @@ def control_params(vehicle: VehicleConfig, controller: ControllerConfig, dt_s: f
     p[_core.P_PP_MIN] = controller.pure_pursuit_min_lookahead_m
     p[_core.P_BRAKE_FRACTION] = controller.brake_planning_fraction
     p[_core.P_GOAL_TOL] = controller.goal_tolerance_m
+    p[_core.P_AVATAR_LEAD_S] = controller.avatar_min_lead_s
     p[_core.P_SPEED_WHEEL] = 1.0 if controller.speed_tier_wheel == "path" else 0.0
     p[_core.P_AVATAR_HORIZON] = _core.DISTANCE_LAW_HORIZON if controller.avatar_wheel_law == "distance" else 0.0
     return p
@@ -138,6 +146,7 @@ class Controller:
         self._xy, self._heading, self._s = xy, heading, s_m
         spacing = float(s_m[-1]) / (len(s_m) - 1) if s_m[-1] > 0 else path.sample_spacing_m
         self._params = control_params(self.vehicle, self.config, self.dt_s, self.stp, spacing)
+        self._xy_front = _core.front_axle_path(xy, heading, self.vehicle.wheelbase_m)
         self._k_ref = 0
         self._k_front = 0
         self._needs_locate = True
@@ -174,7 +183,7 @@ class Controller:
             self._locate(x, y)
         (self._k_ref, self._k_front, target_index, lateral, heading_error, phi_target, theta_safe,
          dist_target, remaining, s_car, phi_speed) = _core.track(
-            self._kind_code, self._xy, self._heading, self._s, self._k_ref, self._k_front,
+            self._kind_code, self._xy, self._heading, self._s, self._xy_front, self._k_ref, self._k_front,
             x, y, theta, v, phi, self._params)
         self._s_car = s_car
         dt = self.dt_s
@@ -188,6 +197,9 @@ class Controller:
         if cap is not None and not math.isnan(cap) and cap < self.v_max_mps:
             limits.append(SpeedLimit(max(cap, self.config.min_speed_cap_mps), "energy_cap"))
         limits.append(SpeedLimit(_core.stop_speed(remaining, brake_plan, dt), "goal"))
+        if abs(lateral) > self.config.off_path_stop_m:
+            # lost (estimate far from the path, e.g. kidnapped): stop rather than chase it; replan
+            limits.append(SpeedLimit(0.0, "off_path"))
         limits += self.rules.limits(time_s, flags, s_car, v, self._v_cmd, brake_plan, dt)
         if self._done:
             limits.append(SpeedLimit(0.0, self._done_reason))

@@ -31,7 +31,7 @@ from cosim.world.state import EventFlags
 STOP_SIGN_REACHED_M = 1.0
 
 #: when two limits are equal, the earlier reason is the one reported
-REASON_PRIORITY = ("energy_empty", "person", "red_light", "stop_sign", "goal", "inherent_collision",
+REASON_PRIORITY = ("energy_empty", "off_path", "person", "red_light", "stop_sign", "goal", "inherent_collision",
                    "crosswalk", "speed_limit", "energy_cap", "curve", "cruise")
 
 
