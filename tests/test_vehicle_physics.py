@@ -157,3 +157,17 @@ def test_open_vehicle_maps_the_scenario_figures(vehicle_fmus):
         assert c.time_s == pytest.approx(2.0)
         c.reset()
         assert c.state.x == 3.0 and c.time_s == 0.0
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_braking_and_energy_through_plain_fmpy(vehicle_fmus, fmi):
+    """The same physics seen by any FMI importer: fmpy.simulate_fmu, no adapter."""
+    from fmpy import simulate_fmu
+
+    r = simulate_fmu(str(vehicle_fmus[fmi]), stop_time=3.0, step_size=0.1, output_interval=0.1,
+                     start_values={"v0": 5.0, "v_cmd": 0.0, "mu": 0.5, "energy0": 1e5},
+                     output=["x", "v", "energy", "power"])
+    assert r["v"][-1] == 0.0
+    assert r["x"][-1] == pytest.approx(25.0 / (2 * 0.5 * G), rel=1e-9)
+    # the lab's |a| |v|: braking draws m v^2 / 2 too (no regeneration), plus P0 t
+    assert r["energy"][-1] == pytest.approx(1e5 - 810 * 5.0 ** 2 / 2 - 1000.0 * 3.0, rel=1e-12)

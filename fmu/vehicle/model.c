@@ -14,8 +14,9 @@
  * heading change. The pose therefore does not depend on the communication
  * step (the seed used explicit Euler with 0.1 s).
  *
- * Energy: dE = (mass |a| |v| + P0) dt, no regeneration (the lab's formula;
- * the seed's code used the signed product). When the battery is empty the car
+ * Energy: dE = (mass |a| |v| + P0) dt, the lab's formula: no regeneration, and
+ * braking draws like accelerating (the seed's code used the signed product,
+ * which gave energy back when braking). When the battery is empty the car
  * brakes at mu g to a stop and stays stopped; energy stays at 0.
  * g defaults to 9.81 m/s2 (the seed used 9.8).
  *
