@@ -257,3 +257,24 @@ def test_a_sketch_with_an_anchor_is_georeferenced_at_that_pixel():
     assert d2.anchor == d.anchor and d2.georeference() == d.georeference()
     assert [p.id for p in d2.roads] == ["ew", "ns"] and d2.speed_limits[0].limit_kmh == 15
     assert np.array_equal(rasterise_drawing(d2).codes, g.codes)
+
+
+def test_a_road_with_a_hole_makes_a_roundabout():
+    ann = small_annotation()
+    ann["roads"].append({"id": "roundabout", "polygon": [[20, 5], [35, 5], [35, 25], [20, 25]],
+                         "holes": [[[24, 9], [31, 9], [31, 21], [24, 21]]]})
+    d = drawing_from_dict(ann)
+    g = rasterise_drawing(d)
+    # inside the island: off-road, except where another road (ew, ns) passes
+    island = np.zeros(g.shape, bool)
+    island[9:22, 24:32] = True
+    other = polygon_mask(d.roads[0].points_px, g.shape) | polygon_mask(d.roads[1].points_px, g.shape)
+    assert np.all(g.codes[island & ~other] == Code.OFF_ROAD) and np.any(island & ~other)
+    assert g.codes[7, 27] != Code.OFF_ROAD and g.codes[23, 27] != Code.OFF_ROAD  # the ring itself
+    img = render_drawing_image(d)
+    assert tuple(img[15, 28]) != tuple(img[7, 27])
+    assert drawing_from_dict(d.to_json()).roads[2].holes_px[0].shape == (4, 2)
+    bad = small_annotation()
+    bad["crosswalks"][0]["holes"] = [[[3, 9], [4, 9], [4, 10]]]
+    with pytest.raises(DrawingError, match="'holes' only belong to roads"):
+        drawing_from_dict(bad)

@@ -13,7 +13,8 @@ Annotation format (``format: "gnc-cosim-drawing"``, ``format_version: 1``)::
                and give the georeference),
       "anchor": {"px": [col, row], "lat_deg": .., "lon_deg": ..},   # optional georeference
                                                # of a sketch (local tangent plane)
-      "roads":          [{"id": "..", "polygon": [[col, row], ...]}, ...],
+      "roads":          [{"id": "..", "polygon": [[col, row], ...],
+                          "holes": [[[col, row], ...], ...]}, ...],     # holes optional
       "crosswalks":     [...], "traffic_lights": [...], "stop_signs": [...],
       "speed_limits":   [{"id": "..", "limit_kmh": 10, "polygon": [...]}, ...],
       "gps_breakups":   [...],
@@ -36,7 +37,8 @@ bottom-left pixel at (0, 0); this is the seed's ``m_world`` frame with 0-based
 indices. The grid has one cell per pixel: resolution ``s``, origin (0, (H-1)*s).
 
 Rasterisation (same rule as the seed): a pixel is in a polygon when its centre is
-inside or on the boundary; roads are the union of road polygons (code 1); then
+inside or on the boundary (a road's holes are cut out of that road polygon, their
+edges included); roads are the union of road polygons (code 1); then
 each mark polygon writes its code on road pixels, in the order crosswalks (2),
 traffic lights (3), stop signs (4), speed limits (7), GPS breakups (6) last, and
 later polygons win where marks overlap. A mark that covers no road pixel is an
@@ -93,6 +95,8 @@ class DrawnPolygon:
     points_px: np.ndarray
     limit_kmh: float | None = None
     extra: dict[str, Any] = field(default_factory=dict)
+    #: holes cut out of this polygon (roads only: a roundabout's island, a courtyard), each (k, 2)
+    holes_px: list[np.ndarray] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         d: dict[str, Any] = {"id": self.id}
@@ -100,7 +104,16 @@ class DrawnPolygon:
             d["limit_kmh"] = self.limit_kmh
         d.update(self.extra)
         d["polygon"] = [[_num(c), _num(r)] for c, r in self.points_px]
+        if self.holes_px:
+            d["holes"] = [[[_num(c), _num(r)] for c, r in h] for h in self.holes_px]
         return d
+
+    def mask(self, shape: tuple[int, int]) -> np.ndarray:
+        """Pixels of the polygon minus its holes (a pixel centre on a hole's edge belongs to the hole)."""
+        m = polygon_mask(self.points_px, shape)
+        for h in self.holes_px:
+            m &= ~polygon_mask(h, shape)
+        return m
 
 
 def _num(v: float) -> float | int:
@@ -257,8 +270,18 @@ def _parse_polygon(kind: str, i: int, v: Any, where: str, seen_ids: dict[str, st
         limit = float(limit)
     elif "limit_kmh" in v:
         raise DrawingError(f"{here}: 'limit_kmh' only belongs to speed_limits")
-    extra = {k: val for k, val in v.items() if k not in ("id", "polygon", "limit_kmh")}
-    return DrawnPolygon(kind=kind, id=pid, points_px=pts, limit_kmh=limit, extra=extra)
+    holes = []
+    if "holes" in v:
+        if kind != "roads":
+            raise DrawingError(f"{here}: 'holes' only belong to roads (draw marks as plain polygons)")
+        if not isinstance(v["holes"], list):
+            raise DrawingError(f"{here}: 'holes' must be a list of polygons")
+        for k, h in enumerate(v["holes"]):
+            if not isinstance(h, list) or len(h) < 3:
+                raise DrawingError(f"{here}: holes[{k}] must be a list of at least 3 [col, row] points")
+            holes.append(np.array([_parse_point(q, f"{here}.holes[{k}][{j}]") for j, q in enumerate(h)], dtype=float))
+    extra = {k: val for k, val in v.items() if k not in ("id", "polygon", "limit_kmh", "holes")}
+    return DrawnPolygon(kind=kind, id=pid, points_px=pts, limit_kmh=limit, extra=extra, holes_px=holes)
 
 
 def drawing_from_dict(data: dict[str, Any], where: str = "<drawing>", folder: Path | None = None) -> Drawing:
@@ -372,7 +395,7 @@ def rasterise_drawing(drawing: Drawing, where: str | None = None) -> OccupancyGr
     shape = (drawing.height_px, drawing.width_px)
     codes = np.zeros(shape, dtype=np.uint8)
     for poly in drawing.roads:
-        m = polygon_mask(poly.points_px, shape)
+        m = poly.mask(shape)
         if not m.any():
             raise DrawingError(f"{where}: road {poly.id!r} covers no pixel of the "
                                f"{drawing.width_px}x{drawing.height_px} image (is it inside the image, with an area?)")
@@ -447,7 +470,10 @@ def render_drawing_image(drawing: Drawing) -> np.ndarray:
     low = [b for b in drawing.buildings if b not in tall]
     fill(low, IMAGE_COLOURS_RGB["buildings"])
     fill(tall, IMAGE_COLOURS_RGB["tall_buildings"])
-    fill(drawing.roads, IMAGE_COLOURS_RGB["roads"])
+    fill([r for r in drawing.roads if not r.holes_px], IMAGE_COLOURS_RGB["roads"])
+    for r in drawing.roads:  # roads with holes: their exact pixels (never paint over the island)
+        if r.holes_px:
+            img[r.mask(img.shape[:2])] = IMAGE_COLOURS_RGB["roads"]
     for kind, _ in MARK_CLASSES[:-1]:
         fill(drawing.polygons(kind), IMAGE_COLOURS_RGB[kind])
     if drawing.gps_breakups:
