@@ -1,6 +1,6 @@
 """Microseconds per tick of the navigation part, against naive baselines run in the same process.
 
-    .venv/bin/python benchmarks/navigation_step.py [--ticks N]
+    .venv/bin/python benchmarks/navigation_step.py [--ticks N] [--accuracy]
 
 Rows:
 - EKF predict + update: the unrolled EKF (what filter="ekf" runs) vs filterpy's
@@ -11,6 +11,8 @@ Rows:
   points, OccupancyGrid.lookup) vs ``cv2.warpAffine`` nearest;
 - the whole tick: SensorSuite.measure + Estimator.step on a 160 m x 160 m grid
   at 0.1 m with a light, a crosswalk, a person and another vehicle in view.
+With --accuracy, also the RMS position error of raw GPS, the EKF and the UKF on
+the seed's Z path (normal and high noise) and the EKF's mean NEES.
 The seed spent 114 ms per tick (mostly plotting); its sensors alone were
 per-point MATLAB loops.
 """
@@ -139,10 +141,47 @@ def bench_tick(n: int, grid: OccupancyGrid, snap: TrafficSnapshot, camera_range_
             "flags": (r.flags.red_light, r.flags.crosswalk, r.flags.person, round(r.flags.obstacle_distance_m, 2))}
 
 
+def accuracy(runs: int = 20) -> None:
+    """Position error on the seed's Z path (400 ticks at 3 m/s), mean over seeded runs."""
+    from cosim.navigation.synthetic import drive, open_grid
+    from cosim.world.state import wrap_angle
+
+    truth = drive(400)
+    high = dict(gps_sigma_m=1.0, compass_sigma_rad=0.05, odometry_drift_m=0.02, visual_odometry_sigma_rad=0.005)
+    print(f"\n{'estimation error on the Z path, ' + str(runs) + ' seeds':44s} {'gps sigma':>9s} {'raw GPS':>8s} "
+          f"{'ekf':>8s} {'ukf':>8s} {'NEES':>6s}  (RMS position error, m; NEES of ekf, 3 = ideal)")
+    for label, noise in (("normal noise (seed sigmas)", {}), ("high noise", high)):
+        err = {"gps": [], "ekf": [], "ukf": []}
+        nees = []
+        for seed in range(runs):
+            sc = scenario_from_dict({"simulation": {"seed": seed}, "sensors": noise})
+            for filt in ("ekf", "ukf"):
+                suite = SensorSuite(open_grid(), sc)
+                est = make_estimator(sc, tuple(truth[0, :3]), filter=filt)
+                e2, g2 = [], []
+                for k, (x, y, th, v) in enumerate(truth):
+                    r = suite.measure(k, VehicleState(x, y, th, v=v, energy_J=1e6), TrafficSnapshot())
+                    e = est.step(r)
+                    e2.append((e.x - x) ** 2 + (e.y - y) ** 2)
+                    if r.gps_xy is not None:
+                        g2.append((r.gps_xy[0] - x) ** 2 + (r.gps_xy[1] - y) ** 2)
+                    if filt == "ekf":
+                        d = np.array([e.x - x, e.y - y, wrap_angle(e.theta - th)])
+                        nees.append(float(d @ np.linalg.solve(e.covariance, d)))
+                err[filt].append(np.mean(e2))
+                if filt == "ekf":
+                    err["gps"].append(np.mean(g2))
+        rms = {k: math.sqrt(np.mean(v)) for k, v in err.items()}
+        sigma = scenario_from_dict({"sensors": noise}).sensors.gps_sigma_m
+        print(f"{label:44s} {sigma:9.2f} {rms['gps']:8.3f} {rms['ekf']:8.3f} {rms['ukf']:8.3f} {np.mean(nees):6.2f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ticks", type=int, default=2000)
-    n = ap.parse_args().ticks
+    ap.add_argument("--accuracy", action="store_true", help="also print the estimation error on the Z path")
+    args = ap.parse_args()
+    n = args.ticks
     grid, snap = make_world()
     f = bench_filters(n)
     s = bench_sampling(n, grid)
@@ -167,6 +206,8 @@ def main() -> None:
         total = t["sensors"] + t["estimator"]
         print(f"{'sensors + estimator, whole tick':52s} {total:9.1f} {114e3 / total:11.0f}x vs the seed's 114 ms")
         print(f"  flags seen (red_light, crosswalk, person, obstacle m): {t['flags']}")
+    if args.accuracy:
+        accuracy()
 
 
 if __name__ == "__main__":

@@ -1,8 +1,8 @@
 """Navigation estimator: EKF (fast and filterpy reference), UKF, gating, kidnap, breakups, latency, energy cap.
 
 Truth is the seed's kinematic car (explicit Euler, C1) driving the seed's Z-shaped
-path with a pure-pursuit follower; the sensors are the real SensorSuite on an
-open synthetic grid.
+path with a pure-pursuit follower (cosim.navigation.synthetic); the sensors are
+the real SensorSuite on an open synthetic grid.
 """
 
 from __future__ import annotations
@@ -15,57 +15,12 @@ from scipy.stats import chi2
 
 from cosim.navigation import (
     EstimatorError, FastEKF, FilterpyEKF, PathProgress, SensorSuite, energy_speed_cap_mps, make_estimator)
+from cosim.navigation.synthetic import drive, open_grid, reference_path
 from cosim.scenario import scenario_from_dict
-from cosim.world.grid import OccupancyGrid
-from cosim.world.state import ReferencePath, TrafficSnapshot, VehicleState, wrap_angle
+from cosim.world.state import TrafficSnapshot, VehicleState, wrap_angle
 
-DT = 0.1
-Z_CORNERS = np.array([[0.0, 0.0], [40.0, 0.0], [5.0, -30.0], [45.0, -30.0]])
 HIGH_NOISE = dict(gps_sigma_m=1.0, compass_sigma_rad=0.05, odometry_drift_m=0.02, visual_odometry_sigma_rad=0.005)
-
-
-def z_polyline(spacing_m: float = 0.05) -> np.ndarray:
-    pts = []
-    for a, b in zip(Z_CORNERS[:-1], Z_CORNERS[1:]):
-        n = int(np.linalg.norm(b - a) / spacing_m)
-        pts.append(a + (b - a) * np.linspace(0.0, 1.0, n, endpoint=False)[:, None])
-    pts.append(Z_CORNERS[-1:])
-    return np.concatenate(pts)
-
-
-def z_reference_path() -> ReferencePath:
-    xy = z_polyline()
-    d = np.diff(xy, axis=0)
-    heading = np.r_[np.arctan2(d[:, 1], d[:, 0]), math.atan2(d[-1, 1], d[-1, 0])]
-    s = np.r_[0.0, np.cumsum(np.hypot(d[:, 0], d[:, 1]))]
-    return ReferencePath(xy=xy, heading=heading, curvature=np.zeros(len(xy)), s_m=s)
-
-
-def drive_z(n_ticks: int = 400, v: float = 3.0, wheelbase: float = 2.2, lookahead: float = 4.0) -> np.ndarray:
-    """(n, 4) true x, y, theta, v of a kinematic car following the Z with pure pursuit."""
-    path = z_polyline()
-    x, y, th, k = 0.0, 0.0, 0.0, 0
-    w_max = v * math.tan(math.pi / 4) / wheelbase
-    out = []
-    for _ in range(n_ticks):
-        out.append((x, y, th, v))
-        win = path[k:k + 200]
-        k += int(np.argmin(np.hypot(win[:, 0] - x, win[:, 1] - y)))
-        tx, ty = path[min(len(path) - 1, k + int(lookahead / 0.05))]
-        alpha = wrap_angle(math.atan2(ty - y, tx - x) - th)
-        omega = max(-w_max, min(w_max, v * 2.0 * math.sin(alpha) / lookahead))
-        x += v * math.cos(th) * DT
-        y += v * math.sin(th) * DT
-        th = wrap_angle(th + omega * DT)
-    return np.array(out)
-
-
-TRUTH = drive_z()
-
-
-def open_grid() -> OccupancyGrid:
-    """All road: 120 m x 120 m at 2 m cells, around the Z."""
-    return OccupancyGrid(codes=np.ones((60, 60), np.uint8), resolution_m=2.0, origin_xy_m=(-30.0, 30.0))
+TRUTH = drive(400)          # 120 m of the Z at 3 m/s
 
 
 def scenario(seed: int = 1, sensors: dict | None = None, navigation: dict | None = None, events: dict | None = None):
@@ -163,7 +118,8 @@ def test_breakup_covariance_grows_then_shrinks():
     assert all(not i[1] for i in info[a:b + 1])
 
 
-def test_nees_inside_chi_square_band_monte_carlo():
+@pytest.mark.parametrize("filt", ["ekf", "ukf"])
+def test_nees_inside_chi_square_band_monte_carlo(filt):
     """50 seeded runs from initial errors drawn from P0: the mean NEES per tick stays in the 95% band."""
     runs, ticks = 50, 200
     truth = TRUTH[:ticks]
@@ -174,7 +130,7 @@ def test_nees_inside_chi_square_band_monte_carlo():
     nees = np.zeros((runs, ticks))
     for m in range(runs):
         start = truth[0, :3] + rng.multivariate_normal(np.zeros(3), P0)
-        X, P, _, _ = run(scenario(seed=100 + m), truth=truth, initial_pose=tuple(start), P0=P0)
+        X, P, _, _ = run(scenario(seed=100 + m), truth=truth, initial_pose=tuple(start), P0=P0, filter=filt)
         e = np.c_[X[:, 0] - truth[:, 0], X[:, 1] - truth[:, 1], wrap_angle(X[:, 2] - truth[:, 2])]
         nees[m] = np.einsum("ni,nij,nj->n", e, np.linalg.inv(P), e)
     lo, hi = chi2.ppf([0.025, 0.975], 3 * runs) / runs
@@ -241,7 +197,7 @@ def test_energy_speed_cap():
 
 
 def test_speed_cap_from_path_progress():
-    path = z_reference_path()
+    path = reference_path()
     sc = scenario()
     _, _, _, info = run(sc, path=path, energy_J=2e5)
     caps = np.array([i[4] for i in info])
@@ -253,7 +209,7 @@ def test_speed_cap_from_path_progress():
 
 
 def test_path_progress_monotone():
-    prog = PathProgress(z_reference_path())
+    prog = PathProgress(reference_path())
     left = [prog.update(x, y) for x, y, _, _ in TRUTH[:300]]
     assert np.all(np.diff(left) <= 1e-9) and left[0] == pytest.approx(prog.length_m, abs=0.1)
 

@@ -284,8 +284,11 @@ def test_odometry_drift_and_visual_heading():
     r2 = suite.measure(2, VehicleState(d * math.cos(th), d * math.sin(th), th + 0.02, v=0, energy_J=1),
                        TrafficSnapshot())
     assert r2.odometry_increment_m == 0.0
+    # reversing counts negative
+    r_back = suite.measure(3, VehicleState(0.0, 0.0, th + 0.02, v=0, energy_J=1), TrafficSnapshot())
+    assert r_back.odometry_increment_m < -0.25
     # a kidnap: the true pose jumps; odometry does not see it
-    r3 = suite.measure(3, VehicleState(20.0, 5.0, 1.0, v=0, energy_J=1), TrafficSnapshot())
+    r3 = suite.measure(4, VehicleState(20.0, 5.0, 1.0, v=0, energy_J=1), TrafficSnapshot())
     assert r3.teleported and r3.odometry_increment_m == 0.0 and r3.visual_heading_increment_rad == 0.0
 
 

@@ -109,7 +109,7 @@ class Estimator:
         core = self.core
         n_m = float(readings.odometry_increment_m)
         theta_before = float(core.x[2]) if not isinstance(core, FastEKF) else core.x2
-        core.predict(n_m, float(readings.visual_heading_increment_rad), self.q_pos if n_m > 0.0 else 0.0, self.q_theta)
+        core.predict(n_m, float(readings.visual_heading_increment_rad), self.q_pos if n_m != 0.0 else 0.0, self.q_theta)
         self._dr_x += n_m * math.cos(theta_before)
         self._dr_y += n_m * math.sin(theta_before)
         self._dr_history.append((readings.time_s, self._dr_x, self._dr_y))

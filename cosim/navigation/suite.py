@@ -80,7 +80,7 @@ class SensorReadings:
     #: time the delivered fix was measured (earlier than time_s under latency); nan without a fix
     gps_time_s: float
     compass_rad: float
-    #: length travelled since the previous tick as the wheels count it (with the seed's drift)
+    #: length travelled since the previous tick as the wheels count it (with the seed's drift); < 0 reversing
     odometry_increment_m: float
     #: heading change since the previous tick from visual odometry
     visual_heading_increment_rad: float
@@ -93,7 +93,8 @@ class SensorReadings:
     collisions: int = 0
     #: consecutive ticks of the current contact (0 when free; the seed aborts at 41)
     contact_ticks: int = 0
-    #: the true pose jumped farther than the car can drive in a tick (a kidnap): odometry saw nothing
+    #: the true pose jumped farther than the car can drive in a tick (a kidnap), so odometry counted nothing;
+    #: from the truth, for the log: the estimator does not read it (it detects kidnaps from the GPS)
     teleported: bool = False
     #: cumulative odometry position (the seed's x_odo, y_odo)
     odometry_xy: tuple[float, float] = (0.0, 0.0)
@@ -173,11 +174,12 @@ class SensorSuite:
             if step > self.max_step_m:
                 teleported = True
             elif step > 0.0:
+                backwards = dx * math.cos(self._prev[2]) + dy * math.sin(self._prev[2]) < 0.0
                 dx -= self.odometry_drift_m * math.sin(th)
                 dy -= self.odometry_drift_m * math.cos(th)
                 self._odo_x += dx
                 self._odo_y += dy
-                increment = math.hypot(dx, dy)
+                increment = -math.hypot(dx, dy) if backwards else math.hypot(dx, dy)
                 dth_true = _wrap(th - self._prev[2])
         self._prev = (x, y, th)
         vo = dth_true + self.vo_sigma_rad * float(self._vo_rng.standard_normal())
