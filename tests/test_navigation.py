@@ -140,12 +140,13 @@ def test_nees_inside_chi_square_band_monte_carlo(filt):
     assert lo < nees.mean() < hi
 
 
-def test_kidnap_detected_within_5_ticks_and_recovers():
+@pytest.mark.parametrize("filt", ["ekf", "ukf"])
+def test_kidnap_detected_within_5_ticks_and_recovers(filt):
     truth = TRUTH.copy()
     jump_tick = 150
     truth[jump_tick:, :2] += (6.0, -4.0)
     sc = scenario(seed=11)
-    X, _, _, info = run(sc, truth=truth)
+    X, _, _, info = run(sc, truth=truth, filter=filt)
     detected = [k for k, i in enumerate(info) if i[0]]
     assert len(detected) == 1 and jump_tick <= detected[0] < jump_tick + 5
     err = pos_err(X, truth)
@@ -222,3 +223,17 @@ def test_make_estimator_errors():
         make_estimator(sc, (0, 0))
     with pytest.raises(EstimatorError, match="positive-definite"):
         make_estimator(sc, (0, 0, 0), initial_covariance=np.diag([1.0, -1.0, 1.0]))
+
+
+def test_speed_cap_obeys_the_speed_limit_flag_and_empty_battery():
+    sc = scenario()
+    suite = SensorSuite(open_grid(), sc)
+    est = make_estimator(sc, tuple(TRUTH[0, :3]), path=reference_path())
+    r = suite.measure(0, VehicleState(*TRUTH[0, :3], v=3.0, energy_J=1e7), TrafficSnapshot())
+    assert est.step(r).speed_cap_mps == pytest.approx(sc.vehicle.max_speed_kmh / 3.6)
+    r = suite.measure(1, VehicleState(*TRUTH[1, :3], v=3.0, energy_J=1e7), TrafficSnapshot())
+    r.flags.speed_limit, r.flags.speed_limit_mps = True, 2.5
+    assert est.step(r).speed_cap_mps == pytest.approx(2.5)
+    r = suite.measure(2, VehicleState(*TRUTH[2, :3], v=3.0, energy_J=0.0), TrafficSnapshot())
+    assert r.flags.energy_empty
+    assert est.step(r).speed_cap_mps == 0.0
