@@ -237,3 +237,14 @@ def test_speed_cap_obeys_the_speed_limit_flag_and_empty_battery():
     r = suite.measure(2, VehicleState(*TRUTH[2, :3], v=3.0, energy_J=0.0), TrafficSnapshot())
     assert r.flags.energy_empty
     assert est.step(r).speed_cap_mps == 0.0
+
+
+@pytest.mark.parametrize("filt", ["ekf", "ekf_filterpy", "ukf"])
+def test_reset_pose(filt):
+    sc = scenario()
+    est = make_estimator(sc, (0.0, 0.0, 0.0), filter=filt)
+    est.reset_pose(5.0, -2.0, 3.0)
+    assert np.allclose(est.x, [5.0, -2.0, 3.0])
+    assert np.allclose(np.diag(est.P), [1.0, 1.0, 0.01])
+    est.reset_pose(1.0, 1.0, 7.0, covariance=np.eye(3) * 0.04)
+    assert est.x[2] == pytest.approx(7.0 - 2 * math.pi) and np.allclose(est.P, np.eye(3) * 0.04)

@@ -77,6 +77,15 @@ class Estimator:
             x = self.core.x
             self.progress.update(x[0], x[1], reset=True)
 
+    def reset_pose(self, x: float, y: float, theta: float, covariance: np.ndarray | None = None) -> None:
+        """Re-initialise the estimate (e.g. the master's PoseReset); covariance defaults to the kidnap reset's."""
+        P = covariance if covariance is not None else np.diag(
+            [self.reset_sigma_m ** 2, self.reset_sigma_m ** 2, self.reset_sigma_rad ** 2])
+        self.core.reset((x, y, theta), P)
+        self._rejected.clear()
+        if self.progress is not None:
+            self.progress.update(x, y, reset=True)
+
     @property
     def x(self) -> np.ndarray:
         return self.core.x
