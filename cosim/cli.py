@@ -81,8 +81,9 @@ def check(scenario: Annotated[str, typer.Argument(help="scenario file or name")]
     """Validate a scenario and everything it points to, and print a summary."""
     from cosim.report.scenario_check import check_scenario
     from cosim.scenario import ScenarioError
+    from cosim.vehicle import check_vehicle
 
-    report = check_scenario(scenario)
+    report = check_scenario(scenario, vehicle_check=check_vehicle)
     for line in report.summary:
         typer.echo(line)
     for w in report.warnings:

@@ -228,6 +228,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.only and name != args.only:
             continue
         print(describe(build(fn(), args.out)))
+    print("next: `cosim import drawing maps/NAME --name NAME` builds each map's SUMO net and links its light zones")
     return 0
 
 

@@ -41,7 +41,7 @@ GOOD_ROUTE = "[route]\ncheckpoints = [[60.0, 147.5], [140.0, 147.5]]\n"
      ["route.checkpoints[1] (100.00, 100.00) is off the road", "nearest road point"]),
     ("[route]\ncheckpoints = [[60.0, 147.5], [900.0, 100.0]]\n", ["route.checkpoints[1]", "outside the map"]),
     (GOOD_ROUTE + "[[events.pedestrians]]\nstart = [-30.0, 10.0]\n", ["events.pedestrians[0].start", "outside the map"]),
-    (GOOD_ROUTE + "[vehicle]\nfmu = \"nowhere/car.fmu\"\n", ["vehicle.fmu", "not found"]),
+    (GOOD_ROUTE + "[vehicle]\nfmu = \"nowhere/car.fmu\"\n", ["vehicle.fmu", "nowhere/car.fmu", "no such file"]),
 ])
 def test_check_errors_exit_2_and_name_file_and_field(tmp_path, monkeypatch, capsys, body, needles):
     p = write_scenario(tmp_path, body)
@@ -61,9 +61,11 @@ def test_check_of_a_missing_map_or_file(tmp_path, monkeypatch, capsys):
     assert code == 2 and "no such file" in err
 
 
-@pytest.mark.parametrize("name", ["track_basic", "campus_gps_pedestrians", "campus_lights_stops"])
+@pytest.mark.parametrize("name", sorted(p.stem for p in (ROOT / "scenarios").glob("*.toml")))
 def test_shipped_scenarios_check_ok(monkeypatch, capsys, name):
-    map_name = {"track_basic": "track"}.get(name, "campus")
+    from cosim.scenario import load_scenario
+
+    map_name = load_scenario(name).map
     net = ROOT / "sumo_nets" / map_name / f"{map_name}.net.xml"
     code, out, err = run_cli(monkeypatch, capsys, "check", name)
     if not net.is_file() and not net.with_suffix(".xml.gz").is_file():

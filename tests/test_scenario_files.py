@@ -14,22 +14,29 @@ from cosim.world import Code, OccupancyGrid
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = ["track_basic", "campus_gps_pedestrians", "campus_lights_stops"]
+EVERY_SCENARIO = sorted(p.stem for p in (ROOT / "scenarios").glob("*.toml"))
 
 
 def _grid(name: str) -> OccupancyGrid:
     return OccupancyGrid.load(ROOT / "maps" / name)
 
 
-@pytest.mark.parametrize("name", SHIPPED)
+def test_the_three_scenarios_of_the_issue_are_shipped():
+    assert set(SHIPPED) <= set(EVERY_SCENARIO)
+
+
+@pytest.mark.parametrize("name", EVERY_SCENARIO)
 def test_shipped_scenario_checks_clean_apart_from_a_missing_net(name):
-    rep = check_scenario(ROOT / "scenarios" / f"{name}.toml")
+    from cosim.vehicle import check_vehicle
+
+    rep = check_scenario(ROOT / "scenarios" / f"{name}.toml", vehicle_check=check_vehicle)
     others = [e for e in rep.errors if "has no SUMO net" not in e]
     assert others == [] and rep.warnings == []
     assert rep.grid is not None and rep.scenario.name == name
     assert rep.scenario.transport.kind == "zenoh"
 
 
-@pytest.mark.parametrize("name", SHIPPED)
+@pytest.mark.parametrize("name", EVERY_SCENARIO)
 def test_checkpoints_are_well_inside_the_road_and_headings_follow_it(name):
     sc = load_scenario(ROOT / "scenarios" / f"{name}.toml")
     grid = _grid(sc.map)

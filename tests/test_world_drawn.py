@@ -194,8 +194,14 @@ def test_make_maps_is_deterministic_and_matches_the_committed_maps(tmp_path):
     import cv2
     for name in ("track", "campus"):
         new, old = tmp_path / name, ROOT / "maps" / name
-        for f in ("drawing.json", "grid.json"):
-            assert json.loads((new / f).read_text()) == json.loads((old / f).read_text()), f"{name}/{f}"
+        assert json.loads((new / "drawing.json").read_text()) == json.loads((old / "drawing.json").read_text())
+        # grid.json: `cosim import drawing` later links light zones to SUMO and records the net in
+        # `source`; everything make_maps writes must be unchanged
+        g_new, g_old = (json.loads((d / "grid.json").read_text()) for d in (new, old))
+        for z in g_old["zones"]:
+            z["tls_id"] = z["link_index"] = None
+        g_old["source"] = {k: g_old["source"][k] for k in g_new["source"]}
+        assert g_new == g_old, name
         for f in ("grid.png", "zones.png"):
             a, b = (cv2.imread(str(d / f), cv2.IMREAD_UNCHANGED) for d in (new, old))
             assert a.dtype == b.dtype and np.array_equal(a, b), f"{name}/{f}"

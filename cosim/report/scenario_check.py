@@ -10,22 +10,24 @@ the field and the fix) instead of stopping at the first.
 from __future__ import annotations
 
 import math
-import shutil
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 import cv2
 import numpy as np
 
 from cosim import paths
-from cosim.scenario import Scenario, ScenarioError, load_scenario, resolve_map_dir, resolve_net_file
+from cosim.errors import CosimError
+from cosim.scenario import (Scenario, ScenarioError, VehicleConfig, load_scenario, resolve_map_dir,
+                            resolve_net_file)
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
 
-#: Where the builtin vehicle FMU's own sources live (the shared FMI glue is in fmu/common).
-BUILTIN_FMU_SOURCES = ("vehicle/model.c", "common/fmi2.c")
-C_COMPILERS = ("cc", "gcc", "clang")
+#: Checks a scenario's vehicle (FMU file or sources, variable map); returns a one-line status or
+#: raises a CosimError naming the problem. The vehicle part provides it (cosim.vehicle.check_vehicle);
+#: the CLI passes it in, since this module may not import the vehicle part.
+VehicleCheck = Callable[[VehicleConfig, Path], str]
 
 
 @dataclass
@@ -178,7 +180,7 @@ def _check_events(sc: Scenario, grid: OccupancyGrid, rep: CheckReport) -> None:
     rep.summary.append("events:    " + ", ".join(parts))
 
 
-def _check_files(sc: Scenario, rep: CheckReport) -> None:
+def _check_files(sc: Scenario, rep: CheckReport, vehicle_check: VehicleCheck | None) -> None:
     where = rep.where
     base = Path(sc.source_path).parent if sc.source_path else Path(".")
     net = resolve_net_file(sc)
@@ -205,55 +207,27 @@ def _check_files(sc: Scenario, rep: CheckReport) -> None:
         if not zc.is_file():
             rep.errors.append(f"{where}: transport.zenoh_config: {zc} not found (relative to the scenario file)")
 
-    fmu_state = _check_fmu(sc, base, rep)
+    if vehicle_check is None:
+        fmu_state = "not checked"
+    else:
+        try:
+            fmu_state = vehicle_check(sc.vehicle, base)
+        except CosimError as e:
+            rep.errors.append(f"{where}: vehicle.fmu: {e}")
+            fmu_state = "failed the check"
     t = sc.traffic
     rep.summary.append(f"traffic:   {t.vehicles_per_hour:g} vehicles/h, {t.persons_per_hour:g} persons/h"
                        + (f", route file {t.route_file}" if t.route_file else "")
                        + f"; SUMO net: {net if net else 'missing'}")
     v = sc.vehicle
-    rep.summary.append(f"vehicle:   FMU {v.fmu} (FMI {v.fmi_version}, {fmu_state}); max {v.max_speed_kmh:g} km/h, "
-                       f"energy {v.energy_J:g} J, collision threshold {v.collision_threshold_m:g} m")
+    rep.summary.append(f"vehicle:   FMU {v.fmu} (FMI {v.fmi_version}): {fmu_state}")
+    rep.summary.append(f"           max {v.max_speed_kmh:g} km/h, energy {v.energy_J:g} J, "
+                       f"collision threshold {v.collision_threshold_m:g} m")
     rep.summary.append(f"control:   planner {sc.planner.mode}/{sc.planner.loss}, controller {sc.controller.kind}, "
                        f"filter {sc.navigation.filter}")
     s = sc.simulation
     rep.summary.append(f"run:       dt {s.dt_s:g} s, end {s.end_time_s:g} s, seed {s.seed}; transport "
                        f"{sc.transport.kind}" + (f" at {sc.transport.endpoint}" if sc.transport.kind == "zenoh" else ""))
-
-
-def _check_fmu(sc: Scenario, base: Path, rep: CheckReport) -> str:
-    where, v = rep.where, sc.vehicle
-    if v.fmu == "builtin":
-        missing = [s for s in BUILTIN_FMU_SOURCES if not (paths.FMU_DIR / s).is_file()]
-        xml = paths.FMU_DIR / "vehicle" / f"FMI{v.fmi_version}.xml"
-        if not xml.is_file():
-            missing.append(str(xml.relative_to(paths.FMU_DIR)))
-        if missing:
-            rep.errors.append(f"{where}: vehicle.fmu = 'builtin' but its sources are missing in {paths.FMU_DIR}: "
-                              + ", ".join(missing))
-            return "sources missing"
-        built = sorted(paths.FMU_BUILD_DIR.glob(f"vehicle*fmi{v.fmi_version}*.fmu")) if paths.FMU_BUILD_DIR.is_dir() else []
-        if built:
-            return f"built: {built[0]}"
-        cc = next((shutil.which(c) for c in C_COMPILERS if shutil.which(c)), None)
-        if cc is None:
-            rep.errors.append(f"{where}: vehicle.fmu = 'builtin' is not built and no C compiler "
-                              f"({', '.join(C_COMPILERS)}) is on PATH to build it; install one, or give a built FMU path")
-            return "not built, no compiler"
-        return f"not built yet: `cosim build-fmu` (or `cosim run`) builds it with {cc}"
-    p = Path(v.fmu)
-    if not p.is_absolute():
-        p = base / p
-    if not p.is_file():
-        rep.errors.append(f"{where}: vehicle.fmu: {p} not found (a path relative to the scenario file, or 'builtin')")
-        return "missing"
-    if not zipfile.is_zipfile(p):
-        rep.errors.append(f"{where}: vehicle.fmu: {p} is not an FMU (an FMU is a zip archive)")
-        return "not an FMU"
-    with zipfile.ZipFile(p) as z:
-        if "modelDescription.xml" not in z.namelist():
-            rep.errors.append(f"{where}: vehicle.fmu: {p} has no modelDescription.xml")
-            return "not an FMU"
-    return f"found {p}"
 
 
 def describe_grid(grid: OccupancyGrid, map_dir: Path | None = None) -> str:
@@ -268,8 +242,11 @@ def describe_grid(grid: OccupancyGrid, map_dir: Path | None = None) -> str:
             f"zones: {zones}; georeference: {'yes' if grid.georeference else 'no'}")
 
 
-def check_scenario(path: str | Path) -> CheckReport:
-    """Load a scenario and check everything it refers to. Raises ScenarioError when it cannot even load."""
+def check_scenario(path: str | Path, vehicle_check: VehicleCheck | None = None) -> CheckReport:
+    """Load a scenario and check everything it refers to. Raises ScenarioError when it cannot even load.
+
+    ``vehicle_check`` checks the FMU (see :data:`VehicleCheck`); without it the FMU is not checked.
+    """
     sc = load_scenario(path)
     rep = CheckReport(scenario=sc, where=sc.source_path or str(path))
     rep.summary.append(f"scenario:  {sc.name} ({rep.where})" + (f": {sc.description}" if sc.description else ""))
@@ -281,7 +258,7 @@ def check_scenario(path: str | Path) -> CheckReport:
         rep.summary.append(describe_grid(rep.grid, rep.map_dir))
         _check_route(sc, rep.grid, rep)
         _check_events(sc, rep.grid, rep)
-    _check_files(sc, rep)
+    _check_files(sc, rep, vehicle_check)
     if sc.simulation.end_time_s < sc.simulation.dt_s:
         rep.errors.append(f"{rep.where}: simulation.end_time_s must be at least one step (dt_s)")
     return rep
