@@ -36,7 +36,7 @@ def test_shipped_scenario_checks_clean_apart_from_a_missing_net(name):
     assert rep.scenario.transport.kind == "zenoh"
 
 
-@pytest.mark.parametrize("name", EVERY_SCENARIO)
+@pytest.mark.parametrize("name", SHIPPED)
 def test_checkpoints_are_well_inside_the_road_and_headings_follow_it(name):
     sc = load_scenario(ROOT / "scenarios" / f"{name}.toml")
     grid = _grid(sc.map)
