@@ -45,7 +45,8 @@ def drive(n_ticks: int = 400, corners: np.ndarray = Z_CORNERS, speed_mps: float 
     """(n_ticks, 4) true x, y, theta, v of a kinematic car following the polyline at constant speed."""
     path = polyline_samples(corners)
     x, y = float(path[0, 0]), float(path[0, 1])
-    th = math.atan2(path[1, 1] - y, path[1, 0] - x)
+    j = min(len(path) - 1, 20)                  # the heading of the first metre (paths may start with a wiggle)
+    th = math.atan2(path[j, 1] - y, path[j, 0] - x)
     k = 0
     w_max = speed_mps * math.tan(max_steer_rad) / wheelbase_m
     ahead = int(lookahead_m / 0.05)
@@ -56,7 +57,10 @@ def drive(n_ticks: int = 400, corners: np.ndarray = Z_CORNERS, speed_mps: float 
         k += int(np.argmin(np.hypot(win[:, 0] - x, win[:, 1] - y)))
         tx, ty = path[min(len(path) - 1, k + ahead)]
         alpha = _wrap(math.atan2(ty - y, tx - x) - th)
-        omega = max(-w_max, min(w_max, speed_mps * 2.0 * math.sin(alpha) / lookahead_m))
+        if abs(alpha) > math.pi / 2:            # target behind: turn as hard as the car can
+            omega = math.copysign(w_max, alpha)
+        else:
+            omega = max(-w_max, min(w_max, speed_mps * 2.0 * math.sin(alpha) / lookahead_m))
         x += speed_mps * math.cos(th) * dt_s
         y += speed_mps * math.sin(th) * dt_s
         th = _wrap(th + omega * dt_s)
