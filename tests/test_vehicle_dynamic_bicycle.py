@@ -41,7 +41,7 @@ def _steady_radius(car, v, delta, dt=0.1):
 
 def test_scenario_opens_the_heavy_car_through_the_variable_map(heavy):
     sc, _ = heavy
-    assert sc.vehicle.fmu == "builtin:dynamic_bicycle" and sc.vehicle.variables["x"] == "pos_x"
+    assert sc.vehicle.fmu.endswith("dynamic-bicycle-fmi2.fmu") and sc.vehicle.variables["x"] == "pos_x"
     with open_vehicle(sc.vehicle, 15.0, 60.0, math.pi / 2, scenario_dir=SCENARIO.parent) as car:
         s0 = car.state
         assert (s0.x, s0.y, s0.theta, s0.energy_J) == (15.0, 60.0, math.pi / 2, 2e6)
@@ -116,3 +116,17 @@ def test_empty_battery_stops_it(heavy):
         states = [car.step(8.0, 0.0, 0.7, 0.1) for _ in range(80)]
     assert states[-1].energy_J == 0.0 and all(s.v == 0.0 for s in states[-20:])
     assert max(s.v for s in states) > 2.0
+
+
+def test_builtin_model_names_and_build_paths_resolve_to_built_fmus(heavy, tmp_path, monkeypatch):
+    from cosim import paths
+    from cosim.vehicle import resolve_fmu_path
+
+    _, built = heavy
+    assert resolve_fmu_path("builtin:dynamic_bicycle", 3) == built[3]
+    assert resolve_fmu_path("../fmu/build/dynamic-bicycle-fmi2.fmu", 2, SCENARIO.parent) == built[2]
+    assert resolve_fmu_path("other.fmu", 2, tmp_path) == tmp_path / "other.fmu"
+    # a build path that does not exist yet is built on demand
+    monkeypatch.setattr(paths, "FMU_BUILD_DIR", tmp_path / "build")
+    p = resolve_fmu_path(str(tmp_path / "build" / "dynamic-bicycle-fmi2.fmu"), 2)
+    assert p.is_file() and p.parent == tmp_path / "build"

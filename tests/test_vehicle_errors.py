@@ -207,9 +207,13 @@ def test_check_vehicle_without_running(tmp_path, fmu2, monkeypatch):
     from cosim.scenario import load_scenario
     from cosim.vehicle import check_vehicle
 
-    sc = load_scenario(Path(__file__).resolve().parent.parent / "scenarios" / "track_heavy_car.toml")
+    scenario = Path(__file__).resolve().parent.parent / "scenarios" / "track_heavy_car.toml"
+    sc = load_scenario(scenario)
+    assert "interface ok" in check_vehicle(sc.vehicle, scenario.parent)
     monkeypatch.setattr(paths, "FMU_BUILD_DIR", tmp_path / "empty")  # nothing built: checks the XML source
-    assert "interface ok; not built yet" in check_vehicle(sc.vehicle)
+    heavy = VehicleConfig(fmu="builtin:dynamic_bicycle", variables=sc.vehicle.variables)
+    assert "interface ok; not built yet" in check_vehicle(heavy)
+    assert "not built yet" in check_vehicle(VehicleConfig(fmu=str(tmp_path / "empty" / "vehicle-fmi3.fmu")))
     bad = VehicleConfig(fmu="builtin:dynamic_bicycle", variables={"x": "pos_x"})
     with pytest.raises(FmuInterfaceError, match="has no variable 'v_cmd'"):
         check_vehicle(bad)

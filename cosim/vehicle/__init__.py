@@ -35,7 +35,8 @@ def resolve_fmu_path(fmu: str, fmi_version: int = 2, scenario_dir: Path | None =
     """The FMU a scenario's ``vehicle.fmu`` names, building built-in ones when missing or stale.
 
     ``"builtin"`` is our simple car; ``"builtin:<model>"`` another model of fmu/ (e.g.
-    ``builtin:dynamic_bicycle``); anything else is a path, relative to the scenario's folder.
+    ``builtin:dynamic_bicycle``); anything else is a path, relative to the scenario's folder
+    (a path to one of fmu/build/'s FMUs is built on demand too).
     """
     model = builtin_model(fmu)
     if model is not None:
@@ -43,7 +44,18 @@ def resolve_fmu_path(fmu: str, fmi_version: int = 2, scenario_dir: Path | None =
     p = Path(fmu).expanduser()
     if not p.is_absolute() and scenario_dir is not None:
         p = Path(scenario_dir) / p
-    return p
+    built_in = _built_in_target(p)
+    return ensure_fmu(*built_in) if built_in else p
+
+
+def _built_in_target(p: Path) -> tuple[str, int] | None:
+    """(model, version) when `p` is one of our fmu/build/ outputs (built on demand like "builtin")."""
+    target = p.resolve()
+    for model in MODELS:
+        for version in (2, 3):
+            if target == fmu_path(model, version).resolve():
+                return model, version
+    return None
 
 
 def vehicle_parameters(vehicle, x0: float, y0: float, theta0: float) -> dict[str, float]:
@@ -78,13 +90,18 @@ def check_vehicle(vehicle, scenario_dir: Path | None = None, *, build: bool = Fa
     from fmpy import read_model_description
 
     model = builtin_model(vehicle.fmu)
-    if model is not None and not build:
-        fmu_path(model, vehicle.fmi_version)  # validates the model name
-        if is_stale(model, vehicle.fmi_version):
-            xml = paths.FMU_DIR / model / f"FMI{vehicle.fmi_version}.xml"
+    if model is not None:
+        target = (model, vehicle.fmi_version)
+    else:
+        p = Path(vehicle.fmu).expanduser()
+        target = _built_in_target(p if p.is_absolute() or scenario_dir is None else Path(scenario_dir) / p)
+    if target is not None and not build:
+        fmu_path(*target)  # validates the model name
+        if is_stale(*target):
+            xml = paths.FMU_DIR / target[0] / f"FMI{target[1]}.xml"
             md = read_model_description(str(xml), validate=False)
             resolve_interface(md, vehicle.variables, vehicle.parameters, where=f"vehicle {vehicle.fmu}")
-            return f"{vehicle.fmu} (FMI {vehicle.fmi_version}): interface ok; not built yet (`cosim build-fmu`)"
+            return f"{vehicle.fmu} (FMI {target[1]}): interface ok; not built yet (`cosim build-fmu`)"
     path = resolve_fmu_path(vehicle.fmu, vehicle.fmi_version, scenario_dir)
     md = inspect_fmu(path)
     resolve_interface(md, vehicle.variables, vehicle.parameters, where=f"vehicle FMU {path}")

@@ -312,8 +312,11 @@ class VehicleFMU:
             if st > 1:
                 raise self._error("setting the inputs (fmi3SetFloat64)", st)
             st = self._do_step_fn(c, self._fmu_time, dt, True, *self._step_refs)
-        if st > 1:
-            raise self._error(f"doStep(dt={dt:g} s)", st)
+        if st:
+            if st > 1:
+                raise self._error(f"doStep(dt={dt:g} s)", st)
+            log.warning("vehicle FMU %s: doStep at t=%.6g s returned Warning: %s", self.path, self._fmu_time,
+                        self.messages[-1] if self.messages else "(no message)")
         self._fmu_time += dt
         self.time_s += dt
         return self._read_outputs()
