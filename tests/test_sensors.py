@@ -333,3 +333,17 @@ def test_sampler_matches_grid_lookup():
     for x, y, th in [(20.0, -12.0, 0.3), (11.0, -6.0, -2.5), (0.0, 0.0, 1.0)]:
         codes, _ = s.sample(x, y, th)
         assert np.array_equal(codes, g.lookup(s.world_points("a", x, y, th)))
+
+
+@pytest.mark.parametrize("range_m", [3.0, 30.0])
+def test_flag_distances_use_the_camera_range_that_is_set(range_m):
+    """A light zone 25 m ahead: seen with its distance by a 30 m camera, not by the seed's 3 m one."""
+    g = road_grid()
+    paint_box(g, (0, 0, 0), Code.TRAFFIC_LIGHT, (FRONT + 25.0, FRONT + 25.5), (-2.0, 2.0),
+              Zone(index=1, code=Code.TRAFFIC_LIGHT))
+    r = measure_once(g, scenario(sensors={"camera": {"range_m": range_m}}),
+                     snapshot=TrafficSnapshot(light_states={1: "r"}))
+    if range_m < 25.0:
+        assert not r.flags.red_light and math.isinf(r.flags.red_light_distance_m)
+    else:
+        assert r.flags.red_light and r.flags.red_light_distance_m == pytest.approx(25.0, abs=0.2)
