@@ -117,7 +117,7 @@ class Estimator:
     def step(self, readings: "SensorReadings") -> Estimate:
         core = self.core
         n_m = float(readings.odometry_increment_m)
-        theta_before = float(core.x[2]) if not isinstance(core, FastEKF) else core.x2
+        theta_before = core.heading
         core.predict(n_m, float(readings.visual_heading_increment_rad), self.q_pos if n_m != 0.0 else 0.0, self.q_theta)
         self._dr_x += n_m * math.cos(theta_before)
         self._dr_y += n_m * math.sin(theta_before)

@@ -51,6 +51,10 @@ class FastEKF:
         return np.array([self.x0, self.x1, self.x2])
 
     @property
+    def heading(self) -> float:
+        return self.x2
+
+    @property
     def P(self) -> np.ndarray:
         return np.array([[self.p00, self.p01, self.p02], [self.p01, self.p11, self.p12], [self.p02, self.p12, self.p22]])
 
@@ -172,6 +176,10 @@ class _FilterpyCore:
     @property
     def x(self) -> np.ndarray:
         return self.kf.x.copy()
+
+    @property
+    def heading(self) -> float:
+        return float(self.kf.x[2])
 
     @property
     def P(self) -> np.ndarray:
