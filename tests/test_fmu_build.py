@@ -281,3 +281,28 @@ def test_ctypes_exports_only_the_fmi_api(built):
     assert all(name.startswith("fmi2") for name in exported) and "fmi2DoStep" in exported
     assert len(exported) == 34
     ctypes.CDLL(str(lib))  # loads on its own
+
+
+def test_build_refuses_an_invalid_model_description(tmp_path, monkeypatch):
+    shutil.copytree(ROOT / "fmu", tmp_path / "fmu", ignore=shutil.ignore_patterns("build"))
+    xml = tmp_path / "fmu" / "vehicle" / "FMI2.xml"
+    xml.write_text(xml.read_text().replace('name="x0"', 'name="x"'))  # two variables named x
+    monkeypatch.setattr(paths, "FMU_DIR", tmp_path / "fmu")
+    monkeypatch.setattr(paths, "FMU_BUILD_DIR", tmp_path / "fmu" / "build")
+    from cosim.vehicle.build import FmuBuildError
+
+    with pytest.raises(FmuBuildError, match="does not validate.*FMI2.xml"):
+        build_fmu("vehicle", 2)
+    assert not (tmp_path / "fmu" / "build" / "vehicle-fmi2.fmu").exists()
+
+
+def test_compiler_errors_are_reported(tmp_path, monkeypatch):
+    shutil.copytree(ROOT / "fmu", tmp_path / "fmu", ignore=shutil.ignore_patterns("build"))
+    src = tmp_path / "fmu" / "vehicle" / "model.c"
+    src.write_text(src.read_text() + "\nthis is not C;\n")
+    monkeypatch.setattr(paths, "FMU_DIR", tmp_path / "fmu")
+    monkeypatch.setattr(paths, "FMU_BUILD_DIR", tmp_path / "fmu" / "build")
+    from cosim.vehicle.build import FmuBuildError
+
+    with pytest.raises(FmuBuildError, match="(?s)building the vehicle FMU \\(FMI 3\\) failed.*model.c:.*error"):
+        build_fmu("vehicle", 3)

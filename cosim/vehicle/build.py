@@ -158,7 +158,7 @@ def build_fmu(model: str = "vehicle", fmi_version: int = 2, *, force: bool = Fal
         if not force and not is_stale(model, fmi_version):
             return BuildResult(target, built=False)
         source_files(model, fmi_version)
-        import fmpy  # noqa: F401  (platform names)
+        from fmpy.validation import validate_fmu
 
         lib_name = model + (".dll" if os.name == "nt" else ".dylib" if sys.platform == "darwin" else ".so")
         with tempfile.TemporaryDirectory(dir=paths.FMU_BUILD_DIR, prefix=".tmp-") as tmp:
@@ -170,6 +170,10 @@ def build_fmu(model: str = "vehicle", fmi_version: int = 2, *, force: bool = Fal
             }
             partial = Path(tmp) / target.name
             write_fmu_zip(partial, members)
+            problems = validate_fmu(str(partial))
+            if problems:
+                raise FmuBuildError(f"the built {model} FMU (FMI {fmi_version}) does not validate; fix "
+                                    f"fmu/{model}/FMI{fmi_version}.xml:\n  " + "\n  ".join(problems))
             os.replace(partial, target)
     return BuildResult(target, built=True)
 
