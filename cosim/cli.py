@@ -133,9 +133,14 @@ def import_osm(
 def import_drawing(
     folder: Annotated[Path, typer.Argument(help="folder with the image and its annotation JSON")],
     name: Annotated[str, typer.Option(help="name of the map")],
+    out_root: Annotated[Optional[Path], typer.Option(help="write DIR/sumo_nets/NAME and DIR/maps/NAME (default: the project)")] = None,
 ) -> None:
     """Drawn map (image + annotation polygons) -> grid + SUMO net."""
-    _fail("cosim import drawing: not available yet in this build", 3)
+    from cosim.world.sumo_net import import_drawing as build
+
+    result = build(folder, name, out_root=out_root)
+    for line in result.report_lines():
+        typer.echo(line)
 
 
 @import_app.command("seed")

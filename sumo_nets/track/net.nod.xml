@@ -1,0 +1,7 @@
+<nodes>
+    <node id="J_west" x="15.050" y="165.000" type="traffic_light"/>
+    <node id="J_east" x="134.950" y="165.000" type="priority_stop"/>
+    <node id="J_ring_west" x="49.950" y="165.000" type="priority"/>
+    <node id="J_ring_east" x="100.000" y="165.000" type="priority"/>
+    <node id="r2_split" x="15.040" y="140.000" type="priority"/>
+</nodes>

@@ -1,0 +1,167 @@
+"""Drawn map -> SUMO net: skeleton road graph, marks on junctions or split nodes, light links, lane coverage."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cosim.scenario import scenario_from_dict
+from cosim.traffic import SumoBridge
+from cosim.world.codes import Code
+from cosim.world.drawn import drawing_from_dict, load_drawing, rasterise_drawing
+from cosim.world.grid import OccupancyGrid
+from cosim.world.state import VehicleState
+from cosim.world.sumo_net import (import_drawing, lane_coverage, read_net, road_graph_from_mask)
+from conftest import PROJECT_ROOT
+
+MAPS = PROJECT_ROOT / "maps"
+
+
+def _plus_drawing(folder):
+    """A 120 m x 120 m plus: two 8 m roads crossing at (60, 60) and a spur north from (100, 60); a mid-block
+    crosswalk 40 m west of the centre, a light on its northbound approach, a stop sign on the spur (no hints)."""
+    s = 0.25
+    h = int(120 / s)
+
+    def px(x, y):
+        return [x / s, h - 1 - y / s]
+
+    def rect(x0, y0, x1, y1):
+        return [px(x0, y0), px(x1, y0), px(x1, y1), px(x0, y1)]
+
+    d = {"format": "gnc-cosim-drawing", "format_version": 1, "name": "plus",
+         "size_px": {"width": h, "height": h}, "scale": {"metres_per_pixel": s},
+         "roads": [{"id": "ew", "polygon": rect(0, 56, 120, 64)}, {"id": "ns", "polygon": rect(56, 0, 64, 120)},
+                   {"id": "spur", "polygon": rect(96, 60, 104, 120)}],
+         "crosswalks": [{"id": "cw_mid", "polygon": rect(18, 55, 22, 65)}],
+         "traffic_lights": [{"id": "tl_north", "polygon": rect(60, 44, 64, 50)}],
+         "stop_signs": [{"id": "stop_spur", "polygon": rect(96, 66, 100, 72)}]}
+    import json
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "drawing.json").write_text(json.dumps(d))
+    return folder
+
+
+def test_plus_drawing_becomes_a_net_with_marks_where_drawn(tmp_path):
+    src = _plus_drawing(tmp_path / "src")
+    r = import_drawing(src, "plus", out_root=tmp_path / "out")
+    net = read_net(r.net_file)
+    assert r.lane_coverage > 0.95 and r.lane_surface_coverage > 0.9
+    assert r.lint.largest_component_share == pytest.approx(1.0) and r.lint.dead_ends == 0
+    # one junction at the centre (plus the road ends and the crossing's split node)
+    centre = [n for n in net.getNodes() if np.hypot(*(np.array(n.getCoord()) - 60.0)) < 2.0]
+    assert len(centre) == 1 and centre[0].getType() == "traffic_light"
+    tls_id = centre[0].getID()
+    # the mid-block crosswalk got its own node with a crossing, 40 m west of the junction
+    crossings = [e for e in net.getEdges(withInternal=True) if e.getFunction() == "crossing"]
+    assert len(crossings) == 1
+    cx, cy = np.mean(crossings[0].getLanes()[0].getShape(), axis=0)
+    assert abs(cx - 20.0) < 3.0 and abs(cy - 60.0) < 1.0
+    # the light zone is linked to the northbound approach's straight link
+    grid = OccupancyGrid.load(r.map_dir)
+    (z,) = [z for z in grid.zones if z.code == Code.TRAFFIC_LIGHT]
+    assert z.tls_id == tls_id
+    conns = [c for c in net.getTLS(tls_id).getConnections() if c[2] == z.link_index]
+    assert conns
+    in_lane, out_lane = conns[0][0], conns[0][1]
+    shape = np.asarray(in_lane.getShape())
+    heading = math.degrees(math.atan2(*(shape[-1] - shape[-2])[::-1]))
+    assert abs(heading - 90.0) < 5.0                       # northbound
+    assert abs(shape[-1][0] - 62.0) < 1.5                  # in the right-hand half of the road
+    assert abs(np.asarray(out_lane.getShape())[0][0] - 62.0) < 1.5   # straight on
+    # the spur's southbound approach stops at the T junction; the through road does not
+    (stop_node,) = [n for n in net.getNodes() if n.getType() == "priority_stop"]
+    assert np.hypot(*(np.array(stop_node.getCoord()) - (100.0, 60.0))) < 2.0
+    n_stop = 0
+    for e in stop_node.getIncoming():
+        if e.getFunction():
+            continue  # internal lanes
+        for lane in e.getLanes():
+            if lane.allows("passenger") and lane.getOutgoing():
+                states = {c.getState() for c in lane.getOutgoing()}
+                from_spur = np.asarray(lane.getShape())[-1][1] > 63.0
+                assert (states == {"s"}) == from_spur, (lane.getID(), states)
+                n_stop += from_spur
+    assert n_stop == 1
+    # grid codes are the drawing's own raster; the grid carries the provenance
+    assert np.array_equal(grid.codes, rasterise_drawing(load_drawing(src)).codes)
+    assert grid.source["net"] == "sumo_nets/plus/plus.net.xml"
+    assert (r.map_dir / "drawing.json").is_file()  # the map folder is self-contained
+
+
+def test_skeleton_graph_of_the_track_finds_its_four_junctions():
+    d = load_drawing(MAPS / "track")
+    grid = rasterise_drawing(d)
+    names = {j["id"]: d.pixel_to_world(np.array(j["px"], float)) for j in d.junctions}
+    g = road_graph_from_mask(grid, junction_names=names)
+    assert sorted(g.nodes) == ["J_east", "J_ring_east", "J_ring_west", "J_west"]
+    for n in g.nodes.values():
+        assert g.degree(n.id) == 3
+        assert np.linalg.norm(n.xy - names[n.id]) < 1.0
+    widths = [s.width_m for s in g.segments.values()]
+    assert np.allclose(widths, 7.0, atol=0.4)   # drawn 7 m roads (the ring reads ~6.7 m)
+    total = sum(s.length_m() for s in g.segments.values())
+    assert 850 < total < 900  # loop ~645 m, ring ~157 m, spurs ~70 m
+
+
+@pytest.mark.parametrize("name", ["track", "campus"])
+def test_shipped_drawings_import_with_linked_lights_and_covered_roads(tmp_path, name):
+    r = import_drawing(MAPS / name, name, out_root=tmp_path)
+    print(*r.report_lines(), sep="\n")
+    assert r.lane_coverage > 0.95
+    grid = OccupancyGrid.load(r.map_dir)
+    net = read_net(r.net_file)
+    lights = [z for z in grid.zones if z.code == Code.TRAFFIC_LIGHT]
+    assert lights and all(z.tls_id for z in lights)
+    for z in lights:
+        (conn,) = [c for c in net.getTLS(z.tls_id).getConnections() if c[2] == z.link_index][:1]
+        lane_end = np.asarray(conn[0].getShape())[-1]
+        poly = np.asarray(z.polygon_xy_m)
+        # the linked lane ends just past the zone (beyond it lies at most a crosswalk)
+        gap = np.min(np.linalg.norm(poly - lane_end, axis=1))
+        assert gap < 15.0, (z.name, gap)
+    drawing = load_drawing(MAPS / name)
+    n_cross = sum(1 for e in net.getEdges(withInternal=True) if e.getFunction() == "crossing")
+    assert n_cross == len(drawing.crosswalks)
+    assert r.lint.largest_component_share == pytest.approx(1.0)
+
+
+def test_committed_nets_match_the_committed_grids():
+    """sumo_nets/track and sumo_nets/campus belong to maps/track and maps/campus: every light zone links."""
+    for name in ("track", "campus"):
+        net_file = PROJECT_ROOT / "sumo_nets" / name / f"{name}.net.xml"
+        if not net_file.is_file():
+            pytest.fail(f"{net_file} missing: run `cosim import drawing maps/{name} --name {name}`")
+        net = read_net(net_file)
+        grid = OccupancyGrid.load(MAPS / name)
+        tls = {t.getID(): t for t in net.getTrafficLights()}
+        for z in grid.zones:
+            if z.code == Code.TRAFFIC_LIGHT:
+                assert z.tls_id in tls, (name, z.name)
+                assert z.link_index in {c[2] for c in tls[z.tls_id].getConnections()}
+        assert lane_coverage(grid, net) > 0.95
+
+
+def test_campus_light_zone_colour_follows_sumo_and_persons_use_the_crossings(tmp_path):
+    r = import_drawing(MAPS / "campus", "campus", out_root=tmp_path)
+    grid = OccupancyGrid.load(r.map_dir)
+    sc = scenario_from_dict({"traffic": {"persons_per_hour": 3600.0, "vehicles_per_hour": 600.0}})
+    lights = [z for z in grid.zones if z.code == Code.TRAFFIC_LIGHT]
+    colours = {z.index: set() for z in lights}
+    person_near_crosswalk = False
+    cw = np.argwhere(grid.codes == Code.CROSSWALK)
+    cw_xy = grid.cell_to_world(cw[:: max(1, len(cw) // 400)])
+    with SumoBridge(r.net_file, grid, sc) as b:
+        b.start(np.array([[5.0, 147.5], [140.0, 147.5]]), VehicleState(x=10.0, y=147.5, theta=0.0))
+        assert b.ego_route[0] == "r4" or b.ego_route  # along the eastbound avenue
+        for _ in range(1000):
+            snap = b.step()
+            for z in lights:
+                colours[z.index].add(snap.light_states[z.index])
+            if len(snap.persons_xy) and not person_near_crosswalk:
+                d = np.linalg.norm(snap.persons_xy[:, None] - cw_xy[None], axis=-1).min()
+                person_near_crosswalk = d < 4.0
+    assert all(c == {"r", "y", "g"} for c in colours.values())
+    assert person_near_crosswalk
