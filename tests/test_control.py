@@ -76,7 +76,7 @@ def test_avatar_tracks_within_bounds_and_stops_at_goal(name, path, max_bound, rm
     assert mx < max_bound and rms < rms_bound, (name, mx, rms)
     # end of path: stopped within 0.5 m of the goal, speed zero
     assert math.hypot(car.x - path.xy[-1, 0], car.y - path.xy[-1, 1]) < 0.5
-    assert car.v == 0.0 and log.reason[-1] == "goal"
+    assert car.v <= _core.STANDSTILL_MPS and log.v_cmd[-1] == 0.0 and log.reason[-1] == "goal"
     assert max(log.v) <= V_MAX + 1e-9
 
 
@@ -281,3 +281,16 @@ def test_tune_stp_default_workers_and_noise_runs():
     assert single.table != one.table                        # three realisations are averaged
     with pytest.raises(ControlError):
         tune_stp(path, SC, candidates=cands, noise_runs=0)
+
+
+def test_goal_stop_with_a_car_whose_speed_ramps_within_the_tick():
+    """The vehicle FMU ramps its speed within a step (covers the mean speed); the goal stop still holds."""
+    path = sy.s_curve_path()
+    ctrl = make_controller(SC, path, stp=0.05)
+    car = KinematicCar.on_path_start(path, speed_ramp=True)
+    log = run_closed_loop(ctrl, car)
+    assert log.done and math.hypot(car.x - path.xy[-1, 0], car.y - path.xy[-1, 1]) < 0.5
+    assert err_stats(log)[1] < 0.06
+    one = KinematicCar(0, 0, 0, v=2.0, speed_ramp=True)
+    one.step(1.5, 0.0)
+    assert one.x == pytest.approx(0.5 * (2.0 + 1.5) * 0.1)

@@ -39,17 +39,21 @@ def zone_distance(car, start_m, end_m, sensor_range_m=SENSOR_RANGE_M):
     return d <= sensor_range_m, d
 
 
-def make(path_len=80.0, **cfg):
+def make(path_len=80.0, speed_ramp=False, **cfg):
     sc = dataclasses.replace(SC, controller=dataclasses.replace(SC.controller, **cfg)) if cfg else SC
     path = sy.straight_path(path_len)
     ctrl = Controller("avatar", path, sc.vehicle, sc.controller, 0.1, stp=0.02)
-    car = KinematicCar.on_path_start(path)
+    car = KinematicCar.on_path_start(path, speed_ramp=speed_ramp)
     return ctrl, car
 
 
+#: both car models: speed held over the tick (seed) and ramping within it (like the vehicle FMU)
+CARS = pytest.mark.parametrize("speed_ramp", [False, True], ids=["held", "ramp"])
+
+
 # ----------------------------------------------------------------------------- red light
-def red_light_run(mu, green_at_s=20.0, zone=(40.0, 44.0)):
-    ctrl, car = make()
+def red_light_run(mu, green_at_s=20.0, zone=(40.0, 44.0), speed_ramp=False):
+    ctrl, car = make(speed_ramp=speed_ramp)
 
     def flags(t, car, ctrl):
         seen, d = zone_distance(car, *zone)
@@ -60,9 +64,10 @@ def red_light_run(mu, green_at_s=20.0, zone=(40.0, 44.0)):
     return log, zone
 
 
+@CARS
 @pytest.mark.parametrize("mu", [0.7, 0.5])
-def test_red_light_stops_within_1m_before_the_zone_and_goes_on_green(mu):
-    log, (z0, z1) = red_light_run(mu)
+def test_red_light_stops_within_1m_before_the_zone_and_goes_on_green(mu, speed_ramp):
+    log, (z0, z1) = red_light_run(mu, speed_ramp=speed_ramp)
     t = log.array("time_s")
     front = log.array("x") + FRONT_M
     v = log.array("v")
@@ -129,8 +134,9 @@ def standing_runs(t, v):
     return runs
 
 
-def test_stop_sign_full_stop_of_2s_then_go_and_no_second_stop_for_the_same_sign():
-    ctrl, car = make(path_len=90.0)
+@CARS
+def test_stop_sign_full_stop_of_2s_then_go_and_no_second_stop_for_the_same_sign(speed_ramp):
+    ctrl, car = make(path_len=90.0, speed_ramp=speed_ramp)
     zones = [(30.0, 34.0), (60.0, 63.0)]
 
     def flags(t, car, ctrl):
@@ -177,9 +183,10 @@ def test_stop_sign_timer_is_in_the_state():
 
 
 # ----------------------------------------------------------------------------- person
+@CARS
 @pytest.mark.parametrize("mu", [0.7, 0.5])
-def test_pedestrian_stepping_in_beyond_stopping_distance_is_never_touched(mu):
-    ctrl, car = make()
+def test_pedestrian_stepping_in_beyond_stopping_distance_is_never_touched(mu, speed_ramp):
+    ctrl, car = make(speed_ramp=speed_ramp)
     v = V_MAX
     stopping = v ** 2 / (2 * mu * _core.GRAVITY_MPS2)
     state = {"at": None}
@@ -202,8 +209,9 @@ def test_pedestrian_stepping_in_beyond_stopping_distance_is_never_touched(mu):
     assert log.done                                            # then goes on
 
 
-def test_person_far_ahead_gets_a_planned_stop_with_margin():
-    ctrl, car = make()
+@CARS
+def test_person_far_ahead_gets_a_planned_stop_with_margin(speed_ramp):
+    ctrl, car = make(speed_ramp=speed_ramp)
     at = 45.0
 
     def flags(t, car, ctrl):
@@ -220,8 +228,9 @@ def test_person_far_ahead_gets_a_planned_stop_with_margin():
 
 
 # ----------------------------------------------------------------------------- speed, crosswalk, events
-def test_speed_never_above_the_limit_inside_a_speed_zone():
-    ctrl, car = make()
+@CARS
+def test_speed_never_above_the_limit_inside_a_speed_zone(speed_ramp):
+    ctrl, car = make(speed_ramp=speed_ramp)
     zone = (30.0, 50.0)
     limit = 10 / 3.6
 
@@ -239,8 +248,9 @@ def test_speed_never_above_the_limit_inside_a_speed_zone():
     assert "speed_limit" in set(log.reason) and log.done
 
 
-def test_crosswalk_slows_to_the_crosswalk_speed():
-    ctrl, car = make()
+@CARS
+def test_crosswalk_slows_to_the_crosswalk_speed(speed_ramp):
+    ctrl, car = make(speed_ramp=speed_ramp)
     zone = (35.0, 39.0)
 
     def flags(t, car, ctrl):

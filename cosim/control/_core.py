@@ -46,7 +46,8 @@ P_AVATAR_HORIZON = 16     # 0: the seed's wheel law atan(L*dtheta/v); > 0: atan(
 DISTANCE_LAW_HORIZON = 0.75
 P_SPEED_WHEEL = 17        # 0: speed tiers use the commanded wheel angle (seed); 1: the path's
 P_AVATAR_LEAD_S = 18      # the avatar is at least v * lead ahead (a time gap at the car's speed)
-N_PARAMS = 19
+P_SPEED_RAMP = 19         # kinematic car: 0 holds the new speed over the tick (seed C1); 1 ramps to it (the FMU)
+N_PARAMS = 20
 
 #: stretch ahead of the car over which the path's own wheel angle is measured (speed tiers)
 PATH_WHEEL_STRETCH_M = 2.0
@@ -55,6 +56,7 @@ GRAVITY_MPS2 = 9.81
 STOP_TOLERANCE_M = 0.05   # a planned stop closer than this is reached: command 0
 CREEP_SPEED_MPS = 0.2     # smallest speed while still short of a planned stop point
 STANDSTILL_MPS = 0.05
+STANDING_TOLERANCE_M = 0.15  # a standing car this close to its stop point has arrived
 
 
 @njit(cache=True)
@@ -324,6 +326,23 @@ def stop_speed(distance_m, decel_mps2, dt):
 
 
 @njit(cache=True)
+def stop_speed_from(distance_m, v_now, decel_mps2, dt):
+    """:func:`stop_speed` for a car now at v_now whose speed may ramp within the tick.
+
+    A car that holds the command over the tick (the seed's model) covers
+    v_cmd*dt; one whose speed ramps from v_now to v_cmd (the vehicle FMU)
+    covers (v_now + v_cmd)/2*dt, up to v_now*dt/2 more. Planning on the
+    distance minus v_now*dt/2 stops both in time (the held car a little early
+    while fast, by next to nothing at the end, where v_now is small). A car
+    already standing within STANDING_TOLERANCE_M of the point stays put
+    rather than creeping the last centimetres.
+    """
+    if v_now <= STANDSTILL_MPS and distance_m <= STANDING_TOLERANCE_M:
+        return 0.0
+    return stop_speed(distance_m - 0.5 * v_now * dt, decel_mps2, dt)
+
+
+@njit(cache=True)
 def approach_speed(distance_m, v_final, decel_mps2, dt):
     """Largest speed from which the car is down to v_final one tick before distance_m.
 
@@ -360,9 +379,10 @@ def car_step(x, y, theta, phi, v, v_cmd, steer_rate_cmd, mu, p):
     v_new = clamp(v_cmd, v - mu * GRAVITY_MPS2 * dt, v + p[P_ACCEL] * dt)
     v_new = max(v_new, 0.0)
     rate = clamp(steer_rate_cmd, -p[P_RATE_MAX], p[P_RATE_MAX])
-    x_new = x + v_new * math.cos(theta) * dt
-    y_new = y + v_new * math.sin(theta) * dt
-    theta_new = wrap(theta + v_new / p[P_WHEELBASE] * math.tan(phi) * dt)
+    v_move = 0.5 * (v + v_new) if p[P_SPEED_RAMP] > 0.0 else v_new
+    x_new = x + v_move * math.cos(theta) * dt
+    y_new = y + v_move * math.sin(theta) * dt
+    theta_new = wrap(theta + v_move / p[P_WHEELBASE] * math.tan(phi) * dt)
     phi_new = clamp(phi + rate * dt, -p[P_PHI_MAX], p[P_PHI_MAX])
     return x_new, y_new, theta_new, phi_new, v_new
 
@@ -426,7 +446,7 @@ def simulate_path(kind, xy, heading, s_m, p, mu, max_ticks, abort_error_m,
          dist_target, remaining, _, phi_speed) = track(kind, xy, heading, s_m, xy_front, k_ref, k_front,
                                                       ex, ey, eth, v, phi, p)
         v_tier, _ = seed_speed(theta_safe, phi_speed, dist_target)
-        v_target = min(v_tier, p[P_V_MAX], stop_speed(remaining, brake_plan, dt))
+        v_target = min(v_tier, p[P_V_MAX], stop_speed_from(remaining, v, brake_plan, dt))
         v_cmd, rate = finish(v_target, v_cmd, phi_target, phi, p[P_ACCEL], brake, dt, p[P_GAIN], p[P_RATE_MAX])
         if v_cmd == 0.0 and v <= STANDSTILL_MPS and remaining <= p[P_GOAL_TOL]:
             reached = True

@@ -196,7 +196,7 @@ class Controller:
         cap = estimate.speed_cap_mps
         if cap is not None and not math.isnan(cap) and cap < self.v_max_mps:
             limits.append(SpeedLimit(max(cap, self.config.min_speed_cap_mps), "energy_cap"))
-        limits.append(SpeedLimit(_core.stop_speed(remaining, brake_plan, dt), "goal"))
+        limits.append(SpeedLimit(_core.stop_speed_from(remaining, v, brake_plan, dt), "goal"))
         if abs(lateral) > self.config.off_path_stop_m:
             # lost (estimate far from the path, e.g. kidnapped): stop rather than chase it; replan
             limits.append(SpeedLimit(0.0, "off_path"))

@@ -98,7 +98,7 @@ class TrafficRules:
         out: list[SpeedLimit] = []
 
         def stop_at(distance_m: float) -> float:
-            return _core.stop_speed(max(distance_m, 0.0), decel_plan_mps2, dt_s)
+            return _core.stop_speed_from(max(distance_m, 0.0), v_mps, decel_plan_mps2, dt_s)
 
         if flags.energy_empty:
             self.energy_empty = True
@@ -125,7 +125,7 @@ class TrafficRules:
         if flags.crosswalk:
             d = flags.crosswalk_distance_m
             v_cw = p.crosswalk_speed_mps
-            v = v_cw if not math.isfinite(d) else _core.approach_speed(d, v_cw, decel_plan_mps2, dt_s)
+            v = v_cw if not math.isfinite(d) else _core.approach_speed(d - 0.5 * v_mps * dt_s, v_cw, decel_plan_mps2, dt_s)
             out.append(SpeedLimit(v, "crosswalk"))
 
         if flags.inherent_collision:
@@ -136,7 +136,7 @@ class TrafficRules:
             # the zone ahead (when the sensors say how far): be down to the limit on entering it
             d = getattr(flags, "speed_limit_distance_m", math.inf)
             if math.isfinite(d) and d > 0.0:
-                v_lim = _core.approach_speed(d, v_lim, decel_plan_mps2, dt_s)
+                v_lim = _core.approach_speed(d - 0.5 * v_mps * dt_s, v_lim, decel_plan_mps2, dt_s)
             out.append(SpeedLimit(v_lim, "speed_limit"))
         return out
 
