@@ -1,8 +1,9 @@
-"""Microseconds per tick (set inputs + doStep + get outputs) of the vehicle FMU, four ways, in one process.
+"""Microseconds per tick (set inputs + doStep + get outputs) of the vehicle FMUs, four ways, in one process.
 
     .venv/bin/python benchmarks/fmu_step.py [--ticks N] [--repeat R]
 
-Rows, for the FMI 2 and the FMI 3 build of fmu/vehicle:
+Rows, for the FMI 2 and the FMI 3 builds of fmu/vehicle (the simple car) and fmu/dynamic_bicycle
+(the heavy car, RK4 at 2 ms inside; its variables mapped as in scenarios/track_heavy_car.toml):
   C loop           the FMU's own functions called from a small C program (no Python): the floor
   cosim adapter    VehicleFMU.step: ctypes prototypes bound once, pre-allocated arrays
   fmpy slave API   FMU2Slave/FMU3Slave setReal/doStep/getReal (lists in, lists out) per tick
@@ -24,6 +25,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from cosim.scenario import load_scenario  # noqa: E402
 from cosim.vehicle import VehicleFMU, ensure_fmu  # noqa: E402
 from cosim.vehicle.build import find_compiler, fmi_headers_dir  # noqa: E402
 
@@ -51,6 +53,7 @@ int main(int argc, char **argv) {
     long ticks = atol(argv[2]);
     void *h = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
     if (!h) { fprintf(stderr, "%%s\n", dlerror()); return 1; }
+    /* both models number their 3 inputs 1..3 and their 8 DESIGN outputs 4..11 */
     unsigned int in_vr[3] = {1, 2, 3}, out_vr[8] = {4, 5, 6, 7, 8, 9, 10, 11};
     double in[3] = {3.0, RATE, 0.7}, out[8];
     struct timespec t0, t1;
@@ -117,8 +120,8 @@ def c_loop_us(fmu_path: Path, version: int, ticks: int, workdir: Path) -> float:
     return float(out.stdout.split()[0])
 
 
-def adapter_us(fmu_path: Path, ticks: int) -> float:
-    with VehicleFMU(fmu_path, parameters={"x0": 0.0, "y0": 0.0, "theta0": 0.0}) as car:
+def adapter_us(fmu_path: Path, ticks: int, variables: dict[str, str]) -> float:
+    with VehicleFMU(fmu_path, variables=variables, parameters={"x0": 0.0, "y0": 0.0, "theta0": 0.0}) as car:
         step = car.step
         t0 = time.perf_counter()
         for k in range(ticks):
@@ -126,24 +129,25 @@ def adapter_us(fmu_path: Path, ticks: int) -> float:
         return (time.perf_counter() - t0) / ticks * 1e6
 
 
-def fmpy_slave_us(fmu_path: Path, version: int, ticks: int) -> float:
+def fmpy_slave_us(fmu_path: Path, version: int, ticks: int, variables: dict[str, str]) -> float:
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
     from fmpy.fmi3 import FMU3Slave
 
     md = read_model_description(str(fmu_path))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    vin, vout = [vr[n] for n in INPUTS], [vr[n] for n in OUTPUTS]
+    vin, vout = [vr[variables.get(n, n)] for n in INPUTS], [vr[variables.get(n, n)] for n in OUTPUTS]
     unzip = extract(str(fmu_path))
+    ident = md.coSimulation.modelIdentifier
     if version == 2:
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier="vehicle")
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=ident)
         fmu.instantiate()
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
         fmu.exitInitializationMode()
         set_, get_ = fmu.setReal, fmu.getReal
     else:
-        fmu = FMU3Slave(guid=md.instantiationToken, unzipDirectory=unzip, modelIdentifier="vehicle")
+        fmu = FMU3Slave(guid=md.instantiationToken, unzipDirectory=unzip, modelIdentifier=ident)
         fmu.instantiate()
         fmu.enterInitializationMode(startTime=0.0)
         fmu.exitInitializationMode()
@@ -161,18 +165,19 @@ def fmpy_slave_us(fmu_path: Path, version: int, ticks: int) -> float:
     return elapsed / ticks * 1e6
 
 
-def simulate_us(fmu_path: Path, ticks: int) -> float:
+def simulate_us(fmu_path: Path, ticks: int, variables: dict[str, str]) -> float:
     from fmpy import simulate_fmu
 
+    name = {n: variables.get(n, n) for n in INPUTS + OUTPUTS}
     k = np.arange(ticks + 1)
-    signals = np.zeros(ticks + 1, dtype=[("time", float)] + [(n, float) for n in INPUTS])
+    signals = np.zeros(ticks + 1, dtype=[("time", float)] + [(name[n], float) for n in INPUTS])
     signals["time"] = k * DT
-    signals["v_cmd"] = V_CMD
-    signals["steer_rate_cmd"] = np.where(k & 1, -RATE, RATE)
-    signals["mu"] = 0.7
+    signals[name["v_cmd"]] = V_CMD
+    signals[name["steer_rate_cmd"]] = np.where(k & 1, -RATE, RATE)
+    signals[name["mu"]] = 0.7
     t0 = time.perf_counter()
     result = simulate_fmu(str(fmu_path), stop_time=ticks * DT, step_size=DT, output_interval=DT,
-                          input=signals, output=list(OUTPUTS))
+                          input=signals, output=[name[n] for n in OUTPUTS])
     elapsed = time.perf_counter() - t0
     assert len(result) >= ticks, len(result)
     return elapsed / ticks * 1e6
@@ -184,21 +189,24 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     n, r = args.ticks, args.repeat
-    print(f"vehicle FMU, {n} ticks of {DT} s (set 3 inputs + doStep + get 8 outputs), steering rate "
+    heavy = dict(load_scenario(Path(__file__).resolve().parent.parent / "scenarios" / "track_heavy_car.toml")
+                 .vehicle.variables)
+    print(f"{n} ticks of {DT} s (set 3 inputs + doStep + get 8 outputs), steering rate "
           f"alternating +-{RATE} rad/s, best of {r}")
-    print(f"{'FMI':>3}  {'path':<16} {'us/tick':>9} {'x adapter':>10}")
+    print(f"{'model':<16} {'FMI':>3}  {'path':<16} {'us/tick':>9} {'x adapter':>10}")
     with tempfile.TemporaryDirectory() as tmp:
-        for version in (2, 3):
-            path = ensure_fmu("vehicle", version)
-            rows = [
-                ("C loop", min(c_loop_us(path, version, n * 10, Path(tmp)) for _ in range(r))),
-                ("cosim adapter", min(adapter_us(path, n) for _ in range(r))),
-                ("fmpy slave API", min(fmpy_slave_us(path, version, n) for _ in range(r))),
-                ("fmpy simulate", min(simulate_us(path, n) for _ in range(r))),
-            ]
-            base = rows[1][1]
-            for name, us in rows:
-                print(f"{version:>3}  {name:<16} {us:>9.2f} {us / base:>10.2f}")
+        for model, variables in (("vehicle", {}), ("dynamic_bicycle", heavy)):
+            for version in (2, 3):
+                path = ensure_fmu(model, version)
+                rows = [
+                    ("C loop", min(c_loop_us(path, version, n * 10, Path(tmp)) for _ in range(r))),
+                    ("cosim adapter", min(adapter_us(path, n, variables) for _ in range(r))),
+                    ("fmpy slave API", min(fmpy_slave_us(path, version, n, variables) for _ in range(r))),
+                    ("fmpy simulate", min(simulate_us(path, n, variables) for _ in range(r))),
+                ]
+                base = rows[1][1]
+                for name, us in rows:
+                    print(f"{model:<16} {version:>3}  {name:<16} {us:>9.2f} {us / base:>10.2f}")
 
 
 if __name__ == "__main__":
