@@ -228,8 +228,17 @@ def main(argv: list[str] | None = None) -> int:
         if args.only and name != args.only:
             continue
         print(describe(build(fn(), args.out)))
-    print("next: `cosim import drawing maps/NAME --name NAME` builds each map's SUMO net and links its light zones")
+    build_nets(args.out, [n for n in builders if not args.only or n == args.only])
     return 0
+
+
+def build_nets(out: Path, names: list[str]) -> None:
+    """SUMO nets of the drawings just built, with their light zones linked (`cosim import drawing`)."""
+    from cosim.world.sumo_net import import_drawing
+
+    nets = ROOT / "sumo_nets" if out.resolve() == (ROOT / "maps").resolve() else out / "sumo_nets"
+    for name in names:
+        print(*import_drawing(out / name, name, maps_dir=out, nets_dir=nets).report_lines()[1:4], sep="\n")
 
 
 if __name__ == "__main__":

@@ -1190,6 +1190,15 @@ def link_light_zones(net, zones: Sequence[Zone], light_edges: Sequence[tuple[str
 
 
 # --------------------------------------------------------------------------- drawn map import
+def _project_relative(p: Path) -> str:
+    from cosim import paths
+
+    try:
+        return Path(p).resolve().relative_to(paths.PROJECT_ROOT.resolve()).as_posix()
+    except ValueError:
+        return Path(p).resolve().as_posix()
+
+
 @dataclass
 class DrawingImportResult:
     name: str
@@ -1219,8 +1228,11 @@ class DrawingImportResult:
         ]
 
 
-def import_drawing(folder: str | Path, name: str, *, out_root: str | Path | None = None) -> DrawingImportResult:
+def import_drawing(folder: str | Path, name: str, *, out_root: str | Path | None = None,
+                   maps_dir: str | Path | None = None, nets_dir: str | Path | None = None) -> DrawingImportResult:
     """Drawn map (``folder/drawing.json`` + image) -> ``<root>/maps/NAME`` grid and ``<root>/sumo_nets/NAME`` net.
+
+    ``out_root`` defaults to the project root; ``maps_dir`` / ``nets_dir`` override its two folders.
 
     The grid is the drawing's own raster (cosim.world.drawn); the net comes from the road region's
     centre lines. Light zones of the grid are linked to the net's signals and grid.json re-saved.
@@ -1254,7 +1266,8 @@ def import_drawing(folder: str | Path, name: str, *, out_root: str | Path | None
         [(world(p), heading(p), p.extra.get("junction")) for p in light_polys],
         [(world(p), heading(p), p.extra.get("junction")) for p in drawing.stop_signs])
     root = Path(out_root) if out_root is not None else paths.PROJECT_ROOT
-    nets_dir, maps_dir = root / "sumo_nets", root / "maps"
+    nets_dir = Path(nets_dir) if nets_dir is not None else root / "sumo_nets"
+    maps_dir = Path(maps_dir) if maps_dir is not None else root / "maps"
     nets_dir.mkdir(parents=True, exist_ok=True)
     maps_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f".import-{name}-", dir=nets_dir) as tmp_s:
@@ -1279,7 +1292,7 @@ def import_drawing(folder: str | Path, name: str, *, out_root: str | Path | None
         grid.source.update({"net": f"sumo_nets/{name}/{name}.net.xml", "lane_coverage": round(coverage, 4),
                             "lane_surface_coverage": round(surface, 4), "lint": lint.to_json()})
         (net_dir / "import.json").write_text(json.dumps({
-            "source": str(folder), "lane_coverage": coverage, "lane_surface_coverage": surface, "lint": lint.to_json(),
+            "source": _project_relative(folder), "lane_coverage": coverage, "lane_surface_coverage": surface, "lint": lint.to_json(),
             "nodes": len(graph.nodes), "roads": len(graph.segments)}, indent=1))
         map_build = tmp / "map"
         map_build.mkdir()
