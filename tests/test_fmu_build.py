@@ -50,7 +50,7 @@ def test_build_is_reproducible_and_detects_staleness(tmp_path, monkeypatch):
     monkeypatch.setattr(paths, "FMU_BUILD_DIR", tmp_path / "a")
     first = build_fmu("vehicle", 2)
     assert first.built and first.path.parent == tmp_path / "a"
-    assert not ensure_fmu("vehicle", 2) != first.path
+    assert ensure_fmu("vehicle", 2) == first.path
     assert not build_fmu("vehicle", 2).built          # up to date
     os.utime(first.path, (1_000_000, 1_000_000))       # older than its sources -> stale
     assert build_fmu("vehicle", 2).built

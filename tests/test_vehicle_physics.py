@@ -9,6 +9,7 @@ import pytest
 
 from cosim.scenario import VehicleConfig
 from cosim.vehicle import VehicleFMU, ensure_fmu, open_vehicle
+from cosim.world.state import wrap_angle
 
 G = 9.81
 L = 2.2
@@ -29,14 +30,16 @@ def test_circle_radius_is_wheelbase_over_tan_phi(vehicle_fmus, fmi):
     phi = 0.3
     with VehicleFMU(vehicle_fmus[fmi], parameters={"x0": 0.0, "y0": 0.0, "theta0": 0.0},
                     fmu_parameters={"phi0": phi, "v0": 2.0}) as c:
-        xy = np.array([[s.x, s.y] for s in (c.step(2.0, 0.0, 0.7, 0.1) for _ in range(300))])
+        states = [c.step(2.0, 0.0, 0.7, 0.1) for _ in range(300)]
+    xy = np.array([[s.x, s.y] for s in states])
     # centre of the circle: to the left of the start, at distance R
     radius = L / math.tan(phi)
     centre = np.array([0.0, radius])
     dist = np.linalg.norm(xy - centre, axis=1)
     assert dist == pytest.approx(np.full(len(dist), radius), abs=1e-9)
-    # and it went round more than once (60 m at 2 m/s vs a 2 pi R = 42.4 m circle)
-    assert 2.0 * 30.0 > 2 * math.pi * radius
+    # 60 m driven on a 2 pi R = 42.4 m circle: more than a lap, heading s / R (wrapped)
+    assert states[-1].theta == pytest.approx(wrap_angle(60.0 / radius), abs=1e-9)
+    assert np.ptp(xy[:, 0]) == pytest.approx(2 * radius, rel=1e-3)
 
 
 @pytest.mark.parametrize("mu", [0.7, 0.5])
