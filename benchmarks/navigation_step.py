@@ -137,7 +137,9 @@ def bench_tick(n: int, grid: OccupancyGrid, snap: TrafficSnapshot, camera_range_
     t_sense = per_call_us(sense, n, repeats=3)
     r = readings[-1]
     t_est = per_call_us(lambda i: est.step(readings[i]), n, repeats=3)
-    return {"points": len(suite.sampler.points_car), "sensors": t_sense, "estimator": t_est,
+    ref = make_estimator(sc, (0.0, 0.0, 0.0), filter="ekf_filterpy")
+    t_ref = per_call_us(lambda i: ref.step(readings[i]), n, repeats=3)
+    return {"points": len(suite.sampler.points_car), "sensors": t_sense, "estimator": t_est, "estimator_ref": t_ref,
             "flags": (r.flags.red_light, r.flags.crosswalk, r.flags.person, round(r.flags.obstacle_distance_m, 2))}
 
 
@@ -202,7 +204,8 @@ def main() -> None:
         t = bench_tick(max(200, n // 4), grid, snap, rng_m)
         label = f"SensorSuite.measure, {rng_m:g} m camera ({t['points']} pts)"
         print(f"{label:52s} {t['sensors']:9.1f}")
-        print(f"{'Estimator.step (ekf)':52s} {t['estimator']:9.1f}")
+        print(f"{'Estimator.step (ekf_filterpy, baseline)':52s} {t['estimator_ref']:9.1f} {1.0:11.2f}x")
+        print(f"{'Estimator.step (ekf)':52s} {t['estimator']:9.1f} {t['estimator_ref'] / t['estimator']:11.2f}x")
         total = t["sensors"] + t["estimator"]
         print(f"{'sensors + estimator, whole tick':52s} {total:9.1f} {114e3 / total:11.0f}x vs the seed's 114 ms")
         print(f"  flags seen (red_light, crosswalk, person, obstacle m): {t['flags']}")
