@@ -512,29 +512,18 @@ class SumoBridge:
                 for tls in sorted({t for t, _ in self.light_links.values()})}
 
     def _snapshot_subscribed(self) -> TrafficSnapshot:
+        """The snapshot from this step's subscription results (ids in SUMO's order, sorted)."""
         api, tc = self.api, _tc(self.api)
+        P, A, S = tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_SPEED
         vres = api.vehicle.getAllSubscriptionResults()
-        vids, pos, ang, spd, dims = [], [], [], [], []
-        for vid, dim in self._vehicles.items():
-            r = vres.get(vid)
-            if r is None:
-                continue
-            vids.append(vid)
-            pos.append(r[tc.VAR_POSITION])
-            ang.append(r[tc.VAR_ANGLE])
-            spd.append(r[tc.VAR_SPEED])
-            dims.append(dim)
+        vids = [v for v in vres if v in self._vehicles]
+        rs = [vres[v] for v in vids]
         pres = api.person.getAllSubscriptionResults()
-        pids, ppos, pang, pspd = [], [], [], []
-        for pid in self._persons:
-            r = pres.get(pid)
-            if r is None:
-                continue
-            pids.append(pid)
-            ppos.append(r[tc.VAR_POSITION])
-            pang.append(r[tc.VAR_ANGLE])
-            pspd.append(r[tc.VAR_SPEED])
-        return self._build(vids, pos, ang, spd, dims, pids, ppos, pang, pspd)
+        pids = [p for p in pres if p in self._persons]
+        ps = [pres[p] for p in pids]
+        return self._build(vids, [r[P] for r in rs], [r[A] for r in rs], [r[S] for r in rs],
+                           [self._vehicles[v] for v in vids],
+                           pids, [r[P] for r in ps], [r[A] for r in ps], [r[S] for r in ps])
 
     def _snapshot_getters(self) -> TrafficSnapshot:
         """The same snapshot with per-call getters (the slow way; kept for the benchmark)."""
