@@ -204,6 +204,10 @@ def test_path_hash_is_stable_and_geometry_sensitive():
     a, b = sy.u_turn_path(), sy.u_turn_path()
     assert path_hash(a) == path_hash(b)
     assert path_hash(a) != path_hash(sy.u_turn_path(radius_m=6.5))
+    from cosim.control import tuning_key
+    heavier = dataclasses.replace(SC, vehicle=dataclasses.replace(SC.vehicle, wheelbase_m=2.7))
+    assert tuning_key(a, SC) == tuning_key(b, Scenario())
+    assert tuning_key(a, SC) != tuning_key(a, heavier)
 
 
 def test_tune_stp_picks_the_least_max_error_and_workers_agree():

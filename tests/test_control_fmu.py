@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from cosim.control import make_controller
-from cosim.control import _core, synthetic as sy
+from cosim.control import synthetic as sy
 from cosim.control.closed_loop import TrueError
 from cosim.scenario import Scenario, load_scenario
 from cosim.world.state import EventFlags, Estimate

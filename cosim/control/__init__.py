@@ -9,10 +9,10 @@ from cosim.control.controller import (ControlError, Controller, ControllerState,
                                       make_controller)
 from cosim.control.kinematic import KinematicCar
 from cosim.control.rules import RuleParams, SpeedLimit, TrafficRules
-from cosim.control.tuning import StpTrial, StpTuning, path_hash, seed_candidates, tune_stp
+from cosim.control.tuning import StpTrial, StpTuning, path_hash, seed_candidates, tune_stp, tuning_key
 
 __all__ = [
     "ControlError", "Controller", "ControllerState", "KinematicCar", "RuleParams", "SpeedLimit",
     "StpTrial", "StpTuning", "TrafficRules", "control_params", "make_controller", "path_hash",
-    "seed_candidates", "tune_stp",
+    "seed_candidates", "tune_stp", "tuning_key",
 ]

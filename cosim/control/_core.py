@@ -39,15 +39,15 @@ P_PP_GAIN = 12
 P_PP_MIN = 13
 P_BRAKE_FRACTION = 14
 P_GOAL_TOL = 15
-P_AVATAR_HORIZON = 16     # 0: the seed's wheel law atan(L*dtheta/v); > 0: atan(L*dtheta/(h*d_avatar))
+P_AVATAR_HORIZON = 16    # 0: the seed's wheel law atan(L*dtheta/v); > 0: atan(L*dtheta/(h*d_avatar))
+P_SPEED_WHEEL = 17       # 0: speed tiers use the commanded wheel angle (seed); 1: the path's
+P_AVATAR_LEAD_S = 18     # the avatar is at least v * lead ahead (a time gap at the car's speed)
+P_SPEED_RAMP = 19        # kinematic car: 0 holds the new speed over the tick (seed C1); 1 ramps to it (the FMU)
+N_PARAMS = 20
 
 #: wheel law "distance": atan(L*dtheta / (0.75*d)); with dtheta the seed's mean of the two
 #: heading errors it gives exactly the circle's wheel angle atan(L/R) on a circle of any radius
 DISTANCE_LAW_HORIZON = 0.75
-P_SPEED_WHEEL = 17        # 0: speed tiers use the commanded wheel angle (seed); 1: the path's
-P_AVATAR_LEAD_S = 18      # the avatar is at least v * lead ahead (a time gap at the car's speed)
-P_SPEED_RAMP = 19         # kinematic car: 0 holds the new speed over the tick (seed C1); 1 ramps to it (the FMU)
-N_PARAMS = 20
 
 #: stretch ahead of the car over which the path's own wheel angle is measured (speed tiers)
 PATH_WHEEL_STRETCH_M = 2.0
@@ -252,7 +252,7 @@ def track(kind, xy, heading, s_m, xy_front, k_ref, k_front, x, y, theta, v, phi,
     spacing = s_m[n - 1] / max(n - 1, 1)
     window = int(math.ceil(2.0 * p[P_DT] * max(p[P_V_MAX], v) / max(spacing, 1e-9))) + 1
     k_ref = nearest_index(xy, k_ref, x, y, window)
-    s_car, lateral, seg_heading = project(xy, s_m, k_ref, x, y)
+    s_car, lateral, _ = project(xy, s_m, k_ref, x, y)
     heading_error = wrap(heading[k_ref] - theta)
     remaining = s_m[n - 1] - s_car
     theta_safe = heading_change_ahead(heading, s_m, k_ref, p[P_COMPLEXITY_M])

@@ -11,8 +11,8 @@ retries; here every candidate sees the same noise sequence, so one pass with a
 is judged by the mean of their maxima, so the choice does not hang on one
 noise draw. Ties go to the smaller RMS error.
 
-The cache belongs to the caller: key it with :func:`path_hash` (and the
-scenario's vehicle and controller sections, which change the result).
+The cache belongs to the caller: key it with :func:`tuning_key` (the path's
+:func:`path_hash` plus the scenario sections that change the result).
 """
 
 from __future__ import annotations
@@ -79,6 +79,15 @@ def path_hash(path: ReferencePath) -> str:
     h = hashlib.sha256()
     for a in (path.xy, path.heading, path.s_m):
         h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
+def tuning_key(path: ReferencePath, scenario: Scenario) -> str:
+    """Cache key of a tuning: the path's hash plus everything of the scenario the result depends on."""
+    h = hashlib.sha256(path_hash(path).encode())
+    for part in (scenario.vehicle, scenario.controller, scenario.simulation.dt_s, scenario.simulation.seed,
+                 scenario.events.dry_mu):
+        h.update(repr(part).encode())
     return h.hexdigest()
 
 
