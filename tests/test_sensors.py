@@ -9,7 +9,7 @@ import pytest
 
 from cosim.navigation import (
     INHERENT_THRESHOLDS_M, CarGeometry, GridSampler, SensorSuite, camera_points, inherent_collision, kidnap_pose,
-    lidar_points, points_in_polygon, seed_light_colour)
+    lidar_points, moving_collision, points_in_polygon, seed_light_colour)
 from cosim.scenario import scenario_from_dict
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid, Zone
@@ -347,3 +347,18 @@ def test_flag_distances_use_the_camera_range_that_is_set(range_m):
         assert not r.flags.red_light and math.isinf(r.flags.red_light_distance_m)
     else:
         assert r.flags.red_light and r.flags.red_light_distance_m == pytest.approx(25.0, abs=0.2)
+
+
+def test_walking_person_on_a_collision_course():
+    """A person 4 m ahead and 3 m to the side walking into the lane: predicted; walking away: not."""
+    g = road_grid()
+    sc = scenario()
+    into = TrafficSnapshot(persons_xy=np.array([[FRONT + 2.5, 2.4]]), persons_heading=np.array([-math.pi / 2]),
+                           persons_speed=np.array([3.0]))
+    away = TrafficSnapshot(persons_xy=np.array([[FRONT + 2.5, 2.4]]), persons_heading=np.array([math.pi / 2]),
+                           persons_speed=np.array([3.0]))
+    assert measure_once(g, sc, v=3.0, snapshot=into).flags.inherent_collision
+    assert not measure_once(g, sc, v=3.0, snapshot=away).flags.inherent_collision
+    assert moving_collision(np.array([[2.0, 0.0]]), np.array([[-3.0, 0.0]]), 0.0, 0.1)      # coming head-on
+    assert not moving_collision(np.array([[4.0, 0.0]]), np.array([[-3.0, 0.0]]), 0.0, 0.1)  # beyond the 1 s horizon
+    assert not moving_collision(np.array([[3.0, 0.0]]), np.array([[3.0, 0.0]]), 1.0, 0.1)   # walking ahead, faster

@@ -13,7 +13,7 @@ from cosim.navigation.footprints import CarGeometry, body_points, camera_points,
 from cosim.navigation.gps import BreakupZones, GpsFix, GpsReceiver, points_in_polygon
 from cosim.navigation.grid_sensors import (
     CAMERA_CODES, INHERENT_THRESHOLDS_M, OBSTACLE_CODES, VEHICLE_CODE, CameraDetection, GridSampler, LidarReturns,
-    inherent_collision)
+    inherent_collision, moving_collision)
 from cosim.navigation.suite import SensorReadings, SensorSuite, kidnap_pose, seed_light_colour
 
 __all__ = [
@@ -21,5 +21,5 @@ __all__ = [
     "FastEKF", "FilterpyEKF", "FilterpyUKF", "GpsFix", "GpsReceiver", "GridSampler", "INHERENT_THRESHOLDS_M",
     "LidarReturns", "OBSTACLE_CODES", "PathProgress", "SensorReadings", "SensorSuite", "VEHICLE_CODE",
     "body_points", "camera_points", "energy_speed_cap_mps", "inherent_collision", "kidnap_pose", "lidar_points",
-    "make_estimator", "points_in_polygon", "seed_light_colour",
+    "make_estimator", "moving_collision", "points_in_polygon", "seed_light_colour",
 ]

@@ -224,6 +224,24 @@ def inherent_collision(rel_points_car: np.ndarray, speed_mps: float, dt_s: float
     return bool((d2 < (INHERENT_THRESHOLDS_M[:, None] ** 2)).any())
 
 
+def moving_collision(rel_xy_car: np.ndarray, velocity_car_mps: np.ndarray, speed_mps: float, dt_s: float,
+                     radius_m: float = 0.0) -> bool:
+    """N7 for moving objects (persons): both the object and the car keep their velocities for 10 steps.
+
+    ``rel_xy_car`` (K, 2): object centres relative to the front-centre point,
+    car frame; ``velocity_car_mps`` (K, 2) their velocities in the car frame;
+    ``radius_m`` the objects' size, taken off the distance. Same shrinking
+    thresholds and step indexing as :func:`inherent_collision`.
+    """
+    if not len(rel_xy_car):
+        return False
+    n = np.arange(INHERENT_STEPS)[:, None] * dt_s
+    dx = rel_xy_car[None, :, 0] + n * (velocity_car_mps[None, :, 0] - speed_mps)
+    dy = rel_xy_car[None, :, 1] + n * velocity_car_mps[None, :, 1]
+    d = np.hypot(dx, dy) - radius_m
+    return bool((d < INHERENT_THRESHOLDS_M[:, None]).any())
+
+
 def any_contact(codes: np.ndarray) -> bool:
     """Proximity: True when any sample of the grown car box lies on a solid code."""
     return bool(SOLID_LUT[codes].any())

@@ -15,7 +15,8 @@ Departures from the seed (N1-N8, W, X), on purpose:
   reference path passes through their zone (a wide camera also sees the
   crossing road's light); persons only within the car's corridor;
 - the proximity box is the body (width 1.508 m), filled, not the 1.28 m
-  outline; collision prediction also counts persons and other vehicles;
+  outline; collision prediction also counts persons and other vehicles
+  seen by the lidar, and walking persons with their own velocity;
 - GPS breakups: the map's code-6 cells and zones, scenario polygons, and
   random ones with the scenario's probability and duration (the seed: fixed
   0.001, the first one 10 steps, the bounds test with swapped axes);
@@ -36,10 +37,10 @@ from cosim.navigation.footprints import CarGeometry, body_points, camera_points,
 from cosim.navigation.gps import BreakupZones, GpsReceiver
 from cosim.navigation.grid_sensors import (
     VEHICLE_CODE, CameraDetection, GridSampler, LidarReturns, any_contact, camera_detections,
-    inherent_collision, lidar_returns)
+    inherent_collision, lidar_returns, moving_collision)
 from cosim.scenario import Scenario
 from cosim.world.codes import Code
-from cosim.world.dynamic import paint_dynamic_layer
+from cosim.world.dynamic import PERSON_RADIUS_M, paint_dynamic_layer
 from cosim.world.grid import OccupancyGrid
 from cosim.world.state import EventFlags, ReferencePath, TrafficSnapshot, VehicleState, wrap_angle
 
@@ -47,6 +48,8 @@ from cosim.world.state import EventFlags, ReferencePath, TrafficSnapshot, Vehicl
 NAVIGATION_STREAM = 0x4E4156  # "NAV"
 #: Stream order (append only).
 STREAMS = ("gps_noise", "gps_breakup", "compass", "visual_odometry")
+#: Persons closer than this to the car's front are checked for a collision course (10 steps at <= 10 m/s closing).
+PERSON_PREDICTION_RADIUS_M = 12.0
 #: Light letters that mean "stop" (SUMO: red, red-yellow, amber).
 STOP_LIGHTS = frozenset("ryu")
 #: Seed W1 cycle for a light zone SUMO does not drive: 99 ticks red, then 100 green.
@@ -212,7 +215,8 @@ class SensorSuite:
             self.contact_ticks = 0
         flags = self._flags(detections, cam_codes, lidar, body_codes, idx[self._body], true_state)
         flags.proximity_collision = contact
-        flags.inherent_collision = inherent_collision(lidar.points_car, float(true_state.v), self.dt_s)
+        flags.inherent_collision = (inherent_collision(lidar.points_car, float(true_state.v), self.dt_s)
+                                    or self._persons_collision(snap, x, y, th, float(true_state.v)))
         flags.gps_lost = self.gps.in_breakup
         return SensorReadings(
             tick=tick, time_s=tick * self.dt_s,
@@ -221,6 +225,24 @@ class SensorSuite:
             energy_J=float(true_state.energy_J), speed_mps=float(true_state.v), camera=detections, lidar=lidar,
             flags=flags, collisions=self.collisions, contact_ticks=self.contact_ticks, teleported=teleported,
             odometry_xy=(self._odo_x, self._odo_y))
+
+    def _persons_collision(self, snap: TrafficSnapshot, x: float, y: float, th: float, v: float) -> bool:
+        """Walking persons near the car: N7 with both moving at their present velocities."""
+        if not len(snap.persons_xy):
+            return False
+        c, s = math.cos(th), math.sin(th)
+        fx, fy = x + c * self.car.front_offset_m, y + s * self.car.front_offset_m
+        dx, dy = snap.persons_xy[:, 0] - fx, snap.persons_xy[:, 1] - fy
+        near = dx * dx + dy * dy < PERSON_PREDICTION_RADIUS_M ** 2
+        if not near.any():
+            return False
+        rel = np.stack([c * dx[near] + s * dy[near], -s * dx[near] + c * dy[near]], axis=-1)
+        n = len(snap.persons_xy)
+        heading = snap.persons_heading if len(snap.persons_heading) == n else np.zeros(n)
+        speed = snap.persons_speed if len(snap.persons_speed) == n else np.zeros(n)
+        h, sp = heading[near] - th, speed[near]
+        vel = np.stack([sp * np.cos(h), sp * np.sin(h)], axis=-1)
+        return moving_collision(rel, vel, v, self.dt_s, PERSON_RADIUS_M)
 
     def _flags(self, detections: list[CameraDetection], cam_codes: np.ndarray, lidar: LidarReturns,
                body_codes: np.ndarray, body_idx: np.ndarray, true_state: VehicleState) -> EventFlags:
