@@ -42,8 +42,12 @@ def test_archive_layout(built, model, version):
     assert names == sorted(names)
     assert all(i.date_time == (1980, 1, 1, 0, 0, 0) for i in infos)
     folder = "linux64" if version == 2 else "x86_64-linux"
+    sources = ["sources/config.h", f"sources/fmi{version}.c", "sources/instance.h", "sources/mathutil.h",
+               "sources/model.c", "sources/model.h"]
+    if version == 3:
+        sources.insert(0, "sources/buildDescription.xml")
     if sys.platform.startswith("linux") and os.uname().machine == "x86_64":
-        assert names == [f"binaries/{folder}/{model}.so", "modelDescription.xml"]
+        assert names == [f"binaries/{folder}/{model}.so", "modelDescription.xml", *sources]
 
 
 def test_build_is_reproducible_and_detects_staleness(tmp_path, monkeypatch):
@@ -306,3 +310,31 @@ def test_compiler_errors_are_reported(tmp_path, monkeypatch):
 
     with pytest.raises(FmuBuildError, match="(?s)building the vehicle FMU \\(FMI 3\\) failed.*model.c:.*error"):
         build_fmu("vehicle", 3)
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_source_fmu_compiles_with_fmpy_and_drives_the_same(built, tmp_path, version):
+    """The FMUs carry their sources: another tool (here fmpy's CMake build) can make the binary."""
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake not installed: fmpy's source build needs it")
+    from fmpy.build import build_platform_binary
+
+    unzip = tmp_path / "unzipped"
+    with zipfile.ZipFile(built["vehicle", version]) as z:
+        z.extractall(unzip)
+    shutil.rmtree(unzip / "binaries")
+    build_platform_binary(unzip)
+    rebuilt = tmp_path / "rebuilt.fmu"
+    with zipfile.ZipFile(rebuilt, "w") as z:
+        for f in sorted(unzip.rglob("*")):
+            if f.is_file():
+                z.write(f, f.relative_to(unzip).as_posix())
+
+    def drive(path):
+        with VehicleFMU(path, parameters={"x0": 1.0, "y0": 2.0, "theta0": 0.3}) as car:
+            for k in range(100):
+                s = car.step(4.0, 0.8 if (k // 10) % 2 else -0.6, 0.7, 0.1)
+        return s
+
+    a, b = drive(built["vehicle", version]), drive(rebuilt)
+    assert (b.x, b.y, b.theta, b.energy_J) == pytest.approx((a.x, a.y, a.theta, a.energy_J), abs=1e-9)

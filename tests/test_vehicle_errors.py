@@ -65,7 +65,7 @@ def test_broken_model_description(tmp_path, fmu2):
 def test_model_exchange_only(tmp_path, fmu2):
     def to_me(s: str) -> str:
         start = s.index("<CoSimulation")
-        end = s.index("/>", start) + 2
+        end = s.index("</CoSimulation>", start) + len("</CoSimulation>")
         return s[:start] + '<ModelExchange modelIdentifier="vehicle"/>' + s[end:]
 
     p = rewrite(fmu2, tmp_path / "car.fmu", xml=to_me)

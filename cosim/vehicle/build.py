@@ -139,6 +139,25 @@ def compile_library(model: str, fmi_version: int, out: Path) -> None:
                             f"{proc.stdout}{proc.stderr}")
 
 
+def source_members(model: str, fmi_version: int) -> dict[str, bytes]:
+    """sources/ of the FMU, so that any FMI tool can compile it for another platform
+    (FMI 2: listed in the modelDescription; FMI 3: sources/buildDescription.xml)."""
+    files = [f for f in source_files(model, fmi_version) if f.suffix in (".c", ".h")]
+    members = {f"sources/{f.name}": f.read_bytes() for f in files}
+    if fmi_version == 3:
+        members["sources/buildDescription.xml"] = (
+            '<?xml version="1.0" encoding="UTF-8"?>\n'
+            '<fmiBuildDescription fmiVersion="3.0">\n'
+            f'  <BuildConfiguration modelIdentifier="{model}">\n'
+            '    <SourceFileSet language="C99">\n'
+            '      <SourceFile name="model.c"/>\n'
+            '      <SourceFile name="fmi3.c"/>\n'
+            '    </SourceFileSet>\n'
+            '  </BuildConfiguration>\n'
+            '</fmiBuildDescription>\n').encode()
+    return members
+
+
 def write_fmu_zip(target: Path, members: dict[str, bytes]) -> None:
     """Write an FMU archive reproducibly: sorted entries, fixed time and permissions."""
     with zipfile.ZipFile(target, "w") as zf:
@@ -167,6 +186,7 @@ def build_fmu(model: str = "vehicle", fmi_version: int = 2, *, force: bool = Fal
             members = {
                 "modelDescription.xml": (paths.FMU_DIR / model / f"FMI{fmi_version}.xml").read_bytes(),
                 f"binaries/{platform_folder(fmi_version)}/{lib_name}": lib.read_bytes(),
+                **source_members(model, fmi_version),
             }
             partial = Path(tmp) / target.name
             write_fmu_zip(partial, members)

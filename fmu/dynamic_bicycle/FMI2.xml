@@ -3,7 +3,12 @@
   description="Dynamic bicycle with linear tyre forces, blended to kinematic at low speed, with battery (gnc-cosim)"
   generationTool="gnc-cosim fmu/" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="dynamic_bicycle" canHandleVariableCommunicationStepSize="true"
-    canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"/>
+    canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true">
+    <SourceFiles>
+      <File name="model.c"/>
+      <File name="fmi2.c"/>
+    </SourceFiles>
+  </CoSimulation>
   <UnitDefinitions>
     <Unit name="J"><BaseUnit kg="1" m="2" s="-2"/></Unit>
     <Unit name="N/rad"><BaseUnit kg="1" m="1" s="-2" rad="-1"/></Unit>

@@ -3,7 +3,12 @@
   description="Kinematic rear-axle bicycle with battery: the seed simulator car (gnc-cosim)"
   generationTool="gnc-cosim fmu/" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="vehicle" canHandleVariableCommunicationStepSize="true"
-    canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"/>
+    canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true">
+    <SourceFiles>
+      <File name="model.c"/>
+      <File name="fmi2.c"/>
+    </SourceFiles>
+  </CoSimulation>
   <UnitDefinitions>
     <Unit name="J"><BaseUnit kg="1" m="2" s="-2"/></Unit>
     <Unit name="W"><BaseUnit kg="1" m="2" s="-3"/></Unit>
