@@ -43,8 +43,8 @@ def test_authored_osm_import_writes_net_and_grid(crossroads):
     assert counts[Code.PERSON] == 0 and counts[Code.GPS_BREAKUP] == 0
     # every zone is where its code is and carries its links
     by_code = {c: [z for z in grid.zones if z.code == c] for c in (3, 4, 7)}
-    assert len(by_code[3]) == 4                # one per approach of the signalised junction
     net = read_net(r.net_file)
+    assert len(by_code[3]) == 4                # one per approach of the signalised junction
     tls = net.getTLS("1")
     n_links = max(c[2] for c in tls.getConnections()) + 1
     for z in by_code[3]:
@@ -52,6 +52,14 @@ def test_authored_osm_import_writes_net_and_grid(crossroads):
         cells = grid.zone_index == z.index
         assert cells.sum() > 20 and np.all(grid.codes[cells] == Code.TRAFFIC_LIGHT)
     assert len(by_code[4]) == 1 and "101" in by_code[4][0].name   # the stop sign on way 101 eastbound
+    # ... which SUMO traffic obeys too: the approach is the minor road of a priority_stop junction
+    junction = net.getEdge("101").getToNode()
+    assert junction.getType() == "priority_stop"
+    for e in junction.getIncoming():
+        for lane in e.getLanes():
+            if lane.allows("passenger") and not e.getFunction():
+                states = {c.getState() for c in lane.getOutgoing()}
+                assert (states == {"s"}) == (e.getID() == "101"), (e.getID(), states)
     assert by_code[7] and all(abs(z.speed_limit_kmh - 10.0) < 0.1 for z in by_code[7])
     # lint figures
     assert r.lint.traffic_lights == 1 and r.lint.crossings >= 5

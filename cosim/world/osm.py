@@ -173,12 +173,12 @@ def download_overpass(bbox: tuple[float, float, float, float], dest: Path, *, ur
 
 
 # --------------------------------------------------------------------------- stop signs
-def stop_sign_lanes(net, stops_lonlat: list[tuple[str, float, float]]) -> set[str]:
-    """Car lanes that approach, within :data:`STOP_SIGN_REACH_M`, the junction an OSM stop sign guards."""
+def stop_sign_edges(net, stops_lonlat: list[tuple[str, float, float]]) -> list:
+    """Car edges that approach, within :data:`STOP_SIGN_REACH_M`, the junction an OSM stop sign guards."""
     geo = net_georeference(net)
     if geo is None or not stops_lonlat:
-        return set()
-    lanes: set[str] = set()
+        return []
+    edges: dict[str, Any] = {}
     xy = sumo_proj_lonlat_to_xy(geo, np.array([[lon, lat] for _, lon, lat in stops_lonlat]))
     for x, y in xy:
         best = None
@@ -194,9 +194,17 @@ def stop_sign_lanes(net, stops_lonlat: list[tuple[str, float, float]]) -> set[st
             ahead = float(np.hypot(tx - x, ty - y))
             if ahead <= STOP_SIGN_REACH_M and (best is None or ahead + dist < best[0]):
                 best = (ahead + dist, edge)
-        if best is not None:
-            lanes.update(l.getID() for l in best[1].getLanes() if is_car_lane(l))
-    return lanes
+        if best is not None and best[1].getToNode().getType() != "traffic_light":
+            edges[best[1].getID()] = best[1]
+    return [edges[k] for k in sorted(edges)]
+
+
+def stop_patch_xml(edges: list) -> tuple[str, str]:
+    """netconvert patches (nodes, edges) making each stop approach the minor road of a priority_stop junction."""
+    nodes = sorted({e.getToNode().getID() for e in edges})
+    nod = "<nodes>\n" + "".join(f'    <node id="{n}" type="priority_stop"/>\n' for n in nodes) + "</nodes>\n"
+    edg = "<edges>\n" + "".join(f'    <edge id="{e.getID()}" priority="0"/>\n' for e in edges) + "</edges>\n"
+    return nod, edg
 
 
 # --------------------------------------------------------------------------- import
@@ -276,13 +284,23 @@ def import_osm(osm_file: str | Path, name: str, *, resolution_m: float = 0.2, ou
         net_build = tmp / "net" / f"{name}.net.xml"
         t_nc = time.perf_counter()
         log = run_netconvert(args, net_build, what=f"net of {src.name}")
+        net = read_net(net_build)
+        stops = stop_sign_edges(net, cleaning.stop_signs)
+        if stops:  # second pass: SUMO traffic stops where the OSM stop signs stand
+            nod_xml, edg_xml = stop_patch_xml(stops)
+            (tmp / "stops.nod.xml").write_text(nod_xml)
+            (tmp / "stops.edg.xml").write_text(edg_xml)
+            first = tmp / "first.net.xml"
+            net_build.replace(first)
+            log += run_netconvert(["-s", str(first), "--node-files", str(tmp / "stops.nod.xml"),
+                                   "--edge-files", str(tmp / "stops.edg.xml")], net_build,
+                                  what=f"net of {src.name} with its stop signs")
+            net = read_net(net_build)
         netconvert_s = time.perf_counter() - t_nc
         (net_build.parent / "netconvert.log").write_text(log)
         t_r = time.perf_counter()
-        net = read_net(net_build)
         opt = raster or RasterOptions()
         opt.resolution_m = resolution_m
-        opt.stop_lanes = sorted(set(opt.stop_lanes) | stop_sign_lanes(net, cleaning.stop_signs))
         grid = rasterise_net(net, opt, name=name, source={
             "kind": "osm", "file": src.name, "net": f"sumo_nets/{name}/{name}.net.xml",
             "netconvert_options": list(NETCONVERT_OSM_OPTIONS) + (["--keep-edges.in-geo-boundary"] if crop_to_bounds else []),
