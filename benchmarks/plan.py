@@ -100,7 +100,8 @@ def default_legs(grid, cps, h0, h1, planner, vehicle):
     lead = max(1.0, 1.5 * gap * res)
     a0, _ = _lead_anchor(grid, layers.admissible, cps[0], np.array([math.cos(h0), math.sin(h0)]), lead)
     b0, _ = _lead_anchor(grid, layers.admissible, cps[-1], -np.array([math.cos(h1), math.sin(h1)]), lead)
-    lat = build_lattice(layers.admissible, layers.weight, road_mark_weights(grid.codes), gap, planner.headings,
+    lat = build_lattice(layers.admissible, layers.weight_at, lambda r, c: road_mark_weights(grid.codes[r, c]), gap,
+                        planner.headings,
                         offset=tuple(int(v) for v in grid.world_to_cell(a0)))
     anchors = [a0] + list(cps[1:-1]) + [b0]
     nodes = [_snap_node(lat, grid, p, 4.0 * gap) for p in anchors]

@@ -62,12 +62,14 @@ def heading_moves(headings: int) -> np.ndarray:
     raise ValueError(f"planner headings must be 8 or 16, got {headings}")
 
 
-def build_lattice(admissible: np.ndarray, weight: np.ndarray, mark: np.ndarray, gap: int, headings: int,
+def build_lattice(admissible: np.ndarray, weight, mark: np.ndarray, gap: int, headings: int,
                   offset: tuple[int, int] = (0, 0)) -> Lattice:
     """Sub-sample the layers at the node cells and check every edge's segment against ``admissible``.
 
-    ``offset`` (0 <= offset < gap) is the cell of node 0, so the lattice can be
-    aligned with the start of the route.
+    ``weight`` is a full-resolution array or a callable ``(rows, cols) -> array``
+    of the node cells (slices); ``mark`` likewise (array). ``offset``
+    (0 <= offset < gap) is the cell of node 0, so the lattice can be aligned
+    with the start of the route.
     """
     moves = heading_moves(headings)
     h_px, w_px = admissible.shape
@@ -81,7 +83,7 @@ def build_lattice(admissible: np.ndarray, weight: np.ndarray, mark: np.ndarray, 
     edge_ok = np.empty((rows, cols, len(moves)), dtype=bool)
     for h, (dr, dc) in enumerate(moves):
         span = max(abs(dr), abs(dc)) * gap
-        t = np.linspace(0.0, 1.0, 2 * span + 1)
+        t = np.linspace(0.0, 1.0, 4 * span + 1)
         offs = np.unique(np.stack([np.rint(t * dr * gap), np.rint(t * dc * gap)], axis=1).astype(int), axis=0)
         ok = node_adm.copy()
         for oy, ox in offs:
@@ -92,14 +94,19 @@ def build_lattice(admissible: np.ndarray, weight: np.ndarray, mark: np.ndarray, 
     move_angle = np.arctan2(-moves[:, 0], moves[:, 1]).astype(float)
     return Lattice(gap=gap, offset=(o_r, o_c), rows=rows, cols=cols, moves=moves, move_len=move_len, move_angle=move_angle,
                    max_turn=headings // 8, node_admissible=node_adm,
-                   weight=np.ascontiguousarray(weight[o_r::gap, o_c::gap][:rows, :cols]),
-                   mark=np.ascontiguousarray(mark[o_r::gap, o_c::gap][:rows, :cols]),
+                   weight=np.ascontiguousarray(_at(weight, o_r, o_c, gap)[:rows, :cols], dtype=np.float64),
+                   mark=np.ascontiguousarray(_at(mark, o_r, o_c, gap)[:rows, :cols], dtype=np.float64),
                    edge_ok=edge_ok.reshape(rows * cols, len(moves)))
+
+
+def _at(layer, o_r: int, o_c: int, gap: int) -> np.ndarray:
+    sl = (slice(o_r, None, gap), slice(o_c, None, gap))
+    return layer(*sl) if callable(layer) else layer[sl]
 
 
 def segment_admissible(admissible: np.ndarray, a_rc: np.ndarray, b_rc: np.ndarray) -> bool:
     """True when the straight segment between two fractional cells stays on admissible cells."""
-    n = int(math.ceil(2 * max(abs(b_rc[0] - a_rc[0]), abs(b_rc[1] - a_rc[1])))) + 1
+    n = int(math.ceil(4 * max(abs(b_rc[0] - a_rc[0]), abs(b_rc[1] - a_rc[1])))) + 1
     t = np.linspace(0.0, 1.0, n)[:, None]
     return bool(cells_admissible(admissible, a_rc[None, :] * (1 - t) + b_rc[None, :] * t).all())
 

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 #: lateral acceleration the predicted speed profile allows in curves (m/s^2)
 LATERAL_ACCEL_MPS2 = 2.0
@@ -93,6 +94,7 @@ def speed_profile(s_m: np.ndarray, curvature: np.ndarray, codes: np.ndarray, max
     return v, int(len(entries))
 
 
+@njit(cache=True)
 def _limit_accel(v: np.ndarray, ds: np.ndarray, a: float) -> None:
     """In place: forward (acceleration) and backward (braking) passes of v^2 <= v_prev^2 + 2 a ds."""
     two_a_ds = 2.0 * a * ds

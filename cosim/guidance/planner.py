@@ -115,8 +115,13 @@ def plan_route(grid: OccupancyGrid, checkpoints_xy: np.ndarray, start_heading_ra
 
 
 # ============================================================================ default mode
-def _snap_node(lat: Lattice, grid: OccupancyGrid, xy: np.ndarray, radius_cells: float) -> int | None:
-    """Nearest admissible planner node to a world point within ``radius_cells``, or None."""
+def _snap_node(lat: Lattice, grid: OccupancyGrid, xy: np.ndarray, radius_cells: float,
+               ahead: np.ndarray | None = None) -> int | None:
+    """Nearest admissible planner node to a world point within ``radius_cells``, or None.
+
+    With ``ahead`` (a world unit vector), nodes on that side of the point are preferred, so a
+    route leaves a lead-in anchor forwards and reaches a lead-out anchor from behind.
+    """
     rc = grid.world_to_cell_float(xy)
     g = lat.gap
     rc = rc - np.asarray(lat.offset, dtype=float)
@@ -131,6 +136,11 @@ def _snap_node(lat: Lattice, grid: OccupancyGrid, xy: np.ndarray, radius_cells: 
     ok = lat.node_admissible[r0:r1 + 1, c0:c1 + 1] & (d <= radius_cells)
     if not ok.any():
         return None
+    if ahead is not None:
+        # world (x, y) offsets of the nodes from the point: +col -> +x, +row -> -y
+        side = (ccs * g - rc[1]) * ahead[0] - (rr * g - rc[0]) * ahead[1]
+        if (ok & (side >= -1e-9)).any():
+            ok = ok & (side >= -1e-9)
     d = np.where(ok, d, np.inf)
     k = int(np.argmin(d))  # ties: first in row-major order (deterministic)
     return int(rr.ravel()[k] * lat.cols + ccs.ravel()[k])
@@ -156,7 +166,6 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
     adm = layers.admissible
     gap = grid_gap_cells(grid, planner)
     spacing_m = gap * res
-    mark_px = road_mark_weights(grid.codes)
     warnings: list[str] = []
     skipped: list[int] = []
     K = len(cps)
@@ -180,14 +189,16 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
                         f"(wanted {lead_m:.2f} m); the final heading error may exceed a few degrees")
 
     # align the lattice with the start anchor, so a straight start is on nodes
-    lat = build_lattice(adm, layers.weight, mark_px, gap, planner.headings,
+    lat = build_lattice(adm, layers.weight_at, lambda r, c: road_mark_weights(grid.codes[r, c]), gap,
+                        planner.headings,
                         offset=tuple(int(v) for v in grid.world_to_cell(a0)))
     H = lat.headings
     radius = max(3.0 * gap, (forbidden + 2 * spacing_m) / res)
     anchors = [a0] + [cps[i] for i in range(1, K - 1)] + [b0]
     nodes = []
     for i, p in enumerate(anchors):
-        n = _snap_node(lat, grid, p, radius)
+        ahead = d_start if (i == 0 and lead_in > 0) else (-d_end if (i == K - 1 and lead_out > 0) else None)
+        n = _snap_node(lat, grid, p, radius, ahead)
         if n is None:
             raise PlanningError(
                 f"checkpoint {i} at ({cps[i][0]:.2f}, {cps[i][1]:.2f}) m: no admissible planner node within "
@@ -206,15 +217,22 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
     kept = [0]
     cur = 0
     i = 1
+    end_held = True
     while i < K:
         last = i == K - 1
         tgt_heading = h_end if last else -1
         found = _search_leg(lat, nodes[cur], state, nodes[i], tgt_heading, loss, gain)
-        if found is None and last:
-            found = _search_leg(lat, nodes[cur], state, nodes[i], -1, loss, gain)
+        if found is None and cur == 0 and not state[4]:
+            # no room to leave exactly along the start heading: let the first move turn by up to 45 deg
+            # (the path itself still starts along the requested heading)
+            found = _search_leg(lat, nodes[cur], state[:4] + (True,), nodes[i], tgt_heading, loss, gain)
             if found is not None:
-                warnings.append(f"last checkpoint {i}: no approach along the end heading "
-                                f"{math.degrees(end_heading):.1f} deg; arriving from another direction")
+                warnings.append("start: no room for a first move along the start heading; the route turns by up "
+                                "to 45 deg right after the start")
+        if found is not None and found[4]:
+            end_held = False
+            warnings.append(f"last checkpoint {i}: no approach along the end heading "
+                            f"{math.degrees(end_heading):.1f} deg; arriving from another direction")
         if found is None:
             if cur == 0 and last:
                 # the first leg: no checkpoint at all can be reached from the start
@@ -233,7 +251,7 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
             warnings.append(f"checkpoint {i} at ({cps[i][0]:.2f}, {cps[i][1]:.2f}) m is unreachable; skipped")
             i += 1
             continue
-        states, v_leg, cost_leg, final = found
+        states, v_leg, cost_leg, final, _ = found
         route_states.append(states)
         route_fields.append((v_leg, cost_leg))
         state = final
@@ -251,41 +269,12 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
     # --- the polyline to smooth: checkpoints back in, straight leads at both ends
     ended_at_goal = kept[-1] == K - 1
     leg_bounds = np.cumsum([1] + [len(s) for s in route_states[1:]])  # index in route of each kept checkpoint
-    poly = [cps[0]]
-    fixed = [0]
-    if lead_in > 0:
-        poly += [a0]
-        fixed.append(len(poly) - 1)
-        poly.append(a0 + 0.5 * spacing_m * d_start)
-    body_start = 1
-    while body_start < len(route_xy) - 1 and np.dot(route_xy[body_start] - a0, d_start) < 0.75 * spacing_m:
-        body_start += 1
-    end_xy = cps[-1] if ended_at_goal else (cps[kept[-1]] if on_adm[kept[-1]] else route_xy[-1])
-    body_end = len(route_xy) - 1
-    if ended_at_goal:
-        while body_end > body_start and np.dot(b0 - route_xy[body_end - 1], d_end) < 0.75 * spacing_m:
-            body_end -= 1
     inter = {int(leg_bounds[j]) - 1: kept[j] for j in range(1, len(kept) - 1)}
-    for k in range(body_start, body_end):
-        if k in inter and on_adm[inter[k]]:
-            cp = cps[inter[k]]
-            prev_p = poly[-1]
-            nxt = route_xy[min(k + 1, len(route_xy) - 1)]
-            t = nxt - prev_p
-            t = t / (np.hypot(*t) or 1.0)
-            poly += [cp - 0.5 * spacing_m * t, cp]
-            fixed.append(len(poly) - 1)
-            poly.append(cp + 0.5 * spacing_m * t)
-        else:
-            poly.append(route_xy[k])
-    if ended_at_goal:
-        if lead_out > 0:
-            poly += [b0 - 0.5 * spacing_m * d_end, b0]
-            fixed.append(len(poly) - 1)
-        poly.append(cps[-1])
-    else:
-        poly.append(end_xy)
-    poly = np.array(poly)
+    end_cp = cps[-1] if ended_at_goal else cps[kept[-1]]
+    poly, fixed = _assemble_polyline(grid, adm, cps[0], end_cp, route_xy, inter, cps, on_adm,
+                                     a0 if lead_in > 0 else None, d_start,
+                                     b0 if (lead_out > 0 and ended_at_goal) else None, d_end,
+                                     end_held and ended_at_goal, spacing_m)
 
     def admissible_of(xy):
         return cells_admissible(adm, grid.world_to_cell_float(xy))
@@ -319,19 +308,99 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
                       extras={"headings": H, "lead_in_m": lead_in, "lead_out_m": lead_out, "refits": refits})
 
 
+def _assemble_polyline(grid, adm, start_cp, end_cp, route_xy, inter, cps, on_adm, a0, d_start, b0, d_end,
+                       end_held, spacing_m):
+    """The polyline to smooth, admissible segment by segment wherever the map allows.
+
+    [start checkpoint, lead-in anchor, (a point along the start heading), route nodes (intermediate
+    checkpoints put back in), (a point along the end heading), lead-out anchor, end checkpoint].
+    Returns (points, indices of vertices the smoothed path must pass through).
+    """
+    def seg_ok(p, q):
+        return segment_admissible(adm, grid.world_to_cell_float(p), grid.world_to_cell_float(q))
+
+    n = len(route_xy)
+    half = 0.5 * spacing_m
+    poly = [start_cp]
+    fixed = [0]
+    k0 = 0
+    if a0 is not None:
+        poly.append(a0)
+        fixed.append(1)
+        lead_pt = a0 + half * d_start
+        ks = [k for k in range(1, n) if np.dot(route_xy[k] - a0, d_start) >= 1.5 * half]
+        k = next((k for k in ks[:6] if seg_ok(a0, lead_pt) and seg_ok(lead_pt, route_xy[k])), None)
+        if k is not None:
+            poly.append(lead_pt)
+            k0 = k
+        else:
+            k0 = next((k for k in range(min(n - 1, 6), -1, -1) if seg_ok(a0, route_xy[k])), 0)
+    k1 = n - 1
+    tail: list[np.ndarray] = []
+    tail_fixed: list[int] = []
+    if b0 is not None and end_held:
+        lead_pt = b0 - half * d_end
+        ks = [k for k in range(n - 2, k0 - 1, -1) if np.dot(b0 - route_xy[k], d_end) >= 1.5 * half]
+        k = next((k for k in ks[:6] if seg_ok(route_xy[k], lead_pt) and seg_ok(lead_pt, b0)), None)
+        if k is not None:
+            k1 = k
+            tail = [lead_pt, b0]
+        else:
+            k1 = next((k for k in range(max(k0, n - 7), n) if seg_ok(route_xy[k], b0)), n - 1)
+            tail = [b0]
+        tail_fixed = [len(tail) - 1]
+    elif b0 is not None:
+        tail = [b0] if seg_ok(route_xy[-1], b0) else []
+        tail_fixed = [len(tail) - 1] if tail else []
+    for k in range(k0, k1 + 1):
+        j = inter.get(k)
+        if j is not None and on_adm[j] and 0 < k < n - 1:
+            cp = cps[j]
+            prev_p, nxt = poly[-1], route_xy[k + 1]
+            tan = nxt - prev_p
+            tan = tan / (np.hypot(*tan) or 1.0)
+            before, after = cp - half * tan, cp + half * tan
+            if seg_ok(prev_p, before) and seg_ok(before, cp) and seg_ok(cp, after) and seg_ok(after, nxt):
+                poly += [before, cp]
+                fixed.append(len(poly) - 1)
+                poly.append(after)
+                continue
+            if seg_ok(prev_p, cp) and seg_ok(cp, nxt):
+                poly.append(cp)
+                fixed.append(len(poly) - 1)
+                continue
+        poly.append(route_xy[k])
+    base = len(poly)
+    poly += tail
+    fixed += [base + i for i in tail_fixed]
+    if np.hypot(*(poly[-1] - end_cp)) > 1e-9:
+        poly.append(end_cp)
+    return np.array(poly), fixed
+
+
 def _search_leg(lat: Lattice, start_node: int, state, target_node: int, target_heading: int, loss: int, gain: float):
-    """One leg; returns (states after the start, their v_hat, their cost, final state) or None."""
+    """One leg; returns (states after the start, their v_hat, their cost, final state, heading missed) or None.
+
+    When the target cannot be reached with ``target_heading``, the search has
+    settled every state it can reach, so the cheapest arrival with any other
+    heading is taken from it (flagged as heading missed) without a second search.
+    """
     h0, v0, om0, c0, free = state
     H = lat.headings
     if start_node == target_node and (target_heading < 0 or target_heading == h0):
-        return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0), state
+        return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0), state, False
     reached, goal, cost, parent, vel, om = lattice_search(
         lat.edge_ok, lat.weight, lat.mark, lat.moves, lat.move_len, lat.move_angle, lat.max_turn,
         start_node, h0, v0, om0, c0, free, target_node, target_heading, loss, gain, 1.0)
+    missed = False
     if not reached:
-        return None
+        arrivals = cost[target_node * H:(target_node + 1) * H]
+        if target_heading < 0 or not np.isfinite(arrivals).any():
+            return None
+        goal = target_node * H + int(np.argmin(arrivals))
+        missed = True
     states = lattice_backtrack(parent, goal)
-    return states, vel[states], cost[states], (int(goal % H), float(vel[goal]), float(om[goal]), float(cost[goal]), True)
+    return states, vel[states], cost[states], (int(goal % H), float(vel[goal]), float(om[goal]), float(cost[goal]), True), missed
 
 
 # ============================================================================ seed mode

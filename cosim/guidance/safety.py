@@ -18,8 +18,6 @@ care which one made them.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-
 import cv2
 import numpy as np
 from scipy import ndimage
@@ -28,20 +26,57 @@ from scipy import ndimage
 _CV2_DIRECT_MAX_AREA = 49
 
 
-@dataclass
 class SafetyLayers:
     """Per-pixel planning layers, all of the grid's shape.
 
-    ``safe`` is the seed-style 0..255 matrix (0 = not drivable); ``weight`` is
-    ``w`` in [0, 1] (cost multiplier ``1 + w``; 1 where not admissible);
-    ``admissible`` is where the reference point may be.
+    ``admissible``: where the reference point may be. ``weight``: ``w`` in
+    [0, 1) on admissible cells, 1 elsewhere (cost multiplier ``1 + w``).
+    ``safe``: the seed-style 0..255 matrix (0 = not drivable). The default
+    builder keeps only a distance map and computes ``weight``/``safe`` when
+    first asked (the planner needs them at its nodes only: :meth:`weight_at`).
     """
 
-    safe: np.ndarray        # uint8
-    weight: np.ndarray      # float64
-    admissible: np.ndarray  # bool
-    forbidden_distance_m: float
-    safe_distance_m: float
+    def __init__(self, admissible: np.ndarray, forbidden_distance_m: float, safe_distance_m: float,
+                 safe: np.ndarray | None = None, weight: np.ndarray | None = None,
+                 road_distance_m: np.ndarray | None = None):
+        self.admissible = admissible
+        self.forbidden_distance_m = forbidden_distance_m
+        self.safe_distance_m = safe_distance_m
+        self._safe = safe
+        self._weight = weight
+        self._dist = road_distance_m
+
+    def _weight_from_dist(self, dist: np.ndarray, adm: np.ndarray) -> np.ndarray:
+        # depth inside the admissible area = distance to off-road minus the forbidden distance
+        # (exact for Euclidean erosion by a disk)
+        if self.safe_distance_m > 0:
+            w = np.clip(1.0 - (dist - self.forbidden_distance_m) / self.safe_distance_m, 0.0, MAX_ADMISSIBLE_WEIGHT)
+        else:
+            w = np.zeros(dist.shape)
+        return np.where(adm, w, 1.0)
+
+    def weight_at(self, rows: slice, cols: slice) -> np.ndarray:
+        """``weight[rows, cols]`` without computing the full-resolution layer."""
+        if self._weight is not None or self._dist is None:
+            return np.ascontiguousarray(self.weight[rows, cols], dtype=np.float64)
+        return self._weight_from_dist(self._dist[rows, cols].astype(np.float64), self.admissible[rows, cols])
+
+    @property
+    def weight(self) -> np.ndarray:
+        if self._weight is None:
+            self._weight = self._weight_from_dist(self._dist.astype(np.float64), self.admissible)
+        return self._weight
+
+    @property
+    def safe(self) -> np.ndarray:
+        if self._safe is None:
+            self._safe = np.where(self.admissible, np.maximum(1, np.rint(255.0 * (1.0 - self.weight))),
+                                  0).astype(np.uint8)
+        return self._safe
+
+
+#: admissible cells keep w < 1, so that 'w != 1' and 'safe > 0' agree as in the seed
+MAX_ADMISSIBLE_WEIGHT = 1.0 - 1.0 / 255.0
 
 
 def _disk_offsets_kernel(radius_px: int) -> np.ndarray:
@@ -98,40 +133,32 @@ def seed_safety_matrix(occupancy: np.ndarray, resolution_m: float,
 
 
 def _edt_m(mask: np.ndarray, resolution_m: float) -> np.ndarray:
-    """Exact Euclidean distance (m) from each True cell to the nearest False cell or the grid's outside."""
+    """Exact Euclidean distance (m, float32) from each True cell to the nearest False cell or the grid's outside."""
     padded = np.pad(mask, 1, constant_values=False).astype(np.uint8)
     d = cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    return d[1:-1, 1:-1].astype(np.float64) * resolution_m
+    d = d[1:-1, 1:-1]
+    d *= np.float32(resolution_m)
+    return d
 
 
 def layers_from_safe(safe: np.ndarray, forbidden_distance_m: float, safe_distance_m: float) -> SafetyLayers:
     """Seed G4 step 6: ``w = 1 - safe/max(safe)``; drivable where ``safe > 0``."""
     top = float(safe.max()) if safe.size else 0.0
     weight = np.ones(safe.shape) if top == 0 else 1.0 - safe.astype(np.float64) / top
-    return SafetyLayers(safe=safe, weight=weight, admissible=safe > 0,
-                        forbidden_distance_m=forbidden_distance_m, safe_distance_m=safe_distance_m)
+    return SafetyLayers(admissible=safe > 0, forbidden_distance_m=forbidden_distance_m,
+                        safe_distance_m=safe_distance_m, safe=safe, weight=weight)
 
 
 def safety_layers(occupancy: np.ndarray, resolution_m: float,
                   safe_distance_m: float, forbidden_distance_m: float) -> SafetyLayers:
-    """Default safety layers from distance transforms (metres, no rounding of radii to pixels).
+    """Default safety layers from one exact distance transform (metres, no rounding of radii to pixels).
 
     Off-grid counts as off-road (the map edge is a border). A cell is
     admissible when its distance to the nearest off-road cell centre is greater
     than ``forbidden_distance_m``. Inside the admissible area, ``w`` falls
-    linearly from 1 at its border to 0 at ``safe_distance_m`` from it.
+    linearly from 1 at its border to 0 at ``safe_distance_m`` deeper.
     """
     dist_road_m = _edt_m(occupancy != 0, resolution_m)
-    admissible = dist_road_m > forbidden_distance_m
-    if safe_distance_m > 0 and admissible.any():
-        depth_m = _edt_m(admissible, resolution_m)
-        # depth is one cell at the border of the admissible area
-        weight = np.clip(1.0 - (depth_m - resolution_m) / safe_distance_m, 0.0, 1.0)
-    else:
-        weight = np.zeros(occupancy.shape)
-    weight[~admissible] = 1.0
-    safe = np.where(admissible, np.maximum(1, np.round(255.0 * (1.0 - weight))), 0).astype(np.uint8)
-    # admissible cells keep w < 1 so that 'w != 1' and 'safe > 0' agree, as in the seed
-    weight = np.where(admissible, np.minimum(weight, 1.0 - 1.0 / 255.0), 1.0)
-    return SafetyLayers(safe=safe, weight=weight, admissible=admissible,
-                        forbidden_distance_m=forbidden_distance_m, safe_distance_m=safe_distance_m)
+    admissible = dist_road_m > np.float32(forbidden_distance_m)
+    return SafetyLayers(admissible=admissible, forbidden_distance_m=forbidden_distance_m,
+                        safe_distance_m=safe_distance_m, road_distance_m=dist_road_m)
