@@ -256,6 +256,7 @@ class VehicleFMU:
 
     # ------------------------------------------------------------------ errors
     def _error(self, what: str, status: int | None, detail: str = "") -> FmuCallError:
+        self._failed = True  # after an error FMI allows only reset and free: close() skips terminate
         st = f" failed ({detail})" if detail else "" if status is None else f" returned {_STATUS_NAMES.get(status, status)}"
         tail = list(self.messages)[-20:]
         logs = ("; the FMU logged:\n    " + "\n    ".join(tail)) if tail else "; the FMU logged nothing"
@@ -332,6 +333,7 @@ class VehicleFMU:
             raise VehicleFmuError(f"vehicle FMU {self.path}: reset() after close()")
         fmu = self._fmu
         self._call("reset", fmu.reset)
+        self._failed = False
         pairs = dict(self._parameter_pairs())
         for name, value in overrides.items():
             vr = self.interface.parameter_vrs.get(name)
@@ -361,10 +363,11 @@ class VehicleFMU:
         fmu, self._fmu = self._fmu, None
         if fmu is not None:
             if fmu.component:
-                try:
-                    fmu.terminate()
-                except Exception:
-                    pass
+                if not self._failed:
+                    try:
+                        fmu.terminate()
+                    except Exception:
+                        pass
                 try:
                     fmu.freeInstance()
                 except Exception:
@@ -396,3 +399,4 @@ class VehicleFMU:
     _fmu_time: float = 0.0
     _state: VehicleState | None = None
     _log_key: int | None = None
+    _failed: bool = False
