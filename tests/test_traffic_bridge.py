@@ -288,3 +288,43 @@ def test_a_light_zone_naming_an_unknown_light_is_an_error(crossroads):
     with pytest.raises(SumoError, match="re-import the map"):
         SumoBridge(net_file, bad, _scenario()).start(np.zeros((0, 2)), VehicleState(x=0.0, y=0.0, theta=0.0))
     assert SumoBridge._active is None
+
+
+def test_a_grid_of_another_map_is_refused(crossroads, straight):
+    net_file, _ = crossroads
+    _, other_grid, _, _ = straight
+    with pytest.raises(SumoError, match="do not match"):
+        SumoBridge(net_file, other_grid, _scenario()).start(np.zeros((0, 2)), VehicleState(x=0.0, y=0.0, theta=0.0))
+    assert SumoBridge._active is None
+
+
+def test_warm_up_runs_traffic_before_the_ego_and_run_time_starts_at_zero(crossroads):
+    net_file, grid = crossroads
+    sc = _scenario(traffic={"vehicles_per_hour": 3600.0, "warmup_s": 30.0})
+    with SumoBridge(net_file, grid, sc) as b:
+        b.start(np.zeros((0, 2)), VehicleState(x=-100.0, y=-100.0, theta=0.0))
+        snap = b.step()
+        assert snap.time_s == pytest.approx(0.1)
+        assert b.api.simulation.getTime() == pytest.approx(30.1)
+        assert len(snap.vehicle_ids) >= 3          # traffic is already on the roads
+
+
+def test_route_file_demand_is_loaded_relative_to_the_scenario(crossroads, tmp_path):
+    net_file, grid = crossroads
+    (tmp_path / "demand.rou.xml").write_text(
+        '<routes><vType id="bus_like" length="10" vClass="passenger"/>'
+        '<vehicle id="scheduled" type="bus_like" depart="0.5" departSpeed="max">'
+        '<route edges="100#0 100#1 100#2"/></vehicle></routes>')
+    sc = scenario_from_dict({"traffic": {"route_file": "demand.rou.xml"}})
+    from dataclasses import replace
+    sc = replace(sc, source_path=str(tmp_path / "s.toml"))
+    with SumoBridge(net_file, grid, sc) as b:
+        b.start(np.zeros((0, 2)), VehicleState(x=-100.0, y=-100.0, theta=0.0))
+        snaps = [b.step() for _ in range(20)]
+    assert "scheduled" in snaps[-1].vehicle_ids
+    fp = snaps[-1].vehicle_footprints[snaps[-1].vehicle_ids.index("scheduled")]
+    assert np.linalg.norm(fp[0] - fp[3]) == pytest.approx(10.0, abs=1e-6)  # its own length
+    with pytest.raises(SumoError, match="route_file"):
+        SumoBridge(net_file, grid, replace(sc, traffic=replace(sc.traffic, route_file="missing.rou.xml"))).start(
+            np.zeros((0, 2)), VehicleState(x=0.0, y=0.0, theta=0.0))
+    assert SumoBridge._active is None

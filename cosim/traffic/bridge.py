@@ -37,6 +37,8 @@ SCRIPTED_PREFIX = "scripted_"
 SHADOW_TYPE = "scripted_person_shadow"
 SHADOW_SUFFIX = "_shadow"
 SHADOW_MATCH_M = 2.0
+#: below this share of car lanes on drivable grid cells, grid and net are from different maps
+MIN_LANES_ON_GRID_ROAD = 0.3
 #: SUMO's marker for "no value" (e.g. a vehicle that is teleporting)
 _INVALID = -1073741824.0
 
@@ -186,6 +188,7 @@ class SumoBridge:
         api, tc = self.api, _tc(self.api)
         rng = np.random.default_rng(self.seed)
         self._rng = rng
+        self._check_frames()
         tls_ids = set(api.trafficlight.getIDList())
         for zi, (tls, _) in self.light_links.items():
             if tls not in tls_ids:
@@ -231,6 +234,24 @@ class SumoBridge:
                 api.gui.trackVehicle("View #0", EGO_ID)
             except Exception:  # noqa: BLE001 - cosmetic only
                 pass
+
+    def _check_frames(self) -> None:
+        """Grid and net must share one frame: most car lanes run over drivable cells."""
+        mids = []
+        for e in self._net.getEdges():
+            for lane in e.getLanes():
+                if lane.allows("passenger"):
+                    shp = np.asarray(lane.getShape(), float)
+                    mids.append(shp[len(shp) // 2] if len(shp) > 2 else shp.mean(axis=0))
+        if not mids:
+            raise SumoError(f"{self.net_file} has no lane a passenger car may use")
+        mids = np.asarray(mids)[:: max(1, len(mids) // 300)]
+        on_road = float(np.mean(self.grid.lookup(mids) != Code.OFF_ROAD))
+        if on_road < MIN_LANES_ON_GRID_ROAD:
+            raise SumoError(
+                f"grid {self.grid.name!r} and net {self.net_file} do not match: only {100 * on_road:.0f} % of the "
+                "net's car lanes lie on road cells of the grid; rebuild the map with `cosim import` so both "
+                "come from the same source")
 
     # ------------------------------------------------------------------ ego
     def _route_along(self, path_xy: np.ndarray, state: VehicleState) -> list[str]:
