@@ -100,6 +100,7 @@ def test_ego_follows_the_fmu_pose_with_its_speed_and_survives_leaving_the_net(st
             b.move_ego(off)
             b.step()
             assert "ego" in b.api.vehicle.getIDList()
+            assert b.api.vehicle.getLaneID("ego") == ""   # off-road: no phantom on the nearest lane
             assert b.ego_pose() == pytest.approx((off.x, off.y, off.theta), abs=1e-6)
         back = VehicleState(x=120.0, y=y, theta=0.0, v=2.0)
         b.move_ego(back)

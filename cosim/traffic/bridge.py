@@ -37,6 +37,8 @@ SCRIPTED_PREFIX = "scripted_"
 SHADOW_TYPE = "scripted_person_shadow"
 SHADOW_SUFFIX = "_shadow"
 SHADOW_MATCH_M = 2.0
+#: the ego is mapped onto a lane only this close to it; farther it is off-road (no phantom on a far lane)
+EGO_MATCH_M = 4.0
 #: below this share of car lanes on drivable grid cells, grid and net are from different maps
 MIN_LANES_ON_GRID_ROAD = 0.3
 #: SUMO's marker for "no value" (e.g. a vehicle that is teleporting)
@@ -302,7 +304,7 @@ class SumoBridge:
     def _move_ego_raw(self, state: VehicleState) -> None:
         x, y = self._front_xy(state)
         self.api.vehicle.moveToXY(EGO_ID, "", -1, x, y, heading_to_sumo_angle(state.theta), keepRoute=2,
-                                  matchThreshold=100.0)
+                                  matchThreshold=EGO_MATCH_M)
         self.api.vehicle.setPreviousSpeed(EGO_ID, max(0.0, float(state.v)))
 
     def move_ego(self, state: VehicleState) -> None:
