@@ -223,3 +223,21 @@ def test_check_vehicle_without_running(tmp_path, fmu2, monkeypatch):
     assert "interface ok" in check_vehicle(VehicleConfig(fmu=str(fmu2)))
     with pytest.raises(FmuFileError, match="no such file"):
         check_vehicle(VehicleConfig(fmu="nowhere.fmu"), scenario_dir=tmp_path)
+
+
+def test_two_instances_are_independent_and_keep_their_own_logs(fmu2):
+    a = VehicleFMU(fmu2, parameters=START, instance_name="a")
+    b = VehicleFMU(fmu2, parameters={**START, "x0": 10.0}, instance_name="b")
+    try:
+        for _ in range(10):
+            sa = a.step(2.0, 0.0, 0.7, 0.1)
+            sb = b.step(4.0, 0.0, 0.7, 0.1)
+        assert sa.x < 2.0 < 10.0 + 2.0 < sb.x
+        with pytest.raises(FmuCallError):
+            b.step(1.0, 0.0, -1.0, 0.1)
+        assert any("mu must be" in m for m in b.messages)
+        assert not a.messages
+        assert a.step(2.0, 0.0, 0.7, 0.1).x > sa.x  # a is unaffected by b's failure
+    finally:
+        a.close()
+        b.close()
