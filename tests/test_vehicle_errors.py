@@ -232,7 +232,9 @@ def test_two_instances_are_independent_and_keep_their_own_logs(fmu2):
         for _ in range(10):
             sa = a.step(2.0, 0.0, 0.7, 0.1)
             sb = b.step(4.0, 0.0, 0.7, 0.1)
-        assert sa.x < 2.0 < 10.0 + 2.0 < sb.x
+        # 1 s from rest: a reaches 2 m/s (1.39 m), b keeps accelerating to 3.3 m/s (1.65 m), from x0 = 10
+        assert sa.x == pytest.approx(2.0 - 2.0 ** 2 / (2 * 3.3))
+        assert sb.x == pytest.approx(10.0 + 3.3 / 2)
         with pytest.raises(FmuCallError):
             b.step(1.0, 0.0, -1.0, 0.1)
         assert any("mu must be" in m for m in b.messages)
