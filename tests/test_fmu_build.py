@@ -62,6 +62,11 @@ def test_build_is_reproducible_and_detects_staleness(tmp_path, monkeypatch):
     monkeypatch.setattr(paths, "FMU_BUILD_DIR", tmp_path / "b")
     second = build_fmu("vehicle", 2, force=True)
     assert file_sha256(second.path) == digest
+    # the same bytes from a checkout somewhere else (source paths do not leak into the binary)
+    shutil.copytree(ROOT / "fmu", tmp_path / "elsewhere" / "fmu", ignore=shutil.ignore_patterns("build"))
+    monkeypatch.setattr(paths, "FMU_DIR", tmp_path / "elsewhere" / "fmu")
+    monkeypatch.setattr(paths, "FMU_BUILD_DIR", tmp_path / "elsewhere" / "fmu" / "build")
+    assert file_sha256(build_fmu("vehicle", 2).path) == digest
 
 
 def test_missing_compiler_is_a_clear_error(tmp_path, monkeypatch):
