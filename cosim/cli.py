@@ -148,20 +148,27 @@ def import_seed(
     folder: Annotated[Path, typer.Argument(help="a seed map folder (occupancy_matrix.mat, ...)")],
     name: Annotated[str, typer.Option(help="name of the map")],
     out_dir: Annotated[Optional[Path], typer.Option(
-        help="write DIR/maps/NAME and DIR/scenarios/NAME.toml instead of the project's maps/ and scenarios/")] = None,
+        help="write DIR/maps/NAME, DIR/sumo_nets/NAME and DIR/scenarios/NAME.toml instead of the project's")] = None,
+    net: Annotated[bool, typer.Option(help="also build the SUMO net from the seed's road polygons")] = True,
 ) -> None:
-    """A seed simulator map folder -> grid (+ scenario replaying its route)."""
+    """A seed simulator map folder -> grid (+ SUMO net, + scenario replaying its route)."""
     from cosim import paths
     from cosim.world.seed_import import import_seed as run_import
 
     maps_dir = out_dir / "maps" if out_dir else paths.MAPS_DIR
     scenarios_dir = out_dir / "scenarios" if out_dir else paths.SCENARIOS_DIR
-    seed, map_dir, scen_path = run_import(folder, name, maps_dir, scenarios_dir)
+    seed, map_dir, scen_path = run_import(folder, name, maps_dir, scenarios_dir, build_net=net)
     g = seed.grid
     typer.echo(f"map {map_dir}: {g.extent_m[0]:.1f} m x {g.extent_m[1]:.1f} m, {g.width} x {g.height} cells at "
                f"{g.resolution_m} m, {len(g.zones)} zones, georeference {'yes' if g.georeference else 'no'}")
     typer.echo(f"scenario {scen_path}: {len(seed.checkpoints_xy_m)} checkpoints, replays the seed's route")
-    typer.echo(f"SUMO net: build it with `cosim import drawing {map_dir} --name {name}` (from the seed's polygons)")
+    if net:
+        linked = [f"{z.name} -> {z.tls_id}:{z.link_index}" for z in g.zones if z.tls_id]
+        typer.echo(f"SUMO net: {maps_dir.parent / 'sumo_nets' / name / (name + '.net.xml')}; light zones: "
+                   + (", ".join(linked) or "none linked"))
+    else:
+        typer.echo(f"SUMO net: not built; `cosim import drawing {map_dir} --name {name}` builds it from the seed's "
+                   "polygons (and re-rasterises them), or rerun this with --net")
 
 
 @app.command("build-fmu")

@@ -103,8 +103,9 @@ def test_show_errors(tmp_path, monkeypatch, capsys):
 def test_import_seed_cli_into_out_dir(tmp_path, monkeypatch, capsys):
     folder = require_shared("seed_maps", "car_track")
     code, out, err = run_cli(monkeypatch, capsys, "import", "seed", str(folder), "--name", "car_track",
-                             "--out-dir", str(tmp_path))
+                             "--out-dir", str(tmp_path), "--no-net")
     assert code == 0, err
+    assert "SUMO net: not built" in out and not (tmp_path / "sumo_nets").exists()
     assert (tmp_path / "maps" / "car_track" / "grid.png").is_file()
     assert (tmp_path / "scenarios" / "car_track.toml").is_file()
     assert "676 x 1156 cells" in out

@@ -195,12 +195,11 @@ def test_make_maps_is_deterministic_and_matches_the_committed_maps(tmp_path):
     for name in ("track", "campus"):
         new, old = tmp_path / name, ROOT / "maps" / name
         assert json.loads((new / "drawing.json").read_text()) == json.loads((old / "drawing.json").read_text())
-        # grid.json: `cosim import drawing` later links light zones to SUMO and records the net in
-        # `source`; everything make_maps writes must be unchanged
+        # grid.json: equal, light links included, except the net's provenance in `source` (its paths)
         g_new, g_old = (json.loads((d / "grid.json").read_text()) for d in (new, old))
-        for z in g_old["zones"]:
-            z["tls_id"] = z["link_index"] = None
-        g_old["source"] = {k: g_old["source"][k] for k in g_new["source"]}
+        mine = ("kind", "annotation", "image", "format_version")
+        assert {k: g_new["source"].get(k) for k in mine} == {k: g_old["source"].get(k) for k in mine}
+        g_new.pop("source"), g_old.pop("source")
         assert g_new == g_old, name
         for f in ("grid.png", "zones.png"):
             a, b = (cv2.imread(str(d / f), cv2.IMREAD_UNCHANGED) for d in (new, old))

@@ -120,3 +120,19 @@ def test_a_folder_without_the_matrix_is_a_clear_error(tmp_path):
         read_seed_map(tmp_path / "nope")
     with pytest.raises(SeedImportError, match="plain folder name"):
         import_seed(tmp_path, "../x", tmp_path, tmp_path)
+
+
+def test_import_with_the_net_keeps_the_seed_grid_and_links_the_light(tmp_path):
+    folder = require_shared("seed_maps", "car_track")
+    seed, map_dir, _ = import_seed(folder, "car_track", tmp_path / "maps", tmp_path / "scenarios", build_net=True)
+    net = tmp_path / "sumo_nets" / "car_track" / "car_track.net.xml"
+    assert net.is_file()
+    g = OccupancyGrid.load(map_dir)
+    occ = _mat(folder, "occupancy_matrix", "occupancy_matrix")
+    assert np.array_equal(g.codes, occ.astype(np.uint8))
+    light = [z for z in g.zones if z.code == Code.TRAFFIC_LIGHT]
+    assert len(light) == 1 and light[0].tls_id and light[0].link_index is not None
+    assert g.source["kind"] == "seed" and g.source["net"].endswith("car_track.net.xml")
+    # the light's SUMO junction is in the net
+    import sumolib
+    assert light[0].tls_id in {t.getID() for t in sumolib.net.readNet(str(net)).getTrafficLights()}

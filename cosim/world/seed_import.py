@@ -16,6 +16,7 @@ and origin ``(0, (H-1)*s)``. A seed orientation alpha (degrees CCW on screen fro
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -269,9 +270,31 @@ def seed_drawing_dict(seed: SeedMap) -> dict[str, Any]:
     return ann
 
 
+def build_seed_net(seed: SeedMap, map_dir: Path) -> Any:
+    """Build the SUMO net of an imported seed map from its polygons (``drawing.json`` in ``map_dir``).
+
+    The net builder (cosim.world.sumo_net.import_drawing) writes ``<root>/sumo_nets/NAME`` and
+    re-rasterises the drawing into the map folder; the seed's own matrix is then saved back over
+    it, keeping only the light links (by zone name) and the net's provenance, so the grid stays
+    the seed's cell for cell. Returns the net builder's result.
+    """
+    from cosim.world.sumo_net import import_drawing
+
+    result = import_drawing(map_dir, seed.name, out_root=map_dir.parent.parent)
+    links = {z.name: z for z in result.grid.zones if z.tls_id is not None}
+    seed.grid.zones = [dataclasses.replace(z, tls_id=links[z.name].tls_id, link_index=links[z.name].link_index)
+                       if z.name in links else z for z in seed.grid.zones]
+    seed.grid.source.update({k: v for k, v in result.grid.source.items() if k not in seed.grid.source})
+    seed.grid.save(map_dir)
+    return result
+
+
 def import_seed(folder: str | Path, name: str, maps_dir: str | Path, scenarios_dir: str | Path,
-                overwrite: bool = True) -> tuple[SeedMap, Path, Path]:
-    """Write maps_dir/NAME (grid + drawing.json) and scenarios_dir/NAME.toml; returns (seed, map dir, scenario)."""
+                overwrite: bool = True, build_net: bool = False) -> tuple[SeedMap, Path, Path]:
+    """Write maps_dir/NAME (grid + drawing.json) and scenarios_dir/NAME.toml; returns (seed, map dir, scenario).
+
+    ``build_net`` also builds the SUMO net into ``maps_dir/../sumo_nets/NAME`` (see :func:`build_seed_net`).
+    """
     import tomli_w
 
     if not name or any(ch in name for ch in "/\\") or name.startswith("."):
@@ -283,6 +306,8 @@ def import_seed(folder: str | Path, name: str, maps_dir: str | Path, scenarios_d
         raise SeedImportError(f"{map_dir} or {scen_path} already exists; choose another --name")
     seed.grid.save(map_dir)
     (map_dir / "drawing.json").write_text(json.dumps(seed_drawing_dict(seed), indent=1) + "\n")
+    if build_net:
+        build_seed_net(seed, map_dir)
     scen_path.parent.mkdir(parents=True, exist_ok=True)
     # a map outside maps/ is referred to by its path relative to the scenario
     from cosim import paths
