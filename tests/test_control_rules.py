@@ -100,7 +100,7 @@ def test_wet_road_brakes_earlier_and_longer():
     assert abs(wet_stop - dry_stop) < 0.3
 
 
-def test_red_light_seen_too_late_still_brakes_hard_and_no_flag_in_zone_means_go():
+def test_red_light_seen_too_late_brakes_hard_and_red_in_the_zone_means_clear_it():
     ctrl, car = make()
     for _ in range(40):
         cmd = ctrl.step(0.0, _est(car), EventFlags(), car.v, car.phi, 0.7)
@@ -110,7 +110,10 @@ def test_red_light_seen_too_late_still_brakes_hard_and_no_flag_in_zone_means_go(
     assert cmd.reason == "red_light"
     assert cmd.v_cmd == pytest.approx(V_MAX - 0.7 * _core.GRAVITY_MPS2 * 0.1)   # full braking, mu*g
     cmd = ctrl.step(4.1, _est(car), EventFlags(red_light=True, red_light_distance_m=0.0), car.v, car.phi, 0.7)
-    assert cmd.reason != "red_light"       # front already in the light zone: clear the junction
+    assert cmd.reason == "red_light"       # was braking for it: stop as soon as possible, even inside
+    ctrl.step(4.2, _est(car), EventFlags(), car.v, car.phi, 0.7)   # green
+    cmd = ctrl.step(4.3, _est(car), EventFlags(red_light=True, red_light_distance_m=0.0), car.v, car.phi, 0.7)
+    assert cmd.reason != "red_light"       # turned red with the front already in the zone: clear the junction
 
 
 def _est(car):

@@ -62,7 +62,7 @@ def pick_limit(limits: list[SpeedLimit]) -> SpeedLimit:
 
 
 class TrafficRules:
-    """State machine of the traffic rules for one run (stop-sign memory, battery latch)."""
+    """State machine of the traffic rules for one run (red-light commitment, stop-sign memory, battery latch)."""
 
     def __init__(self, params: RuleParams):
         self.params = params
@@ -74,7 +74,11 @@ class TrafficRules:
         self.forget_signs()
 
     def forget_signs(self) -> None:
-        """Forget the stop-sign memory (positions refer to a path that was replaced)."""
+        """Forget the sign and light memory (positions refer to a path that was replaced)."""
+        self.red_light_stopping = False
+        self._forget_stop_sign()
+
+    def _forget_stop_sign(self) -> None:
         self.stop_sign_phase = "none"     # none | approach | waiting | cleared
         self.stop_sign_at_m = math.nan    # arc length of the sign being handled (path frame of the car)
         self.stop_sign_wait_start_s = math.nan
@@ -85,6 +89,8 @@ class TrafficRules:
     @property
     def state(self) -> str:
         parts = []
+        if self.red_light_stopping:
+            parts.append("red_light:stopping")
         if self.stop_sign_phase != "none":
             parts.append(f"stop_sign:{self.stop_sign_phase}")
         if self.energy_empty:
@@ -115,8 +121,15 @@ class TrafficRules:
             if not math.isfinite(d):
                 out.append(SpeedLimit(0.0, "red_light"))
             elif d > 0.0:
+                self.red_light_stopping = True
                 out.append(SpeedLimit(stop_at(d - p.stop_margin_m), "red_light"))
-            # d <= 0: the front is already in the light zone: clear it
+            elif self.red_light_stopping:
+                # braking for this red light but the front got into the zone (flag too late for the
+                # friction): stop as soon as possible rather than accelerate through the red
+                out.append(SpeedLimit(0.0, "red_light"))
+            # else the light turned red with the front already in the zone: clear the junction
+        else:
+            self.red_light_stopping = False
 
         lim = self._stop_sign(time_s, flags, s_car_m, v_mps, v_prev_cmd_mps, stop_at)
         if lim is not None:
