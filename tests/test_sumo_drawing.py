@@ -37,7 +37,8 @@ def _plus_drawing(folder):
                    {"id": "spur", "polygon": rect(96, 60, 104, 120)}],
          "crosswalks": [{"id": "cw_mid", "polygon": rect(18, 55, 22, 65)}],
          "traffic_lights": [{"id": "tl_north", "polygon": rect(60, 44, 64, 50)}],
-         "stop_signs": [{"id": "stop_spur", "polygon": rect(96, 66, 100, 72)}]}
+         "stop_signs": [{"id": "stop_spur", "polygon": rect(96, 66, 100, 72)}],
+         "speed_limits": [{"id": "slow_east", "limit_kmh": 10, "polygon": rect(75, 56, 90, 64)}]}
     import json
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "drawing.json").write_text(json.dumps(d))
@@ -85,6 +86,14 @@ def test_plus_drawing_becomes_a_net_with_marks_where_drawn(tmp_path):
                 assert (states == {"s"}) == from_spur, (lane.getID(), states)
                 n_stop += from_spur
     assert n_stop == 1
+    # the speed zone's stretch of road has the zone's limit in SUMO, both ways; the rest keeps 30 km/h
+    slow = [e for e in net.getEdges() if not e.getFunction() and abs(e.getSpeed() - 10 / 3.6) < 0.01]
+    assert len(slow) == 2
+    for e in slow:
+        xs = sorted([e.getFromNode().getCoord()[0], e.getToNode().getCoord()[0]])
+        assert xs == pytest.approx([75.0, 90.0], abs=0.6)
+    assert all(abs(e.getSpeed() - 30 / 3.6) < 0.01 for e in net.getEdges() if e not in slow and not e.getFunction()
+               and any(l.allows("passenger") for l in e.getLanes()))
     # grid codes are the drawing's own raster; the grid carries the provenance
     assert np.array_equal(grid.codes, rasterise_drawing(load_drawing(src)).codes)
     assert grid.source["net"] == "sumo_nets/plus/plus.net.xml"

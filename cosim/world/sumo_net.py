@@ -509,7 +509,7 @@ def largest_component_edges(net) -> list:
 
 def lint_net(net) -> NetLint:
     edges = _car_edges(net)
-    lint = NetLint(car_edges=len(edges), car_length_m=float(sum(e.getLength() for e in edges)))
+    lint = NetLint(car_edges=len(edges), car_length_m=round(float(sum(e.getLength() for e in edges)), 2))
     if edges:
         big = largest_component_edges(net)
         lint.largest_component_share = float(sum(e.getLength() for e in big) / max(lint.car_length_m, 1e-9))
@@ -671,6 +671,7 @@ class RoadSegment:
     v: str
     xy: np.ndarray          # (N, 2) centre line, world metres, from u to v
     width_m: float
+    speed_mps: float = DRAWN_ROAD_SPEED_MPS
 
     @property
     def lanes_per_direction(self) -> int:
@@ -928,8 +929,8 @@ def split_segment(graph: RoadGraph, sid: str, at_xy: np.ndarray, kind: str = "sp
     graph.nodes[nid] = RoadNode(nid, foot, kind)
     first = np.concatenate([seg.xy[: i + 1], [foot]])
     second = np.concatenate([[foot], seg.xy[i + 1:]])
-    graph.segments[f"{sid}a"] = RoadSegment(f"{sid}a", seg.u, nid, first, seg.width_m)
-    graph.segments[f"{sid}b"] = RoadSegment(f"{sid}b", nid, seg.v, second, seg.width_m)
+    graph.segments[f"{sid}a"] = RoadSegment(f"{sid}a", seg.u, nid, first, seg.width_m, seg.speed_mps)
+    graph.segments[f"{sid}b"] = RoadSegment(f"{sid}b", nid, seg.v, second, seg.width_m, seg.speed_mps)
     return nid
 
 
@@ -950,9 +951,11 @@ def _dissolve_if_pass_through(graph: RoadGraph, nid: str) -> None:
     if start == end:
         return  # would make a loop onto one node
     del graph.segments[s1.id], graph.segments[s2.id]
+    if s1.speed_mps != s2.speed_mps:
+        return
     merged = RoadSegment(s1.id, start, end, np.concatenate([a, b[1:]]),
                          float((s1.width_m * s1.length_m() + s2.width_m * s2.length_m())
-                               / max(s1.length_m() + s2.length_m(), 1e-9)))
+                               / max(s1.length_m() + s2.length_m(), 1e-9)), s1.speed_mps)
     graph.segments[merged.id] = merged
     del graph.nodes[nid]
 
@@ -1011,8 +1014,11 @@ def _approach(graph: RoadGraph, polygon_xy: np.ndarray, heading_deg: float | Non
 
 
 def place_marks(graph: RoadGraph, crosswalks: Sequence[np.ndarray], lights: Sequence[tuple[np.ndarray, float | None, str | None]],
-                stops: Sequence[tuple[np.ndarray, float | None, str | None]]) -> list[tuple[str, str]]:
-    """Put crossings, signals and stop signs on the graph; returns (node, directed edge) per light.
+                stops: Sequence[tuple[np.ndarray, float | None, str | None]],
+                speed_zones: Sequence[tuple[np.ndarray, float]] = ()) -> list[tuple[str, str]]:
+    """Put crossings, signals, stop signs and speed zones on the graph; returns (node, directed edge) per light.
+
+    A speed zone splits its road where the zone begins and ends; the piece between gets the limit.
 
     A mark within :data:`MARK_JUNCTION_REACH_M` of a junction goes to it; a farther one gets a split
     node (a mid-block crossing, or a signal / stop line just past the mark).
@@ -1052,6 +1058,23 @@ def place_marks(graph: RoadGraph, crosswalks: Sequence[np.ndarray], lights: Sequ
         node, c = place(poly, heading, junction)
         graph.nodes[node].stop = True
         stop_nodes.append((node, c))
+    for poly, limit_kmh in speed_zones:
+        poly = np.asarray(poly, float)
+        seg, _, _, _ = _nearest_segment(graph, poly.mean(axis=0))
+        length = seg.length_m()
+        ss = [_project(seg.xy, p)[1] for p in poly]
+        s0, s1 = max(min(ss), 0.0), min(max(ss), length)
+        if s1 - s0 < 1.0:
+            continue
+        piece = seg.id
+        if s1 < length - 0.5:
+            split_segment(graph, piece, _point_at_fraction(seg.xy, s1 / length))
+            piece = f"{piece}a"
+        if s0 > 0.5:
+            cur = graph.segments[piece]
+            split_segment(graph, piece, _point_at_fraction(cur.xy, s0 / cur.length_m()))
+            piece = f"{piece}b"
+        graph.segments[piece].speed_mps = float(limit_kmh) / 3.6
     # edge ids only now: later splits rename roads
     for node, c, width in cross_at:
         graph.crossings.append((node, _edge_into(graph, node, c).lstrip("-"), width))
@@ -1143,7 +1166,7 @@ def write_plain_xml(graph: RoadGraph, folder: Path, sidewalks: bool = True) -> t
             prio = 1 if eid in graph.stop_edges else 2
             side = f' sidewalkWidth="{SIDEWALK_WIDTH_M:.2f}"' if sidewalks else ""
             edg.append(f'    <edge id="{eid}" from="{u}" to="{v}" priority="{prio}" numLanes="{s.lanes_per_direction}" '
-                       f'speed="{DRAWN_ROAD_SPEED_MPS:.2f}" width="{s.lane_width_m:.3f}" spreadType="right"'
+                       f'speed="{s.speed_mps:.3f}" width="{s.lane_width_m:.3f}" spreadType="right"'
                        f'{side} shape="{_fmt(xy)}"/>')
     edg.append("</edges>")
     con = ['<connections>']
@@ -1264,7 +1287,8 @@ def import_drawing(folder: str | Path, name: str, *, out_root: str | Path | None
     light_edges = place_marks(
         graph, [world(p) for p in drawing.crosswalks],
         [(world(p), heading(p), p.extra.get("junction")) for p in light_polys],
-        [(world(p), heading(p), p.extra.get("junction")) for p in drawing.stop_signs])
+        [(world(p), heading(p), p.extra.get("junction")) for p in drawing.stop_signs],
+        [(world(p), p.limit_kmh) for p in drawing.speed_limits])
     root = Path(out_root) if out_root is not None else paths.PROJECT_ROOT
     nets_dir = Path(nets_dir) if nets_dir is not None else root / "sumo_nets"
     maps_dir = Path(maps_dir) if maps_dir is not None else root / "maps"

@@ -141,7 +141,7 @@
     <edge id=":J_ce_13" function="internal">
         <lane id=":J_ce_13_0" index="0" disallow="pedestrian" speed="8.29" length="15.40" width="2.55" shape="258.43,159.12 258.98,154.57 260.62,151.33 263.34,149.39 267.14,148.77"/>
     </edge>
-    <edge id=":J_ce_c0" function="crossing" crossingEdges="-r2 r2">
+    <edge id=":J_ce_c0" function="crossing" crossingEdges="-r2b r2b">
         <lane id=":J_ce_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.20" width="3.01" shape="263.09,157.62 256.89,157.61" outlineShape="263.08,159.13 256.88,159.11 256.77,157.89 256.44,156.88 255.89,156.10 264.10,156.12 263.53,156.90 263.20,157.90"/>
     </edge>
     <edge id=":J_ce_w0" function="walkingarea">
@@ -351,6 +351,30 @@
     <edge id=":n8_w0" function="walkingarea">
         <lane id=":n8_w0_0" index="0" allow="pedestrian" speed="2.78" length="12.20" width="2.00" shape="154.87,-0.03 156.87,-0.04 142.67,0.04 144.67,0.03"/>
     </edge>
+    <edge id=":r2_split_0" function="internal">
+        <lane id=":r2_split_0_0" index="0" disallow="pedestrian" speed="5.55" length="0.10" width="3.10" shape="240.00,261.55 240.00,261.55"/>
+    </edge>
+    <edge id=":r2_split_1" function="internal">
+        <lane id=":r2_split_1_0" index="0" disallow="pedestrian" speed="5.55" length="0.10" width="3.10" shape="240.00,258.45 240.00,258.45"/>
+    </edge>
+    <edge id=":r2_split_w0" function="walkingarea">
+        <lane id=":r2_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="240.00,263.10 240.00,265.10 240.00,263.10"/>
+    </edge>
+    <edge id=":r2_split_w1" function="walkingarea">
+        <lane id=":r2_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="240.00,256.90 240.00,254.90 240.00,256.90"/>
+    </edge>
+    <edge id=":r2a_split_0" function="internal">
+        <lane id=":r2a_split_0_0" index="0" disallow="pedestrian" speed="5.55" length="0.10" width="3.10" shape="205.00,261.55 205.00,261.55"/>
+    </edge>
+    <edge id=":r2a_split_1" function="internal">
+        <lane id=":r2a_split_1_0" index="0" disallow="pedestrian" speed="5.55" length="0.10" width="3.10" shape="205.00,258.45 205.00,258.45"/>
+    </edge>
+    <edge id=":r2a_split_w0" function="walkingarea">
+        <lane id=":r2a_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="205.00,263.10 205.00,265.10 205.00,263.10"/>
+    </edge>
+    <edge id=":r2a_split_w1" function="walkingarea">
+        <lane id=":r2a_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="205.00,256.90 205.00,254.90 205.00,256.90"/>
+    </edge>
 
     <edge id="-r0" from="J_nc" to="n0" priority="2">
         <lane id="-r0_0" index="0" allow="pedestrian" speed="8.33" length="32.66" width="2.00" shape="156.14,267.11 156.33,299.76"/>
@@ -370,9 +394,17 @@
         <lane id="-r11_1" index="1" disallow="pedestrian" speed="8.33" length="32.87" width="2.55" shape="153.59,-0.02 153.78,32.85"/>
         <lane id="-r11_2" index="2" disallow="pedestrian" speed="8.33" length="32.87" width="2.55" shape="151.04,-0.01 151.23,32.86"/>
     </edge>
-    <edge id="-r2" from="J_ce" to="J_nc" priority="2" shape="260.00,150.00 259.80,260.00 150.00,260.00">
-        <lane id="-r2_0" index="0" allow="pedestrian" speed="8.33" length="207.19" width="2.00" shape="264.08,159.13 263.89,264.10 159.13,264.10"/>
-        <lane id="-r2_1" index="1" disallow="pedestrian" speed="8.33" length="207.19" width="3.10" shape="261.53,159.12 261.35,261.55 159.13,261.55"/>
+    <edge id="-r2aa" from="r2a_split" to="J_nc" priority="2">
+        <lane id="-r2aa_0" index="0" allow="pedestrian" speed="8.33" length="45.87" width="2.00" shape="205.00,264.10 159.13,264.10"/>
+        <lane id="-r2aa_1" index="1" disallow="pedestrian" speed="8.33" length="45.87" width="3.10" shape="205.00,261.55 159.13,261.55"/>
+    </edge>
+    <edge id="-r2ab" from="r2_split" to="r2a_split" priority="2">
+        <lane id="-r2ab_0" index="0" allow="pedestrian" speed="2.78" length="35.00" width="2.00" shape="240.00,264.10 205.00,264.10"/>
+        <lane id="-r2ab_1" index="1" disallow="pedestrian" speed="2.78" length="35.00" width="3.10" shape="240.00,261.55 205.00,261.55"/>
+    </edge>
+    <edge id="-r2b" from="J_ce" to="r2_split" priority="2" shape="260.00,150.00 259.80,260.00 240.00,260.00">
+        <lane id="-r2b_0" index="0" allow="pedestrian" speed="8.33" length="126.32" width="2.00" shape="264.08,159.13 263.89,264.10 240.00,264.10"/>
+        <lane id="-r2b_1" index="1" disallow="pedestrian" speed="8.33" length="126.32" width="3.10" shape="261.53,159.12 261.35,261.55 240.00,261.55"/>
     </edge>
     <edge id="-r3" from="J_cc" to="J_nc" priority="2">
         <lane id="-r3_0" index="0" allow="pedestrian" speed="8.33" length="93.80" width="2.00" shape="156.10,159.10 156.10,252.90"/>
@@ -426,9 +458,17 @@
         <lane id="r11_1" index="1" disallow="pedestrian" speed="8.33" length="32.87" width="2.55" shape="146.13,32.89 145.95,0.02"/>
         <lane id="r11_2" index="2" disallow="pedestrian" speed="8.33" length="32.87" width="2.55" shape="148.68,32.88 148.50,0.01"/>
     </edge>
-    <edge id="r2" from="J_nc" to="J_ce" priority="2" shape="150.00,260.00 259.80,260.00 260.00,150.00">
-        <lane id="r2_0" index="0" allow="pedestrian" speed="8.33" length="195.91" width="2.00" shape="159.13,255.90 255.71,255.90 255.88,159.11"/>
-        <lane id="r2_1" index="1" disallow="pedestrian" speed="8.33" length="195.91" width="3.10" shape="159.13,258.45 258.25,258.45 258.43,159.12"/>
+    <edge id="r2aa" from="J_nc" to="r2a_split" priority="2">
+        <lane id="r2aa_0" index="0" allow="pedestrian" speed="8.33" length="45.87" width="2.00" shape="159.13,255.90 205.00,255.90"/>
+        <lane id="r2aa_1" index="1" disallow="pedestrian" speed="8.33" length="45.87" width="3.10" shape="159.13,258.45 205.00,258.45"/>
+    </edge>
+    <edge id="r2ab" from="r2a_split" to="r2_split" priority="2">
+        <lane id="r2ab_0" index="0" allow="pedestrian" speed="2.78" length="35.00" width="2.00" shape="205.00,255.90 240.00,255.90"/>
+        <lane id="r2ab_1" index="1" disallow="pedestrian" speed="2.78" length="35.00" width="3.10" shape="205.00,258.45 240.00,258.45"/>
+    </edge>
+    <edge id="r2b" from="r2_split" to="J_ce" priority="2" shape="240.00,260.00 259.80,260.00 260.00,150.00">
+        <lane id="r2b_0" index="0" allow="pedestrian" speed="8.33" length="115.04" width="2.00" shape="240.00,255.90 255.71,255.90 255.88,159.11"/>
+        <lane id="r2b_1" index="1" disallow="pedestrian" speed="8.33" length="115.04" width="3.10" shape="240.00,258.45 258.25,258.45 258.43,159.12"/>
     </edge>
     <edge id="r3" from="J_nc" to="J_cc" priority="2">
         <lane id="r3_0" index="0" allow="pedestrian" speed="8.33" length="93.80" width="2.00" shape="143.90,252.90 143.90,159.10"/>
@@ -496,7 +536,7 @@
         <request index="18" response="00000000000000000000" foes="00000001111110000110" cont="0"/>
         <request index="19" response="00000000000000000000" foes="00001111100001100001" cont="0"/>
     </junction>
-    <junction id="J_ce" type="priority_stop" x="260.00" y="150.00" incLanes="-r9_0 -r9_1 -r9_2 -r10_0 -r10_1 r7_0 r7_1 r7_2 r2_0 r2_1 :J_ce_w0_0" intLanes=":J_ce_14_0 :J_ce_1_0 :J_ce_1_1 :J_ce_15_0 :J_ce_4_0 :J_ce_5_0 :J_ce_16_0 :J_ce_7_0 :J_ce_8_0 :J_ce_8_1 :J_ce_10_0 :J_ce_11_0 :J_ce_12_0 :J_ce_13_0 :J_ce_c0_0" shape="267.09,157.14 267.17,142.94 266.02,142.71 265.62,142.43 265.33,142.03 265.16,141.52 265.10,140.90 254.90,140.90 254.68,142.01 254.40,142.40 254.01,142.68 253.50,142.84 252.89,142.90 252.89,157.10 254.00,157.32 254.39,157.60 254.66,157.99 254.83,158.50 254.88,159.11 265.08,159.13 265.31,158.02 265.59,157.63 265.98,157.36 266.48,157.19">
+    <junction id="J_ce" type="priority_stop" x="260.00" y="150.00" incLanes="-r9_0 -r9_1 -r9_2 -r10_0 -r10_1 r7_0 r7_1 r7_2 r2b_0 r2b_1 :J_ce_w0_0" intLanes=":J_ce_14_0 :J_ce_1_0 :J_ce_1_1 :J_ce_15_0 :J_ce_4_0 :J_ce_5_0 :J_ce_16_0 :J_ce_7_0 :J_ce_8_0 :J_ce_8_1 :J_ce_10_0 :J_ce_11_0 :J_ce_12_0 :J_ce_13_0 :J_ce_c0_0" shape="267.09,157.14 267.17,142.94 266.02,142.71 265.62,142.43 265.33,142.03 265.16,141.52 265.10,140.90 254.90,140.90 254.68,142.01 254.40,142.40 254.01,142.68 253.50,142.84 252.89,142.90 252.89,157.10 254.00,157.32 254.39,157.60 254.66,157.99 254.83,158.50 254.88,159.11 265.08,159.13 265.31,158.02 265.59,157.63 265.98,157.36 266.48,157.19">
         <request index="0"  response="100000000100000" foes="100010000100000" cont="1"/>
         <request index="1"  response="000000000000000" foes="011110001100000" cont="0"/>
         <request index="2"  response="000000000000000" foes="011110001100000" cont="0"/>
@@ -529,7 +569,7 @@
         <request index="12" response="00000000000000" foes="00001111000110" cont="0"/>
         <request index="13" response="00000000111000" foes="00001100111110" cont="1"/>
     </junction>
-    <junction id="J_nc" type="priority_stop" x="150.00" y="260.00" incLanes="r0_0 r0_1 r0_2 -r2_0 -r2_1 -r3_0 -r3_1 -r3_2 -r1_0 -r1_1 :J_nc_w0_0" intLanes=":J_nc_0_0 :J_nc_1_0 :J_nc_1_1 :J_nc_3_0 :J_nc_4_0 :J_nc_5_0 :J_nc_14_0 :J_nc_7_0 :J_nc_8_0 :J_nc_8_1 :J_nc_15_0 :J_nc_11_0 :J_nc_12_0 :J_nc_13_0 :J_nc_c0_0" shape="142.94,267.18 157.14,267.10 157.36,265.99 157.63,265.60 158.02,265.32 158.52,265.16 159.13,265.10 159.13,254.90 158.00,254.68 157.61,254.40 157.33,254.01 157.16,253.51 157.10,252.90 142.90,252.90 142.68,254.01 142.40,254.40 142.01,254.68 141.51,254.84 140.90,254.90 140.90,265.10 142.03,265.33 142.43,265.62 142.71,266.03 142.88,266.55">
+    <junction id="J_nc" type="priority_stop" x="150.00" y="260.00" incLanes="r0_0 r0_1 r0_2 -r2aa_0 -r2aa_1 -r3_0 -r3_1 -r3_2 -r1_0 -r1_1 :J_nc_w0_0" intLanes=":J_nc_0_0 :J_nc_1_0 :J_nc_1_1 :J_nc_3_0 :J_nc_4_0 :J_nc_5_0 :J_nc_14_0 :J_nc_7_0 :J_nc_8_0 :J_nc_8_1 :J_nc_15_0 :J_nc_11_0 :J_nc_12_0 :J_nc_13_0 :J_nc_c0_0" shape="142.94,267.18 157.14,267.10 157.36,265.99 157.63,265.60 158.02,265.32 158.52,265.16 159.13,265.10 159.13,254.90 158.00,254.68 157.61,254.40 157.33,254.01 157.16,253.51 157.10,252.90 142.90,252.90 142.68,254.01 142.40,254.40 142.01,254.68 141.51,254.84 140.90,254.90 140.90,265.10 142.03,265.33 142.43,265.62 142.71,266.03 142.88,266.55">
         <request index="0"  response="100010000100000" foes="100010000100000" cont="0"/>
         <request index="1"  response="001010001100000" foes="011110001100000" cont="0"/>
         <request index="2"  response="001010001100000" foes="011110001100000" cont="0"/>
@@ -574,6 +614,14 @@
     <junction id="n8" type="priority" x="149.77" y="0.00" incLanes="r11_0 r11_1 r11_2" intLanes=":n8_0_0" shape="149.77,-0.00 142.67,0.04 149.77,-0.00">
         <request index="0" response="0" foes="0" cont="0"/>
     </junction>
+    <junction id="r2_split" type="priority" x="240.00" y="260.00" incLanes="-r2b_0 -r2b_1 r2ab_0 r2ab_1" intLanes=":r2_split_0_0 :r2_split_1_0" shape="240.00,265.10 240.00,254.90 240.00,265.10">
+        <request index="0" response="00" foes="00" cont="0"/>
+        <request index="1" response="00" foes="00" cont="0"/>
+    </junction>
+    <junction id="r2a_split" type="priority" x="205.00" y="260.00" incLanes="-r2ab_0 -r2ab_1 r2aa_0 r2aa_1" intLanes=":r2a_split_0_0 :r2a_split_1_0" shape="205.00,265.10 205.00,254.90 205.00,265.10">
+        <request index="0" response="00" foes="00" cont="0"/>
+        <request index="1" response="00" foes="00" cont="0"/>
+    </junction>
 
     <junction id=":J_cc_16_0" type="internal" x="144.86" y="155.14" incLanes=":J_cc_0_0" intLanes=":J_cc_5_0 :J_cc_5_1 :J_cc_11_0 :J_cc_c0_0 :J_cc_c3_0"/>
     <junction id=":J_cc_17_0" type="internal" x="149.11" y="156.41" incLanes=":J_cc_3_0 -r8_1 -r8_2" intLanes=":J_cc_5_0 :J_cc_5_1 :J_cc_7_0 :J_cc_8_0 :J_cc_9_0 :J_cc_9_1 :J_cc_13_0 :J_cc_13_1 :J_cc_15_0 :J_cc_c0_0 :J_cc_c1_0"/>
@@ -589,25 +637,27 @@
     <junction id=":J_cw_14_0" type="internal" x="44.85" y="150.89" incLanes=":J_cw_6_0 -r4_1 -r4_2" intLanes=":J_cw_1_0 :J_cw_2_0 :J_cw_8_0 :J_cw_9_0 :J_cw_10_0 :J_cw_11_0 :J_cw_11_1"/>
     <junction id=":J_cw_15_0" type="internal" x="35.16" y="149.11" incLanes=":J_cw_13_0 -r5_1 -r5_2" intLanes=":J_cw_1_0 :J_cw_2_0 :J_cw_3_0 :J_cw_4_0 :J_cw_4_1 :J_cw_8_0 :J_cw_9_0"/>
     <junction id=":J_nc_14_0" type="internal" x="155.23" y="261.09" incLanes=":J_nc_6_0 -r3_1 -r3_2" intLanes=":J_nc_1_0 :J_nc_1_1 :J_nc_3_0 :J_nc_8_0 :J_nc_8_1 :J_nc_10_0 :J_nc_11_0 :J_nc_12_0"/>
-    <junction id=":J_nc_15_0" type="internal" x="151.08" y="254.05" incLanes=":J_nc_10_0 -r2_1" intLanes=":J_nc_0_0 :J_nc_1_0 :J_nc_1_1 :J_nc_5_0 :J_nc_6_0 :J_nc_12_0 :J_nc_13_0 :J_nc_c0_0"/>
+    <junction id=":J_nc_15_0" type="internal" x="151.08" y="254.05" incLanes=":J_nc_10_0 -r2aa_1" intLanes=":J_nc_0_0 :J_nc_1_0 :J_nc_1_1 :J_nc_5_0 :J_nc_6_0 :J_nc_12_0 :J_nc_13_0 :J_nc_c0_0"/>
     <junction id=":J_sc_14_0" type="internal" x="149.11" y="44.88" incLanes=":J_sc_3_0 -r11_1 -r11_2" intLanes=":J_sc_5_0 :J_sc_6_0 :J_sc_7_0 :J_sc_8_0 :J_sc_8_1 :J_sc_12_0 :J_sc_13_0"/>
     <junction id=":J_sc_15_0" type="internal" x="150.85" y="35.17" incLanes=":J_sc_10_0 r8_1 r8_2" intLanes=":J_sc_0_0 :J_sc_1_0 :J_sc_1_1 :J_sc_5_0 :J_sc_6_0 :J_sc_12_0 :J_sc_13_0"/>
 
     <connection from="-r0" to="r0" fromLane="2" toLane="2" via=":n0_0_0" dir="t" state="M"/>
     <connection from="-r1" to="r3" fromLane="1" toLane="1" via=":J_nc_11_0" dir="r" state="s"/>
-    <connection from="-r1" to="r2" fromLane="1" toLane="1" via=":J_nc_12_0" dir="s" state="s"/>
+    <connection from="-r1" to="r2aa" fromLane="1" toLane="1" via=":J_nc_12_0" dir="s" state="s"/>
     <connection from="-r1" to="-r0" fromLane="1" toLane="2" via=":J_nc_13_0" dir="l" state="s"/>
     <connection from="-r10" to="r9" fromLane="1" toLane="1" via=":J_ce_4_0" dir="r" state="M"/>
-    <connection from="-r10" to="-r2" fromLane="1" toLane="1" via=":J_ce_5_0" dir="s" state="m"/>
+    <connection from="-r10" to="-r2b" fromLane="1" toLane="1" via=":J_ce_5_0" dir="s" state="m"/>
     <connection from="-r10" to="-r7" fromLane="1" toLane="2" via=":J_ce_6_0" dir="l" state="m"/>
     <connection from="-r11" to="-r10" fromLane="1" toLane="1" via=":J_sc_7_0" dir="r" state="M"/>
     <connection from="-r11" to="-r8" fromLane="1" toLane="1" via=":J_sc_8_0" dir="s" state="M"/>
     <connection from="-r11" to="-r8" fromLane="2" toLane="2" via=":J_sc_8_1" dir="s" state="M"/>
     <connection from="-r11" to="-r6" fromLane="2" toLane="1" via=":J_sc_10_0" dir="l" state="m"/>
-    <connection from="-r2" to="-r0" fromLane="1" toLane="1" via=":J_nc_4_0" dir="r" state="m"/>
-    <connection from="-r2" to="r1" fromLane="1" toLane="1" via=":J_nc_5_0" dir="s" state="m"/>
-    <connection from="-r2" to="r3" fromLane="1" toLane="2" via=":J_nc_6_0" dir="l" state="m"/>
-    <connection from="-r3" to="r2" fromLane="1" toLane="1" via=":J_nc_7_0" dir="r" state="M"/>
+    <connection from="-r2aa" to="-r0" fromLane="1" toLane="1" via=":J_nc_4_0" dir="r" state="m"/>
+    <connection from="-r2aa" to="r1" fromLane="1" toLane="1" via=":J_nc_5_0" dir="s" state="m"/>
+    <connection from="-r2aa" to="r3" fromLane="1" toLane="2" via=":J_nc_6_0" dir="l" state="m"/>
+    <connection from="-r2ab" to="-r2aa" fromLane="1" toLane="1" via=":r2a_split_0_0" dir="s" state="M"/>
+    <connection from="-r2b" to="-r2ab" fromLane="1" toLane="1" via=":r2_split_0_0" dir="s" state="M"/>
+    <connection from="-r3" to="r2aa" fromLane="1" toLane="1" via=":J_nc_7_0" dir="r" state="M"/>
     <connection from="-r3" to="-r0" fromLane="1" toLane="1" via=":J_nc_8_0" dir="s" state="m"/>
     <connection from="-r3" to="-r0" fromLane="2" toLane="2" via=":J_nc_8_1" dir="s" state="m"/>
     <connection from="-r3" to="r1" fromLane="2" toLane="1" via=":J_nc_10_0" dir="l" state="m"/>
@@ -630,14 +680,14 @@
     <connection from="-r8" to="-r3" fromLane="1" toLane="1" via=":J_cc_9_0" tl="J_cc" linkIndex="9" dir="s" state="o"/>
     <connection from="-r8" to="-r3" fromLane="2" toLane="2" via=":J_cc_9_1" tl="J_cc" linkIndex="10" dir="s" state="o"/>
     <connection from="-r8" to="-r5" fromLane="2" toLane="2" via=":J_cc_11_0" tl="J_cc" linkIndex="11" dir="l" state="o"/>
-    <connection from="-r9" to="-r2" fromLane="1" toLane="1" via=":J_ce_0_0" dir="r" state="m"/>
+    <connection from="-r9" to="-r2b" fromLane="1" toLane="1" via=":J_ce_0_0" dir="r" state="m"/>
     <connection from="-r9" to="-r7" fromLane="1" toLane="1" via=":J_ce_1_0" dir="s" state="M"/>
     <connection from="-r9" to="-r7" fromLane="2" toLane="2" via=":J_ce_1_1" dir="s" state="M"/>
     <connection from="-r9" to="r10" fromLane="2" toLane="1" via=":J_ce_3_0" dir="l" state="m"/>
     <connection from="r0" to="r1" fromLane="1" toLane="1" via=":J_nc_0_0" dir="r" state="s"/>
     <connection from="r0" to="r3" fromLane="1" toLane="1" via=":J_nc_1_0" dir="s" state="s"/>
     <connection from="r0" to="r3" fromLane="2" toLane="2" via=":J_nc_1_1" dir="s" state="s"/>
-    <connection from="r0" to="r2" fromLane="2" toLane="1" via=":J_nc_3_0" dir="l" state="s"/>
+    <connection from="r0" to="r2aa" fromLane="2" toLane="1" via=":J_nc_3_0" dir="l" state="s"/>
     <connection from="r1" to="r4" fromLane="1" toLane="1" via=":J_cw_0_0" dir="r" state="m"/>
     <connection from="r1" to="r6" fromLane="1" toLane="1" via=":J_cw_1_0" dir="s" state="m"/>
     <connection from="r1" to="r5" fromLane="1" toLane="2" via=":J_cw_2_0" dir="l" state="m"/>
@@ -645,9 +695,11 @@
     <connection from="r10" to="-r6" fromLane="1" toLane="1" via=":J_sc_5_0" dir="s" state="m"/>
     <connection from="r10" to="r11" fromLane="1" toLane="2" via=":J_sc_6_0" dir="l" state="m"/>
     <connection from="r11" to="-r11" fromLane="2" toLane="2" via=":n8_0_0" dir="t" state="M"/>
-    <connection from="r2" to="-r7" fromLane="1" toLane="1" via=":J_ce_11_0" dir="r" state="s"/>
-    <connection from="r2" to="r10" fromLane="1" toLane="1" via=":J_ce_12_0" dir="s" state="s"/>
-    <connection from="r2" to="r9" fromLane="1" toLane="2" via=":J_ce_13_0" dir="l" state="s"/>
+    <connection from="r2aa" to="r2ab" fromLane="1" toLane="1" via=":r2a_split_1_0" dir="s" state="M"/>
+    <connection from="r2ab" to="r2b" fromLane="1" toLane="1" via=":r2_split_1_0" dir="s" state="M"/>
+    <connection from="r2b" to="-r7" fromLane="1" toLane="1" via=":J_ce_11_0" dir="r" state="s"/>
+    <connection from="r2b" to="r10" fromLane="1" toLane="1" via=":J_ce_12_0" dir="s" state="s"/>
+    <connection from="r2b" to="r9" fromLane="1" toLane="2" via=":J_ce_13_0" dir="l" state="s"/>
     <connection from="r3" to="-r5" fromLane="1" toLane="1" via=":J_cc_0_0" tl="J_cc" linkIndex="0" dir="r" state="o"/>
     <connection from="r3" to="r8" fromLane="1" toLane="1" via=":J_cc_1_0" tl="J_cc" linkIndex="1" dir="s" state="o"/>
     <connection from="r3" to="r8" fromLane="2" toLane="2" via=":J_cc_1_1" tl="J_cc" linkIndex="2" dir="s" state="o"/>
@@ -663,7 +715,7 @@
     <connection from="r7" to="r10" fromLane="1" toLane="1" via=":J_ce_7_0" dir="r" state="s"/>
     <connection from="r7" to="r9" fromLane="1" toLane="1" via=":J_ce_8_0" dir="s" state="s"/>
     <connection from="r7" to="r9" fromLane="2" toLane="2" via=":J_ce_8_1" dir="s" state="s"/>
-    <connection from="r7" to="-r2" fromLane="2" toLane="1" via=":J_ce_10_0" dir="l" state="s"/>
+    <connection from="r7" to="-r2b" fromLane="2" toLane="1" via=":J_ce_10_0" dir="l" state="s"/>
     <connection from="r8" to="-r6" fromLane="1" toLane="1" via=":J_sc_0_0" dir="r" state="M"/>
     <connection from="r8" to="r11" fromLane="1" toLane="1" via=":J_sc_1_0" dir="s" state="M"/>
     <connection from="r8" to="r11" fromLane="2" toLane="2" via=":J_sc_1_1" dir="s" state="M"/>
@@ -694,20 +746,20 @@
     <connection from=":J_cc_13" to="r7" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":J_cc_15" to="-r3" fromLane="0" toLane="2" via=":J_cc_23_0" dir="l" state="m"/>
     <connection from=":J_cc_23" to="-r3" fromLane="0" toLane="2" dir="l" state="m"/>
-    <connection from=":J_ce_0" to="-r2" fromLane="0" toLane="1" via=":J_ce_14_0" dir="r" state="m"/>
-    <connection from=":J_ce_14" to="-r2" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":J_ce_0" to="-r2b" fromLane="0" toLane="1" via=":J_ce_14_0" dir="r" state="m"/>
+    <connection from=":J_ce_14" to="-r2b" fromLane="0" toLane="1" dir="r" state="m"/>
     <connection from=":J_ce_1" to="-r7" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_ce_1" to="-r7" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":J_ce_3" to="r10" fromLane="0" toLane="1" via=":J_ce_15_0" dir="l" state="m"/>
     <connection from=":J_ce_15" to="r10" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":J_ce_4" to="r9" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":J_ce_5" to="-r2" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_ce_5" to="-r2b" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_ce_6" to="-r7" fromLane="0" toLane="2" via=":J_ce_16_0" dir="l" state="m"/>
     <connection from=":J_ce_16" to="-r7" fromLane="0" toLane="2" dir="l" state="M"/>
     <connection from=":J_ce_7" to="r10" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_ce_8" to="r9" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_ce_8" to="r9" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":J_ce_10" to="-r2" fromLane="0" toLane="1" dir="l" state="M"/>
+    <connection from=":J_ce_10" to="-r2b" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":J_ce_11" to="-r7" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_ce_12" to="r10" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_ce_13" to="r9" fromLane="0" toLane="2" dir="l" state="M"/>
@@ -730,18 +782,18 @@
     <connection from=":J_nc_0" to="r1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_nc_1" to="r3" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_nc_1" to="r3" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":J_nc_3" to="r2" fromLane="0" toLane="1" dir="l" state="M"/>
+    <connection from=":J_nc_3" to="r2aa" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":J_nc_4" to="-r0" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_nc_5" to="r1" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_nc_6" to="r3" fromLane="0" toLane="2" via=":J_nc_14_0" dir="l" state="m"/>
     <connection from=":J_nc_14" to="r3" fromLane="0" toLane="2" dir="l" state="M"/>
-    <connection from=":J_nc_7" to="r2" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":J_nc_7" to="r2aa" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_nc_8" to="-r0" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_nc_8" to="-r0" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":J_nc_10" to="r1" fromLane="0" toLane="1" via=":J_nc_15_0" dir="l" state="m"/>
     <connection from=":J_nc_15" to="r1" fromLane="0" toLane="1" dir="l" state="m"/>
     <connection from=":J_nc_11" to="r3" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":J_nc_12" to="r2" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_nc_12" to="r2aa" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_nc_13" to="-r0" fromLane="0" toLane="2" dir="l" state="M"/>
     <connection from=":J_sc_0" to="-r6" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_sc_1" to="r11" fromLane="0" toLane="1" dir="s" state="M"/>
@@ -763,6 +815,10 @@
     <connection from=":n5_0" to="-r9" fromLane="0" toLane="2" dir="t" state="M"/>
     <connection from=":n6_0" to="-r4" fromLane="0" toLane="2" dir="t" state="M"/>
     <connection from=":n8_0" to="-r11" fromLane="0" toLane="2" dir="t" state="M"/>
+    <connection from=":r2_split_0" to="-r2ab" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2_split_1" to="r2b" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2a_split_0" to="-r2aa" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2a_split_1" to="r2ab" fromLane="0" toLane="1" dir="s" state="M"/>
 
     <connection from=":J_cc_c0" to=":J_cc_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_cc_c1" to=":J_cc_w1" fromLane="0" toLane="0" dir="s" state="M"/>
@@ -782,14 +838,14 @@
     <connection from="r5" to=":J_cc_w3" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_ce_c0" to=":J_ce_w3" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_ce_w0" to=":J_ce_c0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_ce_w0" to="-r2" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_ce_w0" to="-r2b" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r9" to=":J_ce_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_ce_w1" to="r9" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r10" to=":J_ce_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_ce_w2" to="r10" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r7" to=":J_ce_w2" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_ce_w3" to="-r7" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="r2" to=":J_ce_w3" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r2b" to=":J_ce_w3" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_cw_w0" to="r4" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r1" to=":J_cw_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_cw_w1" to="-r1" fromLane="0" toLane="0" dir="s" state="M"/>
@@ -803,8 +859,8 @@
     <connection from=":J_nc_w0" to="r1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r0" to=":J_nc_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_nc_w1" to="-r0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="-r2" to=":J_nc_w1" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_nc_w2" to="r2" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r2aa" to=":J_nc_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_nc_w2" to="r2aa" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r3" to=":J_nc_w2" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_nc_w3" to="r3" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r1" to=":J_nc_w3" fromLane="0" toLane="0" dir="s" state="M"/>
@@ -824,4 +880,12 @@
     <connection from="r4" to=":n6_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":n8_w0" to="-r11" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r11" to=":n8_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2_split_w0" to="-r2ab" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r2b" to=":r2_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2_split_w1" to="r2b" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r2ab" to=":r2_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2a_split_w0" to="-r2aa" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r2ab" to=":r2a_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2a_split_w1" to="r2ab" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r2aa" to=":r2a_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
 </net>

@@ -4,4 +4,6 @@
     <node id="J_ring_west" x="49.950" y="165.000" type="priority"/>
     <node id="J_ring_east" x="100.000" y="165.000" type="priority"/>
     <node id="r2_split" x="15.040" y="140.000" type="priority"/>
+    <node id="r2b_split" x="105.010" y="15.171" type="priority"/>
+    <node id="r2ba_split" x="44.990" y="15.021" type="priority"/>
 </nodes>

@@ -132,7 +132,7 @@
     <edge id=":r2_split_1" function="internal">
         <lane id=":r2_split_1_0" index="0" disallow="pedestrian" speed="8.33" length="4.00" width="3.50" shape="16.79,138.00 16.79,142.00"/>
     </edge>
-    <edge id=":r2_split_c0" function="crossing" crossingEdges="r2b -r2b">
+    <edge id=":r2_split_c0" function="crossing" crossingEdges="r2baa -r2baa">
         <lane id=":r2_split_c0_0" index="0" allow="pedestrian" speed="2.78" length="7.00" width="4.00" shape="11.54,140.00 18.54,140.00" outlineShape="11.54,138.00 18.64,138.00 18.54,142.00 11.54,142.00 11.54,138.00 9.54,138.00 9.54,142.00 11.54,142.00"/>
     </edge>
     <edge id=":r2_split_w0" function="walkingarea">
@@ -140,6 +140,30 @@
     </edge>
     <edge id=":r2_split_w1" function="walkingarea">
         <lane id=":r2_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="2.82" width="4.00" shape="18.54,142.00 20.54,142.00 20.54,138.00 18.54,138.00 18.54,142.00"/>
+    </edge>
+    <edge id=":r2b_split_0" function="internal">
+        <lane id=":r2b_split_0_0" index="0" disallow="pedestrian" speed="5.55" length="0.10" width="3.50" shape="105.01,16.92 105.01,16.92"/>
+    </edge>
+    <edge id=":r2b_split_1" function="internal">
+        <lane id=":r2b_split_1_0" index="0" disallow="pedestrian" speed="5.55" length="0.10" width="3.50" shape="105.01,13.42 105.01,13.42"/>
+    </edge>
+    <edge id=":r2b_split_w0" function="walkingarea">
+        <lane id=":r2b_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="105.00,18.67 105.00,20.67 105.00,18.67"/>
+    </edge>
+    <edge id=":r2b_split_w1" function="walkingarea">
+        <lane id=":r2b_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="105.02,11.67 105.02,9.67 105.02,11.67"/>
+    </edge>
+    <edge id=":r2ba_split_0" function="internal">
+        <lane id=":r2ba_split_0_0" index="0" disallow="pedestrian" speed="5.55" length="0.10" width="3.50" shape="44.99,16.77 44.99,16.77"/>
+    </edge>
+    <edge id=":r2ba_split_1" function="internal">
+        <lane id=":r2ba_split_1_0" index="0" disallow="pedestrian" speed="5.55" length="0.10" width="3.50" shape="44.99,13.27 44.99,13.27"/>
+    </edge>
+    <edge id=":r2ba_split_w0" function="walkingarea">
+        <lane id=":r2ba_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="44.98,18.52 44.98,20.52 44.98,18.52"/>
+    </edge>
+    <edge id=":r2ba_split_w1" function="walkingarea">
+        <lane id=":r2ba_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="45.00,11.52 45.00,9.52 45.00,11.52"/>
     </edge>
 
     <edge id="-r0" from="J_east" to="J_west" priority="2" shape="134.95,165.00 135.00,213.60 134.60,218.40 133.80,221.80 132.00,225.60 130.60,227.60 127.40,230.80 125.00,232.40 121.40,234.00 115.20,235.00 34.80,235.00 28.60,234.00 22.80,231.00 19.00,227.20 17.00,224.00 15.80,220.80 15.00,215.20 15.05,165.00">
@@ -154,9 +178,17 @@
         <lane id="-r2a_0" index="0" allow="pedestrian" speed="8.33" length="15.50" width="2.00" shape="19.54,142.00 19.55,157.50"/>
         <lane id="-r2a_1" index="1" disallow="pedestrian" speed="8.33" length="15.50" width="3.50" shape="16.79,142.00 16.80,157.50"/>
     </edge>
-    <edge id="-r2b" from="J_east" to="r2_split" priority="2" shape="134.95,165.00 135.00,36.40 134.20,29.60 132.00,24.40 127.80,19.60 125.60,18.00 121.80,16.20 116.60,15.20 36.40,15.00 31.60,15.40 28.20,16.20 25.80,17.20 22.40,19.40 19.20,22.60 17.60,25.00 16.00,28.60 15.40,31.00 15.00,34.80 15.04,140.00">
-        <lane id="-r2b_0" index="0" allow="pedestrian" speed="8.33" length="358.34" width="2.00" shape="130.45,157.50 130.50,36.66 129.81,30.76 128.14,26.82 124.75,22.94 123.29,21.89 120.39,20.51 116.17,19.70 36.58,19.50 32.31,19.86 29.59,20.50 27.90,21.20 25.24,22.92 22.70,25.47 21.56,27.18 20.27,30.07 19.84,31.79 19.50,35.04 19.54,138.00"/>
-        <lane id="-r2b_1" index="1" disallow="pedestrian" speed="8.33" length="358.34" width="3.50" shape="133.20,157.50 133.25,36.50 132.49,30.05 130.50,25.34 126.61,20.90 124.70,19.51 121.25,17.88 116.43,16.95 36.47,16.75 31.87,17.13 28.74,17.87 26.62,18.75 23.51,20.77 20.56,23.71 19.14,25.85 17.66,29.17 17.13,31.31 16.75,34.89 16.79,138.00"/>
+    <edge id="-r2baa" from="r2ba_split" to="r2_split" priority="2" shape="44.99,15.02 36.40,15.00 31.60,15.40 28.20,16.20 25.80,17.20 22.40,19.40 19.20,22.60 17.60,25.00 16.00,28.60 15.40,31.00 15.00,34.80 15.04,140.00">
+        <lane id="-r2baa_0" index="0" allow="pedestrian" speed="8.33" length="139.46" width="2.00" shape="44.98,19.52 36.58,19.50 32.31,19.86 29.59,20.50 27.90,21.20 25.24,22.92 22.70,25.47 21.56,27.18 20.27,30.07 19.84,31.79 19.50,35.04 19.54,138.00"/>
+        <lane id="-r2baa_1" index="1" disallow="pedestrian" speed="8.33" length="139.46" width="3.50" shape="44.99,16.77 36.47,16.75 31.87,17.13 28.74,17.87 26.62,18.75 23.51,20.77 20.56,23.71 19.14,25.85 17.66,29.17 17.13,31.31 16.75,34.89 16.79,138.00"/>
+    </edge>
+    <edge id="-r2bab" from="r2b_split" to="r2ba_split" priority="2">
+        <lane id="-r2bab_0" index="0" allow="pedestrian" speed="2.78" length="60.02" width="2.00" shape="105.00,19.67 44.98,19.52"/>
+        <lane id="-r2bab_1" index="1" disallow="pedestrian" speed="2.78" length="60.02" width="3.50" shape="105.01,16.92 44.99,16.77"/>
+    </edge>
+    <edge id="-r2bb" from="J_east" to="r2b_split" priority="2" shape="134.95,165.00 135.00,36.40 134.20,29.60 132.00,24.40 127.80,19.60 125.60,18.00 121.80,16.20 116.60,15.20 105.01,15.17">
+        <lane id="-r2bb_0" index="0" allow="pedestrian" speed="8.33" length="158.86" width="2.00" shape="130.45,157.50 130.50,36.66 129.81,30.76 128.14,26.82 124.75,22.94 123.29,21.89 120.39,20.51 116.17,19.70 105.00,19.67"/>
+        <lane id="-r2bb_1" index="1" disallow="pedestrian" speed="8.33" length="158.86" width="3.50" shape="133.20,157.50 133.25,36.50 132.49,30.05 130.50,25.34 126.61,20.90 124.70,19.51 121.25,17.88 116.43,16.95 105.01,16.92"/>
     </edge>
     <edge id="-r3" from="J_ring_east" to="J_ring_west" priority="2" shape="100.00,165.00 99.20,171.20 97.20,176.60 94.60,180.60 90.40,184.80 85.40,187.80 79.60,189.60 75.60,190.00 70.40,189.60 66.60,188.60 62.60,186.80 58.60,184.00 55.00,180.20 52.60,176.40 50.40,169.80 49.95,165.00">
         <lane id="-r3_0" index="0" allow="pedestrian" speed="8.33" length="74.42" width="2.00" shape="103.53,171.87 103.48,172.25 101.13,178.58 98.02,183.37 93.11,188.28 87.20,191.82 80.48,193.91 75.65,194.39 69.67,193.93 65.14,192.74 60.43,190.62 55.73,187.33 51.53,182.90 48.62,178.29 46.51,171.98"/>
@@ -182,9 +214,17 @@
         <lane id="r2a_0" index="0" allow="pedestrian" speed="8.33" length="15.50" width="2.00" shape="10.55,157.51 10.54,142.00"/>
         <lane id="r2a_1" index="1" disallow="pedestrian" speed="8.33" length="15.50" width="3.50" shape="13.30,157.50 13.29,142.00"/>
     </edge>
-    <edge id="r2b" from="r2_split" to="J_east" priority="2" shape="15.04,140.00 15.00,34.80 15.40,31.00 16.00,28.60 17.60,25.00 19.20,22.60 22.40,19.40 25.80,17.20 28.20,16.20 31.60,15.40 36.40,15.00 116.60,15.20 121.80,16.20 125.60,18.00 127.80,19.60 132.00,24.40 134.20,29.60 135.00,36.40 134.95,165.00">
-        <lane id="r2b_0" index="0" allow="pedestrian" speed="8.33" length="378.06" width="2.00" shape="10.54,138.00 10.50,34.56 10.96,30.21 11.73,27.13 13.64,22.82 15.70,19.73 19.56,15.88 23.70,13.20 26.81,11.90 30.89,10.94 36.22,10.50 117.03,10.70 123.21,11.89 127.91,14.11 130.85,16.26 135.86,21.98 138.59,28.44 139.50,36.14 139.45,157.51"/>
-        <lane id="r2b_1" index="1" disallow="pedestrian" speed="8.33" length="378.06" width="3.50" shape="13.29,138.00 13.25,34.71 13.67,30.69 14.34,28.03 16.06,24.15 17.84,21.49 21.29,18.03 24.98,15.65 27.66,14.53 31.33,13.67 36.33,13.25 116.77,13.45 122.35,14.52 126.50,16.49 128.99,18.30 133.50,23.46 135.91,29.15 136.75,36.30 136.70,157.50"/>
+    <edge id="r2baa" from="r2_split" to="r2ba_split" priority="2" shape="15.04,140.00 15.00,34.80 15.40,31.00 16.00,28.60 17.60,25.00 19.20,22.60 22.40,19.40 25.80,17.20 28.20,16.20 31.60,15.40 36.40,15.00 44.99,15.02">
+        <lane id="r2baa_0" index="0" allow="pedestrian" speed="8.33" length="149.32" width="2.00" shape="10.54,138.00 10.50,34.56 10.96,30.21 11.73,27.13 13.64,22.82 15.70,19.73 19.56,15.88 23.70,13.20 26.81,11.90 30.89,10.94 36.22,10.50 45.00,10.52"/>
+        <lane id="r2baa_1" index="1" disallow="pedestrian" speed="8.33" length="149.32" width="3.50" shape="13.29,138.00 13.25,34.71 13.67,30.69 14.34,28.03 16.06,24.15 17.84,21.49 21.29,18.03 24.98,15.65 27.66,14.53 31.33,13.67 36.33,13.25 44.99,13.27"/>
+    </edge>
+    <edge id="r2bab" from="r2ba_split" to="r2b_split" priority="2">
+        <lane id="r2bab_0" index="0" allow="pedestrian" speed="2.78" length="60.02" width="2.00" shape="45.00,10.52 105.02,10.67"/>
+        <lane id="r2bab_1" index="1" disallow="pedestrian" speed="2.78" length="60.02" width="3.50" shape="44.99,13.27 105.01,13.42"/>
+    </edge>
+    <edge id="r2bb" from="r2b_split" to="J_east" priority="2" shape="105.01,15.17 116.60,15.20 121.80,16.20 125.60,18.00 127.80,19.60 132.00,24.40 134.20,29.60 135.00,36.40 134.95,165.00">
+        <lane id="r2bb_0" index="0" allow="pedestrian" speed="8.33" length="168.71" width="2.00" shape="105.02,10.67 117.03,10.70 123.21,11.89 127.91,14.11 130.85,16.26 135.86,21.98 138.59,28.44 139.50,36.14 139.45,157.51"/>
+        <lane id="r2bb_1" index="1" disallow="pedestrian" speed="8.33" length="168.71" width="3.50" shape="105.01,13.42 116.77,13.45 122.35,14.52 126.50,16.49 128.99,18.30 133.50,23.46 135.91,29.15 136.75,36.30 136.70,157.50"/>
     </edge>
     <edge id="r3" from="J_ring_west" to="J_ring_east" priority="2" shape="49.95,165.00 50.40,169.80 52.60,176.40 55.00,180.20 58.60,184.00 62.60,186.80 66.60,188.60 70.40,189.60 75.60,190.00 79.60,189.60 85.40,187.80 90.40,184.80 94.60,180.60 97.20,176.60 99.20,171.20 100.00,165.00">
         <lane id="r3_0" index="0" allow="pedestrian" speed="8.33" length="56.65" width="2.00" shape="55.45,171.12 56.58,174.51 58.47,177.50 61.47,180.67 64.77,182.98 68.06,184.46 71.13,185.27 75.55,185.61 78.72,185.29 83.60,183.78 87.69,181.32 91.18,177.83 93.27,174.62 94.71,170.72"/>
@@ -206,7 +246,7 @@
         <phase duration="3"  state="yyGrrr"/>
     </tlLogic>
 
-    <junction id="J_east" type="priority_stop" x="134.95" y="165.00" incLanes="r0_0 r0_1 r2b_0 r2b_1 -r5_0 -r5_1" intLanes=":J_east_0_0 :J_east_1_0 :J_east_2_0 :J_east_3_0 :J_east_4_0 :J_east_6_0" shape="129.46,172.50 140.46,172.49 140.45,157.51 129.45,157.50 129.23,158.61 128.95,159.00 128.56,159.28 128.06,159.44 127.45,159.50 127.45,170.50 128.57,170.72 128.96,171.00 129.23,171.39 129.40,171.89">
+    <junction id="J_east" type="priority_stop" x="134.95" y="165.00" incLanes="r0_0 r0_1 r2bb_0 r2bb_1 -r5_0 -r5_1" intLanes=":J_east_0_0 :J_east_1_0 :J_east_2_0 :J_east_3_0 :J_east_4_0 :J_east_6_0" shape="129.46,172.50 140.46,172.49 140.45,157.51 129.45,157.50 129.23,158.61 128.95,159.00 128.56,159.28 128.06,159.44 127.45,159.50 127.45,170.50 128.57,170.72 128.96,171.00 129.23,171.39 129.40,171.89">
         <request index="0" response="001000" foes="001000" cont="0"/>
         <request index="1" response="111000" foes="111000" cont="0"/>
         <request index="2" response="000000" foes="100000" cont="0"/>
@@ -238,13 +278,21 @@
         <request index="4" response="000000" foes="000010" cont="0"/>
         <request index="5" response="001100" foes="001110" cont="1"/>
     </junction>
-    <junction id="r2_split" type="priority" x="15.04" y="140.00" incLanes="r2a_0 r2a_1 -r2b_0 -r2b_1 :r2_split_w0_0" intLanes=":r2_split_0_0 :r2_split_1_0 :r2_split_c0_0" shape="9.54,142.00 20.54,142.00 20.54,138.00 9.54,138.00">
+    <junction id="r2_split" type="priority" x="15.04" y="140.00" incLanes="r2a_0 r2a_1 -r2baa_0 -r2baa_1 :r2_split_w0_0" intLanes=":r2_split_0_0 :r2_split_1_0 :r2_split_c0_0" shape="9.54,142.00 20.54,142.00 20.54,138.00 9.54,138.00">
         <request index="0" response="100" foes="100" cont="0"/>
         <request index="1" response="100" foes="100" cont="0"/>
         <request index="2" response="000" foes="011" cont="0"/>
     </junction>
+    <junction id="r2b_split" type="priority" x="105.01" y="15.17" incLanes="-r2bb_0 -r2bb_1 r2bab_0 r2bab_1" intLanes=":r2b_split_0_0 :r2b_split_1_0" shape="105.00,20.67 105.02,9.67 105.00,20.67">
+        <request index="0" response="00" foes="00" cont="0"/>
+        <request index="1" response="00" foes="00" cont="0"/>
+    </junction>
+    <junction id="r2ba_split" type="priority" x="44.99" y="15.02" incLanes="-r2bab_0 -r2bab_1 r2baa_0 r2baa_1" intLanes=":r2ba_split_0_0 :r2ba_split_1_0" shape="44.98,20.52 45.00,9.52 44.98,20.52">
+        <request index="0" response="00" foes="00" cont="0"/>
+        <request index="1" response="00" foes="00" cont="0"/>
+    </junction>
 
-    <junction id=":J_east_6_0" type="internal" x="130.46" y="163.68" incLanes=":J_east_5_0 r2b_1" intLanes=":J_east_1_0 :J_east_2_0 :J_east_3_0"/>
+    <junction id=":J_east_6_0" type="internal" x="130.46" y="163.68" incLanes=":J_east_5_0 r2bb_1" intLanes=":J_east_1_0 :J_east_2_0 :J_east_3_0"/>
     <junction id=":J_ring_east_6_0" type="internal" x="99.57" y="167.06" incLanes=":J_ring_east_5_0 r4_1" intLanes=":J_ring_east_1_0 :J_ring_east_2_0 :J_ring_east_3_0"/>
     <junction id=":J_ring_west_6_0" type="internal" x="50.70" y="162.77" incLanes=":J_ring_west_3_0 -r3_1" intLanes=":J_ring_west_0_0 :J_ring_west_1_0 :J_ring_west_5_0"/>
     <junction id=":J_west_6_0" type="internal" x="14.09" y="168.10" incLanes=":J_west_5_0 -r2a_1" intLanes=":J_west_1_0 :J_west_2_0 :J_west_3_0"/>
@@ -255,20 +303,24 @@
     <connection from="-r1" to="r2a" fromLane="1" toLane="1" via=":J_west_1_0" tl="J_west" linkIndex="1" dir="l" state="o"/>
     <connection from="-r2a" to="r1" fromLane="1" toLane="1" via=":J_west_2_0" tl="J_west" linkIndex="2" dir="r" state="O"/>
     <connection from="-r2a" to="r0" fromLane="1" toLane="1" via=":J_west_3_0" tl="J_west" linkIndex="3" dir="s" state="O"/>
-    <connection from="-r2b" to="-r2a" fromLane="1" toLane="1" via=":r2_split_1_0" dir="s" state="m"/>
+    <connection from="-r2baa" to="-r2a" fromLane="1" toLane="1" via=":r2_split_1_0" dir="s" state="m"/>
+    <connection from="-r2bab" to="-r2baa" fromLane="1" toLane="1" via=":r2ba_split_0_0" dir="s" state="M"/>
+    <connection from="-r2bb" to="-r2bab" fromLane="1" toLane="1" via=":r2b_split_0_0" dir="s" state="M"/>
     <connection from="-r3" to="-r1" fromLane="1" toLane="1" via=":J_ring_west_0_0" dir="r" state="M"/>
     <connection from="-r3" to="r4" fromLane="1" toLane="1" via=":J_ring_west_1_0" dir="s" state="M"/>
     <connection from="-r4" to="r3" fromLane="1" toLane="1" via=":J_ring_west_2_0" dir="s" state="M"/>
     <connection from="-r4" to="-r1" fromLane="1" toLane="1" via=":J_ring_west_3_0" dir="l" state="m"/>
-    <connection from="-r5" to="-r2b" fromLane="1" toLane="1" via=":J_east_4_0" dir="r" state="M"/>
+    <connection from="-r5" to="-r2bb" fromLane="1" toLane="1" via=":J_east_4_0" dir="r" state="M"/>
     <connection from="-r5" to="-r0" fromLane="1" toLane="1" via=":J_east_5_0" dir="l" state="m"/>
     <connection from="r0" to="r5" fromLane="1" toLane="1" via=":J_east_0_0" dir="r" state="s"/>
-    <connection from="r0" to="-r2b" fromLane="1" toLane="1" via=":J_east_1_0" dir="s" state="s"/>
+    <connection from="r0" to="-r2bb" fromLane="1" toLane="1" via=":J_east_1_0" dir="s" state="s"/>
     <connection from="r1" to="r4" fromLane="1" toLane="1" via=":J_ring_west_4_0" dir="r" state="m"/>
     <connection from="r1" to="r3" fromLane="1" toLane="1" via=":J_ring_west_5_0" dir="l" state="m"/>
-    <connection from="r2a" to="r2b" fromLane="1" toLane="1" via=":r2_split_0_0" dir="s" state="m"/>
-    <connection from="r2b" to="-r0" fromLane="1" toLane="1" via=":J_east_2_0" dir="s" state="M"/>
-    <connection from="r2b" to="r5" fromLane="1" toLane="1" via=":J_east_3_0" dir="l" state="M"/>
+    <connection from="r2a" to="r2baa" fromLane="1" toLane="1" via=":r2_split_0_0" dir="s" state="m"/>
+    <connection from="r2baa" to="r2bab" fromLane="1" toLane="1" via=":r2ba_split_1_0" dir="s" state="M"/>
+    <connection from="r2bab" to="r2bb" fromLane="1" toLane="1" via=":r2b_split_1_0" dir="s" state="M"/>
+    <connection from="r2bb" to="-r0" fromLane="1" toLane="1" via=":J_east_2_0" dir="s" state="M"/>
+    <connection from="r2bb" to="r5" fromLane="1" toLane="1" via=":J_east_3_0" dir="l" state="M"/>
     <connection from="r3" to="-r4" fromLane="1" toLane="1" via=":J_ring_east_4_0" dir="s" state="M"/>
     <connection from="r3" to="-r5" fromLane="1" toLane="1" via=":J_ring_east_5_0" dir="l" state="m"/>
     <connection from="r4" to="-r5" fromLane="1" toLane="1" via=":J_ring_east_2_0" dir="r" state="M"/>
@@ -277,10 +329,10 @@
     <connection from="r5" to="-r4" fromLane="1" toLane="1" via=":J_ring_east_1_0" dir="l" state="m"/>
 
     <connection from=":J_east_0" to="r5" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":J_east_1" to="-r2b" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_east_1" to="-r2bb" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_east_2" to="-r0" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_east_3" to="r5" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":J_east_4" to="-r2b" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":J_east_4" to="-r2bb" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_east_5" to="-r0" fromLane="0" toLane="1" via=":J_east_6_0" dir="l" state="m"/>
     <connection from=":J_east_6" to="-r0" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":J_ring_east_0" to="-r3" fromLane="0" toLane="1" dir="r" state="M"/>
@@ -304,14 +356,18 @@
     <connection from=":J_west_4" to="r2a" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_west_5" to="r1" fromLane="0" toLane="1" via=":J_west_6_0" dir="l" state="m"/>
     <connection from=":J_west_6" to="r1" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":r2_split_0" to="r2b" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2_split_0" to="r2baa" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":r2_split_1" to="-r2a" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2b_split_0" to="-r2bab" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2b_split_1" to="r2bb" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2ba_split_0" to="-r2baa" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2ba_split_1" to="r2bab" fromLane="0" toLane="1" dir="s" state="M"/>
 
     <connection from=":J_east_w0" to="r5" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r0" to=":J_east_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_east_w1" to="-r0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="r2b" to=":J_east_w1" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_east_w2" to="-r2b" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r2bb" to=":J_east_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_east_w2" to="-r2bb" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r5" to=":J_east_w2" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_ring_east_w0" to="-r3" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r5" to=":J_ring_east_w0" fromLane="0" toLane="0" dir="s" state="M"/>
@@ -333,8 +389,16 @@
     <connection from="-r0" to=":J_west_w2" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r2_split_c0" to=":r2_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r2_split_w0" to=":r2_split_c0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":r2_split_w0" to="r2b" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2_split_w0" to="r2baa" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r2a" to=":r2_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r2_split_w1" to="-r2a" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="-r2b" to=":r2_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r2baa" to=":r2_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2b_split_w0" to="-r2bab" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r2bb" to=":r2b_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2b_split_w1" to="r2bb" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r2bab" to=":r2b_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2ba_split_w0" to="-r2baa" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r2bab" to=":r2ba_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2ba_split_w1" to="r2bab" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r2baa" to=":r2ba_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
 </net>
