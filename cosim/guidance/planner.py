@@ -33,11 +33,13 @@ from cosim.guidance.lattice import Lattice, build_lattice, cells_admissible, seg
 from cosim.guidance.metrics import (PlanMetrics, duration_s, orientation_errors_deg, speed_profile)
 from cosim.guidance.safety import SafetyLayers, layers_from_safe, safety_layers, seed_safety_matrix
 from cosim.guidance.seed import grid_gap_px, road_mark_weights, seed_plan, seed_smooth, seed_speed_profile
-from cosim.guidance.smoothing import heading_and_curvature, resample, smooth_polyline
+from cosim.guidance.smoothing import heading_and_curvature, resample, simplify_polyline, smooth_polyline
 from cosim.scenario import PlannerConfig, VehicleConfig
 from cosim.world.grid import OccupancyGrid
 from cosim.world.state import ReferencePath, wrap_angle
 
+#: route nodes this close to a lead anchor or checkpoint are left out of the polyline (m)
+BLEND_LENGTH_M = 3.0
 #: the seed's forbidden distance, the seed-mode default (m)
 SEED_FORBIDDEN_DISTANCE_M = 1.0
 
@@ -271,7 +273,7 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
     leg_bounds = np.cumsum([1] + [len(s) for s in route_states[1:]])  # index in route of each kept checkpoint
     inter = {int(leg_bounds[j]) - 1: kept[j] for j in range(1, len(kept) - 1)}
     end_cp = cps[-1] if ended_at_goal else cps[kept[-1]]
-    poly, fixed = _assemble_polyline(grid, adm, cps[0], end_cp, route_xy, inter, cps, on_adm,
+    poly, fixed, helpers = _assemble_polyline(grid, adm, cps[0], end_cp, route_xy, inter, cps, on_adm,
                                      a0 if lead_in > 0 else None, d_start,
                                      b0 if (lead_out > 0 and ended_at_goal) else None, d_end,
                                      end_held and ended_at_goal, spacing_m)
@@ -279,12 +281,23 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
     def admissible_of(xy):
         return cells_admissible(adm, grid.world_to_cell_float(xy))
 
-    dense, refits = smooth_polyline(poly, admissible_of, planner.aware_distance_m, tuple(fixed))
+    def seg_ok(p, q):
+        return segment_admissible(adm, grid.world_to_cell_float(p), grid.world_to_cell_float(q))
+
+    poly, remap = simplify_polyline(poly, set(fixed) | set(helpers), min(0.25, 0.3 * spacing_m), seg_ok)
+    fixed = [remap[i] for i in fixed]
+    max_curvature = math.tan(vehicle.max_steer_rad) / vehicle.wheelbase_m
+    dense, refits, too_curved = smooth_polyline(poly, admissible_of, planner.aware_distance_m, tuple(fixed),
+                                                max_curvature)
     xy, s_m = resample(dense, planner.sample_spacing_m)
     heading, curvature = heading_and_curvature(xy, s_m)
     on_samples = admissible_of(xy)
     # the checkpoints themselves may sit in the forbidden band (warned above); judge the rest
     on_road = bool(on_samples.all())
+    if too_curved:
+        warnings.append(f"smoothing: {too_curved} curve(s) tighter than the car's minimum turning radius "
+                        f"{1 / max_curvature:.2f} m (the road leaves no room for a wider one); max curvature "
+                        f"{np.abs(curvature).max():.2f} 1/m")
     if not on_road:
         bad = xy[~on_samples]
         warnings.append(f"{len(bad)} path samples lie on forbidden or off-road cells "
@@ -305,7 +318,8 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
     return PlanResult(path=path, metrics=metrics, warnings=warnings, checkpoints_skipped=sorted(skipped),
                       route_xy=route_xy, route_cost=route_cost, route_v_hat=route_v, safety=layers,
                       mode="default", grid_spacing_m=spacing_m,
-                      extras={"headings": H, "lead_in_m": lead_in, "lead_out_m": lead_out, "refits": refits})
+                      extras={"headings": H, "lead_in_m": lead_in, "lead_out_m": lead_out, "refits": refits,
+                              "max_curvature_per_m": float(np.abs(curvature).max()) if len(curvature) else 0.0})
 
 
 def _assemble_polyline(grid, adm, start_cp, end_cp, route_xy, inter, cps, on_adm, a0, d_start, b0, d_end,
@@ -314,24 +328,34 @@ def _assemble_polyline(grid, adm, start_cp, end_cp, route_xy, inter, cps, on_adm
 
     [start checkpoint, lead-in anchor, (a point along the start heading), route nodes (intermediate
     checkpoints put back in), (a point along the end heading), lead-out anchor, end checkpoint].
-    Returns (points, indices of vertices the smoothed path must pass through).
+    Route nodes closer than a blend length to an anchor or checkpoint are left out, so the
+    path moves sideways onto the lattice's line gently (they are up to half a node off it).
+    Returns (points, indices of vertices the smoothed path must pass through, indices of the
+    vertices that set the tangents there, which simplification keeps too).
     """
     def seg_ok(p, q):
         return segment_admissible(adm, grid.world_to_cell_float(p), grid.world_to_cell_float(q))
 
     n = len(route_xy)
     half = 0.5 * spacing_m
+    blend = max(BLEND_LENGTH_M, 2.5 * spacing_m)
     poly = [start_cp]
     fixed = [0]
+    helpers: list[int] = []
     k0 = 0
     if a0 is not None:
         poly.append(a0)
         fixed.append(1)
         lead_pt = a0 + half * d_start
-        ks = [k for k in range(1, n) if np.dot(route_xy[k] - a0, d_start) >= 1.5 * half]
-        k = next((k for k in ks[:6] if seg_ok(a0, lead_pt) and seg_ok(lead_pt, route_xy[k])), None)
+        k = None
+        for reach in (blend, 1.5 * half):
+            ks = [k for k in range(1, n) if np.dot(route_xy[k] - a0, d_start) >= reach]
+            k = next((k for k in ks[:4] if seg_ok(a0, lead_pt) and seg_ok(lead_pt, route_xy[k])), None)
+            if k is not None:
+                break
         if k is not None:
             poly.append(lead_pt)
+            helpers.append(len(poly) - 1)
             k0 = k
         else:
             k0 = next((k for k in range(min(n - 1, 6), -1, -1) if seg_ok(a0, route_xy[k])), 0)
@@ -340,8 +364,12 @@ def _assemble_polyline(grid, adm, start_cp, end_cp, route_xy, inter, cps, on_adm
     tail_fixed: list[int] = []
     if b0 is not None and end_held:
         lead_pt = b0 - half * d_end
-        ks = [k for k in range(n - 2, k0 - 1, -1) if np.dot(b0 - route_xy[k], d_end) >= 1.5 * half]
-        k = next((k for k in ks[:6] if seg_ok(route_xy[k], lead_pt) and seg_ok(lead_pt, b0)), None)
+        k = None
+        for reach in (blend, 1.5 * half):
+            ks = [k for k in range(n - 2, k0 - 1, -1) if np.dot(b0 - route_xy[k], d_end) >= reach]
+            k = next((k for k in ks[:4] if seg_ok(route_xy[k], lead_pt) and seg_ok(lead_pt, b0)), None)
+            if k is not None:
+                break
         if k is not None:
             k1 = k
             tail = [lead_pt, b0]
@@ -352,11 +380,26 @@ def _assemble_polyline(grid, adm, start_cp, end_cp, route_xy, inter, cps, on_adm
     elif b0 is not None:
         tail = [b0] if seg_ok(route_xy[-1], b0) else []
         tail_fixed = [len(tail) - 1] if tail else []
-    for k in range(k0, k1 + 1):
-        j = inter.get(k)
-        if j is not None and on_adm[j] and 0 < k < n - 1:
+    # intermediate checkpoints: the route nodes within the blend length around each are left out
+    windows: dict[int, tuple[int, int, int]] = {}   # first index of the window -> (checkpoint row, k, last)
+    taken = -1
+    for k in sorted(inter):
+        j = inter[k]
+        if not (on_adm[j] and k0 < k < k1):
+            continue
+        lo = hi = k
+        while lo - 1 > max(k0, taken) and np.hypot(*(route_xy[lo - 1] - cps[j])) < blend:
+            lo -= 1
+        while hi + 1 < k1 and np.hypot(*(route_xy[hi + 1] - cps[j])) < blend:
+            hi += 1
+        windows[lo] = (j, k, hi)
+        taken = hi
+    k = k0
+    while k <= k1:
+        if k in windows:
+            j, kc, hi = windows[k]
             cp = cps[j]
-            prev_p, nxt = poly[-1], route_xy[k + 1]
+            prev_p, nxt = poly[-1], route_xy[hi + 1]
             tan = nxt - prev_p
             tan = tan / (np.hypot(*tan) or 1.0)
             before, after = cp - half * tan, cp + half * tan
@@ -364,18 +407,28 @@ def _assemble_polyline(grid, adm, start_cp, end_cp, route_xy, inter, cps, on_adm
                 poly += [before, cp]
                 fixed.append(len(poly) - 1)
                 poly.append(after)
+                helpers += [len(poly) - 3, len(poly) - 1]
+                k = hi + 1
                 continue
-            if seg_ok(prev_p, cp) and seg_ok(cp, nxt):
-                poly.append(cp)
-                fixed.append(len(poly) - 1)
-                continue
+            # no smooth way through the checkpoint: the lattice's nodes, the checkpoint in place of its node
+            for kk in range(k, hi + 1):
+                if kk == kc and seg_ok(poly[-1], cp) and seg_ok(cp, route_xy[kk + 1]):
+                    poly.append(cp)
+                    fixed.append(len(poly) - 1)
+                else:
+                    poly.append(route_xy[kk])
+            k = hi + 1
+            continue
         poly.append(route_xy[k])
+        k += 1
     base = len(poly)
     poly += tail
     fixed += [base + i for i in tail_fixed]
+    if len(tail) == 2:
+        helpers.append(base)
     if np.hypot(*(poly[-1] - end_cp)) > 1e-9:
         poly.append(end_cp)
-    return np.array(poly), fixed
+    return np.array(poly), fixed, helpers
 
 
 def _search_leg(lat: Lattice, start_node: int, state, target_node: int, target_heading: int, loss: int, gain: float):

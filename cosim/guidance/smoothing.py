@@ -1,14 +1,17 @@
-"""Default path smoothing: clamped cubic B-splines per cluster, checked against the map.
+"""Default path smoothing: clamped cubic B-splines per cluster, checked against the map and the car.
 
-The route polyline (checkpoints put back in) is cut into clusters of change
+The route polyline (checkpoints put back in) is first rid of the small jogs
+where the lattice meets the lead pieces and the checkpoints (Douglas-Peucker,
+shortcuts checked against the map). It is then cut into clusters of change
 points by the aware distance, as in the seed, but each cluster gets a
 *clamped* cubic B-spline (scipy) that starts and ends on its boundaries with
 the tangent of the straight piece there, so the joined path is tangent
-continuous. Every cluster's curve is checked against the admissible cells; one
-that leaves them is refitted with a tighter control polygon (points added on
-its legs near the corners) and, as the last resort, replaced by its polyline,
-which the search already checked. The whole path is resampled by arc length at
-a fixed spacing, with heading and curvature per sample.
+continuous. Each cluster takes the loosest of a ladder of fits (corners
+merged, legs shortened from 12 m down to 0.15 m) that stays on admissible
+cells and within the car's minimum turning radius; else the loosest admissible
+one (reported); as the last resort its polyline, which the search checked. The
+whole path is resampled by arc length at a fixed spacing, with heading and
+curvature per sample.
 """
 
 from __future__ import annotations
@@ -20,10 +23,14 @@ from scipy.interpolate import BSpline
 
 from cosim.guidance.lattice import cells_admissible
 
-#: leg shortening used by the successive refits of a cluster that leaves the admissible cells (m)
-TIGHTEN_STEPS_M = (None, 3.0, 1.5, 0.75, 0.35, 0.15)
-#: dense evaluation step of the splines before resampling (m)
+#: leg lengths of the successively tighter fits of a cluster (m)
+TIGHTEN_STEPS_M = (12.0, 8.0, 6.0, 4.5, 3.0, 2.0, 1.5, 0.75, 0.35, 0.15)
+#: change points closer than this that turn one way are merged into one corner (m)
+MERGE_DISTANCE_M = 4.0
+#: dense evaluation step of the accepted splines before resampling (m)
 DENSE_STEP_M = 0.01
+#: evaluation step while trying candidate fits (m)
+TRIAL_STEP_M = 0.05
 
 
 def change_point_indices(poly: np.ndarray, angle_tol_rad: float = 1e-6) -> np.ndarray:
@@ -35,11 +42,18 @@ def change_point_indices(poly: np.ndarray, angle_tol_rad: float = 1e-6) -> np.nd
     return np.concatenate([[0], inner, [len(poly) - 1]])
 
 
-def _clamped_spline_points(ctrl: np.ndarray, step_m: float) -> np.ndarray:
-    """Clamped B-spline (cubic, or lower when there are few points) through the first and last control points."""
+def _cross(a: np.ndarray, b: np.ndarray) -> float:
+    return float(a[0] * b[1] - a[1] * b[0])
+
+
+def _clamped_spline_points(ctrl: np.ndarray, step_m: float) -> tuple[np.ndarray, float]:
+    """Clamped B-spline (cubic, or lower with few points) through the first and last control points.
+
+    Returns the points every ~``step_m`` and the largest curvature along the curve (1/m).
+    """
     m = len(ctrl)
     if m <= 2:
-        return _dense_line(ctrl, step_m)
+        return _dense_line(ctrl, step_m), 0.0
     k = min(3, m - 1)
     # chord-length-averaged interior knots keep the parameter speed even on long and short legs
     legs = np.hypot(*np.diff(ctrl, axis=0).T)
@@ -49,7 +63,14 @@ def _clamped_spline_points(ctrl: np.ndarray, step_m: float) -> np.ndarray:
     knots = np.concatenate([np.zeros(k + 1), inner, np.ones(k + 1)])
     spl = BSpline(knots, ctrl, k)
     n = max(8, int(math.ceil(legs.sum() / step_m)) + 1)
-    return spl(np.linspace(0.0, 1.0, n))
+    tt = np.linspace(0.0, 1.0, n)
+    d1 = spl.derivative(1)(tt)
+    d2 = spl.derivative(2)(tt)
+    speed = np.hypot(d1[:, 0], d1[:, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kappa = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / speed ** 3
+    kappa = kappa[np.isfinite(kappa)]
+    return spl(tt), float(kappa.max()) if kappa.size else 0.0
 
 
 def _dense_line(poly: np.ndarray, step_m: float) -> np.ndarray:
@@ -74,13 +95,85 @@ def _tighten(ctrl: np.ndarray, leg_m: float) -> np.ndarray:
     return np.array(out)
 
 
+def _merge_corners(ctrl: np.ndarray, merge_m: float) -> np.ndarray:
+    """Replace runs of change points closer than ``merge_m`` that turn one way by the corner of their outer lines.
+
+    The lattice turns in 45 deg steps one node apart; a spline through those
+    close points turns on a radius of about a node. Through the single corner
+    point of the lines entering and leaving the run it can turn as widely as
+    its legs allow (the map check decides whether that is allowed).
+    """
+    n = len(ctrl)
+    if n < 4:
+        return ctrl
+    out = [ctrl[0]]
+    i = 1
+    while i < n - 1:
+        j = i
+        while j + 2 < n and math.hypot(*(ctrl[j + 1] - ctrl[j])) < merge_m:
+            turn_here = _cross(ctrl[j] - ctrl[j - 1], ctrl[j + 1] - ctrl[j])
+            turn_next = _cross(ctrl[j + 1] - ctrl[j], ctrl[j + 2] - ctrl[j + 1])
+            if turn_here * turn_next <= 0:
+                break
+            j += 1
+        if j > i:
+            d_in = ctrl[i] - ctrl[i - 1]
+            d_out = ctrl[j + 1] - ctrl[j]
+            den = _cross(d_in, d_out)
+            total = abs(math.atan2(den, float(np.dot(d_in, d_out))))
+            if abs(den) > 1e-12 and math.radians(5) < total < math.radians(150):
+                s = _cross(ctrl[j] - ctrl[i - 1], d_out) / den
+                corner = ctrl[i - 1] + s * d_in
+                if s > 0 and math.hypot(*(corner - ctrl[i])) < 2 * merge_m:
+                    out.append(corner)
+                    i = j + 1
+                    continue
+        out.append(ctrl[i])
+        i += 1
+    out.append(ctrl[-1])
+    return np.array(out)
+
+
+def _fit_cluster(ctrl: np.ndarray, admissible_of, max_curvature: float) -> tuple[np.ndarray, bool] | None:
+    """The loosest fit that stays admissible and within max_curvature: (points, too curved) or None.
+
+    Candidates from loose to tight: the control polygon as it is, then at each
+    leg length of :data:`TIGHTEN_STEPS_M` with its corners merged, then as it
+    is. The first admissible one within the bound wins; else the first
+    admissible one (flagged too curved); None when none is admissible.
+    """
+    merged = _merge_corners(ctrl, MERGE_DISTANCE_M)
+    candidates = [ctrl]
+    for leg in TIGHTEN_STEPS_M:
+        for base in (merged, ctrl):
+            c = _tighten(base, leg)
+            if not any(len(c) == len(o) and np.array_equal(c, o) for o in candidates):
+                candidates.append(c)
+    first_admissible = None
+    for c in candidates:
+        trial, kappa = _clamped_spline_points(c, TRIAL_STEP_M)
+        if not admissible_of(trial).all() or (first_admissible is not None and kappa > max_curvature):
+            continue
+        dense, kappa = _clamped_spline_points(c, DENSE_STEP_M)
+        if not admissible_of(dense).all():
+            continue
+        if kappa <= max_curvature:
+            return dense, False
+        if first_admissible is None:
+            first_admissible = (dense, True)
+    return first_admissible
+
+
 def smooth_polyline(poly_xy: np.ndarray, admissible_of, aware_distance_m: float,
-                    fixed_indices: tuple[int, ...] = ()) -> tuple[np.ndarray, int]:
-    """Dense smoothed curve through ``poly_xy`` (world m); returns (points, clusters refitted).
+                    fixed_indices: tuple[int, ...] = (),
+                    max_curvature: float = math.inf) -> tuple[np.ndarray, int, int]:
+    """Dense smoothed curve through ``poly_xy`` (world m).
 
     ``admissible_of(xy) -> bool array`` says which points may be driven.
     ``fixed_indices`` are vertices the curve must pass through (cluster
     boundaries with the straight piece's tangent); the polyline ends always are.
+    Returns (points, clusters not fitted by the loosest spline, clusters left
+    above ``max_curvature``).
     """
     poly = np.asarray(poly_xy, dtype=float)
     keep = np.concatenate([[True], np.hypot(*np.diff(poly, axis=0).T) > 1e-9])
@@ -88,16 +181,17 @@ def smooth_polyline(poly_xy: np.ndarray, admissible_of, aware_distance_m: float,
     poly = poly[keep]
     fixed = sorted({0, len(poly) - 1, *[int(remap[i]) for i in fixed_indices]})
     out = [poly[:1]]
-    refits = 0
+    refits = too_curved = 0
     for a, b in zip(fixed[:-1], fixed[1:]):
-        piece = poly[a:b + 1]
-        dense, n = _smooth_piece(piece, admissible_of, aware_distance_m)
+        dense, n, c = _smooth_piece(poly[a:b + 1], admissible_of, aware_distance_m, max_curvature)
         refits += n
+        too_curved += c
         out.append(dense[1:])
-    return np.vstack(out), refits
+    return np.vstack(out), refits, too_curved
 
 
-def _smooth_piece(piece: np.ndarray, admissible_of, aware_distance_m: float) -> tuple[np.ndarray, int]:
+def _smooth_piece(piece: np.ndarray, admissible_of, aware_distance_m: float,
+                  max_curvature: float) -> tuple[np.ndarray, int, int]:
     cidx = change_point_indices(piece)
     cpts = piece[cidx]
     gaps = np.hypot(*np.diff(cpts, axis=0).T)
@@ -108,23 +202,57 @@ def _smooth_piece(piece: np.ndarray, admissible_of, aware_distance_m: float) -> 
         bounds.append(0.5 * (cpts[g0[-1]] + cpts[g1[0]]))
     bounds.append(cpts[-1])
     out = [piece[:1]]
-    refits = 0
+    refits = too_curved = 0
     for gi, g in enumerate(groups):
         ctrl = [bounds[gi]] + [p for p in cpts[g] if np.hypot(*(p - bounds[gi])) > 1e-9
                                and np.hypot(*(p - bounds[gi + 1])) > 1e-9] + [bounds[gi + 1]]
         ctrl = np.array(ctrl)
-        dense = None
-        for step in TIGHTEN_STEPS_M:
-            c = ctrl if step is None else _tighten(ctrl, step)
-            cand = _clamped_spline_points(c, DENSE_STEP_M)
-            if admissible_of(cand).all():
-                dense = cand
-                break
+        fit = _fit_cluster(ctrl, admissible_of, max_curvature)
+        if fit is None:
             refits += 1
-        if dense is None:
+            too_curved += 1
             dense = _dense_line(ctrl, DENSE_STEP_M)
+        else:
+            dense, curved = fit
+            too_curved += int(curved)
         out.append(dense[1:])
-    return np.vstack(out), refits
+    return np.vstack(out), refits, too_curved
+
+
+def simplify_polyline(poly: np.ndarray, protected: set[int], tolerance_m: float,
+                      segment_ok) -> tuple[np.ndarray, dict[int, int]]:
+    """Douglas-Peucker between protected vertices, keeping only shortcuts ``segment_ok`` accepts.
+
+    Removes the small jogs where the lattice meets the lead-in, lead-out and
+    checkpoints (a tenth of a metre over half a metre would be a sharp S-bend).
+    Returns the simplified points and the map old index -> new index of the kept vertices.
+    """
+    poly = np.asarray(poly, dtype=float)
+    n = len(poly)
+    keep = np.zeros(n, dtype=bool)
+    anchors = sorted({0, n - 1, *protected})
+    keep[anchors] = True
+    stack = list(zip(anchors[:-1], anchors[1:]))
+    while stack:
+        a, b = stack.pop()
+        if b - a < 2:
+            continue
+        p, q = poly[a], poly[b]
+        d = q - p
+        length = math.hypot(*d)
+        pts = poly[a + 1:b]
+        if length < 1e-12:
+            dev = np.hypot(*(pts - p).T)
+        else:
+            dev = np.abs((pts[:, 0] - p[0]) * d[1] - (pts[:, 1] - p[1]) * d[0]) / length
+        k = int(np.argmax(dev))
+        if dev[k] <= tolerance_m and segment_ok(p, q):
+            continue
+        m = a + 1 + k
+        keep[m] = True
+        stack += [(a, m), (m, b)]
+    idx = np.nonzero(keep)[0]
+    return poly[idx], {int(o): i for i, o in enumerate(idx)}
 
 
 def resample(dense_xy: np.ndarray, spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -161,8 +289,3 @@ def heading_and_curvature(xy: np.ndarray, s_m: np.ndarray) -> tuple[np.ndarray, 
     heading = np.angle(np.exp(1j * heading))
     heading = np.where(heading == -math.pi, math.pi, heading)
     return heading, curvature
-
-
-def points_admissible(admissible: np.ndarray, world_to_cell_float, xy: np.ndarray) -> np.ndarray:
-    """Admissibility of world points on the pixel grid."""
-    return cells_admissible(admissible, world_to_cell_float(xy))
