@@ -132,8 +132,13 @@ def test_shipped_drawings_import_with_linked_lights_and_covered_roads(tmp_path, 
         gap = np.min(np.linalg.norm(poly - lane_end, axis=1))
         assert gap < 15.0, (z.name, gap)
     drawing = load_drawing(MAPS / name)
-    n_cross = sum(1 for e in net.getEdges(withInternal=True) if e.getFunction() == "crossing")
-    assert n_cross == len(drawing.crosswalks)
+    centres = np.array([np.mean(e.getLanes()[0].getShape(), axis=0) for e in net.getEdges(withInternal=True)
+                        if e.getFunction() == "crossing"])
+    assert len(centres) == len(drawing.crosswalks)
+    # each drawn crosswalk has its SUMO crossing where it is drawn (at a signalised junction: at its box)
+    for cw in drawing.crosswalks:
+        c = drawing.pixel_to_world(cw.points_px).mean(axis=0)
+        assert np.linalg.norm(centres - c, axis=1).min() < 3.5, cw.id
     assert r.lint.largest_component_share == pytest.approx(1.0)
 
 

@@ -649,6 +649,10 @@ SIDEWALK_WIDTH_M = 2.0
 DRAWN_ROAD_SPEED_MPS = 30.0 / 3.6
 #: A mark farther than this from a junction (along its road) gets its own split node.
 MARK_JUNCTION_REACH_M = 20.0
+#: A crosswalk farther than this from its junction box gets its own (split) node.
+CROSSWALK_JUNCTION_GAP_M = 1.0
+#: ... unless the junction is signalised and the gap is below this: then the junction's signal covers it.
+TLS_CROSSWALK_GAP_M = 6.0
 
 
 @dataclass
@@ -1023,22 +1027,6 @@ def place_marks(graph: RoadGraph, crosswalks: Sequence[np.ndarray], lights: Sequ
     A mark within :data:`MARK_JUNCTION_REACH_M` of a junction goes to it; a farther one gets a split
     node (a mid-block crossing, or a signal / stop line just past the mark).
     """
-    cross_at: list[tuple[str, np.ndarray, float]] = []
-    for poly in crosswalks:
-        poly = np.asarray(poly, float)
-        c = poly.mean(axis=0)
-        seg, _, s, _ = _nearest_segment(graph, c)
-        depth = _polygon_depth_along(seg, poly)
-        to_u, to_v = s, seg.length_m() - s
-        near_node, gap = (seg.u, to_u) if to_u <= to_v else (seg.v, to_v)
-        gap -= 0.5 * depth
-        if graph.nodes[near_node].kind == "end" or gap > MARK_JUNCTION_REACH_M:
-            node = split_segment(graph, seg.id, c)
-            graph.nodes[node].kind = "crossing"
-            cross_at.append((node, c + 0.5 * depth * _tangent_at(graph, node, c), max(depth, 2.0)))
-        else:
-            cross_at.append((near_node, c, max(depth, 2.0)))
-
     def place(poly: np.ndarray, heading: float | None, junction: str | None) -> tuple[str, np.ndarray]:
         poly = np.asarray(poly, float)
         seg, node, forward = _approach(graph, poly, heading, junction)
@@ -1058,6 +1046,27 @@ def place_marks(graph: RoadGraph, crosswalks: Sequence[np.ndarray], lights: Sequ
         node, c = place(poly, heading, junction)
         graph.nodes[node].stop = True
         stop_nodes.append((node, c))
+    cross_at: list[tuple[str, np.ndarray, float]] = []
+    for poly in crosswalks:
+        poly = np.asarray(poly, float)
+        c = poly.mean(axis=0)
+        seg, _, s, _ = _nearest_segment(graph, c)
+        depth = _polygon_depth_along(seg, poly)
+        to_u, to_v = s, seg.length_m() - s
+        near_node, gap = (seg.u, to_u) if to_u <= to_v else (seg.v, to_v)
+        # SUMO puts a junction's crossings at the edge of its box. A signalised junction takes the
+        # crosswalks near it (they get pedestrian phases); elsewhere a crosswalk drawn away from the
+        # box gets its own node, where it is drawn
+        box = max(0.5 * x.width_m for x in graph.segments.values() if near_node in (x.u, x.v))
+        gap -= 0.5 * depth + box
+        limit = TLS_CROSSWALK_GAP_M if graph.nodes[near_node].tls else CROSSWALK_JUNCTION_GAP_M
+        if graph.nodes[near_node].kind == "end" or gap > limit:
+            node = split_segment(graph, seg.id, c)
+            graph.nodes[node].kind = "crossing"
+            cross_at.append((node, c + 0.5 * depth * _tangent_at(graph, node, c), max(depth, 2.0)))
+        else:
+            cross_at.append((near_node, c, max(depth, 2.0)))
+
     for poly, limit_kmh in speed_zones:
         poly = np.asarray(poly, float)
         seg, _, _, _ = _nearest_segment(graph, poly.mean(axis=0))

@@ -95,57 +95,51 @@
         <lane id=":J_cc_w3_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="144.90,140.90 142.90,140.90 140.90,142.90 140.90,144.90 142.12,144.79 143.12,144.46 143.90,143.90 144.46,143.12 144.79,142.12"/>
     </edge>
     <edge id=":J_ce_0" function="internal">
-        <lane id=":J_ce_0_0" index="0" disallow="pedestrian" speed="6.33" length="5.58" width="3.10" shape="267.11,153.87 264.67,154.18 262.93,155.16 262.33,156.11"/>
+        <lane id=":J_ce_0_0" index="0" disallow="pedestrian" speed="6.16" length="8.22" width="3.10" shape="267.10,153.87 264.67,154.14 262.93,155.00 261.88,156.44 261.53,158.46"/>
     </edge>
     <edge id=":J_ce_1" function="internal">
-        <lane id=":J_ce_1_0" index="0" disallow="pedestrian" speed="8.33" length="14.23" width="2.55" shape="267.11,153.87 252.89,153.82"/>
+        <lane id=":J_ce_1_0" index="0" disallow="pedestrian" speed="8.33" length="14.23" width="2.55" shape="267.10,153.87 252.89,153.82"/>
         <lane id=":J_ce_1_1" index="1" disallow="pedestrian" speed="8.33" length="14.23" width="2.55" shape="267.12,151.32 252.89,151.28"/>
     </edge>
     <edge id=":J_ce_3" function="internal">
         <lane id=":J_ce_3_0" index="0" disallow="pedestrian" speed="8.28" length="3.85" width="3.10" shape="267.12,151.32 263.33,150.65"/>
     </edge>
     <edge id=":J_ce_14" function="internal">
-        <lane id=":J_ce_14_0" index="0" disallow="pedestrian" speed="6.33" length="3.16" width="3.10" shape="262.33,156.11 261.89,156.81 261.53,159.12"/>
-    </edge>
-    <edge id=":J_ce_15" function="internal">
-        <lane id=":J_ce_15_0" index="0" disallow="pedestrian" speed="8.28" length="11.55" width="3.10" shape="263.33,150.65 260.62,148.69 258.99,145.44 258.45,140.90"/>
+        <lane id=":J_ce_14_0" index="0" disallow="pedestrian" speed="8.28" length="11.55" width="3.10" shape="263.33,150.65 260.62,148.69 258.99,145.44 258.45,140.90"/>
     </edge>
     <edge id=":J_ce_4" function="internal">
         <lane id=":J_ce_4_0" index="0" disallow="pedestrian" speed="6.43" length="8.79" width="2.55" shape="261.55,140.90 261.90,143.21 262.95,144.87 264.70,145.87 267.15,146.22"/>
     </edge>
     <edge id=":J_ce_5" function="internal">
-        <lane id=":J_ce_5_0" index="0" disallow="pedestrian" speed="8.33" length="18.22" width="3.10" shape="261.55,140.90 261.53,159.12"/>
+        <lane id=":J_ce_5_0" index="0" disallow="pedestrian" speed="8.33" length="17.56" width="3.10" shape="261.55,140.90 261.53,158.46"/>
     </edge>
     <edge id=":J_ce_6" function="internal">
         <lane id=":J_ce_6_0" index="0" disallow="pedestrian" speed="8.30" length="2.78" width="2.55" shape="261.55,140.90 261.22,143.66"/>
     </edge>
-    <edge id=":J_ce_16" function="internal">
-        <lane id=":J_ce_16_0" index="0" disallow="pedestrian" speed="8.30" length="12.60" width="2.55" shape="261.22,143.66 261.01,145.44 259.38,148.68 256.68,150.63 252.89,151.28"/>
+    <edge id=":J_ce_15" function="internal">
+        <lane id=":J_ce_15_0" index="0" disallow="pedestrian" speed="8.30" length="12.60" width="2.55" shape="261.22,143.66 261.01,145.44 259.38,148.68 256.68,150.63 252.89,151.28"/>
     </edge>
     <edge id=":J_ce_7" function="internal">
         <lane id=":J_ce_7_0" index="0" disallow="pedestrian" speed="6.34" length="8.74" width="3.10" shape="252.89,146.18 255.32,145.85 257.06,144.86 258.10,143.21 258.45,140.90"/>
     </edge>
     <edge id=":J_ce_8" function="internal">
         <lane id=":J_ce_8_0" index="0" disallow="pedestrian" speed="8.33" length="14.26" width="2.55" shape="252.89,146.18 267.15,146.22"/>
-        <lane id=":J_ce_8_1" index="1" disallow="pedestrian" speed="8.33" length="14.26" width="2.55" shape="252.89,148.72 267.14,148.77"/>
+        <lane id=":J_ce_8_1" index="1" disallow="pedestrian" speed="8.33" length="14.26" width="2.55" shape="252.89,148.72 267.13,148.77"/>
     </edge>
     <edge id=":J_ce_10" function="internal">
-        <lane id=":J_ce_10_0" index="0" disallow="pedestrian" speed="8.25" length="15.39" width="3.10" shape="252.89,148.72 256.68,149.37 259.38,151.32 261.00,154.57 261.53,159.12"/>
+        <lane id=":J_ce_10_0" index="0" disallow="pedestrian" speed="8.11" length="14.84" width="3.10" shape="252.89,148.72 256.68,149.33 259.38,151.16 261.00,154.20 261.53,158.46"/>
     </edge>
     <edge id=":J_ce_11" function="internal">
-        <lane id=":J_ce_11_0" index="0" disallow="pedestrian" speed="6.40" length="8.74" width="2.55" shape="258.43,159.12 258.09,156.80 257.05,155.15 255.32,154.16 252.89,153.82"/>
+        <lane id=":J_ce_11_0" index="0" disallow="pedestrian" speed="6.23" length="8.22" width="2.55" shape="258.43,158.45 258.09,156.43 257.05,154.98 255.32,154.11 252.89,153.82"/>
     </edge>
     <edge id=":J_ce_12" function="internal">
-        <lane id=":J_ce_12_0" index="0" disallow="pedestrian" speed="8.33" length="18.22" width="3.10" shape="258.43,159.12 258.45,140.90"/>
+        <lane id=":J_ce_12_0" index="0" disallow="pedestrian" speed="8.33" length="17.55" width="3.10" shape="258.43,158.45 258.45,140.90"/>
     </edge>
     <edge id=":J_ce_13" function="internal">
-        <lane id=":J_ce_13_0" index="0" disallow="pedestrian" speed="8.29" length="15.40" width="2.55" shape="258.43,159.12 258.98,154.57 260.62,151.33 263.34,149.39 267.14,148.77"/>
-    </edge>
-    <edge id=":J_ce_c0" function="crossing" crossingEdges="-r2b r2b">
-        <lane id=":J_ce_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.20" width="3.01" shape="263.09,157.62 256.89,157.61" outlineShape="263.08,159.13 256.88,159.11 256.77,157.89 256.44,156.88 255.89,156.10 264.10,156.12 263.53,156.90 263.20,157.90"/>
+        <lane id=":J_ce_13_0" index="0" disallow="pedestrian" speed="8.15" length="14.85" width="2.55" shape="258.43,158.45 258.98,154.20 260.62,151.16 263.33,149.35 267.13,148.77"/>
     </edge>
     <edge id=":J_ce_w0" function="walkingarea">
-        <lane id=":J_ce_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.44" width="3.01" shape="263.08,159.13 265.08,159.13 267.09,157.14 267.10,155.14 265.87,155.25 264.87,155.57 264.09,156.13 263.53,156.90 263.20,157.90"/>
+        <lane id=":J_ce_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.80" width="2.00" shape="263.08,158.46 265.08,158.47 267.08,157.14 267.10,155.14 265.87,155.23 264.87,155.50 264.09,155.96 263.53,156.61 263.20,157.44"/>
     </edge>
     <edge id=":J_ce_w1" function="walkingarea">
         <lane id=":J_ce_w1_0" index="0" allow="pedestrian" speed="2.78" length="4.32" width="2.00" shape="267.16,144.94 267.17,142.94 265.10,140.90 263.10,140.90 263.21,142.13 263.55,143.13 264.11,143.92 264.90,144.48 265.92,144.82"/>
@@ -154,7 +148,7 @@
         <lane id=":J_ce_w2_0" index="0" allow="pedestrian" speed="2.78" length="4.25" width="2.00" shape="256.90,140.90 254.90,140.90 252.89,142.90 252.89,144.90 254.11,144.79 255.12,144.46 255.90,143.90 256.45,143.12 256.79,142.12"/>
     </edge>
     <edge id=":J_ce_w3" function="walkingarea">
-        <lane id=":J_ce_w3_0" index="0" allow="pedestrian" speed="2.78" length="3.44" width="3.01" shape="252.89,155.10 252.89,157.10 254.88,159.11 256.88,159.11 256.77,157.89 256.44,156.88 255.89,156.10 255.11,155.55 254.11,155.21"/>
+        <lane id=":J_ce_w3_0" index="0" allow="pedestrian" speed="2.78" length="3.81" width="2.00" shape="252.89,155.10 252.89,157.10 254.88,158.45 256.88,158.45 256.77,157.43 256.44,156.59 255.89,155.94 255.11,155.47 254.11,155.19"/>
     </edge>
     <edge id=":J_cw_0" function="internal">
         <lane id=":J_cw_0_0" index="0" disallow="pedestrian" speed="6.41" length="8.75" width="2.55" shape="38.47,159.11 38.12,156.80 37.07,155.15 35.33,154.16 32.90,153.82"/>
@@ -213,7 +207,7 @@
         <lane id=":J_cw_w3_0" index="0" allow="pedestrian" speed="2.78" length="4.24" width="2.00" shape="36.90,140.90 34.90,140.90 32.90,142.90 32.90,144.90 34.12,144.79 35.12,144.46 35.90,143.90 36.46,143.12 36.79,142.12"/>
     </edge>
     <edge id=":J_nc_0" function="internal">
-        <lane id=":J_nc_0_0" index="0" disallow="pedestrian" speed="6.38" length="8.80" width="3.10" shape="146.22,267.16 145.87,264.71 144.87,262.95 143.21,261.90 140.90,261.55"/>
+        <lane id=":J_nc_0_0" index="0" disallow="pedestrian" speed="6.20" length="8.29" width="3.10" shape="146.22,267.16 145.91,264.71 145.03,262.95 143.58,261.90 141.55,261.55"/>
     </edge>
     <edge id=":J_nc_1" function="internal">
         <lane id=":J_nc_1_0" index="0" disallow="pedestrian" speed="8.33" length="14.26" width="2.55" shape="146.22,267.16 146.18,252.90"/>
@@ -226,7 +220,7 @@
         <lane id=":J_nc_4_0" index="0" disallow="pedestrian" speed="6.39" length="8.75" width="2.55" shape="159.13,261.55 156.81,261.90 155.17,262.94 154.18,264.68 153.87,267.12"/>
     </edge>
     <edge id=":J_nc_5" function="internal">
-        <lane id=":J_nc_5_0" index="0" disallow="pedestrian" speed="8.33" length="18.23" width="3.10" shape="159.13,261.55 140.90,261.55"/>
+        <lane id=":J_nc_5_0" index="0" disallow="pedestrian" speed="8.33" length="17.58" width="3.10" shape="159.13,261.55 141.55,261.55"/>
     </edge>
     <edge id=":J_nc_6" function="internal">
         <lane id=":J_nc_6_0" index="0" disallow="pedestrian" speed="8.30" length="3.92" width="2.55" shape="159.13,261.55 155.23,261.09"/>
@@ -242,25 +236,22 @@
         <lane id=":J_nc_8_1" index="1" disallow="pedestrian" speed="8.33" length="14.23" width="2.55" shape="151.28,252.90 151.32,267.13"/>
     </edge>
     <edge id=":J_nc_10" function="internal">
-        <lane id=":J_nc_10_0" index="0" disallow="pedestrian" speed="8.25" length="1.17" width="3.10" shape="151.28,252.90 151.08,254.05"/>
+        <lane id=":J_nc_10_0" index="0" disallow="pedestrian" speed="8.11" length="1.19" width="3.10" shape="151.28,252.90 151.09,254.08"/>
     </edge>
     <edge id=":J_nc_15" function="internal">
-        <lane id=":J_nc_15_0" index="0" disallow="pedestrian" speed="8.25" length="14.20" width="3.10" shape="151.08,254.05 150.63,256.68 148.68,259.39 145.44,261.01 140.90,261.55"/>
+        <lane id=":J_nc_15_0" index="0" disallow="pedestrian" speed="8.11" length="13.63" width="3.10" shape="151.09,254.08 150.67,256.68 148.84,259.39 145.80,261.01 141.55,261.55"/>
     </edge>
     <edge id=":J_nc_11" function="internal">
-        <lane id=":J_nc_11_0" index="0" disallow="pedestrian" speed="6.40" length="8.73" width="2.55" shape="140.90,258.45 143.21,258.10 144.86,257.06 145.85,255.33 146.18,252.90"/>
+        <lane id=":J_nc_11_0" index="0" disallow="pedestrian" speed="6.23" length="8.22" width="2.55" shape="141.55,258.45 143.57,258.10 145.02,257.06 145.89,255.33 146.18,252.90"/>
     </edge>
     <edge id=":J_nc_12" function="internal">
-        <lane id=":J_nc_12_0" index="0" disallow="pedestrian" speed="8.33" length="18.23" width="3.10" shape="140.90,258.45 159.13,258.45"/>
+        <lane id=":J_nc_12_0" index="0" disallow="pedestrian" speed="8.33" length="17.58" width="3.10" shape="141.55,258.45 159.13,258.45"/>
     </edge>
     <edge id=":J_nc_13" function="internal">
-        <lane id=":J_nc_13_0" index="0" disallow="pedestrian" speed="8.32" length="15.41" width="2.55" shape="140.90,258.45 145.44,258.99 148.69,260.62 150.65,263.33 151.32,267.13"/>
-    </edge>
-    <edge id=":J_nc_c0" function="crossing" crossingEdges="r1 -r1">
-        <lane id=":J_nc_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.20" width="3.00" shape="142.40,263.10 142.40,256.90" outlineShape="140.90,263.10 140.90,256.90 142.12,256.79 143.12,256.46 143.90,255.90 143.90,264.10 143.13,263.55 142.13,263.21"/>
+        <lane id=":J_nc_13_0" index="0" disallow="pedestrian" speed="8.19" length="14.87" width="2.55" shape="141.55,258.45 145.80,258.99 148.85,260.62 150.69,263.33 151.32,267.13"/>
     </edge>
     <edge id=":J_nc_w0" function="walkingarea">
-        <lane id=":J_nc_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.50" width="3.00" shape="140.90,263.10 140.90,265.10 142.94,267.18 144.94,267.17 144.82,265.93 144.48,264.91 143.92,264.12 143.13,263.55 142.13,263.21"/>
+        <lane id=":J_nc_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.90" width="2.00" shape="141.55,263.10 141.55,265.10 142.94,267.18 144.94,267.17 144.84,265.93 144.55,264.91 144.08,264.12 143.42,263.55 142.58,263.21"/>
     </edge>
     <edge id=":J_nc_w1" function="walkingarea">
         <lane id=":J_nc_w1_0" index="0" allow="pedestrian" speed="2.78" length="4.24" width="2.00" shape="155.14,267.11 157.14,267.10 159.13,265.10 159.13,263.10 157.90,263.21 156.90,263.55 156.13,264.10 155.57,264.88 155.25,265.89"/>
@@ -269,7 +260,7 @@
         <lane id=":J_nc_w2_0" index="0" allow="pedestrian" speed="2.78" length="4.26" width="2.00" shape="159.13,256.90 159.13,254.90 157.10,252.90 155.10,252.90 155.21,254.12 155.55,255.12 156.11,255.90 156.89,256.46 157.90,256.79"/>
     </edge>
     <edge id=":J_nc_w3" function="walkingarea">
-        <lane id=":J_nc_w3_0" index="0" allow="pedestrian" speed="2.78" length="3.44" width="3.00" shape="144.90,252.90 142.90,252.90 140.90,254.90 140.90,256.90 142.12,256.79 143.12,256.46 143.90,255.90 144.46,255.12 144.79,254.12"/>
+        <lane id=":J_nc_w3_0" index="0" allow="pedestrian" speed="2.78" length="3.81" width="2.00" shape="144.90,252.90 142.90,252.90 141.55,254.90 141.55,256.90 142.57,256.79 143.41,256.46 144.06,255.90 144.53,255.12 144.81,254.12"/>
     </edge>
     <edge id=":J_sc_0" function="internal">
         <lane id=":J_sc_0_0" index="0" disallow="pedestrian" speed="6.34" length="8.74" width="3.10" shape="146.18,47.11 145.84,44.68 144.85,42.95 143.20,41.91 140.88,41.57"/>
@@ -351,39 +342,65 @@
     <edge id=":n8_w0" function="walkingarea">
         <lane id=":n8_w0_0" index="0" allow="pedestrian" speed="2.78" length="12.20" width="2.00" shape="154.87,-0.03 156.87,-0.04 142.67,0.04 144.67,0.03"/>
     </edge>
+    <edge id=":r1_split_0" function="internal">
+        <lane id=":r1_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="2.35" width="3.10" shape="141.35,261.55 139.00,261.55"/>
+    </edge>
+    <edge id=":r1_split_1" function="internal">
+        <lane id=":r1_split_1_0" index="0" disallow="pedestrian" speed="8.33" length="2.35" width="3.10" shape="139.00,258.45 141.35,258.45"/>
+    </edge>
+    <edge id=":r1_split_c0" function="crossing" crossingEdges="r1b -r1b">
+        <lane id=":r1_split_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.20" width="3.00" shape="140.50,263.10 140.50,256.90" outlineShape="139.00,263.10 139.00,256.90 142.00,256.90 142.00,263.10"/>
+    </edge>
+    <edge id=":r1_split_w0" function="walkingarea">
+        <lane id=":r1_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="1.82" width="3.00" shape="142.00,263.10 139.00,263.10 139.00,265.10 141.35,265.10 141.35,263.10"/>
+    </edge>
+    <edge id=":r1_split_w1" function="walkingarea">
+        <lane id=":r1_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="1.82" width="3.00" shape="141.35,256.90 141.35,254.90 139.00,254.90 139.00,256.90 142.00,256.90"/>
+    </edge>
     <edge id=":r2_split_0" function="internal">
-        <lane id=":r2_split_0_0" index="0" disallow="pedestrian" speed="5.55" length="0.10" width="3.10" shape="240.00,261.55 240.00,261.55"/>
+        <lane id=":r2_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="2.35" width="3.10" shape="261.53,158.66 261.53,161.01"/>
     </edge>
     <edge id=":r2_split_1" function="internal">
-        <lane id=":r2_split_1_0" index="0" disallow="pedestrian" speed="5.55" length="0.10" width="3.10" shape="240.00,258.45 240.00,258.45"/>
+        <lane id=":r2_split_1_0" index="0" disallow="pedestrian" speed="8.33" length="2.35" width="3.10" shape="258.43,161.00 258.43,158.65"/>
+    </edge>
+    <edge id=":r2_split_c0" function="crossing" crossingEdges="r2b -r2b">
+        <lane id=":r2_split_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.20" width="3.01" shape="256.88,160.16 263.08,160.17" outlineShape="256.88,158.65 263.08,158.66 263.08,161.67 256.88,161.66 256.88,158.65 254.88,158.65 254.88,161.00 255.37,161.00"/>
     </edge>
     <edge id=":r2_split_w0" function="walkingarea">
-        <lane id=":r2_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="240.00,263.10 240.00,265.10 240.00,263.10"/>
+        <lane id=":r2_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="1.82" width="3.01" shape="263.08,161.01 265.08,161.01 265.08,158.67 263.08,158.66 263.08,161.67"/>
     </edge>
     <edge id=":r2_split_w1" function="walkingarea">
-        <lane id=":r2_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="240.00,256.90 240.00,254.90 240.00,256.90"/>
+        <lane id=":r2_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="1.82" width="3.01" shape="256.88,161.66 256.88,158.65 254.88,158.65 254.88,161.00 256.88,161.00"/>
     </edge>
     <edge id=":r2a_split_0" function="internal">
-        <lane id=":r2a_split_0_0" index="0" disallow="pedestrian" speed="5.55" length="0.10" width="3.10" shape="205.00,261.55 205.00,261.55"/>
+        <lane id=":r2a_split_0_0" index="0" disallow="pedestrian" speed="5.55" length="0.10" width="3.10" shape="240.00,261.55 240.00,261.55"/>
     </edge>
     <edge id=":r2a_split_1" function="internal">
-        <lane id=":r2a_split_1_0" index="0" disallow="pedestrian" speed="5.55" length="0.10" width="3.10" shape="205.00,258.45 205.00,258.45"/>
+        <lane id=":r2a_split_1_0" index="0" disallow="pedestrian" speed="5.55" length="0.10" width="3.10" shape="240.00,258.45 240.00,258.45"/>
     </edge>
     <edge id=":r2a_split_w0" function="walkingarea">
-        <lane id=":r2a_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="205.00,263.10 205.00,265.10 205.00,263.10"/>
+        <lane id=":r2a_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="240.00,263.10 240.00,265.10 240.00,263.10"/>
     </edge>
     <edge id=":r2a_split_w1" function="walkingarea">
-        <lane id=":r2a_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="205.00,256.90 205.00,254.90 205.00,256.90"/>
+        <lane id=":r2a_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="240.00,256.90 240.00,254.90 240.00,256.90"/>
+    </edge>
+    <edge id=":r2aa_split_0" function="internal">
+        <lane id=":r2aa_split_0_0" index="0" disallow="pedestrian" speed="5.55" length="0.10" width="3.10" shape="205.00,261.55 205.00,261.55"/>
+    </edge>
+    <edge id=":r2aa_split_1" function="internal">
+        <lane id=":r2aa_split_1_0" index="0" disallow="pedestrian" speed="5.55" length="0.10" width="3.10" shape="205.00,258.45 205.00,258.45"/>
+    </edge>
+    <edge id=":r2aa_split_w0" function="walkingarea">
+        <lane id=":r2aa_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="205.00,263.10 205.00,265.10 205.00,263.10"/>
+    </edge>
+    <edge id=":r2aa_split_w1" function="walkingarea">
+        <lane id=":r2aa_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="205.00,256.90 205.00,254.90 205.00,256.90"/>
     </edge>
 
     <edge id="-r0" from="J_nc" to="n0" priority="2">
         <lane id="-r0_0" index="0" allow="pedestrian" speed="8.33" length="32.66" width="2.00" shape="156.14,267.11 156.33,299.76"/>
         <lane id="-r0_1" index="1" disallow="pedestrian" speed="8.33" length="32.66" width="2.55" shape="153.87,267.12 154.05,299.78"/>
         <lane id="-r0_2" index="2" disallow="pedestrian" speed="8.33" length="32.66" width="2.55" shape="151.32,267.13 151.50,299.79"/>
-    </edge>
-    <edge id="-r1" from="J_cw" to="J_nc" priority="2" shape="40.00,150.00 40.20,260.00 150.00,260.00">
-        <lane id="-r1_0" index="0" allow="pedestrian" speed="8.33" length="195.95" width="2.00" shape="44.12,159.10 44.29,255.90 140.90,255.90"/>
-        <lane id="-r1_1" index="1" disallow="pedestrian" speed="8.33" length="195.95" width="3.10" shape="41.57,159.11 41.75,258.45 140.90,258.45"/>
     </edge>
     <edge id="-r10" from="J_sc" to="J_ce" priority="2" shape="150.00,40.00 260.00,40.20 260.00,150.00">
         <lane id="-r10_0" index="0" allow="pedestrian" speed="8.33" length="207.23" width="2.00" shape="159.12,35.92 264.10,36.11 264.10,140.90"/>
@@ -394,17 +411,29 @@
         <lane id="-r11_1" index="1" disallow="pedestrian" speed="8.33" length="32.87" width="2.55" shape="153.59,-0.02 153.78,32.85"/>
         <lane id="-r11_2" index="2" disallow="pedestrian" speed="8.33" length="32.87" width="2.55" shape="151.04,-0.01 151.23,32.86"/>
     </edge>
-    <edge id="-r2aa" from="r2a_split" to="J_nc" priority="2">
-        <lane id="-r2aa_0" index="0" allow="pedestrian" speed="8.33" length="45.87" width="2.00" shape="205.00,264.10 159.13,264.10"/>
-        <lane id="-r2aa_1" index="1" disallow="pedestrian" speed="8.33" length="45.87" width="3.10" shape="205.00,261.55 159.13,261.55"/>
+    <edge id="-r1a" from="r1_split" to="J_nc" priority="2">
+        <lane id="-r1a_0" index="0" allow="pedestrian" speed="8.33" length="0.20" width="2.00" shape="141.35,255.90 141.55,255.90"/>
+        <lane id="-r1a_1" index="1" disallow="pedestrian" speed="8.33" length="0.20" width="3.10" shape="141.35,258.45 141.55,258.45"/>
     </edge>
-    <edge id="-r2ab" from="r2_split" to="r2a_split" priority="2">
-        <lane id="-r2ab_0" index="0" allow="pedestrian" speed="2.78" length="35.00" width="2.00" shape="240.00,264.10 205.00,264.10"/>
-        <lane id="-r2ab_1" index="1" disallow="pedestrian" speed="2.78" length="35.00" width="3.10" shape="240.00,261.55 205.00,261.55"/>
+    <edge id="-r1b" from="J_cw" to="r1_split" priority="2" shape="40.00,150.00 40.20,260.00 140.50,260.00">
+        <lane id="-r1b_0" index="0" allow="pedestrian" speed="8.33" length="194.05" width="2.00" shape="44.12,159.10 44.29,255.90 139.00,255.90"/>
+        <lane id="-r1b_1" index="1" disallow="pedestrian" speed="8.33" length="194.05" width="3.10" shape="41.57,159.11 41.75,258.45 139.00,258.45"/>
     </edge>
-    <edge id="-r2b" from="J_ce" to="r2_split" priority="2" shape="260.00,150.00 259.80,260.00 240.00,260.00">
-        <lane id="-r2b_0" index="0" allow="pedestrian" speed="8.33" length="126.32" width="2.00" shape="264.08,159.13 263.89,264.10 240.00,264.10"/>
-        <lane id="-r2b_1" index="1" disallow="pedestrian" speed="8.33" length="126.32" width="3.10" shape="261.53,159.12 261.35,261.55 240.00,261.55"/>
+    <edge id="-r2aaa" from="r2aa_split" to="J_nc" priority="2">
+        <lane id="-r2aaa_0" index="0" allow="pedestrian" speed="8.33" length="45.87" width="2.00" shape="205.00,264.10 159.13,264.10"/>
+        <lane id="-r2aaa_1" index="1" disallow="pedestrian" speed="8.33" length="45.87" width="3.10" shape="205.00,261.55 159.13,261.55"/>
+    </edge>
+    <edge id="-r2aab" from="r2a_split" to="r2aa_split" priority="2">
+        <lane id="-r2aab_0" index="0" allow="pedestrian" speed="2.78" length="35.00" width="2.00" shape="240.00,264.10 205.00,264.10"/>
+        <lane id="-r2aab_1" index="1" disallow="pedestrian" speed="2.78" length="35.00" width="3.10" shape="240.00,261.55 205.00,261.55"/>
+    </edge>
+    <edge id="-r2ab" from="r2_split" to="r2a_split" priority="2" shape="259.98,159.50 259.80,260.00 240.00,260.00">
+        <lane id="-r2ab_0" index="0" allow="pedestrian" speed="8.33" length="124.44" width="2.00" shape="264.08,161.01 263.89,264.10 240.00,264.10"/>
+        <lane id="-r2ab_1" index="1" disallow="pedestrian" speed="8.33" length="124.44" width="3.10" shape="261.53,161.01 261.35,261.55 240.00,261.55"/>
+    </edge>
+    <edge id="-r2b" from="J_ce" to="r2_split" priority="2">
+        <lane id="-r2b_0" index="0" allow="pedestrian" speed="8.33" length="0.20" width="2.00" shape="264.08,158.47 264.08,158.67"/>
+        <lane id="-r2b_1" index="1" disallow="pedestrian" speed="8.33" length="0.20" width="3.10" shape="261.53,158.46 261.53,158.66"/>
     </edge>
     <edge id="-r3" from="J_cc" to="J_nc" priority="2">
         <lane id="-r3_0" index="0" allow="pedestrian" speed="8.33" length="93.80" width="2.00" shape="156.10,159.10 156.10,252.90"/>
@@ -437,17 +466,13 @@
     </edge>
     <edge id="-r9" from="n5" to="J_ce" priority="2">
         <lane id="-r9_0" index="0" allow="pedestrian" speed="8.33" length="32.67" width="2.00" shape="299.76,156.33 267.09,156.14"/>
-        <lane id="-r9_1" index="1" disallow="pedestrian" speed="8.33" length="32.67" width="2.55" shape="299.78,154.05 267.11,153.87"/>
+        <lane id="-r9_1" index="1" disallow="pedestrian" speed="8.33" length="32.67" width="2.55" shape="299.78,154.05 267.10,153.87"/>
         <lane id="-r9_2" index="2" disallow="pedestrian" speed="8.33" length="32.67" width="2.55" shape="299.79,151.50 267.12,151.32"/>
     </edge>
     <edge id="r0" from="n0" to="J_nc" priority="1">
         <lane id="r0_0" index="0" allow="pedestrian" speed="8.33" length="32.66" width="2.00" shape="144.13,299.84 143.94,267.18"/>
         <lane id="r0_1" index="1" disallow="pedestrian" speed="8.33" length="32.66" width="2.55" shape="146.41,299.82 146.22,267.16"/>
         <lane id="r0_2" index="2" disallow="pedestrian" speed="8.33" length="32.66" width="2.55" shape="148.96,299.81 148.77,267.15"/>
-    </edge>
-    <edge id="r1" from="J_nc" to="J_cw" priority="2" shape="150.00,260.00 40.20,260.00 40.00,150.00">
-        <lane id="r1_0" index="0" allow="pedestrian" speed="8.33" length="207.23" width="2.00" shape="140.90,264.10 36.11,264.10 35.92,159.12"/>
-        <lane id="r1_1" index="1" disallow="pedestrian" speed="8.33" length="207.23" width="3.10" shape="140.90,261.55 38.65,261.55 38.47,159.11"/>
     </edge>
     <edge id="r10" from="J_ce" to="J_sc" priority="2" shape="260.00,150.00 260.00,40.20 150.00,40.00">
         <lane id="r10_0" index="0" allow="pedestrian" speed="8.33" length="195.95" width="2.00" shape="255.90,140.90 255.90,44.29 159.10,44.12"/>
@@ -458,17 +483,29 @@
         <lane id="r11_1" index="1" disallow="pedestrian" speed="8.33" length="32.87" width="2.55" shape="146.13,32.89 145.95,0.02"/>
         <lane id="r11_2" index="2" disallow="pedestrian" speed="8.33" length="32.87" width="2.55" shape="148.68,32.88 148.50,0.01"/>
     </edge>
-    <edge id="r2aa" from="J_nc" to="r2a_split" priority="2">
-        <lane id="r2aa_0" index="0" allow="pedestrian" speed="8.33" length="45.87" width="2.00" shape="159.13,255.90 205.00,255.90"/>
-        <lane id="r2aa_1" index="1" disallow="pedestrian" speed="8.33" length="45.87" width="3.10" shape="159.13,258.45 205.00,258.45"/>
+    <edge id="r1a" from="J_nc" to="r1_split" priority="2">
+        <lane id="r1a_0" index="0" allow="pedestrian" speed="8.33" length="0.20" width="2.00" shape="141.55,264.10 141.35,264.10"/>
+        <lane id="r1a_1" index="1" disallow="pedestrian" speed="8.33" length="0.20" width="3.10" shape="141.55,261.55 141.35,261.55"/>
     </edge>
-    <edge id="r2ab" from="r2a_split" to="r2_split" priority="2">
-        <lane id="r2ab_0" index="0" allow="pedestrian" speed="2.78" length="35.00" width="2.00" shape="205.00,255.90 240.00,255.90"/>
-        <lane id="r2ab_1" index="1" disallow="pedestrian" speed="2.78" length="35.00" width="3.10" shape="205.00,258.45 240.00,258.45"/>
+    <edge id="r1b" from="r1_split" to="J_cw" priority="2" shape="140.50,260.00 40.20,260.00 40.00,150.00">
+        <lane id="r1b_0" index="0" allow="pedestrian" speed="8.33" length="205.33" width="2.00" shape="139.00,264.10 36.11,264.10 35.92,159.12"/>
+        <lane id="r1b_1" index="1" disallow="pedestrian" speed="8.33" length="205.33" width="3.10" shape="139.00,261.55 38.65,261.55 38.47,159.11"/>
     </edge>
-    <edge id="r2b" from="r2_split" to="J_ce" priority="2" shape="240.00,260.00 259.80,260.00 260.00,150.00">
-        <lane id="r2b_0" index="0" allow="pedestrian" speed="8.33" length="115.04" width="2.00" shape="240.00,255.90 255.71,255.90 255.88,159.11"/>
-        <lane id="r2b_1" index="1" disallow="pedestrian" speed="8.33" length="115.04" width="3.10" shape="240.00,258.45 258.25,258.45 258.43,159.12"/>
+    <edge id="r2aaa" from="J_nc" to="r2aa_split" priority="2">
+        <lane id="r2aaa_0" index="0" allow="pedestrian" speed="8.33" length="45.87" width="2.00" shape="159.13,255.90 205.00,255.90"/>
+        <lane id="r2aaa_1" index="1" disallow="pedestrian" speed="8.33" length="45.87" width="3.10" shape="159.13,258.45 205.00,258.45"/>
+    </edge>
+    <edge id="r2aab" from="r2aa_split" to="r2a_split" priority="2">
+        <lane id="r2aab_0" index="0" allow="pedestrian" speed="2.78" length="35.00" width="2.00" shape="205.00,255.90 240.00,255.90"/>
+        <lane id="r2aab_1" index="1" disallow="pedestrian" speed="2.78" length="35.00" width="3.10" shape="205.00,258.45 240.00,258.45"/>
+    </edge>
+    <edge id="r2ab" from="r2a_split" to="r2_split" priority="2" shape="240.00,260.00 259.80,260.00 259.98,159.50">
+        <lane id="r2ab_0" index="0" allow="pedestrian" speed="8.33" length="113.16" width="2.00" shape="240.00,255.90 255.71,255.90 255.88,161.00"/>
+        <lane id="r2ab_1" index="1" disallow="pedestrian" speed="8.33" length="113.16" width="3.10" shape="240.00,258.45 258.25,258.45 258.43,161.00"/>
+    </edge>
+    <edge id="r2b" from="r2_split" to="J_ce" priority="2">
+        <lane id="r2b_0" index="0" allow="pedestrian" speed="8.33" length="0.20" width="2.00" shape="255.88,158.65 255.88,158.45"/>
+        <lane id="r2b_1" index="1" disallow="pedestrian" speed="8.33" length="0.20" width="3.10" shape="258.43,158.65 258.43,158.45"/>
     </edge>
     <edge id="r3" from="J_nc" to="J_cc" priority="2">
         <lane id="r3_0" index="0" allow="pedestrian" speed="8.33" length="93.80" width="2.00" shape="143.90,252.90 143.90,159.10"/>
@@ -502,7 +539,7 @@
     <edge id="r9" from="J_ce" to="n5" priority="2">
         <lane id="r9_0" index="0" allow="pedestrian" speed="8.33" length="32.67" width="2.00" shape="267.16,143.94 299.84,144.13"/>
         <lane id="r9_1" index="1" disallow="pedestrian" speed="8.33" length="32.67" width="2.55" shape="267.15,146.22 299.82,146.41"/>
-        <lane id="r9_2" index="2" disallow="pedestrian" speed="8.33" length="32.67" width="2.55" shape="267.14,148.77 299.81,148.96"/>
+        <lane id="r9_2" index="2" disallow="pedestrian" speed="8.33" length="32.67" width="2.55" shape="267.13,148.77 299.81,148.96"/>
     </edge>
 
     <tlLogic id="J_cc" type="static" programID="0" offset="0">
@@ -536,24 +573,23 @@
         <request index="18" response="00000000000000000000" foes="00000001111110000110" cont="0"/>
         <request index="19" response="00000000000000000000" foes="00001111100001100001" cont="0"/>
     </junction>
-    <junction id="J_ce" type="priority_stop" x="260.00" y="150.00" incLanes="-r9_0 -r9_1 -r9_2 -r10_0 -r10_1 r7_0 r7_1 r7_2 r2b_0 r2b_1 :J_ce_w0_0" intLanes=":J_ce_14_0 :J_ce_1_0 :J_ce_1_1 :J_ce_15_0 :J_ce_4_0 :J_ce_5_0 :J_ce_16_0 :J_ce_7_0 :J_ce_8_0 :J_ce_8_1 :J_ce_10_0 :J_ce_11_0 :J_ce_12_0 :J_ce_13_0 :J_ce_c0_0" shape="267.09,157.14 267.17,142.94 266.02,142.71 265.62,142.43 265.33,142.03 265.16,141.52 265.10,140.90 254.90,140.90 254.68,142.01 254.40,142.40 254.01,142.68 253.50,142.84 252.89,142.90 252.89,157.10 254.00,157.32 254.39,157.60 254.66,157.99 254.83,158.50 254.88,159.11 265.08,159.13 265.31,158.02 265.59,157.63 265.98,157.36 266.48,157.19">
-        <request index="0"  response="100000000100000" foes="100010000100000" cont="1"/>
-        <request index="1"  response="000000000000000" foes="011110001100000" cont="0"/>
-        <request index="2"  response="000000000000000" foes="011110001100000" cont="0"/>
-        <request index="3"  response="000000000100000" foes="011001111100000" cont="1"/>
-        <request index="4"  response="000000000000000" foes="000001100000000" cont="0"/>
-        <request index="5"  response="100000000000110" foes="110011100001111" cont="0"/>
-        <request index="6"  response="000000000001110" foes="001011100001110" cont="1"/>
-        <request index="7"  response="001000000001000" foes="001000000001000" cont="0"/>
-        <request index="8"  response="000000001111000" foes="011000001111000" cont="0"/>
-        <request index="9"  response="000000001111000" foes="011000001111000" cont="0"/>
-        <request index="10" response="101000001100111" foes="111000001100111" cont="0"/>
-        <request index="11" response="100000000000110" foes="100000000000110" cont="0"/>
-        <request index="12" response="100001101001110" foes="100011111001110" cont="0"/>
-        <request index="13" response="100011100101110" foes="100011100101110" cont="0"/>
-        <request index="14" response="000000000000000" foes="011110000100001" cont="0"/>
+    <junction id="J_ce" type="priority_stop" x="260.00" y="150.00" incLanes="-r9_0 -r9_1 -r9_2 -r10_0 -r10_1 r7_0 r7_1 r7_2 r2b_0 r2b_1" intLanes=":J_ce_0_0 :J_ce_1_0 :J_ce_1_1 :J_ce_14_0 :J_ce_4_0 :J_ce_5_0 :J_ce_15_0 :J_ce_7_0 :J_ce_8_0 :J_ce_8_1 :J_ce_10_0 :J_ce_11_0 :J_ce_12_0 :J_ce_13_0" shape="267.08,157.14 267.17,142.94 266.02,142.71 265.62,142.43 265.33,142.03 265.16,141.52 265.10,140.90 254.90,140.90 254.68,142.01 254.40,142.40 254.00,142.68 253.50,142.84 252.89,142.90 252.89,157.10 254.00,157.32 254.38,157.60 254.66,157.99 254.83,158.49 254.88,159.11 265.08,159.13 265.31,158.02 265.58,157.63 265.97,157.36 266.47,157.19">
+        <request index="0"  response="00000000100000" foes="00010000100000" cont="0"/>
+        <request index="1"  response="00000000000000" foes="11110001100000" cont="0"/>
+        <request index="2"  response="00000000000000" foes="11110001100000" cont="0"/>
+        <request index="3"  response="00000000100000" foes="11001111100000" cont="1"/>
+        <request index="4"  response="00000000000000" foes="00001100000000" cont="0"/>
+        <request index="5"  response="00000000000110" foes="10011100001111" cont="0"/>
+        <request index="6"  response="00000000001110" foes="01011100001110" cont="1"/>
+        <request index="7"  response="01000000001000" foes="01000000001000" cont="0"/>
+        <request index="8"  response="00000001111000" foes="11000001111000" cont="0"/>
+        <request index="9"  response="00000001111000" foes="11000001111000" cont="0"/>
+        <request index="10" response="01000001100111" foes="11000001100111" cont="0"/>
+        <request index="11" response="00000000000110" foes="00000000000110" cont="0"/>
+        <request index="12" response="00001101001110" foes="00011111001110" cont="0"/>
+        <request index="13" response="00011100101110" foes="00011100101110" cont="0"/>
     </junction>
-    <junction id="J_cw" type="priority" x="40.00" y="150.00" incLanes="r1_0 r1_1 -r5_0 -r5_1 -r5_2 -r6_0 -r6_1 -r4_0 -r4_1 -r4_2" intLanes=":J_cw_0_0 :J_cw_1_0 :J_cw_2_0 :J_cw_3_0 :J_cw_4_0 :J_cw_4_1 :J_cw_14_0 :J_cw_7_0 :J_cw_8_0 :J_cw_9_0 :J_cw_10_0 :J_cw_11_0 :J_cw_11_1 :J_cw_15_0" shape="34.92,159.12 45.12,159.10 45.34,157.99 45.61,157.60 46.00,157.32 46.50,157.16 47.11,157.10 47.11,142.90 45.99,142.68 45.60,142.40 45.32,142.01 45.16,141.51 45.10,140.90 34.90,140.90 34.68,142.01 34.40,142.40 34.01,142.68 33.51,142.84 32.90,142.90 32.90,157.10 34.02,157.32 34.41,157.60 34.69,158.00 34.86,158.50">
+    <junction id="J_cw" type="priority" x="40.00" y="150.00" incLanes="r1b_0 r1b_1 -r5_0 -r5_1 -r5_2 -r6_0 -r6_1 -r4_0 -r4_1 -r4_2" intLanes=":J_cw_0_0 :J_cw_1_0 :J_cw_2_0 :J_cw_3_0 :J_cw_4_0 :J_cw_4_1 :J_cw_14_0 :J_cw_7_0 :J_cw_8_0 :J_cw_9_0 :J_cw_10_0 :J_cw_11_0 :J_cw_11_1 :J_cw_15_0" shape="34.92,159.12 45.12,159.10 45.34,157.99 45.61,157.60 46.00,157.32 46.50,157.16 47.11,157.10 47.11,142.90 45.99,142.68 45.60,142.40 45.32,142.01 45.16,141.51 45.10,140.90 34.90,140.90 34.68,142.01 34.40,142.40 34.01,142.68 33.51,142.84 32.90,142.90 32.90,157.10 34.02,157.32 34.41,157.60 34.69,158.00 34.86,158.50">
         <request index="0"  response="00000000110000" foes="00000000110000" cont="0"/>
         <request index="1"  response="11110001110000" foes="11111001110000" cont="0"/>
         <request index="2"  response="11100101110000" foes="11100101110000" cont="0"/>
@@ -569,22 +605,21 @@
         <request index="12" response="00000000000000" foes="00001111000110" cont="0"/>
         <request index="13" response="00000000111000" foes="00001100111110" cont="1"/>
     </junction>
-    <junction id="J_nc" type="priority_stop" x="150.00" y="260.00" incLanes="r0_0 r0_1 r0_2 -r2aa_0 -r2aa_1 -r3_0 -r3_1 -r3_2 -r1_0 -r1_1 :J_nc_w0_0" intLanes=":J_nc_0_0 :J_nc_1_0 :J_nc_1_1 :J_nc_3_0 :J_nc_4_0 :J_nc_5_0 :J_nc_14_0 :J_nc_7_0 :J_nc_8_0 :J_nc_8_1 :J_nc_15_0 :J_nc_11_0 :J_nc_12_0 :J_nc_13_0 :J_nc_c0_0" shape="142.94,267.18 157.14,267.10 157.36,265.99 157.63,265.60 158.02,265.32 158.52,265.16 159.13,265.10 159.13,254.90 158.00,254.68 157.61,254.40 157.33,254.01 157.16,253.51 157.10,252.90 142.90,252.90 142.68,254.01 142.40,254.40 142.01,254.68 141.51,254.84 140.90,254.90 140.90,265.10 142.03,265.33 142.43,265.62 142.71,266.03 142.88,266.55">
-        <request index="0"  response="100010000100000" foes="100010000100000" cont="0"/>
-        <request index="1"  response="001010001100000" foes="011110001100000" cont="0"/>
-        <request index="2"  response="001010001100000" foes="011110001100000" cont="0"/>
-        <request index="3"  response="011001111100000" foes="011001111100000" cont="0"/>
-        <request index="4"  response="000001100000000" foes="000001100000000" cont="0"/>
-        <request index="5"  response="100000000000000" foes="110011100001111" cont="0"/>
-        <request index="6"  response="000001100000000" foes="001011100001110" cont="1"/>
-        <request index="7"  response="000000000000000" foes="001000000001000" cont="0"/>
-        <request index="8"  response="000000000100000" foes="011000001111000" cont="0"/>
-        <request index="9"  response="000000000100000" foes="011000001111000" cont="0"/>
-        <request index="10" response="100000001100000" foes="111000001100111" cont="1"/>
-        <request index="11" response="100000000000110" foes="100000000000110" cont="0"/>
-        <request index="12" response="100011111000000" foes="100011111001110" cont="0"/>
-        <request index="13" response="100011100100110" foes="100011100101110" cont="0"/>
-        <request index="14" response="000000000000000" foes="011110000100001" cont="0"/>
+    <junction id="J_nc" type="priority_stop" x="150.00" y="260.00" incLanes="r0_0 r0_1 r0_2 -r2aaa_0 -r2aaa_1 -r3_0 -r3_1 -r3_2 -r1a_0 -r1a_1" intLanes=":J_nc_0_0 :J_nc_1_0 :J_nc_1_1 :J_nc_3_0 :J_nc_4_0 :J_nc_5_0 :J_nc_14_0 :J_nc_7_0 :J_nc_8_0 :J_nc_8_1 :J_nc_15_0 :J_nc_11_0 :J_nc_12_0 :J_nc_13_0" shape="142.94,267.18 157.14,267.10 157.36,265.99 157.63,265.60 158.02,265.32 158.52,265.16 159.13,265.10 159.13,254.90 158.00,254.68 157.61,254.40 157.33,254.01 157.16,253.51 157.10,252.90 142.90,252.90 142.68,254.01 142.40,254.40 142.01,254.68 141.51,254.84 140.90,254.90 140.90,265.10 142.03,265.33 142.43,265.62 142.71,266.03 142.88,266.55">
+        <request index="0"  response="00010000100000" foes="00010000100000" cont="0"/>
+        <request index="1"  response="01010001100000" foes="11110001100000" cont="0"/>
+        <request index="2"  response="01010001100000" foes="11110001100000" cont="0"/>
+        <request index="3"  response="11001111100000" foes="11001111100000" cont="0"/>
+        <request index="4"  response="00001100000000" foes="00001100000000" cont="0"/>
+        <request index="5"  response="00000000000000" foes="10011100001111" cont="0"/>
+        <request index="6"  response="00001100000000" foes="01011100001110" cont="1"/>
+        <request index="7"  response="00000000000000" foes="01000000001000" cont="0"/>
+        <request index="8"  response="00000000100000" foes="11000001111000" cont="0"/>
+        <request index="9"  response="00000000100000" foes="11000001111000" cont="0"/>
+        <request index="10" response="00000001100000" foes="11000001100111" cont="1"/>
+        <request index="11" response="00000000000110" foes="00000000000110" cont="0"/>
+        <request index="12" response="00011111000000" foes="00011111001110" cont="0"/>
+        <request index="13" response="00011100100110" foes="00011100101110" cont="0"/>
     </junction>
     <junction id="J_sc" type="priority" x="150.00" y="40.00" incLanes="r8_0 r8_1 r8_2 r10_0 r10_1 -r11_0 -r11_1 -r11_2 r6_0 r6_1" intLanes=":J_sc_0_0 :J_sc_1_0 :J_sc_1_1 :J_sc_14_0 :J_sc_4_0 :J_sc_5_0 :J_sc_6_0 :J_sc_7_0 :J_sc_8_0 :J_sc_8_1 :J_sc_15_0 :J_sc_11_0 :J_sc_12_0 :J_sc_13_0" shape="142.90,47.11 157.10,47.11 157.32,46.00 157.60,45.61 157.99,45.34 158.49,45.17 159.10,45.12 159.12,34.92 157.98,34.68 157.58,34.39 157.29,33.99 157.12,33.47 157.06,32.83 142.86,32.91 142.64,34.02 142.37,34.41 141.98,34.69 141.48,34.86 140.87,34.92 140.89,45.12 142.01,45.34 142.40,45.61 142.68,46.00 142.84,46.50">
         <request index="0"  response="00000000000000" foes="00010000100000" cont="0"/>
@@ -614,11 +649,21 @@
     <junction id="n8" type="priority" x="149.77" y="0.00" incLanes="r11_0 r11_1 r11_2" intLanes=":n8_0_0" shape="149.77,-0.00 142.67,0.04 149.77,-0.00">
         <request index="0" response="0" foes="0" cont="0"/>
     </junction>
-    <junction id="r2_split" type="priority" x="240.00" y="260.00" incLanes="-r2b_0 -r2b_1 r2ab_0 r2ab_1" intLanes=":r2_split_0_0 :r2_split_1_0" shape="240.00,265.10 240.00,254.90 240.00,265.10">
+    <junction id="r1_split" type="priority" x="140.50" y="260.00" incLanes="r1a_0 r1a_1 -r1b_0 -r1b_1 :r1_split_w0_0" intLanes=":r1_split_0_0 :r1_split_1_0 :r1_split_c0_0" shape="142.00,265.10 142.00,254.90 139.00,254.90 139.00,265.10">
+        <request index="0" response="100" foes="100" cont="0"/>
+        <request index="1" response="100" foes="100" cont="0"/>
+        <request index="2" response="000" foes="011" cont="0"/>
+    </junction>
+    <junction id="r2_split" type="priority" x="259.98" y="159.50" incLanes="-r2b_0 -r2b_1 r2ab_0 r2ab_1 :r2_split_w1_0" intLanes=":r2_split_0_0 :r2_split_1_0 :r2_split_c0_0" shape="265.08,158.01 254.88,157.98 254.88,161.00 265.08,161.01">
+        <request index="0" response="100" foes="100" cont="0"/>
+        <request index="1" response="100" foes="100" cont="0"/>
+        <request index="2" response="000" foes="011" cont="0"/>
+    </junction>
+    <junction id="r2a_split" type="priority" x="240.00" y="260.00" incLanes="-r2ab_0 -r2ab_1 r2aab_0 r2aab_1" intLanes=":r2a_split_0_0 :r2a_split_1_0" shape="240.00,265.10 240.00,254.90 240.00,265.10">
         <request index="0" response="00" foes="00" cont="0"/>
         <request index="1" response="00" foes="00" cont="0"/>
     </junction>
-    <junction id="r2a_split" type="priority" x="205.00" y="260.00" incLanes="-r2ab_0 -r2ab_1 r2aa_0 r2aa_1" intLanes=":r2a_split_0_0 :r2a_split_1_0" shape="205.00,265.10 205.00,254.90 205.00,265.10">
+    <junction id="r2aa_split" type="priority" x="205.00" y="260.00" incLanes="-r2aab_0 -r2aab_1 r2aaa_0 r2aaa_1" intLanes=":r2aa_split_0_0 :r2aa_split_1_0" shape="205.00,265.10 205.00,254.90 205.00,265.10">
         <request index="0" response="00" foes="00" cont="0"/>
         <request index="1" response="00" foes="00" cont="0"/>
     </junction>
@@ -631,20 +676,16 @@
     <junction id=":J_cc_21_0" type="internal" x="150.89" y="143.59" incLanes=":J_cc_11_0 r3_1 r3_2" intLanes=":J_cc_0_0 :J_cc_1_0 :J_cc_1_1 :J_cc_5_0 :J_cc_5_1 :J_cc_7_0 :J_cc_13_0 :J_cc_13_1 :J_cc_15_0 :J_cc_c2_0 :J_cc_c3_0"/>
     <junction id=":J_cc_22_0" type="internal" x="144.86" y="144.86" incLanes=":J_cc_12_0" intLanes=":J_cc_1_0 :J_cc_1_1 :J_cc_7_0 :J_cc_c2_0 :J_cc_c3_0"/>
     <junction id=":J_cc_23_0" type="internal" x="143.59" y="149.11" incLanes=":J_cc_15_0 -r7_1 -r7_2" intLanes=":J_cc_1_0 :J_cc_1_1 :J_cc_3_0 :J_cc_4_0 :J_cc_5_0 :J_cc_5_1 :J_cc_9_0 :J_cc_9_1 :J_cc_11_0 :J_cc_c0_0 :J_cc_c3_0"/>
-    <junction id=":J_ce_14_0" type="internal" x="262.33" y="156.11" incLanes=":J_ce_0_0 -r10_1" intLanes=":J_ce_5_0 :J_ce_10_0 :J_ce_c0_0"/>
-    <junction id=":J_ce_15_0" type="internal" x="263.33" y="150.65" incLanes=":J_ce_3_0 -r10_1" intLanes=":J_ce_5_0 :J_ce_6_0 :J_ce_7_0 :J_ce_8_0 :J_ce_8_1 :J_ce_12_0 :J_ce_13_0"/>
-    <junction id=":J_ce_16_0" type="internal" x="261.22" y="143.66" incLanes=":J_ce_6_0 -r9_1 -r9_2" intLanes=":J_ce_1_0 :J_ce_1_1 :J_ce_3_0 :J_ce_8_0 :J_ce_8_1 :J_ce_10_0 :J_ce_11_0 :J_ce_12_0"/>
+    <junction id=":J_ce_14_0" type="internal" x="263.33" y="150.65" incLanes=":J_ce_3_0 -r10_1" intLanes=":J_ce_5_0 :J_ce_6_0 :J_ce_7_0 :J_ce_8_0 :J_ce_8_1 :J_ce_12_0 :J_ce_13_0"/>
+    <junction id=":J_ce_15_0" type="internal" x="261.22" y="143.66" incLanes=":J_ce_6_0 -r9_1 -r9_2" intLanes=":J_ce_1_0 :J_ce_1_1 :J_ce_3_0 :J_ce_8_0 :J_ce_8_1 :J_ce_10_0 :J_ce_11_0 :J_ce_12_0"/>
     <junction id=":J_cw_14_0" type="internal" x="44.85" y="150.89" incLanes=":J_cw_6_0 -r4_1 -r4_2" intLanes=":J_cw_1_0 :J_cw_2_0 :J_cw_8_0 :J_cw_9_0 :J_cw_10_0 :J_cw_11_0 :J_cw_11_1"/>
     <junction id=":J_cw_15_0" type="internal" x="35.16" y="149.11" incLanes=":J_cw_13_0 -r5_1 -r5_2" intLanes=":J_cw_1_0 :J_cw_2_0 :J_cw_3_0 :J_cw_4_0 :J_cw_4_1 :J_cw_8_0 :J_cw_9_0"/>
     <junction id=":J_nc_14_0" type="internal" x="155.23" y="261.09" incLanes=":J_nc_6_0 -r3_1 -r3_2" intLanes=":J_nc_1_0 :J_nc_1_1 :J_nc_3_0 :J_nc_8_0 :J_nc_8_1 :J_nc_10_0 :J_nc_11_0 :J_nc_12_0"/>
-    <junction id=":J_nc_15_0" type="internal" x="151.08" y="254.05" incLanes=":J_nc_10_0 -r2aa_1" intLanes=":J_nc_0_0 :J_nc_1_0 :J_nc_1_1 :J_nc_5_0 :J_nc_6_0 :J_nc_12_0 :J_nc_13_0 :J_nc_c0_0"/>
+    <junction id=":J_nc_15_0" type="internal" x="151.09" y="254.08" incLanes=":J_nc_10_0 -r2aaa_1" intLanes=":J_nc_0_0 :J_nc_1_0 :J_nc_1_1 :J_nc_5_0 :J_nc_6_0 :J_nc_12_0 :J_nc_13_0"/>
     <junction id=":J_sc_14_0" type="internal" x="149.11" y="44.88" incLanes=":J_sc_3_0 -r11_1 -r11_2" intLanes=":J_sc_5_0 :J_sc_6_0 :J_sc_7_0 :J_sc_8_0 :J_sc_8_1 :J_sc_12_0 :J_sc_13_0"/>
     <junction id=":J_sc_15_0" type="internal" x="150.85" y="35.17" incLanes=":J_sc_10_0 r8_1 r8_2" intLanes=":J_sc_0_0 :J_sc_1_0 :J_sc_1_1 :J_sc_5_0 :J_sc_6_0 :J_sc_12_0 :J_sc_13_0"/>
 
     <connection from="-r0" to="r0" fromLane="2" toLane="2" via=":n0_0_0" dir="t" state="M"/>
-    <connection from="-r1" to="r3" fromLane="1" toLane="1" via=":J_nc_11_0" dir="r" state="s"/>
-    <connection from="-r1" to="r2aa" fromLane="1" toLane="1" via=":J_nc_12_0" dir="s" state="s"/>
-    <connection from="-r1" to="-r0" fromLane="1" toLane="2" via=":J_nc_13_0" dir="l" state="s"/>
     <connection from="-r10" to="r9" fromLane="1" toLane="1" via=":J_ce_4_0" dir="r" state="M"/>
     <connection from="-r10" to="-r2b" fromLane="1" toLane="1" via=":J_ce_5_0" dir="s" state="m"/>
     <connection from="-r10" to="-r7" fromLane="1" toLane="2" via=":J_ce_6_0" dir="l" state="m"/>
@@ -652,25 +693,30 @@
     <connection from="-r11" to="-r8" fromLane="1" toLane="1" via=":J_sc_8_0" dir="s" state="M"/>
     <connection from="-r11" to="-r8" fromLane="2" toLane="2" via=":J_sc_8_1" dir="s" state="M"/>
     <connection from="-r11" to="-r6" fromLane="2" toLane="1" via=":J_sc_10_0" dir="l" state="m"/>
-    <connection from="-r2aa" to="-r0" fromLane="1" toLane="1" via=":J_nc_4_0" dir="r" state="m"/>
-    <connection from="-r2aa" to="r1" fromLane="1" toLane="1" via=":J_nc_5_0" dir="s" state="m"/>
-    <connection from="-r2aa" to="r3" fromLane="1" toLane="2" via=":J_nc_6_0" dir="l" state="m"/>
-    <connection from="-r2ab" to="-r2aa" fromLane="1" toLane="1" via=":r2a_split_0_0" dir="s" state="M"/>
-    <connection from="-r2b" to="-r2ab" fromLane="1" toLane="1" via=":r2_split_0_0" dir="s" state="M"/>
-    <connection from="-r3" to="r2aa" fromLane="1" toLane="1" via=":J_nc_7_0" dir="r" state="M"/>
+    <connection from="-r1a" to="r3" fromLane="1" toLane="1" via=":J_nc_11_0" dir="r" state="s"/>
+    <connection from="-r1a" to="r2aaa" fromLane="1" toLane="1" via=":J_nc_12_0" dir="s" state="s"/>
+    <connection from="-r1a" to="-r0" fromLane="1" toLane="2" via=":J_nc_13_0" dir="l" state="s"/>
+    <connection from="-r1b" to="-r1a" fromLane="1" toLane="1" via=":r1_split_1_0" dir="s" state="m"/>
+    <connection from="-r2aaa" to="-r0" fromLane="1" toLane="1" via=":J_nc_4_0" dir="r" state="m"/>
+    <connection from="-r2aaa" to="r1a" fromLane="1" toLane="1" via=":J_nc_5_0" dir="s" state="M"/>
+    <connection from="-r2aaa" to="r3" fromLane="1" toLane="2" via=":J_nc_6_0" dir="l" state="m"/>
+    <connection from="-r2aab" to="-r2aaa" fromLane="1" toLane="1" via=":r2aa_split_0_0" dir="s" state="M"/>
+    <connection from="-r2ab" to="-r2aab" fromLane="1" toLane="1" via=":r2a_split_0_0" dir="s" state="M"/>
+    <connection from="-r2b" to="-r2ab" fromLane="1" toLane="1" via=":r2_split_0_0" dir="s" state="m"/>
+    <connection from="-r3" to="r2aaa" fromLane="1" toLane="1" via=":J_nc_7_0" dir="r" state="M"/>
     <connection from="-r3" to="-r0" fromLane="1" toLane="1" via=":J_nc_8_0" dir="s" state="m"/>
     <connection from="-r3" to="-r0" fromLane="2" toLane="2" via=":J_nc_8_1" dir="s" state="m"/>
-    <connection from="-r3" to="r1" fromLane="2" toLane="1" via=":J_nc_10_0" dir="l" state="m"/>
+    <connection from="-r3" to="r1a" fromLane="2" toLane="1" via=":J_nc_10_0" dir="l" state="m"/>
     <connection from="-r4" to="r6" fromLane="1" toLane="1" via=":J_cw_10_0" dir="r" state="M"/>
     <connection from="-r4" to="r5" fromLane="1" toLane="1" via=":J_cw_11_0" dir="s" state="M"/>
     <connection from="-r4" to="r5" fromLane="2" toLane="2" via=":J_cw_11_1" dir="s" state="M"/>
-    <connection from="-r4" to="-r1" fromLane="2" toLane="1" via=":J_cw_13_0" dir="l" state="m"/>
-    <connection from="-r5" to="-r1" fromLane="1" toLane="1" via=":J_cw_3_0" dir="r" state="M"/>
+    <connection from="-r4" to="-r1b" fromLane="2" toLane="1" via=":J_cw_13_0" dir="l" state="m"/>
+    <connection from="-r5" to="-r1b" fromLane="1" toLane="1" via=":J_cw_3_0" dir="r" state="M"/>
     <connection from="-r5" to="r4" fromLane="1" toLane="1" via=":J_cw_4_0" dir="s" state="M"/>
     <connection from="-r5" to="r4" fromLane="2" toLane="2" via=":J_cw_4_1" dir="s" state="M"/>
     <connection from="-r5" to="r6" fromLane="2" toLane="1" via=":J_cw_6_0" dir="l" state="m"/>
     <connection from="-r6" to="r5" fromLane="1" toLane="1" via=":J_cw_7_0" dir="r" state="m"/>
-    <connection from="-r6" to="-r1" fromLane="1" toLane="1" via=":J_cw_8_0" dir="s" state="m"/>
+    <connection from="-r6" to="-r1b" fromLane="1" toLane="1" via=":J_cw_8_0" dir="s" state="m"/>
     <connection from="-r6" to="r4" fromLane="1" toLane="2" via=":J_cw_9_0" dir="l" state="m"/>
     <connection from="-r7" to="-r3" fromLane="1" toLane="1" via=":J_cc_4_0" tl="J_cc" linkIndex="4" dir="r" state="o"/>
     <connection from="-r7" to="-r5" fromLane="1" toLane="1" via=":J_cc_5_0" tl="J_cc" linkIndex="5" dir="s" state="o"/>
@@ -684,19 +730,21 @@
     <connection from="-r9" to="-r7" fromLane="1" toLane="1" via=":J_ce_1_0" dir="s" state="M"/>
     <connection from="-r9" to="-r7" fromLane="2" toLane="2" via=":J_ce_1_1" dir="s" state="M"/>
     <connection from="-r9" to="r10" fromLane="2" toLane="1" via=":J_ce_3_0" dir="l" state="m"/>
-    <connection from="r0" to="r1" fromLane="1" toLane="1" via=":J_nc_0_0" dir="r" state="s"/>
+    <connection from="r0" to="r1a" fromLane="1" toLane="1" via=":J_nc_0_0" dir="r" state="s"/>
     <connection from="r0" to="r3" fromLane="1" toLane="1" via=":J_nc_1_0" dir="s" state="s"/>
     <connection from="r0" to="r3" fromLane="2" toLane="2" via=":J_nc_1_1" dir="s" state="s"/>
-    <connection from="r0" to="r2aa" fromLane="2" toLane="1" via=":J_nc_3_0" dir="l" state="s"/>
-    <connection from="r1" to="r4" fromLane="1" toLane="1" via=":J_cw_0_0" dir="r" state="m"/>
-    <connection from="r1" to="r6" fromLane="1" toLane="1" via=":J_cw_1_0" dir="s" state="m"/>
-    <connection from="r1" to="r5" fromLane="1" toLane="2" via=":J_cw_2_0" dir="l" state="m"/>
+    <connection from="r0" to="r2aaa" fromLane="2" toLane="1" via=":J_nc_3_0" dir="l" state="s"/>
     <connection from="r10" to="-r8" fromLane="1" toLane="1" via=":J_sc_4_0" dir="r" state="m"/>
     <connection from="r10" to="-r6" fromLane="1" toLane="1" via=":J_sc_5_0" dir="s" state="m"/>
     <connection from="r10" to="r11" fromLane="1" toLane="2" via=":J_sc_6_0" dir="l" state="m"/>
     <connection from="r11" to="-r11" fromLane="2" toLane="2" via=":n8_0_0" dir="t" state="M"/>
-    <connection from="r2aa" to="r2ab" fromLane="1" toLane="1" via=":r2a_split_1_0" dir="s" state="M"/>
-    <connection from="r2ab" to="r2b" fromLane="1" toLane="1" via=":r2_split_1_0" dir="s" state="M"/>
+    <connection from="r1a" to="r1b" fromLane="1" toLane="1" via=":r1_split_0_0" dir="s" state="m"/>
+    <connection from="r1b" to="r4" fromLane="1" toLane="1" via=":J_cw_0_0" dir="r" state="m"/>
+    <connection from="r1b" to="r6" fromLane="1" toLane="1" via=":J_cw_1_0" dir="s" state="m"/>
+    <connection from="r1b" to="r5" fromLane="1" toLane="2" via=":J_cw_2_0" dir="l" state="m"/>
+    <connection from="r2aaa" to="r2aab" fromLane="1" toLane="1" via=":r2aa_split_1_0" dir="s" state="M"/>
+    <connection from="r2aab" to="r2ab" fromLane="1" toLane="1" via=":r2a_split_1_0" dir="s" state="M"/>
+    <connection from="r2ab" to="r2b" fromLane="1" toLane="1" via=":r2_split_1_0" dir="s" state="m"/>
     <connection from="r2b" to="-r7" fromLane="1" toLane="1" via=":J_ce_11_0" dir="r" state="s"/>
     <connection from="r2b" to="r10" fromLane="1" toLane="1" via=":J_ce_12_0" dir="s" state="s"/>
     <connection from="r2b" to="r9" fromLane="1" toLane="2" via=":J_ce_13_0" dir="l" state="s"/>
@@ -746,16 +794,15 @@
     <connection from=":J_cc_13" to="r7" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":J_cc_15" to="-r3" fromLane="0" toLane="2" via=":J_cc_23_0" dir="l" state="m"/>
     <connection from=":J_cc_23" to="-r3" fromLane="0" toLane="2" dir="l" state="m"/>
-    <connection from=":J_ce_0" to="-r2b" fromLane="0" toLane="1" via=":J_ce_14_0" dir="r" state="m"/>
-    <connection from=":J_ce_14" to="-r2b" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":J_ce_0" to="-r2b" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_ce_1" to="-r7" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_ce_1" to="-r7" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":J_ce_3" to="r10" fromLane="0" toLane="1" via=":J_ce_15_0" dir="l" state="m"/>
-    <connection from=":J_ce_15" to="r10" fromLane="0" toLane="1" dir="l" state="M"/>
+    <connection from=":J_ce_3" to="r10" fromLane="0" toLane="1" via=":J_ce_14_0" dir="l" state="m"/>
+    <connection from=":J_ce_14" to="r10" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":J_ce_4" to="r9" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_ce_5" to="-r2b" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":J_ce_6" to="-r7" fromLane="0" toLane="2" via=":J_ce_16_0" dir="l" state="m"/>
-    <connection from=":J_ce_16" to="-r7" fromLane="0" toLane="2" dir="l" state="M"/>
+    <connection from=":J_ce_6" to="-r7" fromLane="0" toLane="2" via=":J_ce_15_0" dir="l" state="m"/>
+    <connection from=":J_ce_15" to="-r7" fromLane="0" toLane="2" dir="l" state="M"/>
     <connection from=":J_ce_7" to="r10" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_ce_8" to="r9" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_ce_8" to="r9" fromLane="1" toLane="2" dir="s" state="M"/>
@@ -766,34 +813,34 @@
     <connection from=":J_cw_0" to="r4" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_cw_1" to="r6" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_cw_2" to="r5" fromLane="0" toLane="2" dir="l" state="M"/>
-    <connection from=":J_cw_3" to="-r1" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":J_cw_3" to="-r1b" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_cw_4" to="r4" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_cw_4" to="r4" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":J_cw_6" to="r6" fromLane="0" toLane="1" via=":J_cw_14_0" dir="l" state="m"/>
     <connection from=":J_cw_14" to="r6" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":J_cw_7" to="r5" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":J_cw_8" to="-r1" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_cw_8" to="-r1b" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_cw_9" to="r4" fromLane="0" toLane="2" dir="l" state="M"/>
     <connection from=":J_cw_10" to="r6" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_cw_11" to="r5" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_cw_11" to="r5" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":J_cw_13" to="-r1" fromLane="0" toLane="1" via=":J_cw_15_0" dir="l" state="m"/>
-    <connection from=":J_cw_15" to="-r1" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":J_nc_0" to="r1" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":J_cw_13" to="-r1b" fromLane="0" toLane="1" via=":J_cw_15_0" dir="l" state="m"/>
+    <connection from=":J_cw_15" to="-r1b" fromLane="0" toLane="1" dir="l" state="M"/>
+    <connection from=":J_nc_0" to="r1a" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_nc_1" to="r3" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_nc_1" to="r3" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":J_nc_3" to="r2aa" fromLane="0" toLane="1" dir="l" state="M"/>
+    <connection from=":J_nc_3" to="r2aaa" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":J_nc_4" to="-r0" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":J_nc_5" to="r1" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_nc_5" to="r1a" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_nc_6" to="r3" fromLane="0" toLane="2" via=":J_nc_14_0" dir="l" state="m"/>
     <connection from=":J_nc_14" to="r3" fromLane="0" toLane="2" dir="l" state="M"/>
-    <connection from=":J_nc_7" to="r2aa" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":J_nc_7" to="r2aaa" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_nc_8" to="-r0" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_nc_8" to="-r0" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":J_nc_10" to="r1" fromLane="0" toLane="1" via=":J_nc_15_0" dir="l" state="m"/>
-    <connection from=":J_nc_15" to="r1" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":J_nc_10" to="r1a" fromLane="0" toLane="1" via=":J_nc_15_0" dir="l" state="m"/>
+    <connection from=":J_nc_15" to="r1a" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":J_nc_11" to="r3" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":J_nc_12" to="r2aa" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_nc_12" to="r2aaa" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_nc_13" to="-r0" fromLane="0" toLane="2" dir="l" state="M"/>
     <connection from=":J_sc_0" to="-r6" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_sc_1" to="r11" fromLane="0" toLane="1" dir="s" state="M"/>
@@ -815,10 +862,14 @@
     <connection from=":n5_0" to="-r9" fromLane="0" toLane="2" dir="t" state="M"/>
     <connection from=":n6_0" to="-r4" fromLane="0" toLane="2" dir="t" state="M"/>
     <connection from=":n8_0" to="-r11" fromLane="0" toLane="2" dir="t" state="M"/>
+    <connection from=":r1_split_0" to="r1b" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r1_split_1" to="-r1a" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":r2_split_0" to="-r2ab" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":r2_split_1" to="r2b" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":r2a_split_0" to="-r2aa" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2a_split_0" to="-r2aab" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":r2a_split_1" to="r2ab" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2aa_split_0" to="-r2aaa" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2aa_split_1" to="r2aab" fromLane="0" toLane="1" dir="s" state="M"/>
 
     <connection from=":J_cc_c0" to=":J_cc_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_cc_c1" to=":J_cc_w1" fromLane="0" toLane="0" dir="s" state="M"/>
@@ -836,8 +887,6 @@
     <connection from=":J_cc_w3" to=":J_cc_c2" fromLane="0" toLane="0" tl="J_cc" linkIndex="18" dir="s" state="M"/>
     <connection from=":J_cc_w3" to="r8" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r5" to=":J_cc_w3" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_ce_c0" to=":J_ce_w3" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_ce_w0" to=":J_ce_c0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_ce_w0" to="-r2b" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r9" to=":J_ce_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_ce_w1" to="r9" fromLane="0" toLane="0" dir="s" state="M"/>
@@ -847,23 +896,21 @@
     <connection from=":J_ce_w3" to="-r7" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r2b" to=":J_ce_w3" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_cw_w0" to="r4" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="r1" to=":J_cw_w0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_cw_w1" to="-r1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r1b" to=":J_cw_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_cw_w1" to="-r1b" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r5" to=":J_cw_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_cw_w2" to="r5" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r6" to=":J_cw_w2" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_cw_w3" to="r6" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r4" to=":J_cw_w3" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_nc_c0" to=":J_nc_w3" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_nc_w0" to=":J_nc_c0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_nc_w0" to="r1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_nc_w0" to="r1a" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r0" to=":J_nc_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_nc_w1" to="-r0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="-r2aa" to=":J_nc_w1" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_nc_w2" to="r2aa" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r2aaa" to=":J_nc_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_nc_w2" to="r2aaa" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r3" to=":J_nc_w2" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_nc_w3" to="r3" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="-r1" to=":J_nc_w3" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r1a" to=":J_nc_w3" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_sc_w0" to="-r6" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r8" to=":J_sc_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_sc_w1" to="-r8" fromLane="0" toLane="0" dir="s" state="M"/>
@@ -880,12 +927,24 @@
     <connection from="r4" to=":n6_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":n8_w0" to="-r11" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r11" to=":n8_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r1_split_c0" to=":r1_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r1_split_w0" to=":r1_split_c0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r1_split_w0" to="r1b" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r1a" to=":r1_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r1_split_w1" to="-r1a" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r1b" to=":r1_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2_split_c0" to=":r2_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r2_split_w0" to="-r2ab" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r2b" to=":r2_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2_split_w1" to=":r2_split_c0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r2_split_w1" to="r2b" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r2ab" to=":r2_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":r2a_split_w0" to="-r2aa" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2a_split_w0" to="-r2aab" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r2ab" to=":r2a_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r2a_split_w1" to="r2ab" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="r2aa" to=":r2a_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r2aab" to=":r2a_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2aa_split_w0" to="-r2aaa" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r2aab" to=":r2aa_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2aa_split_w1" to="r2aab" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r2aaa" to=":r2aa_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
 </net>
