@@ -1,0 +1,196 @@
+"""Typed, versioned messages of the bus: the envelope and each node's inputs and outputs.
+
+Every message crossing a transport is an :class:`Envelope` carrying the run id,
+the tick and a per-call sequence number, so stale or foreign replies can be
+recognised and dropped. Payloads are registered dataclasses (see ``codec``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from cosim.bus.codec import register_type
+from cosim.world.grid import OccupancyGrid, Zone
+from cosim.world.state import ControlCommand, Estimate, EventFlags, ReferencePath, TrafficSnapshot, VehicleState
+
+#: Version of the envelope protocol; a node of another version refuses to serve.
+PROTOCOL_VERSION = 1
+
+# Envelope kinds
+PING = "ping"        # master -> any node of that name: who is there?
+PONG = "pong"        # node -> master: here I am (instance id, busy or free)
+SETUP = "setup"      # master -> node instance: bind to a run and set up the part
+STEP = "step"        # master -> node: one tick
+CALL = "call"        # master -> node: an extra operation (e.g. replace the path)
+CLOSE = "close"      # master -> node: the run is over
+REPLY = "reply"      # node -> master: the answer to setup/step/call/close
+ERROR = "error"      # node -> master: the call raised
+
+for _cls in (VehicleState, ReferencePath, TrafficSnapshot, EventFlags, Estimate, ControlCommand, Zone):
+    register_type(_cls)
+
+
+@register_type
+@dataclass
+class Envelope:
+    """One bus message. ``instance`` addresses one node process ('' = every node of that name)."""
+
+    SCHEMA_VERSION = 1
+
+    kind: str
+    node: str
+    run_id: str = ""
+    tick: int = -1
+    seq: int = 0
+    instance: str = ""
+    op: str = ""
+    payload: Any = None
+    protocol: int = PROTOCOL_VERSION
+
+
+@register_type
+@dataclass
+class Pong:
+    """A node's answer to a ping."""
+
+    SCHEMA_VERSION = 1
+
+    instance: str
+    busy_with_run: str = ""   # run id the node is bound to, '' when free
+    pid: int = 0
+    host: str = ""
+
+
+@register_type
+@dataclass
+class NodeFailure:
+    """What a node's exception looked like (sent instead of a reply)."""
+
+    SCHEMA_VERSION = 1
+
+    error_type: str
+    message: str
+    #: the CosimError exit code when the error is a user-facing one, else 0
+    exit_code: int = 0
+
+
+@register_type
+@dataclass
+class GridMessage:
+    """An occupancy grid by value, so a node on another machine needs no map files."""
+
+    SCHEMA_VERSION = 1
+
+    codes: np.ndarray
+    resolution_m: float
+    origin_xy_m: tuple
+    name: str = ""
+    zones: list = field(default_factory=list)
+    zone_index: np.ndarray | None = None
+    georeference: dict | None = None
+
+    @classmethod
+    def from_grid(cls, grid: OccupancyGrid) -> "GridMessage":
+        return cls(codes=grid.codes, resolution_m=grid.resolution_m, origin_xy_m=tuple(grid.origin_xy_m),
+                   name=grid.name, zones=list(grid.zones), zone_index=grid.zone_index,
+                   georeference=grid.georeference)
+
+    def to_grid(self) -> OccupancyGrid:
+        return OccupancyGrid(codes=self.codes, resolution_m=self.resolution_m, origin_xy_m=tuple(self.origin_xy_m),
+                             name=self.name, zones=list(self.zones), zone_index=self.zone_index,
+                             georeference=self.georeference)
+
+
+@register_type
+@dataclass
+class NodeSetup:
+    """What every node gets at setup: the scenario (plain data, as run) and the map grid.
+
+    ``path`` (sensors, control), ``initial_pose`` (navigation) and ``stp``
+    (control) are filled in for the nodes that need them.
+    """
+
+    SCHEMA_VERSION = 1
+
+    scenario: dict
+    grid: GridMessage
+    scenario_dir: str = ""
+    path: ReferencePath | None = None
+    initial_pose: tuple | None = None
+    stp: float | None = None
+
+
+@register_type
+@dataclass
+class PlanRequest:
+    """Guidance input: plan through the checkpoints from a start pose."""
+
+    SCHEMA_VERSION = 1
+
+    checkpoints_xy: np.ndarray          # (K, 2), the first one is the start
+    start_heading_rad: float
+    end_heading_rad: float
+
+
+@register_type
+@dataclass
+class PlanReply:
+    """Guidance output."""
+
+    SCHEMA_VERSION = 1
+
+    path: ReferencePath
+    metrics: dict
+    warnings: list = field(default_factory=list)
+    checkpoints_skipped: list = field(default_factory=list)
+
+
+@register_type
+@dataclass
+class SensorsInput:
+    """Sensors input for one tick: the true state and what SUMO shows."""
+
+    SCHEMA_VERSION = 1
+
+    true_state: VehicleState
+    snapshot: TrafficSnapshot
+
+
+@register_type
+@dataclass
+class ControlInput:
+    """Control input for one tick."""
+
+    SCHEMA_VERSION = 1
+
+    time_s: float
+    estimate: Estimate
+    flags: EventFlags
+    v_mps: float
+    phi_rad: float
+    mu: float
+
+
+@register_type
+@dataclass
+class PathUpdate:
+    """A new reference path (after a replan) for the nodes that follow it."""
+
+    SCHEMA_VERSION = 1
+
+    path: ReferencePath
+
+
+@register_type
+@dataclass
+class PoseReset:
+    """Re-initialise a node's notion of the pose (navigation after a replan from the estimate)."""
+
+    SCHEMA_VERSION = 1
+
+    x: float
+    y: float
+    theta: float

@@ -1,0 +1,1 @@
+"""The real nodes (filled below)."""

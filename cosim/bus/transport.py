@@ -1,0 +1,120 @@
+"""Transports carry the master's calls to the nodes; the in-process one calls them directly.
+
+The master talks to every transport the same way: ``open`` (find the nodes),
+``setup``, ``step`` (one tick), ``call`` (extra operations), ``close``. Calls
+are sequential and lock-step: ``step(name, tick, ...)`` returns only once that
+node has answered that tick.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Iterable
+
+from cosim.bus import codec
+from cosim.bus.node import Node, make_node
+from cosim.errors import CosimError, NodeError
+
+
+@dataclass
+class BusCounters:
+    """Messages a transport received and dropped (they never reach the loop)."""
+
+    foreign_dropped: int = 0   # another run's messages
+    stale_dropped: int = 0     # this run's, but an earlier call's (late or duplicate replies)
+    messages_sent: int = 0
+    messages_received: int = 0
+
+    def to_json(self) -> dict[str, int]:
+        return {"foreign_dropped": self.foreign_dropped, "stale_dropped": self.stale_dropped,
+                "messages_sent": self.messages_sent, "messages_received": self.messages_received}
+
+
+class Transport:
+    """Master side of a transport."""
+
+    kind = "abstract"
+
+    def __init__(self) -> None:
+        self.counters = BusCounters()
+        self.run_id = ""
+
+    def open(self, run_id: str, names: Iterable[str]) -> None:
+        raise NotImplementedError
+
+    def setup(self, name: str, config: Any) -> Any:
+        raise NotImplementedError
+
+    def step(self, name: str, tick: int, inputs: Any) -> Any:
+        raise NotImplementedError
+
+    def call(self, name: str, op: str, payload: Any, tick: int = -1) -> Any:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Tell the nodes the run is over and release the transport (idempotent, never raises)."""
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": self.kind}
+
+
+def _wrap_failure(name: str, what: str, e: BaseException) -> CosimError:
+    if isinstance(e, CosimError):
+        return e
+    return NodeError(f"node {name} failed in {what}: {type(e).__name__}: {e}")
+
+
+class InProcessTransport(Transport):
+    """Direct calls on node objects in this process: the fastest transport.
+
+    ``through_codec`` sends every input and output through the wire format
+    (as Zenoh would), to check that serialisation changes nothing.
+    """
+
+    kind = "inprocess"
+
+    def __init__(self, nodes: dict[str, Node] | None = None, through_codec: bool = False) -> None:
+        super().__init__()
+        self._given = dict(nodes or {})
+        self.nodes: dict[str, Node] = {}
+        self.through_codec = through_codec
+
+    def _io(self, value: Any) -> Any:
+        return codec.roundtrip(value) if self.through_codec else value
+
+    def open(self, run_id: str, names: Iterable[str]) -> None:
+        self.run_id = run_id
+        for name in names:
+            self.nodes[name] = self._given.get(name) or make_node(name)
+
+    def _node(self, name: str) -> Node:
+        try:
+            return self.nodes[name]
+        except KeyError:
+            raise NodeError(f"node {name} is not part of this run") from None
+
+    def setup(self, name: str, config: Any) -> Any:
+        try:
+            return self._io(self._node(name).setup(self._io(config)))
+        except Exception as e:
+            raise _wrap_failure(name, "setup", e) from e
+
+    def step(self, name: str, tick: int, inputs: Any) -> Any:
+        try:
+            return self._io(self._node(name).step(tick, self._io(inputs)))
+        except Exception as e:
+            raise _wrap_failure(name, f"tick {tick}", e) from e
+
+    def call(self, name: str, op: str, payload: Any, tick: int = -1) -> Any:
+        try:
+            return self._io(self._node(name).call(op, self._io(payload)))
+        except Exception as e:
+            raise _wrap_failure(name, op, e) from e
+
+    def close(self) -> None:
+        for node in self.nodes.values():
+            try:
+                node.close()
+            except Exception:  # closing must not hide the run's own outcome
+                pass
+        self.nodes.clear()
