@@ -20,8 +20,8 @@ from cosim.errors import CosimError
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
 from cosim.world.osm import OsmError, clean_osm, import_osm, parse_bbox
-from cosim.world.sumo_net import (NetconvertError, largest_component_edges, read_net, sumo_proj_lonlat_to_xy,
-                                  sumo_proj_xy_to_lonlat)
+from cosim.world.sumo_net import (NetconvertError, largest_component_edges, read_net, sumo_proj_latlon_to_world,
+                                  sumo_proj_lonlat_to_xy, sumo_proj_world_to_latlon, sumo_proj_xy_to_lonlat)
 
 from sumo_helpers import CROSSROADS_NODES, local_to_latlon, write_crossroads_osm
 
@@ -83,6 +83,9 @@ def test_georeference_is_exact_both_ways(crossroads):
     pts = np.array([[0.0, 0.0], [123.4, 56.7], [450.0, 300.0]])
     back = sumo_proj_lonlat_to_xy(geo, sumo_proj_xy_to_lonlat(geo, pts))
     assert np.abs(back - pts).max() < 1e-6
+    latlon = sumo_proj_world_to_latlon(geo, pts)
+    assert latlon[:, 0] == pytest.approx(sumo_proj_xy_to_lonlat(geo, pts)[:, 1])
+    assert np.abs(sumo_proj_latlon_to_world(geo, latlon) - pts).max() < 1e-6
 
 
 def test_grid_cells_match_the_net_frame(crossroads):

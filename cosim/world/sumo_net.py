@@ -318,6 +318,16 @@ def sumo_proj_lonlat_to_xy(georef: dict[str, Any], lonlat: np.ndarray) -> np.nda
     return np.stack([np.asarray(x) + ox, np.asarray(y) + oy], axis=-1)
 
 
+def sumo_proj_world_to_latlon(georef: dict[str, Any], xy_m: np.ndarray) -> np.ndarray:
+    """World (net) metres (..., 2) -> [lat_deg, lon_deg] (..., 2): the order of cosim.world.georef."""
+    return sumo_proj_xy_to_lonlat(georef, xy_m)[..., ::-1]
+
+
+def sumo_proj_latlon_to_world(georef: dict[str, Any], latlon_deg: np.ndarray) -> np.ndarray:
+    """[lat_deg, lon_deg] (..., 2) -> world (net) metres (..., 2)."""
+    return sumo_proj_lonlat_to_xy(georef, np.asarray(latlon_deg, float)[..., ::-1])
+
+
 # --------------------------------------------------------------------------- rasterising
 @dataclass
 class RasterOptions:
@@ -512,7 +522,7 @@ def lint_net(net) -> NetLint:
     lint = NetLint(car_edges=len(edges), car_length_m=round(float(sum(e.getLength() for e in edges)), 2))
     if edges:
         big = largest_component_edges(net)
-        lint.largest_component_share = float(sum(e.getLength() for e in big) / max(lint.car_length_m, 1e-9))
+        lint.largest_component_share = round(float(sum(e.getLength() for e in big) / max(lint.car_length_m, 1e-9)), 4)
     tls = net.getTrafficLights()
     lint.traffic_lights = len(tls)
     lint.signal_links = sum(len({c[2] for c in t.getConnections()}) for t in tls)
