@@ -30,7 +30,8 @@ from plan_baseline import lattice_search_heapq, seed_search_heapq  # noqa: E402
 from cosim.guidance import plan_route  # noqa: E402
 from cosim.guidance.core import LOSS_VELOCITY, lattice_backtrack, lattice_search, seed_search  # noqa: E402
 from cosim.guidance.lattice import build_lattice  # noqa: E402
-from cosim.guidance.planner import _lead_anchor, _snap_node, forbidden_distance_m, grid_gap_cells  # noqa: E402
+from cosim.guidance.planner import (WIDE_TURN_RAD, _lead_anchor, _snap_node, forbidden_distance_m,  # noqa: E402
+                                    grid_gap_cells)
 from cosim.guidance.safety import safety_layers, seed_safety_matrix  # noqa: E402
 from cosim.guidance.seed import grid_gap_px, orientation_to_move, road_mark_weights, snap_point  # noqa: E402
 from cosim.scenario import PlannerConfig, VehicleConfig  # noqa: E402
@@ -117,16 +118,16 @@ def compare_lattice(grid, cps, h0, h1, planner, vehicle):
     for k in range(len(nodes) - 1):
         tgt_h = he if k == len(nodes) - 2 else -1
         leg = (nodes[k], state[0], state[1], state[2], state[3], state[4], nodes[k + 1], tgt_h, LOSS_VELOCITY, gain)
-        lattice_search(*args, *leg, 1.0)  # warm
+        lattice_search(*args, *leg, 1.0, WIDE_TURN_RAD[lat.headings])  # warm
         t = time.perf_counter()
-        ok, goal, cost, parent, vel, om = lattice_search(*args, *leg, 1.0)
+        ok, goal, cost, parent, vel, om = lattice_search(*args, *leg, 1.0, WIDE_TURN_RAD[lat.headings])
         states = lattice_backtrack(parent, goal)
         t_core += time.perf_counter() - t
         t = time.perf_counter()
-        ok_b, states_b = lattice_search_heapq(*args, *leg)
+        ok_b, states_b = lattice_search_heapq(*args, *leg, WIDE_TURN_RAD[lat.headings])
         t_base += time.perf_counter() - t
         same &= ok == ok_b and list(states) == states_b
-        state = (int(goal % lat.headings), float(vel[goal]), float(om[goal]), float(cost[goal]), True)
+        state = (int((goal >> 1) % lat.headings), float(vel[goal]), float(om[goal]), float(cost[goal]), True)
     return t_core, t_base, same
 
 

@@ -17,8 +17,8 @@ SEED_MOVES = [(-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -
 
 def lattice_search_heapq(edge_ok, weight, mark, moves, move_len, move_angle, max_turn,
                          start_node, start_heading, start_v, start_om, start_cost, free_start,
-                         target_node, target_heading, loss, gain_per_cell):
-    """heapq A* over (node, heading): returns (reached, list of states from the first move to the goal)."""
+                         target_node, target_heading, loss, gain_per_cell, wide_turn_rad=math.inf):
+    """heapq A* over (node, heading, wide-turn flag): returns (reached, states from the first move to the goal)."""
     n_nodes, H = edge_ok.shape
     rows, cols = weight.shape
     edge_ok = edge_ok.tolist()
@@ -54,15 +54,17 @@ def lattice_search_heapq(edge_ok, weight, mark, moves, move_len, move_angle, max
             st = ((1.0 - v) * (1.0 - v) + (1.0 + o) * (1.0 + o)) * move_len[h]
         else:
             st = move_len[h]
-        return v, o, costp + st * (1.0 + weight[r][c])
+        return v, o, costp + st * (1.0 + weight[r][c]), turn
 
-    def relax(u_cost, u_v, u_om, h_prev, node, h, par):
+    def relax(u_cost, u_v, u_om, h_prev, node, h, par, wide):
         r0, c0 = divmod(node, cols)
         r, c = r0 + moves[h][0], c0 + moves[h][1]
-        t = (r * cols + c) * H + h
+        v, o, cc, turn = step(u_v, u_om, u_cost, h_prev, h, r, c)
+        if turn > wide_turn_rad and wide:
+            return
+        t = ((r * cols + c) * H + h) * 2 + (1 if turn > wide_turn_rad else 0)
         if t in closed:
             return
-        v, o, cc = step(u_v, u_om, u_cost, h_prev, h, r, c)
         if cc < cost.get(t, math.inf):
             cost[t], parent[t], vel[t], om[t] = cc, par, v, o
             heapq.heappush(heap, (cc + math.hypot(r - tr, c - tc), t))
@@ -75,13 +77,13 @@ def lattice_search_heapq(edge_ok, weight, mark, moves, move_len, move_angle, max
             if min(dh, H - dh) > max_turn:
                 continue
         if edge_ok[start_node][h]:
-            relax(start_cost, start_v, start_om, start_heading, start_node, h, -2)
+            relax(start_cost, start_v, start_om, start_heading, start_node, h, -2, False)
     while heap:
         _, u = heapq.heappop(heap)
         if u in closed:
             continue
         closed.add(u)
-        node, h0 = divmod(u, H)
+        node, h0 = divmod(u >> 1, H)
         if node == target_node and (target_heading < 0 or h0 == target_heading):
             out = []
             while u >= 0:
@@ -91,7 +93,7 @@ def lattice_search_heapq(edge_ok, weight, mark, moves, move_len, move_angle, max
         for dh in range(-max_turn, max_turn + 1):
             h = (h0 + dh) % H
             if edge_ok[node][h]:
-                relax(cost[u], vel[u], om[u], h0, node, h, u)
+                relax(cost[u], vel[u], om[u], h0, node, h, u, u & 1)
     return False, []
 
 
@@ -174,8 +176,8 @@ if __name__ == "__main__":  # `make bench` runs every script here: cross-check o
     lat = build_lattice(adm, rng.random(adm.shape) * 0.9, np.ones(adm.shape), 5, 16)
     args = (lat.edge_ok, lat.weight, lat.mark, lat.moves, lat.move_len, lat.move_angle, lat.max_turn,
             0, 0, 0.0, 0.0, 0.0, True, lat.rows * lat.cols - 1, -1, 0, 0.1)
-    ok, goal, _, parent, _, _ = lattice_search(*args, 1.0)
-    ok_b, states_b = lattice_search_heapq(*args)
+    ok, goal, _, parent, _, _ = lattice_search(*args, 1.0, 0.6)
+    ok_b, states_b = lattice_search_heapq(*args, 0.6)
     same = ok == ok_b and list(lattice_backtrack(parent, goal)) == states_b
     print(f"heapq baseline and numba lattice core agree on a random 200 x 200 map: {same}")
     sys.exit(0 if same else 1)

@@ -18,6 +18,7 @@ from cosim.world.grid import OccupancyGrid
 
 RES = 0.2
 VEHICLE = VehicleConfig()
+KAPPA_MAX = math.tan(VEHICLE.max_steer_rad) / VEHICLE.wheelbase_m
 
 
 def _grid(width_m: float, height_m: float, rects_m, code: int = 1) -> OccupancyGrid:
@@ -228,6 +229,8 @@ def test_default_path_never_enters_forbidden_cells_on_seed_maps(seed_maps_dir, n
     assert r.metrics.on_road and r.checkpoints_skipped == []
     assert_clear_of_forbidden(grid, r.path.xy, forbidden_distance_m(pc, VEHICLE))
     assert r.metrics.initial_orientation_error_deg < 3.0 and r.metrics.final_orientation_error_deg < 3.0
+    # within the car's minimum turning radius L / tan(max steer) = 2.2 m
+    assert np.abs(r.path.curvature).max() <= KAPPA_MAX * 1.02
     # the seed's routes are 392 m and 311 m; ours may be a little shorter, never much longer
     assert r.metrics.distance_m < {"IST_campus": 400.0, "car_track": 320.0}[name]
 
@@ -266,6 +269,8 @@ def test_default_path_never_enters_forbidden_cells_on_our_maps(scenario):
         assert r.metrics.on_road
         assert_clear_of_forbidden(grid, r.path.xy, forbidden_distance_m(pc, sc.vehicle))
         assert r.metrics.final_orientation_error_deg < 3.0
+        kappa_max = math.tan(sc.vehicle.max_steer_rad) / sc.vehicle.wheelbase_m
+        assert np.abs(r.path.curvature).max() <= kappa_max * 1.02
 
 
 # ----------------------------------------------------------------------------- compiled cores vs plain Python
@@ -290,11 +295,12 @@ def test_compiled_cores_match_the_heapq_baselines():
         goal_node = lat.rows * lat.cols - 1
         args = (lat.edge_ok, lat.weight, lat.mark, lat.moves, lat.move_len, lat.move_angle, lat.max_turn,
                 0, 0, 0.0, 0.0, 0.0, True, goal_node, -1, LOSS_VELOCITY, 0.1)
-        ok, goal, cost, parent, _, _ = lattice_search(*args, 1.0)
-        ok_b, states_b = lattice_search_heapq(*args)
-        assert ok and ok_b
-        assert list(lattice_backtrack(parent, goal)) == states_b
-        assert goal // headings == goal_node
+        for wide_turn in (0.6, math.inf):
+            ok, goal, cost, parent, _, _ = lattice_search(*args, 1.0, wide_turn)
+            ok_b, states_b = lattice_search_heapq(*args, wide_turn)
+            assert ok and ok_b
+            assert list(lattice_backtrack(parent, goal)) == states_b
+            assert goal // (2 * headings) == goal_node
     # seed cells: same route (no ties in random weights)
     free = adm[::5, ::5].copy()
     w = np.where(free, weight[::5, ::5], 1.0)

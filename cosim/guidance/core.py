@@ -233,20 +233,21 @@ def _grow(keys, vals):
 @njit(cache=True)
 def lattice_search(edge_ok, weight, mark, moves, move_len, move_angle, max_turn,
                    start_node, start_heading, start_v, start_om, start_cost, free_start,
-                   target_node, target_heading, loss, gain_per_cell, heuristic_scale):
-    """A* over (node, heading) with the seed's simulated velocities.
+                   target_node, target_heading, loss, gain_per_cell, heuristic_scale, wide_turn_rad):
+    """A* over (node, heading, wide-turn flag) with the seed's simulated velocities.
 
     edge_ok: (rows*cols, H) bool, move h from the node stays on admissible cells.
     moves: (H, 2) (d_row, d_col) in nodes; move_len: (H,) in nodes; move_angle: (H,) rad.
-    start_heading: heading index of the first move when ``free_start`` is False
-    (the start is then "arriving with that heading", so the first move may turn
-    by at most ``max_turn`` steps... except it must equal start_heading) ;
+    The first move: exactly ``start_heading`` unless ``free_start`` (then within
+    ``max_turn`` heading steps of it; any when start_heading < 0).
     target_heading -1 = any arrival heading.
-    Returns (reached, goal_state, cost, parent, v, om) with state = node*H + h.
+    A turn wider than ``wide_turn_rad`` must be followed by one no wider than it
+    (so 45 deg turns are a node apart: a minimum turning radius); inf disables.
+    State = (node * H + heading) * 2 + flag. Returns (reached, goal_state, cost, parent, v, om).
     """
     n_nodes, H = edge_ok.shape
     rows, cols = weight.shape
-    ns = n_nodes * H
+    ns = n_nodes * H * 2
     cost = np.full(ns, np.inf)
     parent = np.full(ns, -1, dtype=np.int64)
     vel = np.zeros(ns)
@@ -258,7 +259,6 @@ def lattice_search(edge_ok, weight, mark, moves, move_len, move_angle, max_turn,
     size = 0
     tr = target_node // cols
     tc = target_node - tr * cols
-    # virtual start: expand the start node with the forced first move
     sr = start_node // cols
     sc = start_node - sr * cols
     for h in range(H):
@@ -274,9 +274,9 @@ def lattice_search(edge_ok, weight, mark, moves, move_len, move_angle, max_turn,
             continue
         r = sr + moves[h, 0]
         c = sc + moves[h, 1]
-        v, o, cc = _step_cost(start_v, start_om, start_cost, start_heading, h, H, move_len[h], move_angle,
-                              weight[r, c], mark[r, c], loss, gain_per_cell)
-        t = (r * cols + c) * H + h
+        v, o, cc, turn = _step_cost(start_v, start_om, start_cost, start_heading, h, H, move_len[h], move_angle,
+                                    weight[r, c], mark[r, c], loss, gain_per_cell)
+        t = ((r * cols + c) * H + h) * 2 + (1 if turn > wide_turn_rad else 0)
         if cc < cost[t]:
             cost[t] = cc
             parent[t] = -2  # the start
@@ -291,8 +291,9 @@ def lattice_search(edge_ok, weight, mark, moves, move_len, move_angle, max_turn,
         if closed[u]:
             continue
         closed[u] = True
-        node = u // H
-        h0 = u - node * H
+        wide = u & 1
+        node = u // (2 * H)
+        h0 = (u >> 1) - node * H
         if node == target_node and (target_heading < 0 or h0 == target_heading):
             return True, u, cost, parent, vel, om
         ur = node // cols
@@ -303,11 +304,13 @@ def lattice_search(edge_ok, weight, mark, moves, move_len, move_angle, max_turn,
                 continue
             r = ur + moves[h, 0]
             c = uc + moves[h, 1]
-            t = (r * cols + c) * H + h
+            v, o, cc, turn = _step_cost(vel[u], om[u], cost[u], h0, h, H, move_len[h], move_angle,
+                                        weight[r, c], mark[r, c], loss, gain_per_cell)
+            if turn > wide_turn_rad and wide == 1:
+                continue
+            t = ((r * cols + c) * H + h) * 2 + (1 if turn > wide_turn_rad else 0)
             if closed[t]:
                 continue
-            v, o, cc = _step_cost(vel[u], om[u], cost[u], h0, h, H, move_len[h], move_angle,
-                                  weight[r, c], mark[r, c], loss, gain_per_cell)
             if cc < cost[t]:
                 cost[t] = cc
                 parent[t] = u
@@ -341,7 +344,7 @@ def _step_cost(vp, omp, costp, h_prev, h, H, length, move_angle, w, mark, loss, 
         step = ((1.0 - v) * (1.0 - v) + (1.0 + o) * (1.0 + o)) * length
     else:
         step = length
-    return v, o, costp + step * (1.0 + w)
+    return v, o, costp + step * (1.0 + w), turn
 
 
 @njit(cache=True)

@@ -40,6 +40,10 @@ from cosim.world.state import ReferencePath, wrap_angle
 
 #: route nodes this close to a lead anchor or checkpoint are left out of the polyline (m)
 BLEND_LENGTH_M = 3.0
+#: per heading count: a turn wider than this (rad) must be followed by a narrower one, so turns are a
+#: node apart (8 headings: 45 deg turns; 16: every turn) and the route's corners can be rounded within
+#: the car's turning radius; dropped for a leg that needs sharper turns (with a warning)
+WIDE_TURN_RAD = {8: 0.6, 16: 0.3}
 #: the seed's forbidden distance, the seed-mode default (m)
 SEED_FORBIDDEN_DISTANCE_M = 1.0
 
@@ -118,7 +122,7 @@ def plan_route(grid: OccupancyGrid, checkpoints_xy: np.ndarray, start_heading_ra
 
 # ============================================================================ default mode
 def _snap_node(lat: Lattice, grid: OccupancyGrid, xy: np.ndarray, radius_cells: float,
-               ahead: np.ndarray | None = None) -> int | None:
+               ahead: np.ndarray | None = None, reach_ok=None) -> int | None:
     """Nearest admissible planner node to a world point within ``radius_cells``, or None.
 
     With ``ahead`` (a world unit vector), nodes on that side of the point are preferred, so a
@@ -143,9 +147,17 @@ def _snap_node(lat: Lattice, grid: OccupancyGrid, xy: np.ndarray, radius_cells: 
         side = (ccs * g - rc[1]) * ahead[0] - (rr * g - rc[0]) * ahead[1]
         if (ok & (side >= -1e-9)).any():
             ok = ok & (side >= -1e-9)
-    d = np.where(ok, d, np.inf)
-    k = int(np.argmin(d))  # ties: first in row-major order (deterministic)
-    return int(rr.ravel()[k] * lat.cols + ccs.ravel()[k])
+    d = np.where(ok, d, np.inf).ravel()
+    order = np.argsort(d, kind="stable")  # ties: first in row-major order (deterministic)
+    nodes = rr.ravel() * lat.cols + ccs.ravel()
+    if reach_ok is not None:
+        # prefer a node joined to the point by a straight admissible segment
+        for k in order[:16]:
+            if not np.isfinite(d[k]):
+                break
+            if reach_ok(grid.cell_to_world(lat.node_cell(nodes[k]).astype(float)), xy):
+                return int(nodes[k])
+    return int(nodes[order[0]])
 
 
 def _lead_anchor(grid: OccupancyGrid, adm: np.ndarray, p: np.ndarray, direction: np.ndarray,
@@ -197,10 +209,14 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
     H = lat.headings
     radius = max(3.0 * gap, (forbidden + 2 * spacing_m) / res)
     anchors = [a0] + [cps[i] for i in range(1, K - 1)] + [b0]
+
+    def reach_ok(p, q):
+        return segment_admissible(adm, grid.world_to_cell_float(p), grid.world_to_cell_float(q))
+
     nodes = []
     for i, p in enumerate(anchors):
         ahead = d_start if (i == 0 and lead_in > 0) else (-d_end if (i == K - 1 and lead_out > 0) else None)
-        n = _snap_node(lat, grid, p, radius, ahead)
+        n = _snap_node(lat, grid, p, radius, ahead, reach_ok)
         if n is None:
             raise PlanningError(
                 f"checkpoint {i} at ({cps[i][0]:.2f}, {cps[i][1]:.2f}) m: no admissible planner node within "
@@ -214,7 +230,7 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
     h_start = lat.nearest_heading(start_heading)
     h_end = lat.nearest_heading(end_heading)
     state = (h_start, 0.0, 0.0, 0.0, False)   # heading, v, omega, cost, free start
-    route_states = [np.array([nodes[0] * H + h_start])]
+    route_states = [np.array([(nodes[0] * H + h_start) * 2])]
     route_fields = [(np.zeros(1), np.zeros(1))]  # (v_hat, cost) per route state
     kept = [0]
     cur = 0
@@ -253,7 +269,10 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
             warnings.append(f"checkpoint {i} at ({cps[i][0]:.2f}, {cps[i][1]:.2f}) m is unreachable; skipped")
             i += 1
             continue
-        states, v_leg, cost_leg, final, _ = found
+        states, v_leg, cost_leg, final, _, relaxed = found
+        if relaxed:
+            warnings.append(f"leg to checkpoint {i}: needs turns sharper than 45 deg per "
+                            f"{spacing_m:.2f} m; the path may bend tighter than the car can")
         route_states.append(states)
         route_fields.append((v_leg, cost_leg))
         state = final
@@ -262,7 +281,7 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
         i += 1
 
     all_states = np.concatenate(route_states)
-    route_nodes = all_states // H
+    route_nodes = all_states // (2 * H)
     route_cells = lat.node_cell(route_nodes)
     route_xy = grid.cell_to_world(route_cells.astype(float))
     route_v = np.concatenate([f[0] for f in route_fields])
@@ -432,7 +451,12 @@ def _assemble_polyline(grid, adm, start_cp, end_cp, route_xy, inter, cps, on_adm
 
 
 def _search_leg(lat: Lattice, start_node: int, state, target_node: int, target_heading: int, loss: int, gain: float):
-    """One leg; returns (states after the start, their v_hat, their cost, final state, heading missed) or None.
+    """One leg: (states after the start, their v_hat, their cost, final state, heading missed, turn limit
+    dropped) or None when the target is unreachable.
+
+    The search first keeps 45 deg turns a node apart (a turning radius the
+    smoothing can round within the car's); a leg that needs sharper turns is
+    searched again without that rule.
 
     When the target cannot be reached with ``target_heading``, the search has
     settled every state it can reach, so the cheapest arrival with any other
@@ -441,19 +465,34 @@ def _search_leg(lat: Lattice, start_node: int, state, target_node: int, target_h
     h0, v0, om0, c0, free = state
     H = lat.headings
     if start_node == target_node and (target_heading < 0 or target_heading == h0):
-        return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0), state, False
-    reached, goal, cost, parent, vel, om = lattice_search(
-        lat.edge_ok, lat.weight, lat.mark, lat.moves, lat.move_len, lat.move_angle, lat.max_turn,
-        start_node, h0, v0, om0, c0, free, target_node, target_heading, loss, gain, 1.0)
+        return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0), state, False, False
+    runs = []
+    for wide_turn in (WIDE_TURN_RAD[H], math.inf):
+        out = lattice_search(
+            lat.edge_ok, lat.weight, lat.mark, lat.moves, lat.move_len, lat.move_angle, lat.max_turn,
+            start_node, h0, v0, om0, c0, free, target_node, target_heading, loss, gain, 1.0, wide_turn)
+        runs.append(out)
+        if out[0]:
+            break
+    relaxed = len(runs) > 1
+    reached, goal, cost, parent, vel, om = runs[-1]
     missed = False
     if not reached:
-        arrivals = cost[target_node * H:(target_node + 1) * H]
-        if target_heading < 0 or not np.isfinite(arrivals).any():
+        if target_heading < 0:
             return None
-        goal = target_node * H + int(np.argmin(arrivals))
-        missed = True
+        # every reachable state is settled: take the cheapest arrival with another heading
+        for reached, goal, cost, parent, vel, om in runs:
+            arrivals = cost[target_node * H * 2:(target_node + 1) * H * 2]
+            if np.isfinite(arrivals).any():
+                goal = target_node * H * 2 + int(np.argmin(arrivals))
+                missed = True
+                relaxed = runs[0][2] is not cost
+                break
+        else:
+            return None
     states = lattice_backtrack(parent, goal)
-    return states, vel[states], cost[states], (int(goal % H), float(vel[goal]), float(om[goal]), float(cost[goal]), True), missed
+    return states, vel[states], cost[states], (int((goal >> 1) % H), float(vel[goal]), float(om[goal]),
+                                               float(cost[goal]), True), missed, relaxed
 
 
 # ============================================================================ seed mode
