@@ -58,8 +58,8 @@ def registered_types() -> dict[str, type]:
 def _pack_array(a: np.ndarray) -> bytes:
     if a.dtype.hasobject:
         raise CodecError(f"cannot send an object array (dtype {a.dtype}); use a numeric dtype")
-    a = np.ascontiguousarray(a)
-    return msgpack.packb([a.dtype.str, list(a.shape), a.tobytes()], use_bin_type=True)
+    # tobytes() is C order whatever the layout; ascontiguousarray would turn a 0-d array 1-d
+    return msgpack.packb([a.dtype.str, list(a.shape), a.tobytes(order="C")], use_bin_type=True)
 
 
 def _default(obj: Any) -> Any:

@@ -1,0 +1,97 @@
+"""The run's time-series log: CSV written as the run goes.
+
+CSV rather than Parquet: pyarrow cannot live next to libsumo in one process
+(their Arrow builds conflict), and CSV is readable after a crash up to the
+last flush. Floats are written with ``repr`` (shortest exact round trip), so
+the log is lossless and the same run gives the same bytes in every transport.
+Rows are buffered and flushed every ``flush_every`` ticks and on close.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+#: Columns of log.csv, in order (SI units; headings rad; flags 0/1).
+COLUMNS: tuple[str, ...] = (
+    "tick", "time_s",
+    "x_m", "y_m", "theta_rad", "phi_rad", "v_mps", "a_mps2", "energy_J", "power_W",
+    "est_x_m", "est_y_m", "est_theta_rad", "cov_xx", "cov_yy", "cov_tt", "speed_cap_mps",
+    "v_cmd_mps", "steer_rate_cmd_radps", "reason", "done",
+    "mu", "gps_fix", "gps_x_m", "gps_y_m",
+    "red_light", "stop_sign", "person", "crosswalk", "speed_limit", "inherent_collision",
+    "proximity_collision", "gps_lost", "energy_empty", "kidnap_detected",
+    "collisions", "contact_ticks", "front_zone", "front_code", "front_light",
+    "n_vehicles", "n_persons", "event",
+)
+
+
+def _cell(v) -> str:
+    if isinstance(v, bool) or isinstance(v, np.bool_):
+        return "1" if v else "0"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+class RunLog:
+    """Append-only CSV log. Use as a context manager or call ``close()``; closing flushes."""
+
+    def __init__(self, path: str | Path, columns: Sequence[str] = COLUMNS, flush_every: int = 50) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.columns = tuple(columns)
+        self.flush_every = max(1, int(flush_every))
+        self._file = open(self.path, "w", newline="")
+        self._writer = csv.writer(self._file, lineterminator="\n")
+        self._writer.writerow(self.columns)
+        self._file.flush()
+        self._buffer: list[list[str]] = []
+        self.rows = 0
+
+    def append(self, values: Sequence) -> None:
+        if len(values) != len(self.columns):
+            raise ValueError(f"log row has {len(values)} values for {len(self.columns)} columns")
+        self._buffer.append([_cell(v) for v in values])
+        self.rows += 1
+        if len(self._buffer) >= self.flush_every:
+            self.flush()
+
+    def flush(self) -> None:
+        if self._file.closed:
+            return
+        if self._buffer:
+            self._writer.writerows(self._buffer)
+            self._buffer.clear()
+        self._file.flush()
+
+    def close(self) -> None:
+        if not self._file.closed:
+            self.flush()
+            self._file.close()
+
+    def __enter__(self) -> "RunLog":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def read_log(path: str | Path) -> dict[str, np.ndarray]:
+    """log.csv -> column name -> array (floats where the column is numeric, else strings)."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    if not rows:
+        raise ValueError(f"{path}: empty log (no header)")
+    header, body = rows[0], rows[1:]
+    out: dict[str, np.ndarray] = {}
+    for j, name in enumerate(header):
+        col = [r[j] if j < len(r) else "" for r in body]
+        try:
+            out[name] = np.array([float(c) for c in col], dtype=float)
+        except ValueError:
+            out[name] = np.array(col, dtype=object)
+    return out

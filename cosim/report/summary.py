@@ -1,0 +1,171 @@
+"""summary.json: the seed's table plus tracking, estimation, rules, energy and timing figures (DESIGN keys).
+
+Figures come from log.csv (read back), so a summary always agrees with its log.
+Definitions:
+- cross-track error: distance from the true rear-axle position to the path in
+  force at that tick (nearest of its 0.05 m samples);
+- estimate error: distance between the estimated and the true position;
+- red light run: the car's front enters a light zone of its route while that
+  light is red; stop sign run: it enters a stop zone of its route without
+  having been below 0.1 m/s within the 10 s before, or while in the zone;
+- collisions: contact episodes counted by the proximity sensor.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cosim.report.runlog import read_log
+from cosim.world.codes import Code
+from cosim.world.state import wrap_angle
+
+
+def _stats(values) -> dict[str, float]:
+    a = np.asarray(values, float)
+    if not len(a):
+        return {"mean_s": 0.0, "p99_s": 0.0, "max_s": 0.0, "total_s": 0.0, "n": 0}
+    return {"mean_s": float(a.mean()), "p99_s": float(np.percentile(a, 99)), "max_s": float(a.max()),
+            "total_s": float(a.sum()), "n": int(len(a))}
+
+
+def _cross_track(log: dict[str, np.ndarray], paths: list[tuple[int, Any]]) -> np.ndarray:
+    from scipy.spatial import cKDTree
+
+    n = len(log["tick"])
+    out = np.full(n, np.nan)
+    if not paths or not n:
+        return out
+    ticks = log["tick"].astype(int)
+    starts = [p[0] for p in paths] + [10 ** 12]
+    pts = np.stack([log["x_m"], log["y_m"]], axis=-1)
+    for (t0, path), t1 in zip(paths, starts[1:]):
+        sel = (ticks >= t0) & (ticks < t1)
+        if sel.any():
+            out[sel] = cKDTree(np.asarray(path.xy, float)).query(pts[sel])[0]
+    return out
+
+
+def _zone_visits(log: dict[str, np.ndarray], code: int) -> list[tuple[int, int, int]]:
+    """(zone, first row, last row) of each stay of the front point in a route zone of ``code``."""
+    zone = log["front_zone"].astype(int)
+    codes = log["front_code"].astype(int)
+    inz = np.where(codes == code, zone, 0)
+    visits = []
+    i, n = 0, len(inz)
+    while i < n:
+        if inz[i]:
+            j = i
+            while j + 1 < n and inz[j + 1] == inz[i]:
+                j += 1
+            visits.append((int(inz[i]), i, j))
+            i = j + 1
+        else:
+            i += 1
+    return visits
+
+
+def rule_violations(log: dict[str, np.ndarray], dt_s: float) -> tuple[int, int]:
+    """(red lights run, stop signs run) from the front-zone columns of the log."""
+    light = log["front_light"]
+    red = sum(1 for _, i, _ in _zone_visits(log, Code.TRAFFIC_LIGHT) if str(light[i]) == "r")
+    v = np.abs(log["v_mps"])
+    back = int(round(10.0 / dt_s)) if dt_s > 0 else 0
+    stops = 0
+    for _, i, j in _zone_visits(log, Code.STOP_SIGN):
+        if not np.any(v[max(0, i - back):j + 1] < 0.1):
+            stops += 1
+    return red, stops
+
+
+def build_summary(master) -> dict[str, Any]:
+    """The run's figures from the master's state and its log.csv (works for partial runs too)."""
+    from cosim.master import package_versions
+
+    sc = master.sc
+    out: dict[str, Any] = {}
+    plan = master.plan_reply.metrics if master.plan_reply is not None else {}
+    out["plan"] = dict(plan)
+    log_path = master.out_dir / "log.csv"
+    log = read_log(log_path) if log_path.is_file() else {}
+    n = len(log.get("tick", ()))
+    dt = master.dt
+    sim_time = n * dt
+    wall = float(master.wall_loop_s)
+    out["reached_goal"] = master.end_reason == "goal"
+    out["end_reason"] = master.end_reason
+    out["sim_time_s"] = sim_time
+    out["ticks"] = n
+    out["wall_time_s"] = wall
+    out["real_time_factor"] = sim_time / wall if wall > 0 else 0.0
+    if n:
+        x, y = log["x_m"], log["y_m"]
+        x0, y0 = (master.paths[0][1].xy[0] if master.paths else (x[0], y[0]))
+        xs, ys = np.concatenate([[x0], x]), np.concatenate([[y0], y])
+        step = np.hypot(np.diff(xs), np.diff(ys))
+        jumps = np.zeros(n, bool)
+        ev = log["event"]
+        jumps[:] = [("kidnap" in str(e)) for e in ev]
+        dist = float(step[~jumps].sum())
+        cte = _cross_track(log, master.paths)
+        est_err = np.hypot(log["est_x_m"] - x, log["est_y_m"] - y)
+        red, stops = rule_violations(log, dt)
+        end_heading = math.radians(sc.route.end_heading_deg)
+        start_heading = math.radians(sc.route.start_heading_deg)
+        energy_left = float(log["energy_J"][-1])
+        straight = math.hypot(x[-1] - x0, y[-1] - y0)
+        out.update({
+            "distance_driven_m": dist,
+            "duration_s": sim_time,
+            "mean_velocity_kmh": 3.6 * dist / sim_time if sim_time > 0 else 0.0,
+            "straight_line_speed_kmh": 3.6 * straight / sim_time if sim_time > 0 else 0.0,
+            "cross_track_error_rms_m": float(np.sqrt(np.nanmean(cte ** 2))),
+            "cross_track_error_max_m": float(np.nanmax(cte)),
+            "estimate_error_rms_m": float(np.sqrt(np.mean(est_err ** 2))),
+            "estimate_error_max_m": float(est_err.max()),
+            "initial_orientation_error_deg": abs(math.degrees(wrap_angle(log["theta_rad"][0] - start_heading))),
+            "final_orientation_error_deg": abs(math.degrees(wrap_angle(log["theta_rad"][-1] - end_heading))),
+            "collisions": int(log["collisions"][-1]),
+            "red_lights_run": int(red),
+            "stop_signs_run": int(stops),
+            "energy_used_J": float(master.energy0 - energy_left),
+            "energy_left_J": energy_left,
+            "gps_fix_share": float(np.mean(log["gps_fix"])),
+            "max_speed_mps": float(np.max(log["v_mps"])),
+        })
+    else:
+        out.update({k: 0.0 for k in ("distance_driven_m", "duration_s", "mean_velocity_kmh",
+                                     "straight_line_speed_kmh", "cross_track_error_rms_m", "cross_track_error_max_m",
+                                     "estimate_error_rms_m", "estimate_error_max_m", "initial_orientation_error_deg",
+                                     "final_orientation_error_deg", "energy_used_J", "energy_left_J")})
+        out.update({"collisions": 0, "red_lights_run": 0, "stop_signs_run": 0})
+    out["transport"] = master.transport.kind
+    out["transport_detail"] = master.transport.describe()
+    out["bus"] = master.transport.counters.to_json()
+    out["seed"] = int(sc.simulation.seed)
+    out["run_id"] = master.run_id
+    out["scenario"] = sc.name
+    out["stp"] = master.stp_info
+    out["node_step_time_s"] = {name: _stats(master.timings[name]) for name in ("sensors", "navigation", "control")}
+    comp = {name: _stats(v) for name, v in master.timings.items()}
+    total = sum(c["total_s"] for c in comp.values())
+    out["tick_breakdown"] = {name: {"mean_us": c["mean_s"] * 1e6, "p99_us": c["p99_s"] * 1e6,
+                                    "share": (c["total_s"] / total if total > 0 else 0.0)}
+                             for name, c in comp.items()}
+    out["tick_mean_us"] = (total / n * 1e6) if n else 0.0
+    out["replans"] = master.replans
+    out["events"] = master.events
+    out["warnings"] = master.warnings
+    out["error"] = master.error
+    out["versions"] = package_versions()
+    return out
+
+
+def write_summary(out_dir: Path, summary: dict[str, Any]) -> Path:
+    path = Path(out_dir) / "summary.json"
+    path.write_text(json.dumps(summary, indent=1, default=str, allow_nan=True))
+    return path
