@@ -191,7 +191,16 @@ def node(
     zenoh_config: Annotated[Optional[Path], typer.Option(help="Zenoh JSON5 config (TLS, auth)")] = None,
 ) -> None:
     """Serve one node over Zenoh for a run started elsewhere."""
-    _fail("cosim node: not available yet in this build", 3)
+    import os
+
+    from cosim.bus.node import make_node
+    from cosim.bus.zenoh_bus import serve_node
+
+    make_node(name)  # an unknown name fails here, before connecting
+    parent = os.environ.get("COSIM_NODE_PARENT_PID")
+    code = serve_node(name, connect, config_file=zenoh_config, once=os.environ.get("COSIM_NODE_ONCE") == "1",
+                      parent_pid=int(parent) if parent else None)
+    raise typer.Exit(code)
 
 
 def main() -> None:
