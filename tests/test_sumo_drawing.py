@@ -179,3 +179,32 @@ def test_campus_light_zone_colour_follows_sumo_and_persons_use_the_crossings(tmp
                 person_near_crosswalk = d < 4.0
     assert all(c == {"r", "y", "g"} for c in colours.values())
     assert person_near_crosswalk
+
+
+def test_a_road_that_widens_is_cut_where_its_width_changes(tmp_path):
+    """A 200 m road, 6 m wide for its west half and 12 m for its east half: two pieces, 1 and 2 lanes each way."""
+    import json
+
+    s = 0.25
+    w, h = int(200 / s), int(40 / s)
+
+    def px(x, y):
+        return [x / s, h - 1 - y / s]
+
+    poly = [px(0, 17), px(100, 17), px(100, 14), px(200, 14), px(200, 26), px(100, 26), px(100, 23), px(0, 23)]
+    d = {"format": "gnc-cosim-drawing", "format_version": 1, "name": "widen", "size_px": {"width": w, "height": h},
+         "scale": {"metres_per_pixel": s}, "roads": [{"id": "road", "polygon": poly}]}
+    (tmp_path / "src").mkdir()
+    (tmp_path / "src" / "drawing.json").write_text(json.dumps(d))
+    r = import_drawing(tmp_path / "src", "widen", out_root=tmp_path / "out")
+    net = read_net(r.net_file)
+    east = sorted((e for e in net.getEdges() if not e.getFunction()
+                   and e.getToNode().getCoord()[0] > e.getFromNode().getCoord()[0]), key=lambda e: e.getFromNode().getCoord()[0])
+    assert len(east) == 2
+    lanes = [[l for l in e.getLanes() if l.allows("passenger")] for e in east]
+    assert [len(x) for x in lanes] == [1, 2]
+    assert lanes[0][0].getWidth() == pytest.approx(3.0, abs=0.3)
+    assert sum(l.getWidth() for l in lanes[1]) == pytest.approx(6.0, abs=0.4)
+    cut_x = east[0].getToNode().getCoord()[0]
+    assert 85.0 < cut_x < 115.0
+    assert r.lane_surface_coverage > 0.95

@@ -781,6 +781,48 @@ def _skeleton_graph(road: np.ndarray) -> tuple[dict[int, np.ndarray], list[tuple
     return clusters, paths
 
 
+def _inner_median(widths: np.ndarray) -> float:
+    """Median of the middle half (the ends run into junction areas and read too wide)."""
+    n = len(widths)
+    inner = widths[n // 4: max(n // 4 + 1, 3 * n // 4)]
+    return float(np.median(inner)) if len(inner) else float(np.median(widths))
+
+
+#: A road is cut where its width departs from the running piece's width by more than this ...
+WIDTH_CHANGE_M = 1.0
+WIDTH_CHANGE_REL = 0.15
+#: ... over at least this length; pieces are at least this long.
+WIDTH_RUN_M = 15.0
+
+
+def _width_breaks(xy: np.ndarray, widths: np.ndarray, margin_m: float) -> list[int]:
+    """Indices along a centre line where the road width changes for good (none near the ends)."""
+    from scipy.ndimage import median_filter
+
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))])
+    total = s[-1]
+    if total < 2 * WIDTH_RUN_M + 2 * margin_m:
+        return []
+    step = max(total / max(len(s) - 1, 1), 1e-6)
+    w = median_filter(np.asarray(widths, float), size=max(3, int(3.0 / step) | 1), mode="nearest")
+    breaks: list[int] = []
+    run_start = int(np.searchsorted(s, margin_m))
+    stop = int(np.searchsorted(s, total - margin_m))
+    i = run_start
+    while i < stop:
+        j_ref = int(np.searchsorted(s, s[run_start] + WIDTH_RUN_M))
+        ref = float(np.median(w[run_start:max(j_ref, run_start + 1)]))
+        tol = max(WIDTH_CHANGE_M, WIDTH_CHANGE_REL * ref)
+        j = int(np.searchsorted(s, s[i] + WIDTH_RUN_M))
+        if j >= stop:
+            break
+        if s[i] - s[run_start] >= WIDTH_RUN_M and np.all(np.abs(w[i:j] - ref) > tol):
+            breaks.append(i)
+            run_start = i
+        i += 1
+    return breaks
+
+
 def _simplify(xy: np.ndarray, tol_m: float) -> np.ndarray:
     """Douglas-Peucker on a world polyline, keeping both ends."""
     if len(xy) <= 2:
@@ -824,8 +866,7 @@ def road_graph_from_mask(grid: OccupancyGrid, road: np.ndarray | None = None,
         length = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
         # a road n cells wide has its centre cell ~(n + 1) / 2 cells from the nearest off-road cell
         widths = res * (2.0 * np.array([dist_px[int(r), int(c)] for r, c in path]) - 1.0)
-        inner = widths[len(widths) // 4: max(len(widths) // 4 + 1, 3 * len(widths) // 4)]
-        segs.append([a, b, xy, length, float(np.median(inner)) if len(inner) else float(np.median(widths))])
+        segs.append([a, b, xy, length, _inner_median(widths), widths])
     deg = {i: 0 for i in clusters}
     for a, b, *_ in segs:
         deg[a] += 1
@@ -835,7 +876,7 @@ def road_graph_from_mask(grid: OccupancyGrid, road: np.ndarray | None = None,
     while changed:
         changed = False
         for s in list(segs):
-            a, b, xy, length, width = s
+            a, b, xy, length, width, _ = s
             for end, other in ((a, b), (b, a)):
                 if deg[end] == 1 and deg[other] >= 3 and length < max(width, 2 * half_w[other]) + 1.0:
                     segs.remove(s)
@@ -845,8 +886,34 @@ def road_graph_from_mask(grid: OccupancyGrid, road: np.ndarray | None = None,
                     break
             if changed:
                 break
+    # a road whose width changes along it is cut where it changes: each piece gets its own lanes
+    split_nodes: set[int] = set()
+    next_id = max(clusters) + 1
+    for seg in list(segs):
+        a, b, xy, length, width, widths = seg
+        cuts = _width_breaks(xy, widths, margin_m=max(half_w[a], half_w[b]) + 2.0)
+        if not cuts:
+            continue
+        segs.remove(seg)
+        bounds = [0, *cuts, len(xy) - 1]
+        ends = [a]
+        for i in cuts:
+            clusters[next_id] = np.array([grid.world_to_cell(xy[i])])
+            centre[next_id] = xy[i]
+            half_w[next_id] = 0.5 * float(widths[i])
+            parent[next_id] = next_id
+            deg[next_id] = 2
+            split_nodes.add(next_id)
+            ends.append(next_id)
+            next_id += 1
+        ends.append(b)
+        for k in range(len(bounds) - 1):
+            i0, i1 = bounds[k], bounds[k + 1]
+            piece = xy[i0:i1 + 1]
+            segs.append([ends[k], ends[k + 1], piece, float(np.linalg.norm(np.diff(piece, axis=0), axis=1).sum()),
+                         _inner_median(widths[i0:i1 + 1]), widths[i0:i1 + 1]])
     # merge junction clusters joined by a segment shorter than their road width
-    for a, b, xy, length, width in list(segs):
+    for a, b, xy, length, width, _ in list(segs):
         if a != b and deg[a] >= 3 and deg[b] >= 3 and length < max(half_w[a], half_w[b]) * 2.0:
             ra, rb = find(a), find(b)
             if ra != rb:
@@ -865,11 +932,12 @@ def road_graph_from_mask(grid: OccupancyGrid, road: np.ndarray | None = None,
         d = sum(deg[m] for m in members)
         nid = f"n{k}"
         k += 1
-        graph.nodes[nid] = RoadNode(nid, xy, "end" if d <= 1 else "junction")
+        kind = "end" if d <= 1 else ("split" if all(m in split_nodes for m in members) else "junction")
+        graph.nodes[nid] = RoadNode(nid, xy, kind)
         for m in members:
             node_of[m] = nid
     k = 0
-    for a, b, xy, length, width in segs:
+    for a, b, xy, length, width, _ in segs:
         u, v = node_of[find(a)], node_of[find(b)]
         if u == v and length < 4 * width:
             continue  # a tiny loop inside a merged junction
@@ -964,9 +1032,9 @@ def _dissolve_if_pass_through(graph: RoadGraph, nid: str) -> None:
     end = s2.v if s2.u == nid else s2.u
     if start == end:
         return  # would make a loop onto one node
+    if s1.speed_mps != s2.speed_mps or abs(s1.width_m - s2.width_m) > WIDTH_CHANGE_REL * max(s1.width_m, s2.width_m):
+        return  # a real change of the road: keep the node
     del graph.segments[s1.id], graph.segments[s2.id]
-    if s1.speed_mps != s2.speed_mps:
-        return
     merged = RoadSegment(s1.id, start, end, np.concatenate([a, b[1:]]),
                          float((s1.width_m * s1.length_m() + s2.width_m * s2.length_m())
                                / max(s1.length_m() + s2.length_m(), 1e-9)), s1.speed_mps)
