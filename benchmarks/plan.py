@@ -28,7 +28,8 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from plan_baseline import lattice_search_heapq, seed_search_heapq  # noqa: E402
 
 from cosim.guidance import plan_route  # noqa: E402
-from cosim.guidance.core import LOSS_VELOCITY, lattice_backtrack, lattice_search, seed_search  # noqa: E402
+from cosim.guidance.core import (LOSS_VELOCITY, LatticeWorkspace, lattice_backtrack,  # noqa: E402
+                                 run_lattice_search, seed_search)
 from cosim.guidance.lattice import build_lattice  # noqa: E402
 from cosim.guidance.planner import (WIDE_TURN_RAD, _lead_anchor, _snap_node, forbidden_distance_m,  # noqa: E402
                                     grid_gap_cells)
@@ -113,16 +114,18 @@ def compare_lattice(grid, cps, h0, h1, planner, vehicle):
     lat, nodes, hs, he, gain = default_legs(grid, cps, h0, h1, planner, vehicle)
     args = (lat.edge_ok, lat.weight, lat.mark, lat.moves, lat.move_len, lat.move_angle, lat.max_turn)
     t_core = t_base = 0.0
+    ws = LatticeWorkspace(lat.rows * lat.cols * lat.headings * 2)
     state = (hs, 0.0, 0.0, 0.0, False)
     same = True
     for k in range(len(nodes) - 1):
         tgt_h = he if k == len(nodes) - 2 else -1
         leg = (nodes[k], state[0], state[1], state[2], state[3], state[4], nodes[k + 1], tgt_h, LOSS_VELOCITY, gain)
-        lattice_search(*args, *leg, 1.0, WIDE_TURN_RAD[lat.headings])  # warm
+        run_lattice_search(ws, *args, *leg, 1.0, WIDE_TURN_RAD[lat.headings])  # warm
         t = time.perf_counter()
-        ok, goal, cost, parent, vel, om = lattice_search(*args, *leg, 1.0, WIDE_TURN_RAD[lat.headings])
-        states = lattice_backtrack(parent, goal)
+        ok, goal = run_lattice_search(ws, *args, *leg, 1.0, WIDE_TURN_RAD[lat.headings])
+        states = lattice_backtrack(ws.parent, goal)
         t_core += time.perf_counter() - t
+        cost, vel, om = ws.cost, ws.vel, ws.om
         t = time.perf_counter()
         ok_b, states_b = lattice_search_heapq(*args, *leg, WIDE_TURN_RAD[lat.headings])
         t_base += time.perf_counter() - t

@@ -165,7 +165,7 @@ if __name__ == "__main__":  # `make bench` runs every script here: cross-check o
     from pathlib import Path
 
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-    from cosim.guidance.core import lattice_backtrack, lattice_search
+    from cosim.guidance.core import LatticeWorkspace, lattice_backtrack, run_lattice_search
     from cosim.guidance.lattice import build_lattice
 
     rng = np.random.default_rng(3)
@@ -176,8 +176,9 @@ if __name__ == "__main__":  # `make bench` runs every script here: cross-check o
     lat = build_lattice(adm, rng.random(adm.shape) * 0.9, np.ones(adm.shape), 5, 16)
     args = (lat.edge_ok, lat.weight, lat.mark, lat.moves, lat.move_len, lat.move_angle, lat.max_turn,
             0, 0, 0.0, 0.0, 0.0, True, lat.rows * lat.cols - 1, -1, 0, 0.1)
-    ok, goal, _, parent, _, _ = lattice_search(*args, 1.0, 0.6)
+    ws = LatticeWorkspace(lat.rows * lat.cols * lat.headings * 2)
+    ok, goal = run_lattice_search(ws, *args, 1.0, 0.6)
     ok_b, states_b = lattice_search_heapq(*args, 0.6)
-    same = ok == ok_b and list(lattice_backtrack(parent, goal)) == states_b
+    same = ok == ok_b and list(lattice_backtrack(ws.parent, goal)) == states_b
     print(f"heapq baseline and numba lattice core agree on a random 200 x 200 map: {same}")
     sys.exit(0 if same else 1)

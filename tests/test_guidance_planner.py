@@ -281,7 +281,8 @@ def test_compiled_cores_match_the_heapq_baselines():
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
     from plan_baseline import lattice_search_heapq, seed_search_heapq
 
-    from cosim.guidance.core import LOSS_VELOCITY, lattice_backtrack, lattice_search, seed_backtrack, seed_search
+    from cosim.guidance.core import (LOSS_VELOCITY, LatticeWorkspace, lattice_backtrack, run_lattice_search,
+                                     seed_backtrack, seed_search)
     from cosim.guidance.lattice import build_lattice
 
     rng = np.random.default_rng(7)
@@ -295,11 +296,12 @@ def test_compiled_cores_match_the_heapq_baselines():
         goal_node = lat.rows * lat.cols - 1
         args = (lat.edge_ok, lat.weight, lat.mark, lat.moves, lat.move_len, lat.move_angle, lat.max_turn,
                 0, 0, 0.0, 0.0, 0.0, True, goal_node, -1, LOSS_VELOCITY, 0.1)
-        for wide_turn in (0.6, math.inf):
-            ok, goal, cost, parent, _, _ = lattice_search(*args, 1.0, wide_turn)
+        ws = LatticeWorkspace(lat.rows * lat.cols * headings * 2)
+        for wide_turn in (0.6, math.inf, 0.6):  # the workspace is reused: the same answer again
+            ok, goal = run_lattice_search(ws, *args, 1.0, wide_turn)
             ok_b, states_b = lattice_search_heapq(*args, wide_turn)
             assert ok and ok_b
-            assert list(lattice_backtrack(parent, goal)) == states_b
+            assert list(lattice_backtrack(ws.parent, goal)) == states_b
             assert goal // (2 * headings) == goal_node
     # seed cells: same route (no ties in random weights)
     free = adm[::5, ::5].copy()

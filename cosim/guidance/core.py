@@ -230,10 +230,43 @@ def _grow(keys, vals):
     return nk, nv
 
 
+class LatticeWorkspace:
+    """Reusable per-state arrays of :func:`lattice_search` (allocated once per state count).
+
+    The search leaves them as it found them except for the states it touched,
+    which :meth:`reset` puts back; so a search costs what it explores, not the
+    size of the map.
+    """
+
+    def __init__(self, n_states: int):
+        self.n_states = n_states
+        self.cost = np.full(n_states, np.inf)
+        self.parent = np.full(n_states, -1, dtype=np.int64)
+        self.vel = np.zeros(n_states)
+        self.om = np.zeros(n_states)
+        self.closed = np.zeros(n_states, dtype=np.bool_)
+        self.touched = np.empty(n_states, dtype=np.int64)
+        self.n_touched = 0
+
+    def reset(self) -> None:
+        _reset_states(self.cost, self.parent, self.closed, self.touched, self.n_touched)
+        self.n_touched = 0
+
+
+@njit(cache=True)
+def _reset_states(cost, parent, closed, touched, n):
+    for i in range(n):
+        s = touched[i]
+        cost[s] = np.inf
+        parent[s] = -1
+        closed[s] = False
+
+
 @njit(cache=True)
 def lattice_search(edge_ok, weight, mark, moves, move_len, move_angle, max_turn,
                    start_node, start_heading, start_v, start_om, start_cost, free_start,
-                   target_node, target_heading, loss, gain_per_cell, heuristic_scale, wide_turn_rad):
+                   target_node, target_heading, loss, gain_per_cell, heuristic_scale, wide_turn_rad,
+                   cost, parent, vel, om, closed, touched):
     """A* over (node, heading, wide-turn flag) with the seed's simulated velocities.
 
     edge_ok: (rows*cols, H) bool, move h from the node stays on admissible cells.
@@ -243,16 +276,14 @@ def lattice_search(edge_ok, weight, mark, moves, move_len, move_angle, max_turn,
     target_heading -1 = any arrival heading.
     A turn wider than ``wide_turn_rad`` must be followed by one no wider than it
     (so 45 deg turns are a node apart: a minimum turning radius); inf disables.
-    State = (node * H + heading) * 2 + flag. Returns (reached, goal_state, cost, parent, v, om).
+    State = (node * H + heading) * 2 + flag. cost/parent/vel/om/closed: a
+    :class:`LatticeWorkspace`'s arrays (cost inf, parent -1, closed False on
+    entry); the states set are listed in ``touched``.
+    Returns (reached, goal_state, number of touched states).
     """
     n_nodes, H = edge_ok.shape
     rows, cols = weight.shape
-    ns = n_nodes * H * 2
-    cost = np.full(ns, np.inf)
-    parent = np.full(ns, -1, dtype=np.int64)
-    vel = np.zeros(ns)
-    om = np.zeros(ns)
-    closed = np.zeros(ns, dtype=np.bool_)
+    n_t = 0
     cap = 1 << 16
     keys = np.empty(cap)
     vals = np.empty(cap, dtype=np.int64)
@@ -278,6 +309,9 @@ def lattice_search(edge_ok, weight, mark, moves, move_len, move_angle, max_turn,
                                     weight[r, c], mark[r, c], loss, gain_per_cell)
         t = ((r * cols + c) * H + h) * 2 + (1 if turn > wide_turn_rad else 0)
         if cc < cost[t]:
+            if cost[t] == np.inf:
+                touched[n_t] = t
+                n_t += 1
             cost[t] = cc
             parent[t] = -2  # the start
             vel[t] = v
@@ -295,7 +329,7 @@ def lattice_search(edge_ok, weight, mark, moves, move_len, move_angle, max_turn,
         node = u // (2 * H)
         h0 = (u >> 1) - node * H
         if node == target_node and (target_heading < 0 or h0 == target_heading):
-            return True, u, cost, parent, vel, om
+            return True, u, n_t
         ur = node // cols
         uc = node - ur * cols
         for dh in range(-max_turn, max_turn + 1):
@@ -312,6 +346,9 @@ def lattice_search(edge_ok, weight, mark, moves, move_len, move_angle, max_turn,
             if closed[t]:
                 continue
             if cc < cost[t]:
+                if cost[t] == np.inf:
+                    touched[n_t] = t
+                    n_t += 1
                 cost[t] = cc
                 parent[t] = u
                 vel[t] = v
@@ -320,7 +357,15 @@ def lattice_search(edge_ok, weight, mark, moves, move_len, move_angle, max_turn,
                 if size >= keys.shape[0]:
                     keys, vals = _grow(keys, vals)
                 size = _hpush(keys, vals, size, cc + hh, t)
-    return False, -1, cost, parent, vel, om
+    return False, -1, n_t
+
+
+def run_lattice_search(ws: "LatticeWorkspace", *args):
+    """lattice_search on a workspace (reset first); returns (reached, goal); results stay in ``ws``."""
+    ws.reset()
+    reached, goal, n_t = lattice_search(*args, ws.cost, ws.parent, ws.vel, ws.om, ws.closed, ws.touched)
+    ws.n_touched = n_t
+    return bool(reached), int(goal)
 
 
 @njit(cache=True)

@@ -28,7 +28,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cosim.errors import CosimError
-from cosim.guidance.core import LOSS_DISTANCE, LOSS_VELOCITY, lattice_backtrack, lattice_search
+from cosim.guidance.core import (LOSS_DISTANCE, LOSS_VELOCITY, LatticeWorkspace, lattice_backtrack,
+                                 run_lattice_search)
 from cosim.guidance.lattice import Lattice, build_lattice, cells_admissible, segment_admissible
 from cosim.guidance.metrics import (PlanMetrics, duration_s, orientation_errors_deg, speed_profile)
 from cosim.guidance.safety import SafetyLayers, layers_from_safe, safety_layers, seed_safety_matrix
@@ -466,33 +467,39 @@ def _search_leg(lat: Lattice, start_node: int, state, target_node: int, target_h
     H = lat.headings
     if start_node == target_node and (target_heading < 0 or target_heading == h0):
         return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0), state, False, False
-    runs = []
-    for wide_turn in (WIDE_TURN_RAD[H], math.inf):
-        out = lattice_search(
-            lat.edge_ok, lat.weight, lat.mark, lat.moves, lat.move_len, lat.move_angle, lat.max_turn,
+    ws = _workspace(lat.rows * lat.cols * H * 2)
+    missed_fallback = None
+    for attempt, wide_turn in enumerate((WIDE_TURN_RAD[H], math.inf)):
+        reached, goal = run_lattice_search(
+            ws, lat.edge_ok, lat.weight, lat.mark, lat.moves, lat.move_len, lat.move_angle, lat.max_turn,
             start_node, h0, v0, om0, c0, free, target_node, target_heading, loss, gain, 1.0, wide_turn)
-        runs.append(out)
-        if out[0]:
-            break
-    relaxed = len(runs) > 1
-    reached, goal, cost, parent, vel, om = runs[-1]
-    missed = False
-    if not reached:
-        if target_heading < 0:
-            return None
-        # every reachable state is settled: take the cheapest arrival with another heading
-        for reached, goal, cost, parent, vel, om in runs:
-            arrivals = cost[target_node * H * 2:(target_node + 1) * H * 2]
+        if reached:
+            return _leg_result(ws, goal, H, missed=False, relaxed=attempt > 0)
+        if target_heading >= 0 and missed_fallback is None:
+            # every reachable state is settled: the cheapest arrival with another heading, if any
+            arrivals = ws.cost[target_node * H * 2:(target_node + 1) * H * 2]
             if np.isfinite(arrivals).any():
                 goal = target_node * H * 2 + int(np.argmin(arrivals))
-                missed = True
-                relaxed = runs[0][2] is not cost
-                break
-        else:
-            return None
-    states = lattice_backtrack(parent, goal)
-    return states, vel[states], cost[states], (int((goal >> 1) % H), float(vel[goal]), float(om[goal]),
-                                               float(cost[goal]), True), missed, relaxed
+                missed_fallback = _leg_result(ws, goal, H, missed=True, relaxed=attempt > 0)
+    return missed_fallback
+
+
+def _leg_result(ws, goal: int, H: int, missed: bool, relaxed: bool):
+    states = lattice_backtrack(ws.parent, goal)
+    final = (int((goal >> 1) % H), float(ws.vel[goal]), float(ws.om[goal]), float(ws.cost[goal]), True)
+    return states, ws.vel[states].copy(), ws.cost[states].copy(), final, missed, relaxed
+
+
+_WORKSPACES: dict[int, LatticeWorkspace] = {}
+
+
+def _workspace(n_states: int) -> LatticeWorkspace:
+    """The search arrays for this state count, kept between plans (only the last size is kept)."""
+    ws = _WORKSPACES.get(n_states)
+    if ws is None:
+        _WORKSPACES.clear()
+        ws = _WORKSPACES[n_states] = LatticeWorkspace(n_states)
+    return ws
 
 
 # ============================================================================ seed mode
