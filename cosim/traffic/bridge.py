@@ -477,7 +477,10 @@ class SumoBridge:
         t_next = api.simulation.getTime() + self.dt_s
         self._add_demand(t_next)
         self._update_scripted(t_next - self._time_offset_s)
-        api.simulation.step()
+        try:
+            api.simulation.step()
+        except Exception as e:  # SUMO died or refused the step (FatalTraCIError / TraCIException)
+            raise SumoError(f"SUMO failed stepping to t = {t_next:.2f} s on {self.net_file}: {e}") from e
         self._track_departures()
         return self._snapshot_subscribed() if self.use_subscriptions else self._snapshot_getters()
 
