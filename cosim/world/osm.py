@@ -301,6 +301,9 @@ def import_osm(osm_file: str | Path, name: str, *, resolution_m: float = 0.2, ou
         t_r = time.perf_counter()
         opt = raster or RasterOptions()
         opt.resolution_m = resolution_m
+        # every OSM stop sign is a stop zone, also where SUMO needs no stop state (no crossing traffic)
+        opt.stop_lanes = sorted(set(opt.stop_lanes) | {l.getID() for e in stops for l in e.getLanes()
+                                                       if is_car_lane(l)})
         grid = rasterise_net(net, opt, name=name, source={
             "kind": "osm", "file": src.name, "net": f"sumo_nets/{name}/{name}.net.xml",
             "netconvert_options": list(NETCONVERT_OSM_OPTIONS) + (["--keep-edges.in-geo-boundary"] if crop_to_bounds else []),
