@@ -137,6 +137,19 @@ def test_orphan_crossings_are_untagged(tmp_path):
     assert 'v="crossing"' not in (tmp_path / "c.osm").read_text()
 
 
+def test_crop_keeps_the_net_inside_the_extract_bounds(osm_dir, tmp_path):
+    full = import_osm(osm_dir / "uce_quito.osm", "full", resolution_m=1.0, out_root=tmp_path)
+    crop = import_osm(osm_dir / "uce_quito.osm", "crop", resolution_m=1.0, out_root=tmp_path, crop_to_bounds=True)
+    assert crop.lint.car_edges < full.lint.car_edges
+    assert crop.grid.width * crop.grid.height < 0.5 * full.grid.width * full.grid.height
+    s, w, n, e = crop.cleaning.bounds
+    corners = sumo_proj_lonlat_to_xy(crop.grid.georeference, np.array([[w, s], [e, n]]))
+    xmin, ymin, xmax, ymax = crop.grid.bounds_xy_m
+    margin = 150.0  # edges crossing the bounds are kept whole
+    assert xmin > corners[0, 0] - margin and ymin > corners[0, 1] - margin
+    assert xmax < corners[1, 0] + margin and ymax < corners[1, 1] + margin
+
+
 def test_gzipped_extract_imports(tmp_path):
     osm = write_crossroads_osm(tmp_path)
     gz = tmp_path / "crossroads.osm.gz"
@@ -176,6 +189,10 @@ def test_not_an_osm_file(tmp_path):
         import_osm(tmp_path / "missing.osm", "x", out_root=tmp_path)
     with pytest.raises(OsmError, match="plain folder name"):
         import_osm(p, "../evil", out_root=tmp_path)
+    pbf = tmp_path / "x.osm.pbf"
+    pbf.write_bytes(b"\x00\x00\x00\x0dOSMHeader")
+    with pytest.raises(OsmError, match="osmium cat x.osm.pbf -o x.osm"):
+        import_osm(pbf, "x", out_root=tmp_path)
 
 
 def test_bbox_parsing():

@@ -33,7 +33,7 @@ from cosim.world.sumo_net import (NetLint, RasterOptions, copy_tree_atomic, is_c
                                   sumo_proj_lonlat_to_xy)
 
 OVERPASS_URL = "https://overpass-api.de/api/interpreter"
-OSM_SUFFIXES = (".osm", ".osm.xml", ".xml", ".osm.gz", ".osm.xml.gz", ".osm.pbf", ".pbf")
+OSM_SUFFIXES = (".osm", ".osm.xml", ".xml", ".osm.gz", ".osm.xml.gz")
 
 #: Campus roads: OSM service roads (campus drives, parking aisles) open to cars, which SUMO's default
 #: typemap reserves for delivery vehicles.
@@ -242,6 +242,9 @@ def check_osm_path(path: Path) -> Path:
     path = Path(path)
     if not path.is_file():
         raise OsmError(f"OSM file {path} not found (give an .osm, .osm.xml or .osm.gz extract, or --bbox to download)")
+    if path.name.lower().endswith(".pbf"):
+        raise OsmError(f"{path}: SUMO's netconvert reads OSM XML, not PBF; convert it first, e.g. "
+                       f"`osmium cat {path.name} -o {path.name[:-4]}.osm` (osmium-tool), then import the .osm")
     if not path.name.lower().endswith(OSM_SUFFIXES):
         raise OsmError(f"{path}: unknown OSM file type; expected one of {', '.join(OSM_SUFFIXES)}")
     return path
@@ -265,12 +268,8 @@ def import_osm(osm_file: str | Path, name: str, *, resolution_m: float = 0.2, ou
     home = sumo_home()
     with tempfile.TemporaryDirectory(prefix=f".import-{name}-", dir=nets_dir) as tmp_s:
         tmp = Path(tmp_s)
-        is_pbf = src.name.lower().endswith(".pbf")
-        if is_pbf:
-            clean_src, cleaning = src, OsmCleaning()
-        else:
-            clean_src = tmp / "clean.osm.xml"
-            cleaning = clean_osm(src, clean_src)
+        clean_src = tmp / "clean.osm.xml"
+        cleaning = clean_osm(src, clean_src)
         types = tmp / "campus.typ.xml"
         types.write_text(CAMPUS_TYPES_XML)
         args = ["--osm-files", str(clean_src),
