@@ -72,7 +72,7 @@ def plot_plan(grid: OccupancyGrid, result: PlanResult, out_path: str | Path, max
     ax_map.set_xlabel("x [m]")
     ax_map.set_ylabel("y [m]")
     ax_map.set_aspect("equal")
-    ax_map.legend(loc="lower right", fontsize=8)
+    ax_map.legend(loc="best", fontsize=7, framealpha=0.7)
     ax_map.set_title(title or f"plan on {grid.name} ({result.mode} mode)")
 
     s_route = _route_arclength(result.route_xy)
