@@ -10,7 +10,7 @@ import pytest
 from cosim.scenario import scenario_from_dict
 from cosim.traffic import SumoBridge
 from cosim.world.codes import Code
-from cosim.world.drawn import drawing_from_dict, load_drawing, rasterise_drawing
+from cosim.world.drawn import load_drawing, rasterise_drawing
 from cosim.world.grid import OccupancyGrid
 from cosim.world.state import VehicleState
 from cosim.world.sumo_net import (import_drawing, lane_coverage, read_net, road_graph_from_mask)

@@ -4,10 +4,8 @@ from __future__ import annotations
 
 import gzip
 import http.server
-import os
 import stat
 import threading
-from pathlib import Path
 
 import numpy as np
 import pytest

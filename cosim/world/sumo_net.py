@@ -24,7 +24,7 @@ import subprocess
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Sequence
 
 import cv2
 import numpy as np
@@ -558,13 +558,6 @@ def lane_coverage(grid: OccupancyGrid, net, road_mask: np.ndarray | None = None,
                 # within k lane widths of the centre line = a band 2k lane widths wide
                 painter.polyline(np.asarray(lane.getShape()), 2.0 * reach_lane_widths * lane.getWidth(), 1)
     return float((paint_grid.codes[mask] > 0).sum() / n_road)
-
-
-def iter_car_lanes(net) -> Iterable:
-    for e in _car_edges(net, internal=False):
-        for lane in e.getLanes():
-            if is_car_lane(lane):
-                yield lane
 
 
 def copy_tree_atomic(src: Path, dst: Path) -> None:
@@ -1215,16 +1208,6 @@ def _split_past(graph: RoadGraph, seg: RoadSegment, poly: np.ndarray, forward: b
     length = seg.length_m()
     s_split = min(max(ss) + 1.0, length - 0.5) if forward else max(min(ss) - 1.0, 0.5)
     return split_segment(graph, seg.id, _point_at_fraction(seg.xy, s_split / length))
-
-
-def _segment_into(graph: RoadGraph, node: str, forward: bool, original: RoadSegment) -> str:
-    """After a split, the half of ``original`` that runs (in the travel direction) into ``node``."""
-    for s in graph.segments.values():
-        if forward and s.v == node and s.u == original.u:
-            return s.id
-        if not forward and s.u == node and s.v == original.v:
-            return s.id
-    raise CosimError(f"internal: no road into split node {node}")
 
 
 # --------------------------------------------------------------------------- road graph -> SUMO net
