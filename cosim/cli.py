@@ -41,12 +41,14 @@ def run(
     gui: Annotated[bool, typer.Option(help="show the run live in sumo-gui")] = False,
     real_time: Annotated[bool, typer.Option("--real-time", help="pace the loop to the wall clock")] = False,
     progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
+    plots: Annotated[bool, typer.Option(help="write the plots after the run")] = True,
+    animation: Annotated[bool, typer.Option(help="render the animation after the run")] = True,
 ) -> None:
     """Run a scenario closed-loop and write the run's outputs."""
     from cosim.master import run_command
 
     run_command(scenario, transport=transport.value if transport else None, out=out, gui=gui,
-                real_time=real_time, progress=progress)
+                real_time=real_time, progress=progress, plots=plots, animation=animation)
 
 
 @app.command()

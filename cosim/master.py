@@ -296,6 +296,8 @@ class Master:
         sc = self.sc
         self._load_world()
         self._grid_msg = GridMessage.from_grid(self.grid)
+        from cosim.bus.nodes import register_part_types
+        register_part_types()  # the nodes' replies carry the parts' own types
         self.out_dir.mkdir(parents=True, exist_ok=True)
         write_scenario_toml(sc, self.out_dir / "scenario.toml")
         self.transport.open(self.run_id, RUN_NODES)
@@ -489,9 +491,15 @@ class Master:
             if bar is not None:
                 bar.close()
 
+    def _write_paths(self) -> None:
+        if self.paths and self.out_dir.is_dir():
+            from cosim.report.outputs import write_paths
+            write_paths(self.out_dir, self.paths)
+
     def close(self) -> None:
         """Release everything (each step guarded: closing must not hide the run's outcome)."""
         for fn in (lambda: self.log and self.log.close(),
+                   self._write_paths,
                    lambda: self.transport.close(),
                    lambda: self.bridge and self.bridge.close(),
                    lambda: self.vehicle and self.vehicle.close()):

@@ -28,7 +28,7 @@ def import_part(part: str, module: str):
                                "the run needs guidance, navigation, control, vehicle and traffic") from None
 
 
-def _register_part_types() -> None:
+def register_part_types() -> None:
     """Dataclasses of the parts that travel in node replies (sensor readings)."""
     nav = import_part("navigation", "cosim.navigation")
     for cls in (nav.SensorReadings, nav.CameraDetection, nav.LidarReturns):
@@ -71,7 +71,7 @@ class SensorsNode(Node):
 
     def setup(self, config: NodeSetup) -> Any:
         nav = import_part("navigation", "cosim.navigation")
-        _register_part_types()
+        register_part_types()
         self.suite = nav.SensorSuite(config.grid.to_grid(), scenario_of(config), path=config.path)
         return None
 
@@ -92,7 +92,7 @@ class NavigationNode(Node):
 
     def setup(self, config: NodeSetup) -> Any:
         nav = import_part("navigation", "cosim.navigation")
-        _register_part_types()
+        register_part_types()
         if config.initial_pose is None:
             raise CosimError("navigation node: setup needs initial_pose")
         self.estimator = nav.make_estimator(scenario_of(config), initial_pose=tuple(config.initial_pose),

@@ -142,16 +142,21 @@ class ZenohTransport(Transport):
         self._seq = 0
         self._sub = None
         self._closed = False
+        self._last_decode_error = ""
 
     # -- receiving ----------------------------------------------------------
     def _on_sample(self, sample) -> None:
         try:
             env = codec.decode(sample.payload.to_bytes())
-        except codec.CodecError:
-            with self._lock:
-                self.counters.foreign_dropped += 1
+        except codec.CodecError as e:
+            self._undecodable(e)
             return
         self._accept(env)
+
+    def _undecodable(self, e: Exception) -> None:
+        with self._lock:
+            self.counters.foreign_dropped += 1
+            self._last_decode_error = str(e)
 
     def _accept(self, env: Any) -> None:
         with self._lock:
@@ -256,8 +261,10 @@ class ZenohTransport(Transport):
                 if time.monotonic() >= deadline:
                     with self._lock:
                         self._expect = None
+                    extra = (f"; a message could not be decoded: {self._last_decode_error}"
+                             if self._last_decode_error else "")
                     raise NodeError(f"node {name} did not answer {what or kind} within {timeout_s:g} s "
-                                    "(transport.node_timeout_s)")
+                                    f"(transport.node_timeout_s){extra}")
         if reply.kind == ERROR:
             raise _failure_error(name, what or kind, reply.payload)
         return reply.payload
@@ -268,9 +275,8 @@ class ZenohTransport(Transport):
             return
         try:
             env = codec.decode(ok.payload.to_bytes())
-        except codec.CodecError:
-            with self._lock:
-                self.counters.foreign_dropped += 1
+        except codec.CodecError as e:
+            self._undecodable(e)
             return
         self._accept(env)
 
