@@ -314,3 +314,24 @@ def test_compiled_cores_match_the_heapq_baselines():
     assert res[0] and ok_b
     nodes = seed_backtrack(res[3], free.shape[1], 0, target[0] * free.shape[1] + target[1])
     assert [divmod(int(n), free.shape[1]) for n in nodes] == cells_b
+
+
+# ----------------------------------------------------------------------------- seed-mode checkpoint rules
+def test_seed_mode_skipping_rules():
+    """Seed G8: a failing intermediate sub-path drops both its checkpoints; a failing last one drops the goal."""
+    g = _islands()
+    pc = PlannerConfig(mode="seed")
+    # 0 -> 1 fine, 1 -> 2 (island) fails, 2 is intermediate: 1 and 2 dropped, re-planned 0 -> 3
+    cps = np.array([[10.0, 50.0], [30.0, 10.0], [73.0, 45.0], [55.0, 50.0]])
+    r = plan_route(g, cps, math.radians(-90), math.radians(90), pc, VEHICLE)
+    assert r.checkpoints_skipped == [1, 2]
+    assert any("both dropped" in w for w in r.warnings)
+    assert np.allclose(r.path.checkpoints_xy, cps[[0, 3]])
+    # the last checkpoint on the island: the route ends at checkpoint 1
+    cps = np.array([[10.0, 50.0], [55.0, 50.0], [73.0, 45.0]])
+    r = plan_route(g, cps, math.radians(-90), math.radians(90), pc, VEHICLE)
+    assert r.checkpoints_skipped == [2]
+    assert np.allclose(r.path.checkpoints_xy, cps[:2])
+    # nothing from the start: an error
+    with pytest.raises(PlanningError, match="checkpoint 0"):
+        plan_route(g, np.array([[10.0, 50.0], [73.0, 45.0]]), math.radians(-90), 0.0, pc, VEHICLE)
