@@ -177,6 +177,8 @@ def main() -> None:
             print(f"  plan {mode:7s} {headings:2d} headings: {med * 1e3:7.1f} ms (best {best * 1e3:6.1f}) "
                   f"| {m.distance_m:6.1f} m, errors {m.initial_orientation_error_deg:4.1f}/"
                   f"{m.final_orientation_error_deg:4.1f} deg, on_road {m.on_road}")
+            if "timing_s" in r.extras:
+                print("      last run: " + ", ".join(f"{k} {v * 1e3:.1f} ms" for k, v in r.extras["timing_s"].items()))
         for headings in (8, 16):
             pc = dataclasses.replace(planner, mode="default", headings=headings)
             t_core, t_base, same = compare_lattice(grid, cps, h0, h1, pc, vehicle)

@@ -335,3 +335,17 @@ def test_seed_mode_skipping_rules():
     # nothing from the start: an error
     with pytest.raises(PlanningError, match="checkpoint 0"):
         plan_route(g, np.array([[10.0, 50.0], [73.0, 45.0]]), math.radians(-90), 0.0, pc, VEHICLE)
+
+
+def test_speed_limit_zone_caps_the_predicted_speed():
+    from cosim.world.grid import Zone
+
+    g = _grid(60, 20, [(0, 5, 60, 15)])
+    paint(g, (25, 5, 40, 15), 7)
+    g.zone_index = (g.codes == 7).astype(np.uint16)
+    g.zones = [Zone(index=1, code=7, name="slow", speed_limit_kmh=10.0)]
+    r = plan_route(g, np.array([[5.0, 10.0], [55.0, 10.0]]), 0.0, 0.0, PlannerConfig(), VEHICLE)
+    inside = (r.path.xy[:, 0] > 25.5) & (r.path.xy[:, 0] < 39.5)
+    v_kmh = r.path.v_hat * VEHICLE.max_speed_kmh
+    assert v_kmh[inside].max() <= 10.0 + 1e-9
+    assert v_kmh[~inside].max() == pytest.approx(VEHICLE.max_speed_kmh)

@@ -72,16 +72,19 @@ def orientation_errors_deg(xy: np.ndarray, s_m: np.ndarray, start_heading_rad: f
 
 
 def speed_profile(s_m: np.ndarray, curvature: np.ndarray, codes: np.ndarray, max_speed_mps: float,
-                  max_accel_mps2: float) -> tuple[np.ndarray, int]:
+                  max_accel_mps2: float, limits_mps: np.ndarray | None = None) -> tuple[np.ndarray, int]:
     """Predicted speed (m/s) per sample and the number of stops.
 
     Limits: the map maximum; the curve limit ``sqrt(a_lat/|kappa|)``; the
+    per-sample ``limits_mps`` (speed-limit zones); the
     seed's 0.9 weight in traffic-light zones; a stop at the entry of each
     stop-sign zone (code 4); acceleration and braking at ``max_accel_mps2``,
     from rest at the start and to rest at the goal.
     """
     v = np.full(len(s_m), max_speed_mps)
     v = np.minimum(v, np.sqrt(LATERAL_ACCEL_MPS2 / np.maximum(np.abs(curvature), 1e-9)))
+    if limits_mps is not None:
+        v = np.minimum(v, limits_mps)
     v = np.where(codes == 3, v * 0.9, v)
     v = np.maximum(v, V_HAT_FLOOR * max_speed_mps)
     stop = codes == 4

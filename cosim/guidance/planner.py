@@ -87,6 +87,19 @@ def grid_gap_cells(grid: OccupancyGrid, planner: PlannerConfig) -> int:
     return max(1, int(round(planner.grid_spacing_m / grid.resolution_m)))
 
 
+def zone_speed_limits_mps(grid: OccupancyGrid, xy: np.ndarray) -> np.ndarray | None:
+    """Per sample, the speed limit of the speed-limit zone it is in (m/s, inf outside), from the grid's zones."""
+    limits = {z.index: z.speed_limit_kmh / 3.6 for z in grid.zones
+              if z.code == 7 and z.speed_limit_kmh is not None}
+    if not limits or grid.zone_index is None:
+        return None
+    idx = grid.zone_at(xy)
+    out = np.full(len(xy), np.inf)
+    for k, v in limits.items():
+        out[idx == k] = v
+    return out
+
+
 def _check_checkpoints(grid: OccupancyGrid, checkpoints_xy: np.ndarray) -> np.ndarray:
     cps = np.asarray(checkpoints_xy, dtype=float)
     if cps.ndim != 2 or cps.shape[1] != 2 or len(cps) < 2:
@@ -177,6 +190,7 @@ def _lead_anchor(grid: OccupancyGrid, adm: np.ndarray, p: np.ndarray, direction:
 def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> PlanResult:
     res = grid.resolution_m
     forbidden = forbidden_distance_m(planner, vehicle)
+    t0 = time.perf_counter()
     layers = safety_layers(grid.codes, res, planner.safe_distance_m, forbidden)
     adm = layers.admissible
     gap = grid_gap_cells(grid, planner)
@@ -204,6 +218,7 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
                         f"(wanted {lead_m:.2f} m); the final heading error may exceed a few degrees")
 
     # align the lattice with the start anchor, so a straight start is on nodes
+    t1 = time.perf_counter()
     lat = build_lattice(adm, layers.weight_at, lambda r, c: road_mark_weights(grid.codes[r, c]), gap,
                         planner.headings,
                         offset=tuple(int(v) for v in grid.world_to_cell(a0)))
@@ -237,6 +252,7 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
     cur = 0
     i = 1
     end_held = True
+    t2 = time.perf_counter()
     while i < K:
         last = i == K - 1
         tgt_heading = h_end if last else -1
@@ -307,6 +323,7 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
     poly, remap = simplify_polyline(poly, set(fixed) | set(helpers), min(0.25, 0.3 * spacing_m), seg_ok)
     fixed = [remap[i] for i in fixed]
     max_curvature = math.tan(vehicle.max_steer_rad) / vehicle.wheelbase_m
+    t3 = time.perf_counter()
     dense, refits, too_curved = smooth_polyline(poly, admissible_of, planner.aware_distance_m, tuple(fixed),
                                                 max_curvature)
     xy, s_m = resample(dense, planner.sample_spacing_m)
@@ -323,7 +340,9 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
         warnings.append(f"{len(bad)} path samples lie on forbidden or off-road cells "
                         f"(first at ({bad[0][0]:.2f}, {bad[0][1]:.2f}) m)")
     v_max = vehicle.max_speed_kmh / 3.6
-    v, n_stops = speed_profile(s_m, curvature, grid.lookup(xy), v_max, vehicle.max_accel_mps2)
+    v, n_stops = speed_profile(s_m, curvature, grid.lookup(xy), v_max, vehicle.max_accel_mps2,
+                               zone_speed_limits_mps(grid, xy))
+    t4 = time.perf_counter()
     path = ReferencePath(xy=xy, heading=heading, curvature=curvature, s_m=s_m, v_hat=v / v_max,
                          checkpoints_xy=cps[kept], sample_spacing_m=planner.sample_spacing_m)
     e0, e1 = orientation_errors_deg(xy, s_m, start_heading, end_heading)
@@ -339,6 +358,8 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
                       route_xy=route_xy, route_cost=route_cost, route_v_hat=route_v, safety=layers,
                       mode="default", grid_spacing_m=spacing_m,
                       extras={"headings": H, "lead_in_m": lead_in, "lead_out_m": lead_out, "refits": refits,
+                              "timing_s": {"safety": t1 - t0, "lattice": t2 - t1, "search": t3 - t2,
+                                           "smoothing": t4 - t3},
                               "max_curvature_per_m": float(np.abs(curvature).max()) if len(curvature) else 0.0})
 
 
