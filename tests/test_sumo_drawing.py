@@ -208,3 +208,43 @@ def test_a_road_that_widens_is_cut_where_its_width_changes(tmp_path):
     cut_x = east[0].getToNode().getCoord()[0]
     assert 85.0 < cut_x < 115.0
     assert r.lane_surface_coverage > 0.95
+
+
+def test_a_roundabout_with_a_stray_blob_builds_a_connected_net(tmp_path):
+    """A ring road (island in the middle) with four arms, plus a 1 m speck of road off on its own."""
+    import json
+
+    s = 0.25
+    size = int(120 / s)
+
+    def px(x, y):
+        return [x / s, size - 1 - y / s]
+
+    def circle(r, n=72):
+        a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+        return [px(60 + r * np.cos(t), 60 + r * np.sin(t)) for t in a]
+
+    roads = [{"id": "ring", "polygon": circle(21.0)},
+             {"id": "ew", "polygon": [px(0, 57), px(120, 57), px(120, 63), px(0, 63)]},
+             {"id": "ns", "polygon": [px(57, 0), px(63, 0), px(63, 120), px(57, 120)]},
+             {"id": "speck", "polygon": [px(5, 5), px(6, 5), px(6, 6), px(5, 6)]}]
+    d = {"format": "gnc-cosim-drawing", "format_version": 1, "name": "ring", "size_px": {"width": size, "height": size},
+         "scale": {"metres_per_pixel": s}, "roads": roads}
+    src = tmp_path / "src"
+    src.mkdir()
+    (src / "drawing.json").write_text(json.dumps(d))
+    # the island: draw the ring as a disc, then cut the island out of the drawing's raster by hand
+    import cosim.world.sumo_net as sn
+    from cosim.world.drawn import load_drawing as _load
+    drawing = _load(src)
+    grid = rasterise_drawing(drawing)
+    island = np.hypot(*(grid.cell_to_world(np.argwhere(np.ones(grid.shape, bool))) - 60.0).T).reshape(grid.shape) < 15.0
+    road = (grid.codes != 0) & ~island
+    g = sn.road_graph_from_mask(grid, road)
+    junctions = [n for n in g.nodes.values() if n.kind == "junction"]
+    assert len(junctions) == 4                        # where the arms meet the ring
+    for n in junctions:
+        assert abs(np.hypot(*(n.xy - 60.0)) - 18.0) < 3.0
+    ring_roads = [x for x in g.segments.values() if x.u in {j.id for j in junctions} and x.v in {j.id for j in junctions}]
+    assert len(ring_roads) == 4
+    assert all(x.length_m() > 20.0 for x in g.segments.values())  # no speck, no spur

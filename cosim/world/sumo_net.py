@@ -781,6 +781,8 @@ def _inner_median(widths: np.ndarray) -> float:
     return float(np.median(inner)) if len(inner) else float(np.median(widths))
 
 
+#: A road not connected to any other and shorter than this is a speck of paint, not a road.
+MIN_ISOLATED_ROAD_M = 10.0
 #: A road is cut where its width departs from the running piece's width by more than this ...
 WIDTH_CHANGE_M = 1.0
 WIDTH_CHANGE_REL = 0.15
@@ -872,13 +874,18 @@ def road_graph_from_mask(grid: OccupancyGrid, road: np.ndarray | None = None,
             a, b, xy, length, width, _ = s
             for end, other in ((a, b), (b, a)):
                 if deg[end] == 1 and deg[other] >= 3 and length < max(width, 2 * half_w[other]) + 1.0:
-                    segs.remove(s)
+                    segs[:] = [t for t in segs if t is not s]  # by identity (entries hold arrays)
                     deg[a] -= 1
                     deg[b] -= 1
                     changed = True
                     break
             if changed:
                 break
+    # specks: a road on its own shorter than a car could use
+    for seg in [x for x in segs if deg[x[0]] == 1 and deg[x[1]] == 1 and x[3] < MIN_ISOLATED_ROAD_M]:
+        segs[:] = [t for t in segs if t is not seg]  # by identity (entries hold arrays)
+        deg[seg[0]] -= 1
+        deg[seg[1]] -= 1
     # a road whose width changes along it is cut where it changes: each piece gets its own lanes
     split_nodes: set[int] = set()
     next_id = max(clusters) + 1
@@ -887,7 +894,7 @@ def road_graph_from_mask(grid: OccupancyGrid, road: np.ndarray | None = None,
         cuts = _width_breaks(xy, widths, margin_m=max(half_w[a], half_w[b]) + 2.0)
         if not cuts:
             continue
-        segs.remove(seg)
+        segs[:] = [t for t in segs if t is not seg]  # by identity (entries hold arrays)
         bounds = [0, *cuts, len(xy) - 1]
         ends = [a]
         for i in cuts:
