@@ -1,0 +1,138 @@
+"""Lock step over Zenoh with small test nodes: ordering, foreign and stale messages, timeouts, dead nodes."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from cosim.bus import codec
+from cosim.bus.messages import CALL, REPLY, STEP, Envelope
+from cosim.bus.processes import NodeProcesses
+from cosim.bus.transport import InProcessTransport
+from cosim.bus.zenoh_bus import NodeServer, ZenohTransport, free_loopback_endpoint, node_key, open_session
+from cosim.errors import NodeError
+
+COUNTER = "tests.test_bus_helpers:CounterNode"
+
+
+def _reference_totals(n: int, seed: int = 5) -> list[float]:
+    t = InProcessTransport()
+    t.open("ref", [COUNTER])
+    t.setup(COUNTER, {"seed": seed})
+    return [t.step(COUNTER, k, float(k))["total"] for k in range(n)]
+
+
+@pytest.fixture
+def served_counter():
+    """A Zenoh master transport and a counter node served from a thread of this process."""
+    ep = free_loopback_endpoint()
+    server = NodeServer(COUNTER, ep)
+    th = threading.Thread(target=server.serve, daemon=True)
+    th.start()
+    tr = ZenohTransport(ep, node_timeout_s=2.0, startup_timeout_s=10.0)
+    tr.open("run-A", [COUNTER])
+    tr.setup(COUNTER, {"seed": 5})
+    yield tr, server, ep
+    tr.close()
+    server.stop()
+    th.join(5)
+
+
+def test_zenoh_steps_match_in_process_bit_for_bit(served_counter):
+    tr, _, _ = served_counter
+    ref = _reference_totals(50)
+    got = [tr.step(COUNTER, k, float(k)) for k in range(50)]
+    assert [g["tick"] for g in got] == list(range(50))
+    assert [g["total"].hex() for g in got] == [r.hex() for r in ref]
+    assert got[-1]["vec"].tobytes() == np.array([ref[-1], 1 / 3, np.pi]).tobytes()
+
+
+def test_foreign_run_messages_are_ignored_by_the_node(served_counter):
+    tr, server, _ = served_counter
+    ref = _reference_totals(20)
+    for k in range(10):
+        assert tr.step(COUNTER, k, float(k))["total"] == ref[k]
+    # another run talks to the same node name on the same network: the node must not step for it
+    instance = tr.describe()["instances"][COUNTER]
+    for j in range(5):
+        tr._pubs[COUNTER].put(codec.encode(Envelope(kind=STEP, node=node_key(COUNTER), run_id="run-B", tick=10 + j,
+                                                    seq=10_000 + j, instance=instance, payload=1000.0)))
+    for k in range(10, 20):
+        assert tr.step(COUNTER, k, float(k))["total"] == ref[k]
+    assert server.foreign_dropped == 5
+
+
+def test_foreign_and_stale_replies_are_dropped_and_counted(served_counter):
+    tr, _, ep = served_counter
+    ref = _reference_totals(10)
+    rogue = open_session(connect=[ep])
+    try:
+        time.sleep(0.3)
+        key = f"cosim/node/{node_key(COUNTER)}/rep"
+        instance = tr.describe()["instances"][COUNTER]
+        for k in range(10):
+            # a reply of another run, and a late duplicate of this run's previous call, both with plausible seqs
+            rogue.put(key, codec.encode(Envelope(kind=REPLY, node=node_key(COUNTER), run_id="run-B", tick=k,
+                                                 seq=tr._seq + 1, instance=instance, payload={"total": -1.0})))
+            rogue.put(key, codec.encode(Envelope(kind=REPLY, node=node_key(COUNTER), run_id="run-A", tick=k - 1,
+                                                 seq=tr._seq, instance=instance, payload={"total": -2.0})))
+            time.sleep(0.01)
+            assert tr.step(COUNTER, k, float(k))["total"] == ref[k]
+        time.sleep(0.2)
+    finally:
+        rogue.close()
+    assert tr.counters.foreign_dropped >= 10
+    assert tr.counters.stale_dropped >= 9
+
+
+def test_a_node_that_does_not_answer_in_time_is_named(served_counter):
+    tr, _, _ = served_counter
+    tr.node_timeout_s = 0.5
+    t0 = time.monotonic()
+    with pytest.raises(NodeError, match=r"node tests.test_bus_helpers:CounterNode did not answer sleep within 0.5 s"):
+        tr._request(COUNTER, CALL, 0, 2.0, op="sleep", timeout_s=0.5, what="sleep")
+    assert time.monotonic() - t0 < 1.5
+    time.sleep(1.8)  # the late reply arrives and is dropped as stale; the next call is answered normally
+    assert tr.step(COUNTER, 0, 0.0)["tick"] == 0
+    assert tr.counters.stale_dropped >= 1
+
+
+def test_node_errors_come_back_named(served_counter):
+    tr, _, _ = served_counter
+    with pytest.raises(NodeError, match="CounterNode failed in fail: ValueError: asked to fail"):
+        tr.call(COUNTER, "fail", None)
+    # the node is still in step after reporting an error
+    assert tr.step(COUNTER, 0, 0.0)["tick"] == 0
+
+
+def test_dead_child_process_is_noticed_within_a_second(tmp_path):
+    ep = free_loopback_endpoint()
+    procs = NodeProcesses([COUNTER], ep, log_dir=tmp_path)
+    procs.start()
+    tr = ZenohTransport(ep, node_timeout_s=30.0, startup_timeout_s=60.0, supervisor=procs.check)
+    try:
+        tr.open("run-C", [COUNTER])
+        tr.setup(COUNTER, {"seed": 1})
+        assert tr.step(COUNTER, 0, 1.0)["tick"] == 0
+        t0 = time.monotonic()
+        with pytest.raises(NodeError, match=r"node tests.test_bus_helpers:CounterNode \(pid \d+\) exited with code 7"):
+            tr.call(COUNTER, "crash", None)
+        assert time.monotonic() - t0 < 1.0
+    finally:
+        tr.close()
+        procs.stop()
+
+
+def test_missing_node_times_out_with_the_command_to_start_it():
+    ep = free_loopback_endpoint()
+    messages = []
+    tr = ZenohTransport(ep, startup_timeout_s=1.5, external_nodes=["navigation"], announce=messages.append)
+    try:
+        with pytest.raises(NodeError, match=r"navigation did not join within 1.5 s.*cosim node NAME --connect"):
+            tr.open("run-D", ["navigation"])
+    finally:
+        tr.close()
+    assert messages and f"cosim node navigation --connect {ep}" in messages[0]
