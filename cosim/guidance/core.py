@@ -240,12 +240,14 @@ class LatticeWorkspace:
 
     def __init__(self, n_states: int):
         self.n_states = n_states
+        # 25 bytes a state: float32 velocities (label data, not ordering keys), int32 indices
+        index = np.int32 if n_states < 2 ** 31 else np.int64
         self.cost = np.full(n_states, np.inf)
-        self.parent = np.full(n_states, -1, dtype=np.int64)
-        self.vel = np.zeros(n_states)
-        self.om = np.zeros(n_states)
+        self.parent = np.full(n_states, -1, dtype=index)
+        self.vel = np.zeros(n_states, dtype=np.float32)
+        self.om = np.zeros(n_states, dtype=np.float32)
         self.closed = np.zeros(n_states, dtype=np.bool_)
-        self.touched = np.empty(n_states, dtype=np.int64)
+        self.touched = np.empty(n_states, dtype=index)
         self.n_touched = 0
 
     def reset(self) -> None:
