@@ -1,11 +1,11 @@
 """Milliseconds per tick of the SUMO bridge with 0, 50 and 500 other vehicles and 50 persons,
 snapshot by subscriptions vs by per-call getters, in one process.
 
-    .venv/bin/python benchmarks/traffic_step.py [--ticks N] [--grid-junctions K]
+    .venv/bin/python benchmarks/traffic_step.py [--ticks N] [--grid-junctions K] [--osm FILE.osm]
 
 The net is generated here (netgenerate: a K x K street grid, 150 m blocks, two lanes each way,
 sidewalks, crossings, guessed signals) and rasterised at 0.5 m, so the run needs nothing outside
-the project. For each population the bridge is filled (random trips, crossing persons), warmed up,
+the project; ``--osm`` imports an OSM extract instead (e.g. ../shared/osm/*.osm, a real campus). For each population the bridge is filled (random trips, crossing persons), warmed up,
 topped up every 20 ticks (outside the timing) and timed over N ticks of ``SumoBridge.step()``:
   sumo only      libsumo simulation.step() alone: the floor
   subscriptions  the bridge's snapshot from subscription results (the default)
@@ -79,14 +79,22 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ticks", type=int, default=300)
     ap.add_argument("--grid-junctions", type=int, default=7)
+    ap.add_argument("--osm", type=Path, help="an OSM extract to import and use instead of the generated grid")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        net_file = make_net(Path(tmp), args.grid_junctions)
-        net = read_net(net_file)
-        grid = rasterise_net(net, RasterOptions(resolution_m=0.5))
-        print(f"net: {args.grid_junctions} x {args.grid_junctions} junction grid, "
-              f"{len(net.getTrafficLights())} traffic lights, grid {grid.width} x {grid.height} at 0.5 m; "
-              f"{args.ticks} ticks of 0.1 s, median per tick")
+        if args.osm:
+            from cosim.world.osm import import_osm
+
+            r = import_osm(args.osm, "bench", resolution_m=0.5, out_root=Path(tmp))
+            net_file, grid, what = r.net_file, r.grid, f"{args.osm.name} ({r.lint.car_edges} car edges)"
+            net = read_net(net_file)
+        else:
+            net_file = make_net(Path(tmp), args.grid_junctions)
+            net = read_net(net_file)
+            grid = rasterise_net(net, RasterOptions(resolution_m=0.5))
+            what = f"{args.grid_junctions} x {args.grid_junctions} junction grid"
+        print(f"net: {what}, {len(net.getTrafficLights())} traffic lights, grid {grid.width} x {grid.height} "
+              f"at 0.5 m; {args.ticks} ticks of 0.1 s, median per tick")
         print(f"{'vehicles':>8} {'persons':>8} | {'seen v/p':>11} | "
               + " | ".join(f"{m:>13}" for m in MODES) + " | subs/sumo | getters/subs")
         for nv, npers in POPULATIONS:
