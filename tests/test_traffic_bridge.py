@@ -328,3 +328,16 @@ def test_route_file_demand_is_loaded_relative_to_the_scenario(crossroads, tmp_pa
         SumoBridge(net_file, grid, replace(sc, traffic=replace(sc.traffic, route_file="missing.rou.xml"))).start(
             np.zeros((0, 2)), VehicleState(x=0.0, y=0.0, theta=0.0))
     assert SumoBridge._active is None
+
+
+def test_an_orphaned_libsumo_is_closed_by_the_next_bridge(crossroads):
+    import libsumo
+
+    from cosim.world.sumo_net import sumo_binary
+
+    net_file, grid = crossroads
+    libsumo.start([str(sumo_binary("sumo")), "-n", str(net_file), "--no-step-log", "true"])  # never closed
+    with SumoBridge(net_file, grid, _scenario()) as b:
+        b.start(np.zeros((0, 2)), VehicleState(x=0.0, y=0.0, theta=0.0))
+        assert b.step().time_s == pytest.approx(0.1)
+    assert not libsumo.simulation.isLoaded()

@@ -171,6 +171,8 @@ class SumoBridge:
         if self._running:
             raise SumoError("this SumoBridge is already started")
         api = self._open_api()
+        if api.__name__ == "libsumo" and SumoBridge._active is None and api.simulation.isLoaded():
+            api.close()  # an orphan left by code that never closed its SUMO: no bridge owns it
         self._net = read_net(self.net_file)
         cmd = self._sumo_command()
         try:
