@@ -67,8 +67,9 @@ class RunOptions:
     animation: bool = True
     pattern: str | None = None
     endpoint: str | None = None
-    #: called after every tick with (master, tick); tests use it to look inside the loop
-    tick_observer: Callable[["Master", int], None] | None = None
+    #: called with (master, tick, phase) after SUMO stepped ("traffic") and at the end of each tick ("end");
+    #: tests use it to look inside the loop
+    tick_observer: Callable[["Master", int, str], None] | None = None
     #: stop after this many ticks (tests, benchmarks); None = the scenario's end conditions only
     max_ticks: int | None = None
     #: tune stp when the scenario says "auto" (else the controller's default); cache the result
@@ -391,6 +392,8 @@ class Master:
         t0 = pc()
         self.snapshot = self.bridge.step() if self.bridge is not None else self._empty_snapshot(t + dt)
         t1 = pc()
+        if self.opt.tick_observer is not None:
+            self.opt.tick_observer(self, k, "traffic")  # SUMO has stepped; the FMU has not yet
         readings = tr.step("sensors", k, SensorsInput(true_state=self.state, snapshot=self.snapshot))
         t2 = pc()
         est = tr.step("navigation", k, readings)
@@ -439,7 +442,7 @@ class Master:
         tm["log"].append(t7 - t6)
         self.tick = k
         if self.opt.tick_observer is not None:
-            self.opt.tick_observer(self, k)
+            self.opt.tick_observer(self, k, "end")
         # end conditions
         if cmd.done:
             end = self.paths[-1][1].xy[-1]

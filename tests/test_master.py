@@ -1,0 +1,205 @@
+"""The closed loop: determinism across transports, dead nodes, hand-started nodes, the ego in SUMO, goals."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import pytest
+import tomli_w
+
+from cosim import paths
+from cosim.errors import MissingPartError, NodeError
+from cosim.master import RunOptions, run_scenario
+from cosim.report.runlog import read_log
+from cosim.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def scenario_copy(tmp_path: Path, name: str, **changes) -> Path:
+    """A shipped scenario written to tmp_path with its map as an absolute path and sections changed."""
+    data = tomllib.loads((paths.SCENARIOS_DIR / f"{name}.toml").read_text())
+    data["map"] = str(paths.MAPS_DIR / data.get("map", "campus"))
+    for section, values in changes.items():
+        if isinstance(values, dict):
+            data.setdefault(section, {}).update(values)
+        else:
+            data[section] = values
+    p = tmp_path / f"{name}.toml"
+    p.write_text(tomli_w.dumps(data))
+    return p
+
+
+def quick(**kw) -> RunOptions:
+    return RunOptions(progress=False, plots=False, animation=False, **kw)
+
+
+def test_inprocess_and_zenoh_logs_are_identical(tmp_path):
+    from cosim.bus.zenoh_bus import free_loopback_endpoint
+
+    sc = load_scenario("track_basic")
+    a = run_scenario(sc, quick(transport="inprocess", out=tmp_path / "a", max_ticks=150))
+    b = run_scenario(sc, quick(transport="zenoh", out=tmp_path / "b", max_ticks=150,
+                               endpoint=free_loopback_endpoint()))
+    la, lb = (tmp_path / "a" / "log.csv").read_bytes(), (tmp_path / "b" / "log.csv").read_bytes()
+    assert la == lb and la.count(b"\n") == 151
+    assert a.summary["run_id"] == b.summary["run_id"]
+    assert a.summary["transport"] == "inprocess" and b.summary["transport"] == "zenoh"
+    assert b.summary["bus"]["foreign_dropped"] == 0 and b.summary["bus"]["stale_dropped"] == 0
+    for name in ("sensors", "navigation", "control"):
+        assert b.summary["node_step_time_s"][name]["n"] == 150
+        assert b.summary["node_step_time_s"][name]["p99_s"] > 0
+
+
+def test_same_seed_same_log_other_seed_other_log(tmp_path):
+    sc = load_scenario("track_basic")
+    run_scenario(sc, quick(transport="inprocess", out=tmp_path / "a", max_ticks=80))
+    run_scenario(sc, quick(transport="inprocess", out=tmp_path / "b", max_ticks=80))
+    assert (tmp_path / "a" / "log.csv").read_bytes() == (tmp_path / "b" / "log.csv").read_bytes()
+    import dataclasses
+    sc2 = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, seed=2))
+    r = run_scenario(sc2, quick(transport="inprocess", out=tmp_path / "c", max_ticks=80))
+    assert (tmp_path / "c" / "log.csv").read_bytes() != (tmp_path / "a" / "log.csv").read_bytes()
+    assert r.summary["seed"] == 2
+
+
+def _children_of(pid: int) -> dict[int, str]:
+    out = {}
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+            ppid = int(stat.rsplit(")", 1)[1].split()[1])
+            if ppid == pid:
+                out[int(d.name)] = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+        except (OSError, ValueError, IndexError):
+            continue
+    return out
+
+
+def test_killing_a_node_ends_the_run_naming_it(tmp_path):
+    from cosim.bus.zenoh_bus import free_loopback_endpoint
+
+    scn = scenario_copy(tmp_path, "track_basic", transport={"endpoint": free_loopback_endpoint()})
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(scn), "--transport", "zenoh", "--out",
+                             str(out), "--real-time", "--no-plots", "--no-animation", "--no-progress"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        log = out / "log.csv"
+        while time.monotonic() < deadline:  # the first flush (50 ticks) shows the loop is running
+            if log.is_file() and log.read_text().count("\n") > 1:
+                break
+            assert proc.poll() is None, proc.communicate()
+            time.sleep(0.1)
+        sensors = [p for p, cmd in _children_of(proc.pid).items() if " node sensors " in cmd + " "]
+        assert len(sensors) == 1
+        t0 = time.monotonic()
+        os.kill(sensors[0], signal.SIGKILL)
+        _, err = proc.communicate(timeout=10)
+        elapsed = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert elapsed < 2.0
+    assert proc.returncode == NodeError.exit_code
+    assert "node sensors" in err and "killed by signal 9" in err
+    rows = read_log(out / "log.csv")
+    assert len(rows["tick"]) >= 50 and list(rows["tick"][:3]) == [0.0, 1.0, 2.0]
+    import json
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["end_reason"] == "error" and "sensors" in summary["error"]
+    for pid in _children_of(proc.pid):
+        pytest.fail(f"child {pid} survived the master")
+
+
+def test_a_node_started_by_hand_joins_the_run(tmp_path):
+    from cosim.bus.zenoh_bus import free_loopback_endpoint
+
+    ep = free_loopback_endpoint()
+    scn = scenario_copy(tmp_path, "track_basic", transport={"endpoint": ep, "external_nodes": ["navigation"]})
+    hand = subprocess.Popen([sys.executable, "-m", "cosim.cli", "node", "navigation", "--connect", ep], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        res = run_scenario(load_scenario(scn), quick(transport="zenoh", out=tmp_path / "run", max_ticks=60))
+        assert res.summary["ticks"] == 60
+        assert "navigation" in res.summary["transport_detail"]["instances"]
+        assert hand.poll() is None  # a hand-started node keeps serving after the run
+        ref = run_scenario(load_scenario(scn), quick(transport="inprocess", out=tmp_path / "ref", max_ticks=60))
+        assert (tmp_path / "run" / "log.csv").read_bytes() == (tmp_path / "ref" / "log.csv").read_bytes()
+        assert not list((tmp_path / "run" / "nodes").glob("node_navigation*"))  # not started by the master
+    finally:
+        hand.terminate()
+        out, _ = hand.communicate(timeout=10)
+    assert "serving run" in out and "closed" in out
+
+
+def test_the_ego_in_sumo_follows_the_fmu_pose_every_tick(tmp_path):
+    gaps = []
+
+    def observe(master, tick, phase):
+        # SUMO applies a move at its next step: after it stepped, the ego must be where the FMU left it
+        if phase != "traffic":
+            return
+        x, y, th = master.bridge.ego_pose()
+        st = master.state
+        gaps.append((math.hypot(x - st.x, y - st.y), abs(math.remainder(th - st.theta, 2 * math.pi))))
+
+    sc = load_scenario("track_basic")
+    run_scenario(sc, quick(transport="inprocess", out=tmp_path / "run", max_ticks=300, tick_observer=observe))
+    assert len(gaps) == 300
+    assert max(g[0] for g in gaps) < 1e-3
+    assert max(g[1] for g in gaps) < 1e-3
+
+
+def test_a_missing_part_is_named_and_nothing_runs(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "cosim.guidance", None)
+    sc = load_scenario("track_basic")
+    with pytest.raises(MissingPartError, match="guidance part is missing"):
+        run_scenario(sc, quick(transport="inprocess", out=tmp_path / "run"))
+    assert not (tmp_path / "run" / "log.csv").exists()
+
+
+def test_kidnap_moves_the_car_and_guidance_replans(tmp_path):
+    scn = scenario_copy(tmp_path, "track_basic", events={"kidnap": [{"time_s": 20.0, "to": [0, 0],
+                                                                     "heading_deg": 0.0}]})
+    sc = load_scenario(scn)
+    # the kidnap target: a point of the planned path well ahead of where the car is at 20 s
+    ref = run_scenario(sc, quick(transport="inprocess", out=tmp_path / "ref", max_ticks=1))
+    import numpy as np
+    from cosim.report.outputs import read_paths
+    xy = read_paths(tmp_path / "ref")[0][1]
+    k = int(0.7 * len(xy))
+    heading = math.degrees(math.atan2(xy[k + 20, 1] - xy[k, 1], xy[k + 20, 0] - xy[k, 0]))
+    scn = scenario_copy(tmp_path, "track_basic", events={"kidnap": [{"time_s": 20.0, "to": [float(xy[k, 0]),
+                                                                     float(xy[k, 1])], "heading_deg": heading}]})
+    res = run_scenario(load_scenario(scn), quick(transport="inprocess", out=tmp_path / "run"))
+    s = res.summary
+    assert [e["event"] for e in s["events"]] == ["kidnap"]
+    assert s["replans"] and s["replans"][0]["ok"] and s["replans"][0]["tick"] > 200
+    assert res.reached_goal, s["end_reason"]
+    log = read_log(tmp_path / "run" / "log.csv")
+    i = int(np.argmax(log["event"] == "kidnap"))
+    assert math.hypot(log["x_m"][i] - xy[k, 0], log["y_m"][i] - xy[k, 1]) < 0.5
+    assert ref.summary["ticks"] == 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["track_basic", "campus_gps_pedestrians", "campus_lights_stops"])
+def test_shipped_scenarios_reach_their_goals(tmp_path, name):
+    res = run_scenario(load_scenario(name), quick(transport="inprocess", out=tmp_path / "run"))
+    s = res.summary
+    assert res.reached_goal, (s["end_reason"], s["warnings"])
+    assert s["red_lights_run"] == 0 and s["stop_signs_run"] == 0
+    assert s["cross_track_error_max_m"] < 1.0
+    assert s["energy_used_J"] > 0 and s["distance_driven_m"] > 0.9 * s["plan"]["distance_m"]
+    assert s["final_orientation_error_deg"] < 30.0
