@@ -118,6 +118,7 @@ def import_osm(
     out_root: Annotated[Optional[Path], typer.Option(help="write DIR/sumo_nets/NAME and DIR/maps/NAME (default: the project)")] = None,
     crop: Annotated[bool, typer.Option(help="crop the net to the extract's <bounds>")] = False,
     overpass_url: Annotated[str, typer.Option(help="Overpass API endpoint for --bbox")] = "https://overpass-api.de/api/interpreter",
+    speed_zone_below: Annotated[float, typer.Option(help="lanes slower than this (km/h) become speed-limit zones")] = 20.0,
 ) -> None:
     """OSM extract -> sumo_nets/NAME (netconvert) and maps/NAME (rasterised grid). With --bbox, FILE is where the download goes."""
     from cosim.world.osm import download_overpass, import_osm, parse_bbox
@@ -126,7 +127,10 @@ def import_osm(
         box = parse_bbox(bbox)
         typer.echo(f"downloading {bbox} from {overpass_url} -> {file}")
         download_overpass(box, file, url=overpass_url)
-    result = import_osm(file, name, resolution_m=resolution, out_root=out_root, crop_to_bounds=crop)
+    from cosim.world.sumo_net import RasterOptions
+
+    result = import_osm(file, name, resolution_m=resolution, out_root=out_root, crop_to_bounds=crop,
+                        raster=RasterOptions(speed_zone_below_kmh=speed_zone_below))
     for line in result.report_lines():
         typer.echo(line)
 

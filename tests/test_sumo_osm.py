@@ -239,3 +239,13 @@ def test_cli_reports_a_bad_bbox(tmp_path):
     res = CliRunner().invoke(app, ["import", "osm", str(tmp_path / "a.osm"), "--name", "a", "--bbox", "1,2"])
     assert res.exit_code != 0
     assert isinstance(res.exception, CosimError) and "south,west,north,east" in str(res.exception)
+
+
+def test_cli_speed_zone_threshold(osm_dir, tmp_path):
+    """Campus service roads are 20 km/h in SUMO's typemap: below 25 km/h they become speed zones."""
+    res = CliRunner().invoke(app, ["import", "osm", str(osm_dir / "uce_quito.osm"), "--name", "q", "--resolution", "1.0",
+                                   "--speed-zone-below", "25", "--out-root", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    grid = OccupancyGrid.load(tmp_path / "maps" / "q")
+    speed = [z for z in grid.zones if z.code == Code.SPEED_LIMIT]
+    assert len(speed) > 50 and all(abs(z.speed_limit_kmh - 20.0) < 0.1 for z in speed)
