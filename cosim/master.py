@@ -338,8 +338,9 @@ class Master:
         v = self.sc.vehicle
         d = v.wheelbase_m + v.front_overhang_m
         fx, fy = st.x + d * math.cos(st.theta), st.y + d * math.sin(st.theta)
-        rc = self.grid.world_to_cell(np.array([fx, fy]))
-        r, c = int(rc[0]), int(rc[1])
+        g = self.grid  # the grid's transform (cell centres at integers), without numpy for one point
+        c = math.floor((fx - g.origin_xy_m[0]) / g.resolution_m + 0.5)
+        r = math.floor((g.origin_xy_m[1] - fy) / g.resolution_m + 0.5)
         if not (0 <= r < self.grid.height and 0 <= c < self.grid.width):
             return 0, int(Code.OFF_ROAD), ""
         code = int(self.grid.codes[r, c])
@@ -418,16 +419,21 @@ class Master:
         if zone not in self._route_zones:
             zone, light = 0, ""  # a zone the path does not pass through (the road beside it) is not the car's
         f = readings.flags
-        P = np.asarray(est.covariance, float)
+        P = est.covariance
         gps = readings.gps_xy
+        # floats as float, flags as 0/1 ints, text as str (RunLog writes floats with repr: lossless)
         self.log.append((
             k, (k + 1) * dt,
-            st.x, st.y, st.theta, st.phi, st.v, st.a, st.energy_J, st.power_W,
-            est.x, est.y, est.theta, float(P[0, 0]), float(P[1, 1]), float(P[2, 2]), float(est.speed_cap_mps),
-            float(cmd.v_cmd), float(cmd.steer_rate_cmd), cmd.reason, bool(cmd.done),
-            float(mu), gps is not None, float(gps[0]) if gps is not None else "", float(gps[1]) if gps is not None else "",
-            f.red_light, f.stop_sign, f.person, f.crosswalk, f.speed_limit, f.inherent_collision,
-            f.proximity_collision, f.gps_lost, f.energy_empty, bool(est.kidnap_detected),
+            float(st.x), float(st.y), float(st.theta), float(st.phi), float(st.v), float(st.a), float(st.energy_J),
+            float(st.power_W),
+            float(est.x), float(est.y), float(est.theta), float(P[0, 0]), float(P[1, 1]), float(P[2, 2]),
+            float(est.speed_cap_mps),
+            float(cmd.v_cmd), float(cmd.steer_rate_cmd), cmd.reason, int(bool(cmd.done)),
+            float(mu), int(gps is not None), float(gps[0]) if gps is not None else "",
+            float(gps[1]) if gps is not None else "",
+            int(f.red_light), int(f.stop_sign), int(f.person), int(f.crosswalk), int(f.speed_limit),
+            int(f.inherent_collision), int(f.proximity_collision), int(f.gps_lost), int(f.energy_empty),
+            int(bool(est.kidnap_detected)),
             int(readings.collisions), int(readings.contact_ticks), zone, code, light,
             len(self.snapshot.vehicle_ids), len(self.snapshot.person_ids), event,
         ))
@@ -478,10 +484,10 @@ class Master:
             k = 0
             while True:
                 go = self._tick(k)
-                if bar is not None and (k % 20 == 19 or not go):
+                if bar is not None and (k % 50 == 49 or not go):
                     el = time.perf_counter() - start
-                    bar.n = k + 1
-                    bar.set_postfix_str(f"{(k + 1) * self.dt / max(el, 1e-9):.0f}x real time", refresh=True)
+                    bar.set_postfix_str(f"{(k + 1) * self.dt / max(el, 1e-9):.0f}x real time", refresh=False)
+                    bar.update(k + 1 - bar.n)
                 if not go:
                     break
                 k += 1

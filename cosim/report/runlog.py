@@ -30,11 +30,19 @@ COLUMNS: tuple[str, ...] = (
 
 
 def _cell(v) -> str:
-    if isinstance(v, bool) or isinstance(v, np.bool_):
-        return "1" if v else "0"
-    if isinstance(v, float):
+    """One value as CSV text: floats by repr (exact), bools as 0/1, text without separators."""
+    t = type(v)
+    if t is float or t is int:
         return repr(v)
-    return str(v)
+    if t is bool or t is np.bool_:
+        return "1" if v else "0"
+    if t is str:
+        return v.replace(",", ";").replace("\n", " ").replace('"', "'")
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    if isinstance(v, (int, np.integer)):
+        return repr(int(v))
+    return _cell(str(v))
 
 
 class RunLog:
@@ -46,16 +54,15 @@ class RunLog:
         self.columns = tuple(columns)
         self.flush_every = max(1, int(flush_every))
         self._file = open(self.path, "w", newline="")
-        self._writer = csv.writer(self._file, lineterminator="\n")
-        self._writer.writerow(self.columns)
+        self._file.write(",".join(self.columns) + "\n")
         self._file.flush()
-        self._buffer: list[list[str]] = []
+        self._buffer: list[str] = []
         self.rows = 0
 
     def append(self, values: Sequence) -> None:
         if len(values) != len(self.columns):
             raise ValueError(f"log row has {len(values)} values for {len(self.columns)} columns")
-        self._buffer.append([_cell(v) for v in values])
+        self._buffer.append(",".join([_cell(v) for v in values]))
         self.rows += 1
         if len(self._buffer) >= self.flush_every:
             self.flush()
@@ -64,7 +71,7 @@ class RunLog:
         if self._file.closed:
             return
         if self._buffer:
-            self._writer.writerows(self._buffer)
+            self._file.write("\n".join(self._buffer) + "\n")
             self._buffer.clear()
         self._file.flush()
 
