@@ -248,3 +248,26 @@ def test_a_roundabout_with_a_stray_blob_builds_a_connected_net(tmp_path):
     ring_roads = [x for x in g.segments.values() if x.u in {j.id for j in junctions} and x.v in {j.id for j in junctions}]
     assert len(ring_roads) == 4
     assert all(x.length_m() > 20.0 for x in g.segments.values())  # no speck, no spur
+
+
+def test_the_seed_ist_campus_drawing_becomes_a_drivable_net(seed_maps_dir, tmp_path):
+    """A real, hand-drawn campus (28 overlapping road polygons): the skeleton net covers it and SUMO runs on it."""
+    from cosim.world.seed_import import import_seed
+
+    _, map_dir, _ = import_seed(seed_maps_dir / "IST_campus", "IST_campus", tmp_path / "maps", tmp_path / "scenarios")
+    r = import_drawing(map_dir, "IST_campus", out_root=tmp_path / "built")
+    print(*r.report_lines(), sep="\n")
+    assert r.lane_coverage > 0.95
+    assert r.lint.largest_component_share > 0.9
+    grid = OccupancyGrid.load(r.map_dir)
+    (light,) = [z for z in grid.zones if z.code == Code.TRAFFIC_LIGHT]
+    assert light.tls_id is not None
+    sc = scenario_from_dict({"traffic": {"vehicles_per_hour": 1800.0, "persons_per_hour": 600.0}})
+    seen = 0
+    with SumoBridge(r.net_file, grid, sc) as b:
+        b.start(np.zeros((0, 2)), VehicleState(x=0.0, y=0.0, theta=0.0))
+        for _ in range(600):
+            snap = b.step()
+            seen = max(seen, len(snap.vehicle_ids))
+            assert light.index in snap.light_states
+    assert seen >= 3
