@@ -349,3 +349,17 @@ def test_speed_limit_zone_caps_the_predicted_speed():
     v_kmh = r.path.v_hat * VEHICLE.max_speed_kmh
     assert v_kmh[inside].max() <= 10.0 + 1e-9
     assert v_kmh[~inside].max() == pytest.approx(VEHICLE.max_speed_kmh)
+
+
+def test_a_ragged_stop_zone_is_one_stop():
+    from cosim.guidance.metrics import STOP_WAIT_S, speed_profile
+
+    s = np.arange(0, 100.0, 0.05)
+    codes = np.ones(len(s), dtype=np.uint8)
+    codes[(s > 40) & (s < 41)] = 4
+    codes[(s > 41.5) & (s < 44)] = 4  # the zone's edge leaves and re-enters it
+    codes[(s > 80) & (s < 82)] = 4    # a second zone
+    v, n = speed_profile(s, np.zeros(len(s)), codes, 20 / 3.6, 3.3)
+    assert n == 2
+    assert v[np.argmin(np.abs(s - 40.05))] == 0.0 and v[np.argmin(np.abs(s - 41.55))] > 0.5
+    assert STOP_WAIT_S == 3.0

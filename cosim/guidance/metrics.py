@@ -17,6 +17,8 @@ START_WINDOW_M = 1.0
 END_WINDOW_M = 2.0
 #: time the seed's car stands at a stop sign (30 steps of 0.1 s)
 STOP_WAIT_S = 3.0
+#: stop-zone cells closer than this along the path belong to the same stop (m)
+STOP_ZONE_GAP_M = 10.0
 
 
 @dataclass
@@ -89,6 +91,10 @@ def speed_profile(s_m: np.ndarray, curvature: np.ndarray, codes: np.ndarray, max
     v = np.maximum(v, V_HAT_FLOOR * max_speed_mps)
     stop = codes == 4
     entries = np.nonzero(stop & ~np.concatenate([[False], stop[:-1]]))[0]
+    # a ragged zone edge re-enters the zone: one stop per zone, not per entry
+    s_stop = s_m[stop]
+    entries = np.array([i for i in entries
+                        if not np.any((s_stop < s_m[i]) & (s_stop >= s_m[i] - STOP_ZONE_GAP_M))], dtype=int)
     v[entries] = 0.0
     ds = np.diff(s_m)
     v[0] = 0.0
