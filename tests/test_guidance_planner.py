@@ -172,6 +172,9 @@ def test_planning_is_deterministic():
     ja, jb = a.metrics.to_json(), b.metrics.to_json()
     ja.pop("plan_time_s"), jb.pop("plan_time_s")
     assert ja == jb
+    # the path passes through the intermediate checkpoint itself
+    assert np.hypot(*(a.path.xy - cps[1]).T).min() < 0.03
+    assert a.metrics.on_road
 
 
 def test_metrics_json_has_exactly_the_design_keys():
