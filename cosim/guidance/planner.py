@@ -267,7 +267,7 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
         if found is not None and found[4]:
             end_held = False
             warnings.append(f"last checkpoint {i}: no approach along the end heading "
-                            f"{math.degrees(end_heading):.1f} deg; arriving from another direction")
+                            f"{math.degrees(wrap_angle(end_heading)):.1f} deg; arriving from another direction")
         if found is None:
             if cur == 0 and last:
                 # the first leg: no checkpoint at all can be reached from the start
@@ -275,7 +275,7 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
                     f"checkpoint {i} at ({cps[i][0]:.2f}, {cps[i][1]:.2f}) m"
                     f"{' (and every checkpoint before it)' if i > 1 else ''} cannot be reached from checkpoint 0 at "
                     f"({cps[0][0]:.2f}, {cps[0][1]:.2f}) m leaving along the start heading "
-                    f"{math.degrees(start_heading):.1f} deg: check that a road joins them, the start heading, "
+                    f"{math.degrees(wrap_angle(start_heading)):.1f} deg: check that a road joins them, the start heading, "
                     "and that the road is wider than twice the forbidden distance "
                     f"{forbidden:.2f} m (planner.forbidden_distance_m)")
             skipped.append(i)
