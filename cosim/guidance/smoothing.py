@@ -21,7 +21,6 @@ import math
 import numpy as np
 from scipy.interpolate import BSpline
 
-from cosim.guidance.lattice import cells_admissible
 
 #: leg lengths of the successively tighter fits of a cluster (m)
 TIGHTEN_STEPS_M = (12.0, 8.0, 6.0, 4.5, 3.0, 2.0, 1.5, 0.75, 0.35, 0.15)
