@@ -329,7 +329,7 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
     xy, s_m = resample(dense, planner.sample_spacing_m)
     heading, curvature = heading_and_curvature(xy, s_m)
     on_samples = admissible_of(xy)
-    # the checkpoints themselves may sit in the forbidden band (warned above); judge the rest
+    # every sample is judged, the checkpoints included (one in the forbidden band was warned about above)
     on_road = bool(on_samples.all())
     if too_curved:
         warnings.append(f"smoothing: {too_curved} curve(s) tighter than the car's minimum turning radius "
