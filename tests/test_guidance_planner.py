@@ -13,7 +13,7 @@ import scipy.io as sio
 from scipy import ndimage
 
 from cosim.guidance import PlanningError, forbidden_distance_m, plan_route
-from cosim.scenario import PlannerConfig, VehicleConfig, load_scenario, resolve_map_dir
+from cosim.scenario import PlannerConfig, ScenarioError, VehicleConfig, load_scenario, resolve_map_dir
 from cosim.world.grid import OccupancyGrid
 
 RES = 0.2
@@ -263,7 +263,7 @@ def test_default_path_never_enters_forbidden_cells_on_our_maps(scenario):
     try:
         sc = load_scenario(scenario)
         grid = OccupancyGrid.load(resolve_map_dir(sc))
-    except Exception as e:  # the map/scenario belongs to the world part and may not exist yet
+    except (ScenarioError, FileNotFoundError) as e:  # the map/scenario belongs to the world part
         pytest.skip(f"{scenario}: {e}")
     for headings in (8, 16):
         pc = dataclasses.replace(sc.planner, headings=headings)
