@@ -75,6 +75,8 @@ class RunOptions:
     #: tune stp when the scenario says "auto" (else the controller's default); cache the result
     stp_cache: bool = True
     log_flush_every: int = 50
+    #: end the run when the car is lost (long contact); benchmarks keep going to measure a fixed length
+    stop_when_lost: bool = True
 
 
 @dataclass
@@ -460,7 +462,7 @@ class Master:
         if st.energy_J <= 0.0 and abs(st.v) < 1e-6:
             self.end_reason = "energy"
             return False
-        if readings.contact_ticks >= CAR_LOST_CONTACT_TICKS:
+        if readings.contact_ticks >= CAR_LOST_CONTACT_TICKS and self.opt.stop_when_lost:
             self.end_reason = "car_lost"
             return False
         if (k + 1) * dt >= sc.simulation.end_time_s - 1e-9:

@@ -35,6 +35,15 @@ class Node:
         """Release what setup took (files, sessions)."""
 
 
+class EchoNode(Node):
+    """Answers every tick with its input: for measuring a transport and checking a link (`cosim node echo`)."""
+
+    name = "echo"
+
+    def step(self, tick: int, inputs: Any) -> Any:
+        return inputs
+
+
 #: name -> zero-argument factory of the node. The real nodes register in cosim.bus.nodes.
 _NODE_FACTORIES: dict[str, Callable[[], Node]] = {}
 
@@ -44,6 +53,9 @@ RUN_NODES = ("guidance", "sensors", "navigation", "control")
 
 def register_node(name: str, factory: Callable[[], Node]) -> None:
     _NODE_FACTORIES[name] = factory
+
+
+register_node(EchoNode.name, EchoNode)
 
 
 def make_node(name: str) -> Node:

@@ -340,7 +340,8 @@ class NodeServer:
         self._last_reply: Envelope | None = None
         self.foreign_dropped = 0
         self.runs_served = 0
-        self._inbox: queue.SimpleQueue = queue.SimpleQueue()
+        self._handle_lock = threading.Lock()
+        self._last_message = time.monotonic()
         self._stop = threading.Event()
         self.session = None
 
@@ -363,30 +364,24 @@ class NodeServer:
         zenoh = _zenoh()
         self.session = open_session(connect=[self.endpoint], config_file=self.config_file)
         try:
+            # requests are handled in Zenoh's callback thread (no hand-over to another thread: the fastest
+            # round trip); the lock keeps them in order between the subscriber and the queryable
             self.session.declare_subscriber(f"cosim/node/{self.key}/req",
-                                            lambda s: self._inbox.put((s.payload.to_bytes(), None)))
+                                            lambda s: self._on_message(s.payload.to_bytes(), None))
             self.session.declare_queryable(f"cosim/node/{self.key}/q",
-                                           lambda q: self._inbox.put((q.payload.to_bytes() if q.payload else b"", q)))
+                                           lambda q: self._on_message(q.payload.to_bytes() if q.payload else b"", q))
             self._pub = self.session.declare_publisher(f"cosim/node/{self.key}/rep",
                                                        congestion_control=zenoh.CongestionControl.BLOCK, express=True)
             self.log(f"node {self.name}: connecting to {self.endpoint}; waiting for a run")
-            last_message = time.monotonic()
-            while not self._stop.is_set():
-                try:
-                    data, query = self._inbox.get(timeout=0.25)
-                except queue.Empty:
-                    if self._parent_gone():
-                        self.log(f"node {self.name}: the master process is gone; exiting")
-                        return 1
-                    if self.bound_run and time.monotonic() - last_message > self.idle_unbind_s:
+            while not self._stop.wait(0.25):
+                if self._parent_gone():
+                    self.log(f"node {self.name}: the master process is gone; exiting")
+                    return 1
+                with self._handle_lock:
+                    if self.bound_run and time.monotonic() - self._last_message > self.idle_unbind_s:
                         self.log(f"node {self.name}: run {self.bound_run} silent for {self.idle_unbind_s:g} s; "
                                  "released")
                         self._unbind()
-                    continue
-                last_message = time.monotonic()
-                finished = self._handle(data, query)
-                if finished and self.once:
-                    return 0
             return 0
         finally:
             self._unbind()
@@ -394,6 +389,17 @@ class NodeServer:
                 self.session.close()
             except Exception:
                 pass
+
+    def _on_message(self, data: bytes, query) -> None:
+        with self._handle_lock:
+            self._last_message = time.monotonic()
+            try:
+                finished = self._handle(data, query)
+            except Exception as e:  # a reply that could not be sent; the master's timeout names this node
+                self.log(f"node {self.name}: could not answer: {type(e).__name__}: {e}")
+                return
+            if finished and self.once:
+                self._stop.set()
 
     def _unbind(self) -> None:
         if self.node is not None:

@@ -1,0 +1,100 @@
+"""Real-time factor of the default scenario: in-process and over Zenoh, without traffic and with 50 + 50.
+
+    .venv/bin/python benchmarks/realtime.py [--scenario NAME] [--ticks N] [--skip-zenoh]
+
+Prints one line per configuration (real-time factor, mean tick, ratio to the
+in-process run without traffic measured first in this process) and, per
+configuration, the share of a tick each component takes (traffic = SUMO step
+and snapshot, sensors/navigation/control = node calls including transport,
+vehicle = FMU doStep, ego = moving the ego in SUMO, log = bookkeeping and the
+CSV row). Targets: >= 600x in-process without traffic, 75x with traffic,
+60x over Zenoh.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import tempfile
+from pathlib import Path
+
+from cosim.bus.zenoh_bus import free_loopback_endpoint
+from cosim.master import COMPONENTS, DEFAULT_SCENARIO, RunOptions, run_scenario
+from cosim.scenario import load_scenario
+
+TARGETS = {("inprocess", False): 600.0, ("inprocess", True): 75.0, ("zenoh", False): 60.0, ("zenoh", True): None}
+
+
+def keep_traffic(n_vehicles: int, n_persons: int):
+    """A tick observer that keeps about n vehicles and n persons in SUMO (tops up every second)."""
+    def observe(master, tick, phase):
+        if phase != "traffic" or master.bridge is None or tick % 10:
+            return
+        snap = master.snapshot
+        missing_v = n_vehicles - len(snap.vehicle_ids)
+        missing_p = n_persons - len(snap.person_ids)
+        if missing_v > 0:
+            master.bridge.add_random_vehicles(missing_v)
+        if missing_p > 0:
+            master.bridge.add_crossing_persons(missing_p)
+    return observe
+
+
+def one_run(sc, transport: str, traffic: bool, ticks: int | None, out: Path) -> dict:
+    sc = dataclasses.replace(sc, traffic=dataclasses.replace(sc.traffic, vehicles_per_hour=0.0, persons_per_hour=0.0))
+    opt = RunOptions(transport=transport, out=out, progress=False, plots=False, animation=False, max_ticks=ticks,
+                     endpoint=free_loopback_endpoint() if transport == "zenoh" else None,
+                     tick_observer=keep_traffic(50, 50) if traffic else None, stop_when_lost=False)
+    s = run_scenario(sc, opt).summary
+    log = out / "log.csv"
+    import numpy as np
+    from cosim.report.runlog import read_log
+    rows = read_log(log)
+    s["mean_vehicles"] = float(np.mean(rows["n_vehicles"]))
+    s["mean_persons"] = float(np.mean(rows["n_persons"]))
+    return s
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--scenario", default=DEFAULT_SCENARIO)
+    ap.add_argument("--ticks", type=int, default=1500, help="stop after N ticks (default 1500; 0 = the whole run)")
+    ap.add_argument("--skip-zenoh", action="store_true")
+    args = ap.parse_args()
+    sc = load_scenario(args.scenario)
+    configs = [("inprocess", False), ("inprocess", True)]
+    if not args.skip_zenoh:
+        configs += [("zenoh", False), ("zenoh", True)]
+    results = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        # a warm-up run: FMU build, numba caches, stp tuning cache
+        one_run(sc, "inprocess", False, 50, Path(tmp) / "warmup")
+        for i, (transport, traffic) in enumerate(configs):
+            results[(transport, traffic)] = one_run(sc, transport, traffic, args.ticks or None, Path(tmp) / f"run{i}")
+    base = results[("inprocess", False)]["real_time_factor"]
+    print(f"scenario {sc.name}: real-time factor (ratio to in-process without traffic)")
+    print(f"{'transport':10} {'traffic':>16} {'ticks':>6} {'tick_us':>8} {'RTF':>7} {'ratio':>6} {'target':>7}  end")
+    for (transport, traffic), s in results.items():
+        tgt = TARGETS[(transport, traffic)]
+        label = f"{s['mean_vehicles']:.0f} veh {s['mean_persons']:.0f} per" if traffic else "none"
+        print(f"{transport:10} {label:>16} {s['ticks']:6d} {s['tick_mean_us']:8.0f} {s['real_time_factor']:7.0f} "
+              f"{s['real_time_factor'] / base:6.2f} {('%.0fx' % tgt) if tgt else '-':>7}  {s['end_reason']}")
+    print()
+    print("share of a tick per component (mean us / share):")
+    print(f"{'config':26}" + "".join(f"{c:>17}" for c in COMPONENTS))
+    for (transport, traffic), s in results.items():
+        tb = s["tick_breakdown"]
+        name = f"{transport}{' + traffic' if traffic else ''}"
+        print(f"{name:26}" + "".join(f"{tb[c]['mean_us']:9.0f} {100 * tb[c]['share']:5.1f}% " for c in COMPONENTS))
+    print()
+    print("node step time over the transport (mean / p99 us):")
+    for (transport, traffic), s in results.items():
+        nodes = s["node_step_time_s"]
+        name = f"{transport}{' + traffic' if traffic else ''}"
+        print(f"{name:26}" + "  ".join(f"{n} {v['mean_s'] * 1e6:.0f}/{v['p99_s'] * 1e6:.0f}" for n, v in nodes.items()))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
