@@ -89,20 +89,21 @@ def test_unregistered_type_is_refused_on_both_sides():
     with pytest.raises(codec.CodecError, match="not registered"):
         codec.encode(Secret())
     # a message naming a type this side does not know is refused, nothing is imported
-    body = msgpack.packb(["os.system", 1, {"x": 1}], use_bin_type=True)
-    data = msgpack.packb(msgpack.ExtType(2, body), use_bin_type=True)
+    data = msgpack.packb([msgpack.ExtType(2, b"os.system;1;00000000"), "rm -rf /"], use_bin_type=True)
     with pytest.raises(codec.CodecError, match="unknown message type os.system"):
         codec.decode(data)
 
 
-def test_schema_version_mismatch_is_an_error():
+def test_schema_version_and_layout_mismatches_are_errors():
     env = codec.encode(Envelope(kind="step", node="n"))
     key = codec.type_key(Envelope).encode()
-    i = env.index(key) + len(key)
-    # the version follows the type name in the dataclass extension: bump it
-    tampered = env[:i] + bytes([env[i] + 1]) + env[i + 1:]
-    with pytest.raises(codec.CodecError, match="schema version"):
-        codec.decode(tampered)
+    assert key + b";1;" in env
+    with pytest.raises(codec.CodecError, match="schema version 2"):
+        codec.decode(env.replace(key + b";1;", key + b";2;"))
+    i = env.index(key + b";1;") + len(key) + 3
+    other_fields = env[:i] + b"ffffffff" + env[i + 8:]
+    with pytest.raises(codec.CodecError, match="fields differ"):
+        codec.decode(other_fields)
 
 
 def test_corrupt_bytes_and_objects_are_errors():

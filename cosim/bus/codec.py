@@ -55,28 +55,71 @@ def registered_types() -> dict[str, type]:
     return dict(_REGISTRY)
 
 
-def _pack_array(a: np.ndarray) -> bytes:
+class _ClassInfo:
+    """Per registered dataclass: its wire marker and field names (cached: the hot path is one dict lookup)."""
+
+    __slots__ = ("cls", "key", "names", "init", "marker", "signature")
+
+    def __init__(self, cls: type) -> None:
+        import hashlib
+
+        fields = dataclasses.fields(cls)
+        self.cls = cls
+        self.key = type_key(cls)
+        self.names = tuple(f.name for f in fields)
+        self.init = tuple(f.init for f in fields)
+        # the field names travel as a short hash: both sides must agree on the layout, not only the version
+        self.signature = hashlib.sha1(",".join(self.names).encode()).hexdigest()[:8]
+        self.marker = msgpack.ExtType(_EXT_DATACLASS,
+                                      f"{self.key};{schema_version(cls)};{self.signature}".encode())
+
+
+_INFO: dict[type, _ClassInfo] = {}
+_MARKERS: dict[bytes, "_Marker"] = {}
+
+
+class _Marker:
+    """Decoded head of a dataclass list: which class, after checking version and layout."""
+
+    __slots__ = ("info",)
+
+    def __init__(self, info: _ClassInfo) -> None:
+        self.info = info
+
+
+_TUPLE = msgpack.ExtType(_EXT_TUPLE, b"")
+_TUPLE_MARK = object()
+
+
+def _info(cls: type) -> _ClassInfo:
+    info = _INFO.get(cls)
+    if info is None:
+        key = type_key(cls)
+        if _REGISTRY.get(key) is not cls:
+            raise CodecError(f"type {key} is not registered for the bus (cosim.bus.codec.register_type)")
+        info = _INFO[cls] = _ClassInfo(cls)
+    return info
+
+
+def _pack_array(a: np.ndarray) -> msgpack.ExtType:
     if a.dtype.hasobject:
         raise CodecError(f"cannot send an object array (dtype {a.dtype}); use a numeric dtype")
     # tobytes() is C order whatever the layout; ascontiguousarray would turn a 0-d array 1-d
-    return msgpack.packb([a.dtype.str, list(a.shape), a.tobytes(order="C")], use_bin_type=True)
+    head = f"{a.dtype.str};{','.join(map(str, a.shape))};".encode()
+    return head + a.tobytes(order="C")
 
 
 def _default(obj: Any) -> Any:
-    if isinstance(obj, np.ndarray):
+    t = type(obj)
+    if t is np.ndarray:
         return msgpack.ExtType(_EXT_NDARRAY, _pack_array(obj))
+    if t is tuple:
+        return [_TUPLE, *obj]
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        cls = type(obj)
-        key = type_key(cls)
-        if key not in _REGISTRY:
-            raise CodecError(f"type {key} is not registered for the bus (cosim.bus.codec.register_type)")
-        fields = {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
-        body = msgpack.packb([key, schema_version(cls), fields], default=_default, use_bin_type=True,
-                             strict_types=True)
-        return msgpack.ExtType(_EXT_DATACLASS, body)
-    if isinstance(obj, tuple):
-        return msgpack.ExtType(_EXT_TUPLE, msgpack.packb(list(obj), default=_default, use_bin_type=True,
-                                                         strict_types=True))
+        info = _info(t)
+        return [info.marker, *[getattr(obj, n) for n in info.names]]
+    if isinstance(obj, np.ndarray):
+        return msgpack.ExtType(_EXT_NDARRAY, _pack_array(np.asarray(obj)))
     if isinstance(obj, np.generic):
         return msgpack.ExtType(_EXT_NPSCALAR, _pack_array(np.asarray(obj)))
     if isinstance(obj, enum.Enum):
@@ -91,6 +134,8 @@ def _default(obj: Any) -> Any:
         return str(obj)
     if isinstance(obj, PurePath):
         return str(obj)
+    if isinstance(obj, tuple):
+        return [_TUPLE, *obj]
     if isinstance(obj, dict):
         return dict(obj)
     if isinstance(obj, list):
@@ -99,37 +144,69 @@ def _default(obj: Any) -> Any:
 
 
 def _unpack_array(data: bytes) -> np.ndarray:
-    dtype, shape, raw = msgpack.unpackb(data, raw=False)
-    return np.frombuffer(raw, dtype=np.dtype(dtype)).reshape(shape).copy()
+    dtype, shape, _ = data.split(b";", 2)
+    start = len(dtype) + len(shape) + 2
+    dims = tuple(int(x) for x in shape.split(b",")) if shape else ()
+    return np.frombuffer(data, dtype=np.dtype(dtype.decode()), offset=start).reshape(dims).copy()
+
+
+def _marker(data: bytes) -> _Marker:
+    m = _MARKERS.get(data)
+    if m is not None:
+        return m
+    try:
+        key, version, signature = data.decode().split(";")
+    except ValueError:
+        raise CodecError("corrupt message (bad type marker)") from None
+    cls = _REGISTRY.get(key)
+    if cls is None:
+        raise CodecError(f"received unknown message type {key}: the sender runs other code "
+                         "(update both sides to the same gnc-cosim version)")
+    if int(version) != schema_version(cls):
+        raise CodecError(f"message type {key}: received schema version {version}, this side has "
+                         f"{schema_version(cls)} (update both sides to the same gnc-cosim version)")
+    info = _info(cls)
+    if signature != info.signature:
+        raise CodecError(f"message type {key}: the sender's fields differ from this side's "
+                         "(update both sides to the same gnc-cosim version)")
+    m = _MARKERS[data] = _Marker(info)
+    return m
 
 
 def _ext_hook(code: int, data: bytes) -> Any:
     if code == _EXT_NDARRAY:
         return _unpack_array(data)
+    if code == _EXT_DATACLASS:
+        return _marker(data)
+    if code == _EXT_TUPLE:
+        return _TUPLE_MARK
     if code == _EXT_NPSCALAR:
         return _unpack_array(data)[()]
-    if code == _EXT_TUPLE:
-        return tuple(_unpackb(data))
-    if code == _EXT_DATACLASS:
-        key, version, fields = _unpackb(data)
-        cls = _REGISTRY.get(key)
-        if cls is None:
-            raise CodecError(f"received unknown message type {key}: the sender runs other code "
-                             "(update both sides to the same gnc-cosim version)")
-        if version != schema_version(cls):
-            raise CodecError(f"message type {key}: received schema version {version}, this side has "
-                             f"{schema_version(cls)} (update both sides to the same gnc-cosim version)")
-        init = {f.name for f in dataclasses.fields(cls) if f.init}
-        obj = cls(**{k: v for k, v in fields.items() if k in init})
-        for k, v in fields.items():
-            if k not in init:
-                object.__setattr__(obj, k, v)
-        return obj
     raise CodecError(f"unknown msgpack extension {code}")
 
 
+def _list_hook(items: list) -> Any:
+    if not items:
+        return items
+    head = items[0]
+    if head is _TUPLE_MARK:
+        return tuple(items[1:])
+    if type(head) is _Marker:
+        info = head.info
+        if len(items) - 1 != len(info.names):
+            raise CodecError(f"message type {info.key}: {len(items) - 1} fields for {len(info.names)}")
+        if all(info.init):
+            return info.cls(*items[1:])
+        obj = info.cls(**{n: v for n, v, i in zip(info.names, items[1:], info.init) if i})
+        for n, v, i in zip(info.names, items[1:], info.init):
+            if not i:
+                object.__setattr__(obj, n, v)
+        return obj
+    return items
+
+
 def _unpackb(data: bytes) -> Any:
-    return msgpack.unpackb(data, ext_hook=_ext_hook, raw=False, strict_map_key=False)
+    return msgpack.unpackb(data, ext_hook=_ext_hook, list_hook=_list_hook, raw=False, strict_map_key=False)
 
 
 def encode(value: Any) -> bytes:
