@@ -652,6 +652,8 @@ SIDEWALK_WIDTH_M = 2.0
 DRAWN_ROAD_SPEED_MPS = 30.0 / 3.6
 #: A mark farther than this from a junction (along its road) gets its own split node.
 MARK_JUNCTION_REACH_M = 20.0
+#: Roads longer than this are built as several edges.
+MAX_EDGE_LENGTH_M = 100.0
 #: A crosswalk farther than this from its junction box gets its own (split) node.
 CROSSWALK_JUNCTION_GAP_M = 1.0
 #: ... unless the junction is signalised and the gap is below this: then the junction's signal covers it.
@@ -774,6 +776,25 @@ def _skeleton_graph(road: np.ndarray) -> tuple[dict[int, np.ndarray], list[tuple
     return clusters, paths
 
 
+#: Holes in the road smaller than this are gaps between drawn polygons, not traffic islands.
+MIN_ISLAND_AREA_M2 = 10.0
+
+
+def _fill_small_holes(road: np.ndarray, max_cells: float) -> np.ndarray:
+    """The road mask with enclosed off-road specks (fewer than ``max_cells`` cells) filled in."""
+    from scipy import ndimage
+
+    holes, n = ndimage.label(~road)
+    if n == 0:
+        return road
+    sizes = np.bincount(holes.ravel())
+    border = np.unique(np.concatenate([holes[0], holes[-1], holes[:, 0], holes[:, -1]]))
+    small = sizes < max_cells
+    small[0] = False
+    small[border] = False
+    return road | small[holes]
+
+
 def _inner_median(widths: np.ndarray) -> float:
     """Median of the middle half (the ends run into junction areas and read too wide)."""
     n = len(widths)
@@ -838,6 +859,7 @@ def road_graph_from_mask(grid: OccupancyGrid, road: np.ndarray | None = None,
     """
     road = grid.drivable() if road is None else np.asarray(road, bool)
     res = grid.resolution_m
+    road = _fill_small_holes(road, MIN_ISLAND_AREA_M2 / (res * res))
     dist_px = cv2.distanceTransform(road.astype(np.uint8), cv2.DIST_L2, 5)
     clusters, paths = _skeleton_graph(road)
     if not paths:
@@ -997,6 +1019,26 @@ def _project(xy: np.ndarray, p: np.ndarray) -> tuple[float, float, int, np.ndarr
     seglen = np.sqrt(l2)
     s = float(seglen[:i].sum() + t[i] * seglen[i])
     return float(dist[i]), s, i, foot[i]
+
+
+def _straight_point_near(xy: np.ndarray, s_target: float, reach: float = 0.25, window_m: float = 8.0) -> np.ndarray:
+    """The point within ``reach`` (share of the length) of arc length ``s_target`` where the road is straightest.
+
+    Cutting a road in a bend leaves netconvert a sharp turn at the new junction.
+    """
+    seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    total = s[-1]
+    heading = np.unwrap(np.arctan2(np.diff(xy[:, 1]), np.diff(xy[:, 0])))
+    turn = np.abs(np.diff(heading))                     # at inner vertices 1..N-2
+    s_turn = s[1:-1]
+    lo, hi = max(window_m, s_target - reach * total), min(total - window_m, s_target + reach * total)
+    if hi <= lo:
+        return _point_at_fraction(xy, s_target / total)
+    cands = np.arange(lo, hi + 1e-9, 1.0)
+    score = [float(turn[np.abs(s_turn - c) <= window_m].sum()) + 1e-3 * abs(c - s_target) for c in cands]
+    c = float(cands[int(np.argmin(score))])
+    return _point_at_fraction(xy, c / total)
 
 
 def split_segment(graph: RoadGraph, sid: str, at_xy: np.ndarray, kind: str = "split") -> str:
@@ -1162,6 +1204,16 @@ def place_marks(graph: RoadGraph, crosswalks: Sequence[np.ndarray], lights: Sequ
             split_segment(graph, piece, _point_at_fraction(cur.xy, s0 / cur.length_m()))
             piece = f"{piece}b"
         graph.segments[piece].speed_mps = float(limit_kmh) / 3.6
+    # long roads in pieces: netconvert offsets lanes from one centre line per edge, which fails on
+    # long winding edges (lane shapes cut corners); pieces keep every lane on its road
+    for sid in list(graph.segments):
+        seg = graph.segments[sid]
+        n = int(math.ceil(seg.length_m() / MAX_EDGE_LENGTH_M))
+        piece = sid
+        for k in range(1, n):
+            cur = graph.segments[piece]
+            split_segment(graph, piece, _straight_point_near(cur.xy, cur.length_m() / (n - k + 1)))
+            piece = f"{piece}b"
     # edge ids only now: later splits rename roads
     for node, c, width in cross_at:
         graph.crossings.append((node, _edge_into(graph, node, c).lstrip("-"), width))

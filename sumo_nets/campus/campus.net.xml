@@ -70,16 +70,16 @@
     <edge id=":J_cc_23" function="internal">
         <lane id=":J_cc_23_0" index="0" disallow="pedestrian" speed="8.33" length="14.02" width="2.55" shape="143.59,149.11 145.44,149.37 148.68,151.32 150.63,154.56 151.28,159.10"/>
     </edge>
-    <edge id=":J_cc_c0" function="crossing" crossingEdges="-r3 r3">
+    <edge id=":J_cc_c0" function="crossing" crossingEdges="-r3b r3b">
         <lane id=":J_cc_c0_0" index="0" allow="pedestrian" speed="2.78" length="10.20" width="4.00" shape="155.10,157.10 144.90,157.10" outlineShape="155.20,159.10 144.80,159.10 140.90,155.10 140.90,157.10 142.90,159.10 144.90,159.10 140.90,155.10 159.10,155.10 157.88,155.21 156.88,155.54 156.10,156.10 155.54,156.88 155.21,157.88"/>
     </edge>
-    <edge id=":J_cc_c1" function="crossing" crossingEdges="r7 -r7">
+    <edge id=":J_cc_c1" function="crossing" crossingEdges="r7a -r7a">
         <lane id=":J_cc_c1_0" index="0" allow="pedestrian" speed="2.78" length="10.20" width="4.00" shape="157.10,144.90 157.10,155.10" outlineShape="159.10,144.80 159.10,155.20 155.10,159.10 157.10,159.10 159.10,157.10 159.10,155.10 155.10,159.10 155.10,140.90 155.21,142.12 155.54,143.12 156.10,143.90 156.88,144.46 157.88,144.79"/>
     </edge>
-    <edge id=":J_cc_c2" function="crossing" crossingEdges="r8 -r8">
+    <edge id=":J_cc_c2" function="crossing" crossingEdges="r8a -r8a">
         <lane id=":J_cc_c2_0" index="0" allow="pedestrian" speed="2.78" length="10.20" width="4.00" shape="144.90,142.90 155.10,142.90" outlineShape="144.80,140.90 155.20,140.90 159.10,144.90 159.10,142.90 157.10,140.90 155.10,140.90 159.10,144.90 140.90,144.90 142.12,144.79 143.12,144.46 143.90,143.90 144.46,143.12 144.79,142.12"/>
     </edge>
-    <edge id=":J_cc_c3" function="crossing" crossingEdges="-r5 r5">
+    <edge id=":J_cc_c3" function="crossing" crossingEdges="-r5b r5b">
         <lane id=":J_cc_c3_0" index="0" allow="pedestrian" speed="2.78" length="10.20" width="4.00" shape="142.90,155.10 142.90,144.90" outlineShape="140.90,155.20 140.90,144.80 144.90,140.90 142.90,140.90 140.90,142.90 140.90,144.90 144.90,140.90 144.90,159.10 144.79,157.88 144.46,156.88 143.90,156.10 143.12,155.54 142.12,155.21"/>
     </edge>
     <edge id=":J_cc_w0" function="walkingarea">
@@ -195,7 +195,7 @@
         <lane id=":J_cw_15_0" index="0" disallow="pedestrian" speed="8.26" length="13.08" width="3.10" shape="35.16,149.11 36.68,149.37 39.39,151.32 41.02,154.56 41.57,159.11"/>
     </edge>
     <edge id=":J_cw_w0" function="walkingarea">
-        <lane id=":J_cw_w0_0" index="0" allow="pedestrian" speed="2.78" length="4.27" width="2.00" shape="32.90,155.10 32.90,157.10 34.92,159.12 36.92,159.11 36.80,157.89 36.47,156.88 35.91,156.10 35.13,155.55 34.13,155.21"/>
+        <lane id=":J_cw_w0_0" index="0" allow="pedestrian" speed="2.78" length="4.27" width="2.00" shape="32.90,155.10 32.90,157.10 34.92,159.12 36.92,159.12 36.80,157.89 36.47,156.88 35.91,156.10 35.13,155.55 34.13,155.21"/>
     </edge>
     <edge id=":J_cw_w1" function="walkingarea">
         <lane id=":J_cw_w1_0" index="0" allow="pedestrian" speed="2.78" length="4.24" width="2.00" shape="43.12,159.10 45.12,159.10 47.11,157.10 47.11,155.10 45.89,155.21 44.89,155.54 44.11,156.10 43.56,156.88 43.23,157.88"/>
@@ -342,13 +342,37 @@
     <edge id=":n8_w0" function="walkingarea">
         <lane id=":n8_w0_0" index="0" allow="pedestrian" speed="2.78" length="12.20" width="2.00" shape="154.87,-0.03 156.87,-0.04 142.67,0.04 144.67,0.03"/>
     </edge>
+    <edge id=":r10_split_0" function="internal">
+        <lane id=":r10_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.10" shape="258.45,76.68 258.45,76.68"/>
+    </edge>
+    <edge id=":r10_split_1" function="internal">
+        <lane id=":r10_split_1_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.10" shape="261.55,76.68 261.55,76.68"/>
+    </edge>
+    <edge id=":r10_split_w0" function="walkingarea">
+        <lane id=":r10_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="256.90,76.68 254.90,76.68 256.90,76.68"/>
+    </edge>
+    <edge id=":r10_split_w1" function="walkingarea">
+        <lane id=":r10_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="263.10,76.68 265.10,76.68 263.10,76.68"/>
+    </edge>
+    <edge id=":r10b_split_0" function="internal">
+        <lane id=":r10b_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.10" shape="222.86,41.68 222.86,41.68"/>
+    </edge>
+    <edge id=":r10b_split_1" function="internal">
+        <lane id=":r10b_split_1_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.10" shape="222.86,38.58 222.86,38.58"/>
+    </edge>
+    <edge id=":r10b_split_w0" function="walkingarea">
+        <lane id=":r10b_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="222.85,43.23 222.85,45.23 222.85,43.23"/>
+    </edge>
+    <edge id=":r10b_split_w1" function="walkingarea">
+        <lane id=":r10b_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="222.87,37.03 222.87,35.03 222.87,37.03"/>
+    </edge>
     <edge id=":r1_split_0" function="internal">
         <lane id=":r1_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="2.35" width="3.10" shape="141.35,261.55 139.00,261.55"/>
     </edge>
     <edge id=":r1_split_1" function="internal">
         <lane id=":r1_split_1_0" index="0" disallow="pedestrian" speed="8.33" length="2.35" width="3.10" shape="139.00,258.45 141.35,258.45"/>
     </edge>
-    <edge id=":r1_split_c0" function="crossing" crossingEdges="r1b -r1b">
+    <edge id=":r1_split_c0" function="crossing" crossingEdges="r1ba -r1ba">
         <lane id=":r1_split_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.20" width="3.00" shape="140.50,263.10 140.50,256.90" outlineShape="139.00,263.10 139.00,256.90 142.00,256.90 142.00,263.10"/>
     </edge>
     <edge id=":r1_split_w0" function="walkingarea">
@@ -357,6 +381,30 @@
     <edge id=":r1_split_w1" function="walkingarea">
         <lane id=":r1_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="1.82" width="3.00" shape="141.35,256.90 141.35,254.90 139.00,254.90 139.00,256.90 142.00,256.90"/>
     </edge>
+    <edge id=":r1b_split_0" function="internal">
+        <lane id=":r1b_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.10" shape="69.97,261.55 69.97,261.55"/>
+    </edge>
+    <edge id=":r1b_split_1" function="internal">
+        <lane id=":r1b_split_1_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.10" shape="69.97,258.45 69.97,258.45"/>
+    </edge>
+    <edge id=":r1b_split_w0" function="walkingarea">
+        <lane id=":r1b_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="69.97,263.10 69.97,265.10 69.97,263.10"/>
+    </edge>
+    <edge id=":r1b_split_w1" function="walkingarea">
+        <lane id=":r1b_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="69.97,256.90 69.97,254.90 69.97,256.90"/>
+    </edge>
+    <edge id=":r1bb_split_0" function="internal">
+        <lane id=":r1bb_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.10" shape="38.58,219.83 38.58,219.83"/>
+    </edge>
+    <edge id=":r1bb_split_1" function="internal">
+        <lane id=":r1bb_split_1_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.10" shape="41.68,219.83 41.68,219.83"/>
+    </edge>
+    <edge id=":r1bb_split_w0" function="walkingarea">
+        <lane id=":r1bb_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="37.03,219.84 35.03,219.84 37.03,219.84"/>
+    </edge>
+    <edge id=":r1bb_split_w1" function="walkingarea">
+        <lane id=":r1bb_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="43.23,219.82 45.23,219.82 43.23,219.82"/>
+    </edge>
     <edge id=":r2_split_0" function="internal">
         <lane id=":r2_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="2.35" width="3.10" shape="261.53,158.66 261.53,161.01"/>
     </edge>
@@ -364,7 +412,7 @@
         <lane id=":r2_split_1_0" index="0" disallow="pedestrian" speed="8.33" length="2.35" width="3.10" shape="258.43,161.00 258.43,158.65"/>
     </edge>
     <edge id=":r2_split_c0" function="crossing" crossingEdges="r2b -r2b">
-        <lane id=":r2_split_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.20" width="3.01" shape="256.88,160.16 263.08,160.17" outlineShape="256.88,158.65 263.08,158.66 263.08,161.67 256.88,161.66 256.88,158.65 254.88,158.65 254.88,161.00 255.37,161.00"/>
+        <lane id=":r2_split_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.20" width="3.01" shape="256.88,160.16 263.08,160.17" outlineShape="256.88,158.65 263.08,158.66 263.08,161.67 256.88,161.66 256.78,158.65 254.88,158.65 254.88,161.00 255.37,161.00"/>
     </edge>
     <edge id=":r2_split_w0" function="walkingarea">
         <lane id=":r2_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="1.82" width="3.01" shape="263.08,161.01 265.08,161.01 265.08,158.67 263.08,158.66 263.08,161.67"/>
@@ -396,15 +444,115 @@
     <edge id=":r2aa_split_w1" function="walkingarea">
         <lane id=":r2aa_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="205.00,256.90 205.00,254.90 205.00,256.90"/>
     </edge>
+    <edge id=":r2ab_split_0" function="internal">
+        <lane id=":r2ab_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.10" shape="261.42,219.72 261.42,219.72"/>
+    </edge>
+    <edge id=":r2ab_split_1" function="internal">
+        <lane id=":r2ab_split_1_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.10" shape="258.32,219.72 258.32,219.72"/>
+    </edge>
+    <edge id=":r2ab_split_w0" function="walkingarea">
+        <lane id=":r2ab_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="262.97,219.73 264.97,219.73 262.97,219.73"/>
+    </edge>
+    <edge id=":r2ab_split_w1" function="walkingarea">
+        <lane id=":r2ab_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="256.77,219.71 254.77,219.71 256.77,219.71"/>
+    </edge>
+    <edge id=":r3_split_0" function="internal">
+        <lane id=":r3_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="2.55" shape="146.18,205.50 146.18,205.50"/>
+        <lane id=":r3_split_0_1" index="1" disallow="pedestrian" speed="8.33" length="0.10" width="2.55" shape="148.72,205.50 148.72,205.50"/>
+    </edge>
+    <edge id=":r3_split_2" function="internal">
+        <lane id=":r3_split_2_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="2.55" shape="153.82,205.50 153.82,205.50"/>
+        <lane id=":r3_split_2_1" index="1" disallow="pedestrian" speed="8.33" length="0.10" width="2.55" shape="151.28,205.50 151.28,205.50"/>
+    </edge>
+    <edge id=":r3_split_w0" function="walkingarea">
+        <lane id=":r3_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="144.90,205.50 142.90,205.50 144.90,205.50"/>
+    </edge>
+    <edge id=":r3_split_w1" function="walkingarea">
+        <lane id=":r3_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="155.10,205.50 157.10,205.50 155.10,205.50"/>
+    </edge>
+    <edge id=":r5_split_0" function="internal">
+        <lane id=":r5_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="2.55" shape="94.50,153.82 94.50,153.82"/>
+        <lane id=":r5_split_0_1" index="1" disallow="pedestrian" speed="8.33" length="0.10" width="2.55" shape="94.50,151.28 94.50,151.28"/>
+    </edge>
+    <edge id=":r5_split_2" function="internal">
+        <lane id=":r5_split_2_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="2.55" shape="94.50,146.18 94.50,146.18"/>
+        <lane id=":r5_split_2_1" index="1" disallow="pedestrian" speed="8.33" length="0.10" width="2.55" shape="94.50,148.72 94.50,148.72"/>
+    </edge>
+    <edge id=":r5_split_w0" function="walkingarea">
+        <lane id=":r5_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="94.50,155.10 94.50,157.10 94.50,155.10"/>
+    </edge>
+    <edge id=":r5_split_w1" function="walkingarea">
+        <lane id=":r5_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="94.50,144.90 94.50,142.90 94.50,144.90"/>
+    </edge>
+    <edge id=":r6_split_0" function="internal">
+        <lane id=":r6_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.10" shape="38.45,76.68 38.45,76.68"/>
+    </edge>
+    <edge id=":r6_split_1" function="internal">
+        <lane id=":r6_split_1_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.10" shape="41.55,76.68 41.55,76.68"/>
+    </edge>
+    <edge id=":r6_split_w0" function="walkingarea">
+        <lane id=":r6_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="36.90,76.68 34.90,76.68 36.90,76.68"/>
+    </edge>
+    <edge id=":r6_split_w1" function="walkingarea">
+        <lane id=":r6_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="43.10,76.68 45.10,76.68 43.10,76.68"/>
+    </edge>
+    <edge id=":r6b_split_0" function="internal">
+        <lane id=":r6b_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.10" shape="77.14,41.68 77.14,41.68"/>
+    </edge>
+    <edge id=":r6b_split_1" function="internal">
+        <lane id=":r6b_split_1_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.10" shape="77.14,38.58 77.14,38.58"/>
+    </edge>
+    <edge id=":r6b_split_w0" function="walkingarea">
+        <lane id=":r6b_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="77.15,43.23 77.15,45.23 77.15,43.23"/>
+    </edge>
+    <edge id=":r6b_split_w1" function="walkingarea">
+        <lane id=":r6b_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="77.13,37.03 77.13,35.03 77.13,37.03"/>
+    </edge>
+    <edge id=":r7_split_0" function="internal">
+        <lane id=":r7_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="2.55" shape="204.50,153.82 204.50,153.82"/>
+        <lane id=":r7_split_0_1" index="1" disallow="pedestrian" speed="8.33" length="0.10" width="2.55" shape="204.50,151.28 204.50,151.28"/>
+    </edge>
+    <edge id=":r7_split_2" function="internal">
+        <lane id=":r7_split_2_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="2.55" shape="204.50,146.18 204.50,146.18"/>
+        <lane id=":r7_split_2_1" index="1" disallow="pedestrian" speed="8.33" length="0.10" width="2.55" shape="204.50,148.72 204.50,148.72"/>
+    </edge>
+    <edge id=":r7_split_w0" function="walkingarea">
+        <lane id=":r7_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="204.50,155.10 204.50,157.10 204.50,155.10"/>
+    </edge>
+    <edge id=":r7_split_w1" function="walkingarea">
+        <lane id=":r7_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="204.50,144.90 204.50,142.90 204.50,144.90"/>
+    </edge>
+    <edge id=":r8_split_0" function="internal">
+        <lane id=":r8_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="2.55" shape="146.18,95.50 146.18,95.50"/>
+        <lane id=":r8_split_0_1" index="1" disallow="pedestrian" speed="8.33" length="0.10" width="2.55" shape="148.72,95.50 148.72,95.50"/>
+    </edge>
+    <edge id=":r8_split_2" function="internal">
+        <lane id=":r8_split_2_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="2.55" shape="153.82,95.50 153.82,95.50"/>
+        <lane id=":r8_split_2_1" index="1" disallow="pedestrian" speed="8.33" length="0.10" width="2.55" shape="151.28,95.50 151.28,95.50"/>
+    </edge>
+    <edge id=":r8_split_w0" function="walkingarea">
+        <lane id=":r8_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="144.90,95.50 142.90,95.50 144.90,95.50"/>
+    </edge>
+    <edge id=":r8_split_w1" function="walkingarea">
+        <lane id=":r8_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="155.10,95.50 157.10,95.50 155.10,95.50"/>
+    </edge>
 
     <edge id="-r0" from="J_nc" to="n0" priority="2">
         <lane id="-r0_0" index="0" allow="pedestrian" speed="8.33" length="32.66" width="2.00" shape="156.14,267.11 156.33,299.76"/>
         <lane id="-r0_1" index="1" disallow="pedestrian" speed="8.33" length="32.66" width="2.55" shape="153.87,267.12 154.05,299.78"/>
         <lane id="-r0_2" index="2" disallow="pedestrian" speed="8.33" length="32.66" width="2.55" shape="151.32,267.13 151.50,299.79"/>
     </edge>
-    <edge id="-r10" from="J_sc" to="J_ce" priority="2" shape="150.00,40.00 260.00,40.20 260.00,150.00">
-        <lane id="-r10_0" index="0" allow="pedestrian" speed="8.33" length="207.23" width="2.00" shape="159.12,35.92 264.10,36.11 264.10,140.90"/>
-        <lane id="-r10_1" index="1" disallow="pedestrian" speed="8.33" length="207.23" width="3.10" shape="159.11,38.47 261.55,38.65 261.55,140.90"/>
+    <edge id="-r10a" from="r10_split" to="J_ce" priority="2">
+        <lane id="-r10a_0" index="0" allow="pedestrian" speed="8.33" length="64.22" width="2.00" shape="264.10,76.68 264.10,140.90"/>
+        <lane id="-r10a_1" index="1" disallow="pedestrian" speed="8.33" length="64.22" width="3.10" shape="261.55,76.68 261.55,140.90"/>
+    </edge>
+    <edge id="-r10ba" from="r10b_split" to="r10_split" priority="2" shape="222.86,40.13 260.00,40.20 260.00,76.68">
+        <lane id="-r10ba_0" index="0" allow="pedestrian" speed="8.33" length="79.26" width="2.00" shape="222.87,36.03 264.10,36.11 264.10,76.68"/>
+        <lane id="-r10ba_1" index="1" disallow="pedestrian" speed="8.33" length="79.26" width="3.10" shape="222.86,38.58 261.55,38.65 261.55,76.68"/>
+    </edge>
+    <edge id="-r10bb" from="J_sc" to="r10b_split" priority="2">
+        <lane id="-r10bb_0" index="0" allow="pedestrian" speed="8.33" length="63.75" width="2.00" shape="159.12,35.92 222.87,36.03"/>
+        <lane id="-r10bb_1" index="1" disallow="pedestrian" speed="8.33" length="63.75" width="3.10" shape="159.11,38.47 222.86,38.58"/>
     </edge>
     <edge id="-r11" from="n8" to="J_sc" priority="2">
         <lane id="-r11_0" index="0" allow="pedestrian" speed="8.33" length="32.87" width="2.00" shape="155.87,-0.04 156.06,32.84"/>
@@ -415,9 +563,17 @@
         <lane id="-r1a_0" index="0" allow="pedestrian" speed="8.33" length="0.20" width="2.00" shape="141.35,255.90 141.55,255.90"/>
         <lane id="-r1a_1" index="1" disallow="pedestrian" speed="8.33" length="0.20" width="3.10" shape="141.35,258.45 141.55,258.45"/>
     </edge>
-    <edge id="-r1b" from="J_cw" to="r1_split" priority="2" shape="40.00,150.00 40.20,260.00 140.50,260.00">
-        <lane id="-r1b_0" index="0" allow="pedestrian" speed="8.33" length="194.05" width="2.00" shape="44.12,159.10 44.29,255.90 139.00,255.90"/>
-        <lane id="-r1b_1" index="1" disallow="pedestrian" speed="8.33" length="194.05" width="3.10" shape="41.57,159.11 41.75,258.45 139.00,258.45"/>
+    <edge id="-r1ba" from="r1b_split" to="r1_split" priority="2">
+        <lane id="-r1ba_0" index="0" allow="pedestrian" speed="8.33" length="69.03" width="2.00" shape="69.97,255.90 139.00,255.90"/>
+        <lane id="-r1ba_1" index="1" disallow="pedestrian" speed="8.33" length="69.03" width="3.10" shape="69.97,258.45 139.00,258.45"/>
+    </edge>
+    <edge id="-r1bba" from="r1bb_split" to="r1b_split" priority="2" shape="40.13,219.83 40.20,260.00 69.97,260.00">
+        <lane id="-r1bba_0" index="0" allow="pedestrian" speed="8.33" length="64.30" width="2.00" shape="44.23,219.82 44.29,255.90 69.97,255.90"/>
+        <lane id="-r1bba_1" index="1" disallow="pedestrian" speed="8.33" length="64.30" width="3.10" shape="41.68,219.83 41.75,258.45 69.97,258.45"/>
+    </edge>
+    <edge id="-r1bbb" from="J_cw" to="r1bb_split" priority="2">
+        <lane id="-r1bbb_0" index="0" allow="pedestrian" speed="8.33" length="60.72" width="2.00" shape="44.12,159.10 44.23,219.82"/>
+        <lane id="-r1bbb_1" index="1" disallow="pedestrian" speed="8.33" length="60.72" width="3.10" shape="41.57,159.11 41.68,219.83"/>
     </edge>
     <edge id="-r2aaa" from="r2aa_split" to="J_nc" priority="2">
         <lane id="-r2aaa_0" index="0" allow="pedestrian" speed="8.33" length="45.87" width="2.00" shape="205.00,264.10 159.13,264.10"/>
@@ -427,42 +583,74 @@
         <lane id="-r2aab_0" index="0" allow="pedestrian" speed="2.78" length="35.00" width="2.00" shape="240.00,264.10 205.00,264.10"/>
         <lane id="-r2aab_1" index="1" disallow="pedestrian" speed="2.78" length="35.00" width="3.10" shape="240.00,261.55 205.00,261.55"/>
     </edge>
-    <edge id="-r2ab" from="r2_split" to="r2a_split" priority="2" shape="259.98,159.50 259.80,260.00 240.00,260.00">
-        <lane id="-r2ab_0" index="0" allow="pedestrian" speed="8.33" length="124.44" width="2.00" shape="264.08,161.01 263.89,264.10 240.00,264.10"/>
-        <lane id="-r2ab_1" index="1" disallow="pedestrian" speed="8.33" length="124.44" width="3.10" shape="261.53,161.01 261.35,261.55 240.00,261.55"/>
+    <edge id="-r2aba" from="r2ab_split" to="r2a_split" priority="2" shape="259.87,219.72 259.80,260.00 240.00,260.00">
+        <lane id="-r2aba_0" index="0" allow="pedestrian" speed="8.33" length="65.72" width="2.00" shape="263.97,219.73 263.89,264.10 240.00,264.10"/>
+        <lane id="-r2aba_1" index="1" disallow="pedestrian" speed="8.33" length="65.72" width="3.10" shape="261.42,219.72 261.35,261.55 240.00,261.55"/>
+    </edge>
+    <edge id="-r2abb" from="r2_split" to="r2ab_split" priority="2">
+        <lane id="-r2abb_0" index="0" allow="pedestrian" speed="8.33" length="58.72" width="2.00" shape="264.08,161.01 263.97,219.73"/>
+        <lane id="-r2abb_1" index="1" disallow="pedestrian" speed="8.33" length="58.72" width="3.10" shape="261.53,161.01 261.42,219.72"/>
     </edge>
     <edge id="-r2b" from="J_ce" to="r2_split" priority="2">
         <lane id="-r2b_0" index="0" allow="pedestrian" speed="8.33" length="0.20" width="2.00" shape="264.08,158.47 264.08,158.67"/>
         <lane id="-r2b_1" index="1" disallow="pedestrian" speed="8.33" length="0.20" width="3.10" shape="261.53,158.46 261.53,158.66"/>
     </edge>
-    <edge id="-r3" from="J_cc" to="J_nc" priority="2">
-        <lane id="-r3_0" index="0" allow="pedestrian" speed="8.33" length="93.80" width="2.00" shape="156.10,159.10 156.10,252.90"/>
-        <lane id="-r3_1" index="1" disallow="pedestrian" speed="8.33" length="93.80" width="2.55" shape="153.82,159.10 153.82,252.90"/>
-        <lane id="-r3_2" index="2" disallow="pedestrian" speed="8.33" length="93.80" width="2.55" shape="151.28,159.10 151.28,252.90"/>
+    <edge id="-r3a" from="r3_split" to="J_nc" priority="2">
+        <lane id="-r3a_0" index="0" allow="pedestrian" speed="8.33" length="47.40" width="2.00" shape="156.10,205.50 156.10,252.90"/>
+        <lane id="-r3a_1" index="1" disallow="pedestrian" speed="8.33" length="47.40" width="2.55" shape="153.82,205.50 153.82,252.90"/>
+        <lane id="-r3a_2" index="2" disallow="pedestrian" speed="8.33" length="47.40" width="2.55" shape="151.28,205.50 151.28,252.90"/>
+    </edge>
+    <edge id="-r3b" from="J_cc" to="r3_split" priority="2">
+        <lane id="-r3b_0" index="0" allow="pedestrian" speed="8.33" length="46.40" width="2.00" shape="156.10,159.10 156.10,205.50"/>
+        <lane id="-r3b_1" index="1" disallow="pedestrian" speed="8.33" length="46.40" width="2.55" shape="153.82,159.10 153.82,205.50"/>
+        <lane id="-r3b_2" index="2" disallow="pedestrian" speed="8.33" length="46.40" width="2.55" shape="151.28,159.10 151.28,205.50"/>
     </edge>
     <edge id="-r4" from="n6" to="J_cw" priority="2">
         <lane id="-r4_0" index="0" allow="pedestrian" speed="8.33" length="32.90" width="2.00" shape="0.00,143.90 32.90,143.90"/>
         <lane id="-r4_1" index="1" disallow="pedestrian" speed="8.33" length="32.90" width="2.55" shape="0.00,146.18 32.90,146.18"/>
         <lane id="-r4_2" index="2" disallow="pedestrian" speed="8.33" length="32.90" width="2.55" shape="0.00,148.72 32.90,148.72"/>
     </edge>
-    <edge id="-r5" from="J_cc" to="J_cw" priority="2">
-        <lane id="-r5_0" index="0" allow="pedestrian" speed="8.33" length="93.79" width="2.00" shape="140.90,156.10 47.11,156.10"/>
-        <lane id="-r5_1" index="1" disallow="pedestrian" speed="8.33" length="93.79" width="2.55" shape="140.90,153.82 47.11,153.82"/>
-        <lane id="-r5_2" index="2" disallow="pedestrian" speed="8.33" length="93.79" width="2.55" shape="140.90,151.28 47.11,151.28"/>
+    <edge id="-r5a" from="r5_split" to="J_cw" priority="2">
+        <lane id="-r5a_0" index="0" allow="pedestrian" speed="8.33" length="47.39" width="2.00" shape="94.50,156.10 47.11,156.10"/>
+        <lane id="-r5a_1" index="1" disallow="pedestrian" speed="8.33" length="47.39" width="2.55" shape="94.50,153.82 47.11,153.82"/>
+        <lane id="-r5a_2" index="2" disallow="pedestrian" speed="8.33" length="47.39" width="2.55" shape="94.50,151.28 47.11,151.28"/>
     </edge>
-    <edge id="-r6" from="J_sc" to="J_cw" priority="2" shape="150.00,40.00 40.00,40.20 40.00,150.00">
-        <lane id="-r6_0" index="0" allow="pedestrian" speed="8.33" length="195.94" width="2.00" shape="140.89,44.12 44.10,44.29 44.10,140.90"/>
-        <lane id="-r6_1" index="1" disallow="pedestrian" speed="8.33" length="195.94" width="3.10" shape="140.88,41.57 41.55,41.75 41.55,140.90"/>
+    <edge id="-r5b" from="J_cc" to="r5_split" priority="2">
+        <lane id="-r5b_0" index="0" allow="pedestrian" speed="8.33" length="46.40" width="2.00" shape="140.90,156.10 94.50,156.10"/>
+        <lane id="-r5b_1" index="1" disallow="pedestrian" speed="8.33" length="46.40" width="2.55" shape="140.90,153.82 94.50,153.82"/>
+        <lane id="-r5b_2" index="2" disallow="pedestrian" speed="8.33" length="46.40" width="2.55" shape="140.90,151.28 94.50,151.28"/>
     </edge>
-    <edge id="-r7" from="J_ce" to="J_cc" priority="2">
-        <lane id="-r7_0" index="0" allow="pedestrian" speed="8.33" length="93.79" width="2.00" shape="252.89,156.10 159.10,156.10"/>
-        <lane id="-r7_1" index="1" disallow="pedestrian" speed="8.33" length="93.79" width="2.55" shape="252.89,153.82 159.10,153.82"/>
-        <lane id="-r7_2" index="2" disallow="pedestrian" speed="8.33" length="93.79" width="2.55" shape="252.89,151.28 159.10,151.28"/>
+    <edge id="-r6a" from="r6_split" to="J_cw" priority="2">
+        <lane id="-r6a_0" index="0" allow="pedestrian" speed="8.33" length="64.22" width="2.00" shape="44.10,76.68 44.10,140.90"/>
+        <lane id="-r6a_1" index="1" disallow="pedestrian" speed="8.33" length="64.22" width="3.10" shape="41.55,76.68 41.55,140.90"/>
     </edge>
-    <edge id="-r8" from="J_sc" to="J_cc" priority="2">
-        <lane id="-r8_0" index="0" allow="pedestrian" speed="8.33" length="93.79" width="2.00" shape="156.10,47.11 156.10,140.90"/>
-        <lane id="-r8_1" index="1" disallow="pedestrian" speed="8.33" length="93.79" width="2.55" shape="153.82,47.11 153.82,140.90"/>
-        <lane id="-r8_2" index="2" disallow="pedestrian" speed="8.33" length="93.79" width="2.55" shape="151.28,47.11 151.28,140.90"/>
+    <edge id="-r6ba" from="r6b_split" to="r6_split" priority="2" shape="77.14,40.13 40.00,40.20 40.00,76.68">
+        <lane id="-r6ba_0" index="0" allow="pedestrian" speed="8.33" length="67.98" width="2.00" shape="77.15,44.23 44.10,44.29 44.10,76.68"/>
+        <lane id="-r6ba_1" index="1" disallow="pedestrian" speed="8.33" length="67.98" width="3.10" shape="77.14,41.68 41.55,41.75 41.55,76.68"/>
+    </edge>
+    <edge id="-r6bb" from="J_sc" to="r6b_split" priority="2">
+        <lane id="-r6bb_0" index="0" allow="pedestrian" speed="8.33" length="63.74" width="2.00" shape="140.89,44.12 77.15,44.23"/>
+        <lane id="-r6bb_1" index="1" disallow="pedestrian" speed="8.33" length="63.74" width="3.10" shape="140.88,41.57 77.14,41.68"/>
+    </edge>
+    <edge id="-r7a" from="r7_split" to="J_cc" priority="2">
+        <lane id="-r7a_0" index="0" allow="pedestrian" speed="8.33" length="45.40" width="2.00" shape="204.50,156.10 159.10,156.10"/>
+        <lane id="-r7a_1" index="1" disallow="pedestrian" speed="8.33" length="45.40" width="2.55" shape="204.50,153.82 159.10,153.82"/>
+        <lane id="-r7a_2" index="2" disallow="pedestrian" speed="8.33" length="45.40" width="2.55" shape="204.50,151.28 159.10,151.28"/>
+    </edge>
+    <edge id="-r7b" from="J_ce" to="r7_split" priority="2">
+        <lane id="-r7b_0" index="0" allow="pedestrian" speed="8.33" length="48.39" width="2.00" shape="252.89,156.10 204.50,156.10"/>
+        <lane id="-r7b_1" index="1" disallow="pedestrian" speed="8.33" length="48.39" width="2.55" shape="252.89,153.82 204.50,153.82"/>
+        <lane id="-r7b_2" index="2" disallow="pedestrian" speed="8.33" length="48.39" width="2.55" shape="252.89,151.28 204.50,151.28"/>
+    </edge>
+    <edge id="-r8a" from="r8_split" to="J_cc" priority="2">
+        <lane id="-r8a_0" index="0" allow="pedestrian" speed="8.33" length="45.40" width="2.00" shape="156.10,95.50 156.10,140.90"/>
+        <lane id="-r8a_1" index="1" disallow="pedestrian" speed="8.33" length="45.40" width="2.55" shape="153.82,95.50 153.82,140.90"/>
+        <lane id="-r8a_2" index="2" disallow="pedestrian" speed="8.33" length="45.40" width="2.55" shape="151.28,95.50 151.28,140.90"/>
+    </edge>
+    <edge id="-r8b" from="J_sc" to="r8_split" priority="2">
+        <lane id="-r8b_0" index="0" allow="pedestrian" speed="8.33" length="48.39" width="2.00" shape="156.10,47.11 156.10,95.50"/>
+        <lane id="-r8b_1" index="1" disallow="pedestrian" speed="8.33" length="48.39" width="2.55" shape="153.82,47.11 153.82,95.50"/>
+        <lane id="-r8b_2" index="2" disallow="pedestrian" speed="8.33" length="48.39" width="2.55" shape="151.28,47.11 151.28,95.50"/>
     </edge>
     <edge id="-r9" from="n5" to="J_ce" priority="2">
         <lane id="-r9_0" index="0" allow="pedestrian" speed="8.33" length="32.67" width="2.00" shape="299.76,156.33 267.09,156.14"/>
@@ -474,9 +662,17 @@
         <lane id="r0_1" index="1" disallow="pedestrian" speed="8.33" length="32.66" width="2.55" shape="146.41,299.82 146.22,267.16"/>
         <lane id="r0_2" index="2" disallow="pedestrian" speed="8.33" length="32.66" width="2.55" shape="148.96,299.81 148.77,267.15"/>
     </edge>
-    <edge id="r10" from="J_ce" to="J_sc" priority="2" shape="260.00,150.00 260.00,40.20 150.00,40.00">
-        <lane id="r10_0" index="0" allow="pedestrian" speed="8.33" length="195.95" width="2.00" shape="255.90,140.90 255.90,44.29 159.10,44.12"/>
-        <lane id="r10_1" index="1" disallow="pedestrian" speed="8.33" length="195.95" width="3.10" shape="258.45,140.90 258.45,41.75 159.11,41.57"/>
+    <edge id="r10a" from="J_ce" to="r10_split" priority="2">
+        <lane id="r10a_0" index="0" allow="pedestrian" speed="8.33" length="64.22" width="2.00" shape="255.90,140.90 255.90,76.68"/>
+        <lane id="r10a_1" index="1" disallow="pedestrian" speed="8.33" length="64.22" width="3.10" shape="258.45,140.90 258.45,76.68"/>
+    </edge>
+    <edge id="r10ba" from="r10_split" to="r10b_split" priority="2" shape="260.00,76.68 260.00,40.20 222.86,40.13">
+        <lane id="r10ba_0" index="0" allow="pedestrian" speed="8.33" length="67.98" width="2.00" shape="255.90,76.68 255.90,44.29 222.85,44.23"/>
+        <lane id="r10ba_1" index="1" disallow="pedestrian" speed="8.33" length="67.98" width="3.10" shape="258.45,76.68 258.45,41.75 222.86,41.68"/>
+    </edge>
+    <edge id="r10bb" from="r10b_split" to="J_sc" priority="2">
+        <lane id="r10bb_0" index="0" allow="pedestrian" speed="8.33" length="63.75" width="2.00" shape="222.85,44.23 159.10,44.12"/>
+        <lane id="r10bb_1" index="1" disallow="pedestrian" speed="8.33" length="63.75" width="3.10" shape="222.86,41.68 159.11,41.57"/>
     </edge>
     <edge id="r11" from="J_sc" to="n8" priority="2">
         <lane id="r11_0" index="0" allow="pedestrian" speed="8.33" length="32.87" width="2.00" shape="143.86,32.91 143.67,0.04"/>
@@ -487,9 +683,17 @@
         <lane id="r1a_0" index="0" allow="pedestrian" speed="8.33" length="0.20" width="2.00" shape="141.55,264.10 141.35,264.10"/>
         <lane id="r1a_1" index="1" disallow="pedestrian" speed="8.33" length="0.20" width="3.10" shape="141.55,261.55 141.35,261.55"/>
     </edge>
-    <edge id="r1b" from="r1_split" to="J_cw" priority="2" shape="140.50,260.00 40.20,260.00 40.00,150.00">
-        <lane id="r1b_0" index="0" allow="pedestrian" speed="8.33" length="205.33" width="2.00" shape="139.00,264.10 36.11,264.10 35.92,159.12"/>
-        <lane id="r1b_1" index="1" disallow="pedestrian" speed="8.33" length="205.33" width="3.10" shape="139.00,261.55 38.65,261.55 38.47,159.11"/>
+    <edge id="r1ba" from="r1_split" to="r1b_split" priority="2">
+        <lane id="r1ba_0" index="0" allow="pedestrian" speed="8.33" length="69.03" width="2.00" shape="139.00,264.10 69.97,264.10"/>
+        <lane id="r1ba_1" index="1" disallow="pedestrian" speed="8.33" length="69.03" width="3.10" shape="139.00,261.55 69.97,261.55"/>
+    </edge>
+    <edge id="r1bba" from="r1b_split" to="r1bb_split" priority="2" shape="69.97,260.00 40.20,260.00 40.13,219.83">
+        <lane id="r1bba_0" index="0" allow="pedestrian" speed="8.33" length="75.58" width="2.00" shape="69.97,264.10 36.11,264.10 36.03,219.84"/>
+        <lane id="r1bba_1" index="1" disallow="pedestrian" speed="8.33" length="75.58" width="3.10" shape="69.97,261.55 38.65,261.55 38.58,219.83"/>
+    </edge>
+    <edge id="r1bbb" from="r1bb_split" to="J_cw" priority="2">
+        <lane id="r1bbb_0" index="0" allow="pedestrian" speed="8.33" length="60.72" width="2.00" shape="36.03,219.84 35.92,159.12"/>
+        <lane id="r1bbb_1" index="1" disallow="pedestrian" speed="8.33" length="60.72" width="3.10" shape="38.58,219.83 38.47,159.11"/>
     </edge>
     <edge id="r2aaa" from="J_nc" to="r2aa_split" priority="2">
         <lane id="r2aaa_0" index="0" allow="pedestrian" speed="8.33" length="45.87" width="2.00" shape="159.13,255.90 205.00,255.90"/>
@@ -499,42 +703,74 @@
         <lane id="r2aab_0" index="0" allow="pedestrian" speed="2.78" length="35.00" width="2.00" shape="205.00,255.90 240.00,255.90"/>
         <lane id="r2aab_1" index="1" disallow="pedestrian" speed="2.78" length="35.00" width="3.10" shape="205.00,258.45 240.00,258.45"/>
     </edge>
-    <edge id="r2ab" from="r2a_split" to="r2_split" priority="2" shape="240.00,260.00 259.80,260.00 259.98,159.50">
-        <lane id="r2ab_0" index="0" allow="pedestrian" speed="8.33" length="113.16" width="2.00" shape="240.00,255.90 255.71,255.90 255.88,161.00"/>
-        <lane id="r2ab_1" index="1" disallow="pedestrian" speed="8.33" length="113.16" width="3.10" shape="240.00,258.45 258.25,258.45 258.43,161.00"/>
+    <edge id="r2aba" from="r2a_split" to="r2ab_split" priority="2" shape="240.00,260.00 259.80,260.00 259.87,219.72">
+        <lane id="r2aba_0" index="0" allow="pedestrian" speed="8.33" length="54.44" width="2.00" shape="240.00,255.90 255.71,255.90 255.77,219.71"/>
+        <lane id="r2aba_1" index="1" disallow="pedestrian" speed="8.33" length="54.44" width="3.10" shape="240.00,258.45 258.25,258.45 258.32,219.72"/>
+    </edge>
+    <edge id="r2abb" from="r2ab_split" to="r2_split" priority="2">
+        <lane id="r2abb_0" index="0" allow="pedestrian" speed="8.33" length="58.72" width="2.00" shape="255.77,219.71 255.88,161.00"/>
+        <lane id="r2abb_1" index="1" disallow="pedestrian" speed="8.33" length="58.72" width="3.10" shape="258.32,219.72 258.43,161.00"/>
     </edge>
     <edge id="r2b" from="r2_split" to="J_ce" priority="2">
         <lane id="r2b_0" index="0" allow="pedestrian" speed="8.33" length="0.20" width="2.00" shape="255.88,158.65 255.88,158.45"/>
         <lane id="r2b_1" index="1" disallow="pedestrian" speed="8.33" length="0.20" width="3.10" shape="258.43,158.65 258.43,158.45"/>
     </edge>
-    <edge id="r3" from="J_nc" to="J_cc" priority="2">
-        <lane id="r3_0" index="0" allow="pedestrian" speed="8.33" length="93.80" width="2.00" shape="143.90,252.90 143.90,159.10"/>
-        <lane id="r3_1" index="1" disallow="pedestrian" speed="8.33" length="93.80" width="2.55" shape="146.18,252.90 146.18,159.10"/>
-        <lane id="r3_2" index="2" disallow="pedestrian" speed="8.33" length="93.80" width="2.55" shape="148.72,252.90 148.72,159.10"/>
+    <edge id="r3a" from="J_nc" to="r3_split" priority="2">
+        <lane id="r3a_0" index="0" allow="pedestrian" speed="8.33" length="47.40" width="2.00" shape="143.90,252.90 143.90,205.50"/>
+        <lane id="r3a_1" index="1" disallow="pedestrian" speed="8.33" length="47.40" width="2.55" shape="146.18,252.90 146.18,205.50"/>
+        <lane id="r3a_2" index="2" disallow="pedestrian" speed="8.33" length="47.40" width="2.55" shape="148.72,252.90 148.72,205.50"/>
+    </edge>
+    <edge id="r3b" from="r3_split" to="J_cc" priority="2">
+        <lane id="r3b_0" index="0" allow="pedestrian" speed="8.33" length="46.40" width="2.00" shape="143.90,205.50 143.90,159.10"/>
+        <lane id="r3b_1" index="1" disallow="pedestrian" speed="8.33" length="46.40" width="2.55" shape="146.18,205.50 146.18,159.10"/>
+        <lane id="r3b_2" index="2" disallow="pedestrian" speed="8.33" length="46.40" width="2.55" shape="148.72,205.50 148.72,159.10"/>
     </edge>
     <edge id="r4" from="J_cw" to="n6" priority="2">
         <lane id="r4_0" index="0" allow="pedestrian" speed="8.33" length="32.90" width="2.00" shape="32.90,156.10 0.00,156.10"/>
         <lane id="r4_1" index="1" disallow="pedestrian" speed="8.33" length="32.90" width="2.55" shape="32.90,153.82 0.00,153.82"/>
         <lane id="r4_2" index="2" disallow="pedestrian" speed="8.33" length="32.90" width="2.55" shape="32.90,151.28 0.00,151.28"/>
     </edge>
-    <edge id="r5" from="J_cw" to="J_cc" priority="2">
-        <lane id="r5_0" index="0" allow="pedestrian" speed="8.33" length="93.79" width="2.00" shape="47.11,143.90 140.90,143.90"/>
-        <lane id="r5_1" index="1" disallow="pedestrian" speed="8.33" length="93.79" width="2.55" shape="47.11,146.18 140.90,146.18"/>
-        <lane id="r5_2" index="2" disallow="pedestrian" speed="8.33" length="93.79" width="2.55" shape="47.11,148.72 140.90,148.72"/>
+    <edge id="r5a" from="J_cw" to="r5_split" priority="2">
+        <lane id="r5a_0" index="0" allow="pedestrian" speed="8.33" length="47.39" width="2.00" shape="47.11,143.90 94.50,143.90"/>
+        <lane id="r5a_1" index="1" disallow="pedestrian" speed="8.33" length="47.39" width="2.55" shape="47.11,146.18 94.50,146.18"/>
+        <lane id="r5a_2" index="2" disallow="pedestrian" speed="8.33" length="47.39" width="2.55" shape="47.11,148.72 94.50,148.72"/>
     </edge>
-    <edge id="r6" from="J_cw" to="J_sc" priority="2" shape="40.00,150.00 40.00,40.20 150.00,40.00">
-        <lane id="r6_0" index="0" allow="pedestrian" speed="8.33" length="207.22" width="2.00" shape="35.90,140.90 35.90,36.11 140.87,35.92"/>
-        <lane id="r6_1" index="1" disallow="pedestrian" speed="8.33" length="207.22" width="3.10" shape="38.45,140.90 38.45,38.65 140.88,38.47"/>
+    <edge id="r5b" from="r5_split" to="J_cc" priority="2">
+        <lane id="r5b_0" index="0" allow="pedestrian" speed="8.33" length="46.40" width="2.00" shape="94.50,143.90 140.90,143.90"/>
+        <lane id="r5b_1" index="1" disallow="pedestrian" speed="8.33" length="46.40" width="2.55" shape="94.50,146.18 140.90,146.18"/>
+        <lane id="r5b_2" index="2" disallow="pedestrian" speed="8.33" length="46.40" width="2.55" shape="94.50,148.72 140.90,148.72"/>
     </edge>
-    <edge id="r7" from="J_cc" to="J_ce" priority="1">
-        <lane id="r7_0" index="0" allow="pedestrian" speed="8.33" length="93.79" width="2.00" shape="159.10,143.90 252.89,143.90"/>
-        <lane id="r7_1" index="1" disallow="pedestrian" speed="8.33" length="93.79" width="2.55" shape="159.10,146.18 252.89,146.18"/>
-        <lane id="r7_2" index="2" disallow="pedestrian" speed="8.33" length="93.79" width="2.55" shape="159.10,148.72 252.89,148.72"/>
+    <edge id="r6a" from="J_cw" to="r6_split" priority="2">
+        <lane id="r6a_0" index="0" allow="pedestrian" speed="8.33" length="64.22" width="2.00" shape="35.90,140.90 35.90,76.68"/>
+        <lane id="r6a_1" index="1" disallow="pedestrian" speed="8.33" length="64.22" width="3.10" shape="38.45,140.90 38.45,76.68"/>
     </edge>
-    <edge id="r8" from="J_cc" to="J_sc" priority="2">
-        <lane id="r8_0" index="0" allow="pedestrian" speed="8.33" length="93.79" width="2.00" shape="143.90,140.90 143.90,47.11"/>
-        <lane id="r8_1" index="1" disallow="pedestrian" speed="8.33" length="93.79" width="2.55" shape="146.18,140.90 146.18,47.11"/>
-        <lane id="r8_2" index="2" disallow="pedestrian" speed="8.33" length="93.79" width="2.55" shape="148.72,140.90 148.72,47.11"/>
+    <edge id="r6ba" from="r6_split" to="r6b_split" priority="2" shape="40.00,76.68 40.00,40.20 77.14,40.13">
+        <lane id="r6ba_0" index="0" allow="pedestrian" speed="8.33" length="79.26" width="2.00" shape="35.90,76.68 35.90,36.11 77.13,36.03"/>
+        <lane id="r6ba_1" index="1" disallow="pedestrian" speed="8.33" length="79.26" width="3.10" shape="38.45,76.68 38.45,38.65 77.14,38.58"/>
+    </edge>
+    <edge id="r6bb" from="r6b_split" to="J_sc" priority="2">
+        <lane id="r6bb_0" index="0" allow="pedestrian" speed="8.33" length="63.74" width="2.00" shape="77.13,36.03 140.87,35.92"/>
+        <lane id="r6bb_1" index="1" disallow="pedestrian" speed="8.33" length="63.74" width="3.10" shape="77.14,38.58 140.88,38.47"/>
+    </edge>
+    <edge id="r7a" from="J_cc" to="r7_split" priority="2">
+        <lane id="r7a_0" index="0" allow="pedestrian" speed="8.33" length="45.40" width="2.00" shape="159.10,143.90 204.50,143.90"/>
+        <lane id="r7a_1" index="1" disallow="pedestrian" speed="8.33" length="45.40" width="2.55" shape="159.10,146.18 204.50,146.18"/>
+        <lane id="r7a_2" index="2" disallow="pedestrian" speed="8.33" length="45.40" width="2.55" shape="159.10,148.72 204.50,148.72"/>
+    </edge>
+    <edge id="r7b" from="r7_split" to="J_ce" priority="1">
+        <lane id="r7b_0" index="0" allow="pedestrian" speed="8.33" length="48.39" width="2.00" shape="204.50,143.90 252.89,143.90"/>
+        <lane id="r7b_1" index="1" disallow="pedestrian" speed="8.33" length="48.39" width="2.55" shape="204.50,146.18 252.89,146.18"/>
+        <lane id="r7b_2" index="2" disallow="pedestrian" speed="8.33" length="48.39" width="2.55" shape="204.50,148.72 252.89,148.72"/>
+    </edge>
+    <edge id="r8a" from="J_cc" to="r8_split" priority="2">
+        <lane id="r8a_0" index="0" allow="pedestrian" speed="8.33" length="45.40" width="2.00" shape="143.90,140.90 143.90,95.50"/>
+        <lane id="r8a_1" index="1" disallow="pedestrian" speed="8.33" length="45.40" width="2.55" shape="146.18,140.90 146.18,95.50"/>
+        <lane id="r8a_2" index="2" disallow="pedestrian" speed="8.33" length="45.40" width="2.55" shape="148.72,140.90 148.72,95.50"/>
+    </edge>
+    <edge id="r8b" from="r8_split" to="J_sc" priority="2">
+        <lane id="r8b_0" index="0" allow="pedestrian" speed="8.33" length="48.39" width="2.00" shape="143.90,95.50 143.90,47.11"/>
+        <lane id="r8b_1" index="1" disallow="pedestrian" speed="8.33" length="48.39" width="2.55" shape="146.18,95.50 146.18,47.11"/>
+        <lane id="r8b_2" index="2" disallow="pedestrian" speed="8.33" length="48.39" width="2.55" shape="148.72,95.50 148.72,47.11"/>
     </edge>
     <edge id="r9" from="J_ce" to="n5" priority="2">
         <lane id="r9_0" index="0" allow="pedestrian" speed="8.33" length="32.67" width="2.00" shape="267.16,143.94 299.84,144.13"/>
@@ -551,7 +787,7 @@
         <phase duration="3"  state="rrrryyyyrrrryyyyrrrr"/>
     </tlLogic>
 
-    <junction id="J_cc" type="traffic_light" x="150.00" y="150.00" incLanes="r3_0 r3_1 r3_2 -r7_0 -r7_1 -r7_2 -r8_0 -r8_1 -r8_2 r5_0 r5_1 r5_2 :J_cc_w1_0 :J_cc_w2_0 :J_cc_w3_0 :J_cc_w0_0" intLanes=":J_cc_16_0 :J_cc_1_0 :J_cc_1_1 :J_cc_17_0 :J_cc_18_0 :J_cc_5_0 :J_cc_5_1 :J_cc_19_0 :J_cc_20_0 :J_cc_9_0 :J_cc_9_1 :J_cc_21_0 :J_cc_22_0 :J_cc_13_0 :J_cc_13_1 :J_cc_23_0 :J_cc_c0_0 :J_cc_c1_0 :J_cc_c2_0 :J_cc_c3_0" shape="142.90,159.10 157.10,159.10 157.32,157.99 157.60,157.60 157.99,157.32 158.49,157.16 159.10,157.10 159.10,142.90 157.99,142.68 157.60,142.40 157.32,142.01 157.16,141.51 157.10,140.90 142.90,140.90 142.68,142.01 142.40,142.40 142.01,142.68 141.51,142.84 140.90,142.90 140.90,157.10 142.01,157.32 142.40,157.60 142.68,157.99 142.84,158.49">
+    <junction id="J_cc" type="traffic_light" x="150.00" y="150.00" incLanes="r3b_0 r3b_1 r3b_2 -r7a_0 -r7a_1 -r7a_2 -r8a_0 -r8a_1 -r8a_2 r5b_0 r5b_1 r5b_2 :J_cc_w1_0 :J_cc_w2_0 :J_cc_w3_0 :J_cc_w0_0" intLanes=":J_cc_16_0 :J_cc_1_0 :J_cc_1_1 :J_cc_17_0 :J_cc_18_0 :J_cc_5_0 :J_cc_5_1 :J_cc_19_0 :J_cc_20_0 :J_cc_9_0 :J_cc_9_1 :J_cc_21_0 :J_cc_22_0 :J_cc_13_0 :J_cc_13_1 :J_cc_23_0 :J_cc_c0_0 :J_cc_c1_0 :J_cc_c2_0 :J_cc_c3_0" shape="142.90,159.10 157.10,159.10 157.32,157.99 157.60,157.60 157.99,157.32 158.49,157.16 159.10,157.10 159.10,142.90 157.99,142.68 157.60,142.40 157.32,142.01 157.16,141.51 157.10,140.90 142.90,140.90 142.68,142.01 142.40,142.40 142.01,142.68 141.51,142.84 140.90,142.90 140.90,157.10 142.01,157.32 142.40,157.60 142.68,157.99 142.84,158.49">
         <request index="0"  response="10010000000000000000" foes="10010000000001100000" cont="1"/>
         <request index="1"  response="01011001000000000000" foes="01011111100011100000" cont="0"/>
         <request index="2"  response="01011000000010000000" foes="01011111100011100000" cont="0"/>
@@ -573,7 +809,7 @@
         <request index="18" response="00000000000000000000" foes="00000001111110000110" cont="0"/>
         <request index="19" response="00000000000000000000" foes="00001111100001100001" cont="0"/>
     </junction>
-    <junction id="J_ce" type="priority_stop" x="260.00" y="150.00" incLanes="-r9_0 -r9_1 -r9_2 -r10_0 -r10_1 r7_0 r7_1 r7_2 r2b_0 r2b_1" intLanes=":J_ce_0_0 :J_ce_1_0 :J_ce_1_1 :J_ce_14_0 :J_ce_4_0 :J_ce_5_0 :J_ce_15_0 :J_ce_7_0 :J_ce_8_0 :J_ce_8_1 :J_ce_10_0 :J_ce_11_0 :J_ce_12_0 :J_ce_13_0" shape="267.08,157.14 267.17,142.94 266.02,142.71 265.62,142.43 265.33,142.03 265.16,141.52 265.10,140.90 254.90,140.90 254.68,142.01 254.40,142.40 254.00,142.68 253.50,142.84 252.89,142.90 252.89,157.10 254.00,157.32 254.38,157.60 254.66,157.99 254.83,158.49 254.88,159.11 265.08,159.13 265.31,158.02 265.58,157.63 265.97,157.36 266.47,157.19">
+    <junction id="J_ce" type="priority_stop" x="260.00" y="150.00" incLanes="-r9_0 -r9_1 -r9_2 -r10a_0 -r10a_1 r7b_0 r7b_1 r7b_2 r2b_0 r2b_1" intLanes=":J_ce_0_0 :J_ce_1_0 :J_ce_1_1 :J_ce_14_0 :J_ce_4_0 :J_ce_5_0 :J_ce_15_0 :J_ce_7_0 :J_ce_8_0 :J_ce_8_1 :J_ce_10_0 :J_ce_11_0 :J_ce_12_0 :J_ce_13_0" shape="267.08,157.14 267.17,142.94 266.02,142.71 265.62,142.43 265.33,142.03 265.16,141.52 265.10,140.90 254.90,140.90 254.68,142.01 254.40,142.40 254.00,142.68 253.50,142.84 252.89,142.90 252.89,157.10 254.00,157.32 254.38,157.60 254.66,157.99 254.83,158.49 254.88,159.11 265.08,159.13 265.31,158.02 265.58,157.63 265.97,157.36 266.47,157.19">
         <request index="0"  response="00000000100000" foes="00010000100000" cont="0"/>
         <request index="1"  response="00000000000000" foes="11110001100000" cont="0"/>
         <request index="2"  response="00000000000000" foes="11110001100000" cont="0"/>
@@ -589,7 +825,7 @@
         <request index="12" response="00001101001110" foes="00011111001110" cont="0"/>
         <request index="13" response="00011100101110" foes="00011100101110" cont="0"/>
     </junction>
-    <junction id="J_cw" type="priority" x="40.00" y="150.00" incLanes="r1b_0 r1b_1 -r5_0 -r5_1 -r5_2 -r6_0 -r6_1 -r4_0 -r4_1 -r4_2" intLanes=":J_cw_0_0 :J_cw_1_0 :J_cw_2_0 :J_cw_3_0 :J_cw_4_0 :J_cw_4_1 :J_cw_14_0 :J_cw_7_0 :J_cw_8_0 :J_cw_9_0 :J_cw_10_0 :J_cw_11_0 :J_cw_11_1 :J_cw_15_0" shape="34.92,159.12 45.12,159.10 45.34,157.99 45.61,157.60 46.00,157.32 46.50,157.16 47.11,157.10 47.11,142.90 45.99,142.68 45.60,142.40 45.32,142.01 45.16,141.51 45.10,140.90 34.90,140.90 34.68,142.01 34.40,142.40 34.01,142.68 33.51,142.84 32.90,142.90 32.90,157.10 34.02,157.32 34.41,157.60 34.69,158.00 34.86,158.50">
+    <junction id="J_cw" type="priority" x="40.00" y="150.00" incLanes="r1bbb_0 r1bbb_1 -r5a_0 -r5a_1 -r5a_2 -r6a_0 -r6a_1 -r4_0 -r4_1 -r4_2" intLanes=":J_cw_0_0 :J_cw_1_0 :J_cw_2_0 :J_cw_3_0 :J_cw_4_0 :J_cw_4_1 :J_cw_14_0 :J_cw_7_0 :J_cw_8_0 :J_cw_9_0 :J_cw_10_0 :J_cw_11_0 :J_cw_11_1 :J_cw_15_0" shape="34.92,159.12 45.12,159.10 45.34,157.99 45.61,157.60 46.00,157.32 46.50,157.16 47.11,157.10 47.11,142.90 45.99,142.68 45.60,142.40 45.32,142.01 45.16,141.51 45.10,140.90 34.90,140.90 34.68,142.01 34.40,142.40 34.01,142.68 33.51,142.84 32.90,142.90 32.90,157.10 34.02,157.32 34.41,157.60 34.69,158.00 34.86,158.50">
         <request index="0"  response="00000000110000" foes="00000000110000" cont="0"/>
         <request index="1"  response="11110001110000" foes="11111001110000" cont="0"/>
         <request index="2"  response="11100101110000" foes="11100101110000" cont="0"/>
@@ -605,7 +841,7 @@
         <request index="12" response="00000000000000" foes="00001111000110" cont="0"/>
         <request index="13" response="00000000111000" foes="00001100111110" cont="1"/>
     </junction>
-    <junction id="J_nc" type="priority_stop" x="150.00" y="260.00" incLanes="r0_0 r0_1 r0_2 -r2aaa_0 -r2aaa_1 -r3_0 -r3_1 -r3_2 -r1a_0 -r1a_1" intLanes=":J_nc_0_0 :J_nc_1_0 :J_nc_1_1 :J_nc_3_0 :J_nc_4_0 :J_nc_5_0 :J_nc_14_0 :J_nc_7_0 :J_nc_8_0 :J_nc_8_1 :J_nc_15_0 :J_nc_11_0 :J_nc_12_0 :J_nc_13_0" shape="142.94,267.18 157.14,267.10 157.36,265.99 157.63,265.60 158.02,265.32 158.52,265.16 159.13,265.10 159.13,254.90 158.00,254.68 157.61,254.40 157.33,254.01 157.16,253.51 157.10,252.90 142.90,252.90 142.68,254.01 142.40,254.40 142.01,254.68 141.51,254.84 140.90,254.90 140.90,265.10 142.03,265.33 142.43,265.62 142.71,266.03 142.88,266.55">
+    <junction id="J_nc" type="priority_stop" x="150.00" y="260.00" incLanes="r0_0 r0_1 r0_2 -r2aaa_0 -r2aaa_1 -r3a_0 -r3a_1 -r3a_2 -r1a_0 -r1a_1" intLanes=":J_nc_0_0 :J_nc_1_0 :J_nc_1_1 :J_nc_3_0 :J_nc_4_0 :J_nc_5_0 :J_nc_14_0 :J_nc_7_0 :J_nc_8_0 :J_nc_8_1 :J_nc_15_0 :J_nc_11_0 :J_nc_12_0 :J_nc_13_0" shape="142.94,267.18 157.14,267.10 157.36,265.99 157.63,265.60 158.02,265.32 158.52,265.16 159.13,265.10 159.13,254.90 158.00,254.68 157.61,254.40 157.33,254.01 157.16,253.51 157.10,252.90 142.90,252.90 142.68,254.01 142.40,254.40 142.01,254.68 141.51,254.84 140.90,254.90 140.90,265.10 142.03,265.33 142.43,265.62 142.71,266.03 142.88,266.55">
         <request index="0"  response="00010000100000" foes="00010000100000" cont="0"/>
         <request index="1"  response="01010001100000" foes="11110001100000" cont="0"/>
         <request index="2"  response="01010001100000" foes="11110001100000" cont="0"/>
@@ -621,7 +857,7 @@
         <request index="12" response="00011111000000" foes="00011111001110" cont="0"/>
         <request index="13" response="00011100100110" foes="00011100101110" cont="0"/>
     </junction>
-    <junction id="J_sc" type="priority" x="150.00" y="40.00" incLanes="r8_0 r8_1 r8_2 r10_0 r10_1 -r11_0 -r11_1 -r11_2 r6_0 r6_1" intLanes=":J_sc_0_0 :J_sc_1_0 :J_sc_1_1 :J_sc_14_0 :J_sc_4_0 :J_sc_5_0 :J_sc_6_0 :J_sc_7_0 :J_sc_8_0 :J_sc_8_1 :J_sc_15_0 :J_sc_11_0 :J_sc_12_0 :J_sc_13_0" shape="142.90,47.11 157.10,47.11 157.32,46.00 157.60,45.61 157.99,45.34 158.49,45.17 159.10,45.12 159.12,34.92 157.98,34.68 157.58,34.39 157.29,33.99 157.12,33.47 157.06,32.83 142.86,32.91 142.64,34.02 142.37,34.41 141.98,34.69 141.48,34.86 140.87,34.92 140.89,45.12 142.01,45.34 142.40,45.61 142.68,46.00 142.84,46.50">
+    <junction id="J_sc" type="priority" x="150.00" y="40.00" incLanes="r8b_0 r8b_1 r8b_2 r10bb_0 r10bb_1 -r11_0 -r11_1 -r11_2 r6bb_0 r6bb_1" intLanes=":J_sc_0_0 :J_sc_1_0 :J_sc_1_1 :J_sc_14_0 :J_sc_4_0 :J_sc_5_0 :J_sc_6_0 :J_sc_7_0 :J_sc_8_0 :J_sc_8_1 :J_sc_15_0 :J_sc_11_0 :J_sc_12_0 :J_sc_13_0" shape="142.90,47.11 157.10,47.11 157.32,46.00 157.60,45.61 157.99,45.34 158.49,45.17 159.10,45.12 159.12,34.92 157.98,34.68 157.58,34.39 157.29,33.99 157.12,33.47 157.06,32.83 142.86,32.91 142.64,34.02 142.37,34.41 141.98,34.69 141.48,34.86 140.87,34.92 140.89,45.12 142.01,45.34 142.40,45.61 142.68,46.00 142.84,46.50">
         <request index="0"  response="00000000000000" foes="00010000100000" cont="0"/>
         <request index="1"  response="00000000000000" foes="11110001100000" cont="0"/>
         <request index="2"  response="00000000000000" foes="11110001100000" cont="0"/>
@@ -649,17 +885,33 @@
     <junction id="n8" type="priority" x="149.77" y="0.00" incLanes="r11_0 r11_1 r11_2" intLanes=":n8_0_0" shape="149.77,-0.00 142.67,0.04 149.77,-0.00">
         <request index="0" response="0" foes="0" cont="0"/>
     </junction>
-    <junction id="r1_split" type="priority" x="140.50" y="260.00" incLanes="r1a_0 r1a_1 -r1b_0 -r1b_1 :r1_split_w0_0" intLanes=":r1_split_0_0 :r1_split_1_0 :r1_split_c0_0" shape="142.00,265.10 142.00,254.90 139.00,254.90 139.00,265.10">
+    <junction id="r10_split" type="priority" x="260.00" y="76.68" incLanes="r10a_0 r10a_1 -r10ba_0 -r10ba_1" intLanes=":r10_split_0_0 :r10_split_1_0" shape="254.90,76.68 265.10,76.68 254.90,76.68">
+        <request index="0" response="00" foes="00" cont="0"/>
+        <request index="1" response="00" foes="00" cont="0"/>
+    </junction>
+    <junction id="r10b_split" type="priority" x="222.86" y="40.13" incLanes="r10ba_0 r10ba_1 -r10bb_0 -r10bb_1" intLanes=":r10b_split_0_0 :r10b_split_1_0" shape="222.85,45.23 222.87,35.03 222.85,45.23">
+        <request index="0" response="00" foes="00" cont="0"/>
+        <request index="1" response="00" foes="00" cont="0"/>
+    </junction>
+    <junction id="r1_split" type="priority" x="140.50" y="260.00" incLanes="r1a_0 r1a_1 -r1ba_0 -r1ba_1 :r1_split_w0_0" intLanes=":r1_split_0_0 :r1_split_1_0 :r1_split_c0_0" shape="142.00,265.10 142.00,254.90 139.00,254.90 139.00,265.10">
         <request index="0" response="100" foes="100" cont="0"/>
         <request index="1" response="100" foes="100" cont="0"/>
         <request index="2" response="000" foes="011" cont="0"/>
     </junction>
-    <junction id="r2_split" type="priority" x="259.98" y="159.50" incLanes="-r2b_0 -r2b_1 r2ab_0 r2ab_1 :r2_split_w1_0" intLanes=":r2_split_0_0 :r2_split_1_0 :r2_split_c0_0" shape="265.08,158.01 254.88,157.98 254.88,161.00 265.08,161.01">
+    <junction id="r1b_split" type="priority" x="69.97" y="260.00" incLanes="r1ba_0 r1ba_1 -r1bba_0 -r1bba_1" intLanes=":r1b_split_0_0 :r1b_split_1_0" shape="69.97,265.10 69.97,254.90 69.97,265.10">
+        <request index="0" response="00" foes="00" cont="0"/>
+        <request index="1" response="00" foes="00" cont="0"/>
+    </junction>
+    <junction id="r1bb_split" type="priority" x="40.13" y="219.83" incLanes="r1bba_0 r1bba_1 -r1bbb_0 -r1bbb_1" intLanes=":r1bb_split_0_0 :r1bb_split_1_0" shape="35.03,219.84 45.23,219.82 35.03,219.84">
+        <request index="0" response="00" foes="00" cont="0"/>
+        <request index="1" response="00" foes="00" cont="0"/>
+    </junction>
+    <junction id="r2_split" type="priority" x="259.98" y="159.50" incLanes="-r2b_0 -r2b_1 r2abb_0 r2abb_1 :r2_split_w1_0" intLanes=":r2_split_0_0 :r2_split_1_0 :r2_split_c0_0" shape="265.08,158.01 254.88,157.98 254.88,161.00 265.08,161.01">
         <request index="0" response="100" foes="100" cont="0"/>
         <request index="1" response="100" foes="100" cont="0"/>
         <request index="2" response="000" foes="011" cont="0"/>
     </junction>
-    <junction id="r2a_split" type="priority" x="240.00" y="260.00" incLanes="-r2ab_0 -r2ab_1 r2aab_0 r2aab_1" intLanes=":r2a_split_0_0 :r2a_split_1_0" shape="240.00,265.10 240.00,254.90 240.00,265.10">
+    <junction id="r2a_split" type="priority" x="240.00" y="260.00" incLanes="-r2aba_0 -r2aba_1 r2aab_0 r2aab_1" intLanes=":r2a_split_0_0 :r2a_split_1_0" shape="240.00,265.10 240.00,254.90 240.00,265.10">
         <request index="0" response="00" foes="00" cont="0"/>
         <request index="1" response="00" foes="00" cont="0"/>
     </junction>
@@ -667,258 +919,354 @@
         <request index="0" response="00" foes="00" cont="0"/>
         <request index="1" response="00" foes="00" cont="0"/>
     </junction>
+    <junction id="r2ab_split" type="priority" x="259.87" y="219.72" incLanes="-r2abb_0 -r2abb_1 r2aba_0 r2aba_1" intLanes=":r2ab_split_0_0 :r2ab_split_1_0" shape="264.97,219.73 254.77,219.71 264.97,219.73">
+        <request index="0" response="00" foes="00" cont="0"/>
+        <request index="1" response="00" foes="00" cont="0"/>
+    </junction>
+    <junction id="r3_split" type="priority" x="150.00" y="205.50" incLanes="r3a_0 r3a_1 r3a_2 -r3b_0 -r3b_1 -r3b_2" intLanes=":r3_split_0_0 :r3_split_0_1 :r3_split_2_0 :r3_split_2_1" shape="142.90,205.50 157.10,205.50 142.90,205.50">
+        <request index="0" response="0000" foes="0000" cont="0"/>
+        <request index="1" response="0000" foes="0000" cont="0"/>
+        <request index="2" response="0000" foes="0000" cont="0"/>
+        <request index="3" response="0000" foes="0000" cont="0"/>
+    </junction>
+    <junction id="r5_split" type="priority" x="94.50" y="150.00" incLanes="-r5b_0 -r5b_1 -r5b_2 r5a_0 r5a_1 r5a_2" intLanes=":r5_split_0_0 :r5_split_0_1 :r5_split_2_0 :r5_split_2_1" shape="94.50,157.10 94.50,142.90 94.50,157.10">
+        <request index="0" response="0000" foes="0000" cont="0"/>
+        <request index="1" response="0000" foes="0000" cont="0"/>
+        <request index="2" response="0000" foes="0000" cont="0"/>
+        <request index="3" response="0000" foes="0000" cont="0"/>
+    </junction>
+    <junction id="r6_split" type="priority" x="40.00" y="76.68" incLanes="r6a_0 r6a_1 -r6ba_0 -r6ba_1" intLanes=":r6_split_0_0 :r6_split_1_0" shape="34.90,76.68 45.10,76.68 34.90,76.68">
+        <request index="0" response="00" foes="00" cont="0"/>
+        <request index="1" response="00" foes="00" cont="0"/>
+    </junction>
+    <junction id="r6b_split" type="priority" x="77.14" y="40.13" incLanes="-r6bb_0 -r6bb_1 r6ba_0 r6ba_1" intLanes=":r6b_split_0_0 :r6b_split_1_0" shape="77.15,45.23 77.13,35.03 77.15,45.23">
+        <request index="0" response="00" foes="00" cont="0"/>
+        <request index="1" response="00" foes="00" cont="0"/>
+    </junction>
+    <junction id="r7_split" type="priority" x="204.50" y="150.00" incLanes="-r7b_0 -r7b_1 -r7b_2 r7a_0 r7a_1 r7a_2" intLanes=":r7_split_0_0 :r7_split_0_1 :r7_split_2_0 :r7_split_2_1" shape="204.50,157.10 204.50,142.90 204.50,157.10">
+        <request index="0" response="0000" foes="0000" cont="0"/>
+        <request index="1" response="0000" foes="0000" cont="0"/>
+        <request index="2" response="0000" foes="0000" cont="0"/>
+        <request index="3" response="0000" foes="0000" cont="0"/>
+    </junction>
+    <junction id="r8_split" type="priority" x="150.00" y="95.50" incLanes="r8a_0 r8a_1 r8a_2 -r8b_0 -r8b_1 -r8b_2" intLanes=":r8_split_0_0 :r8_split_0_1 :r8_split_2_0 :r8_split_2_1" shape="142.90,95.50 157.10,95.50 142.90,95.50">
+        <request index="0" response="0000" foes="0000" cont="0"/>
+        <request index="1" response="0000" foes="0000" cont="0"/>
+        <request index="2" response="0000" foes="0000" cont="0"/>
+        <request index="3" response="0000" foes="0000" cont="0"/>
+    </junction>
 
     <junction id=":J_cc_16_0" type="internal" x="144.86" y="155.14" incLanes=":J_cc_0_0" intLanes=":J_cc_5_0 :J_cc_5_1 :J_cc_11_0 :J_cc_c0_0 :J_cc_c3_0"/>
-    <junction id=":J_cc_17_0" type="internal" x="149.11" y="156.41" incLanes=":J_cc_3_0 -r8_1 -r8_2" intLanes=":J_cc_5_0 :J_cc_5_1 :J_cc_7_0 :J_cc_8_0 :J_cc_9_0 :J_cc_9_1 :J_cc_13_0 :J_cc_13_1 :J_cc_15_0 :J_cc_c0_0 :J_cc_c1_0"/>
+    <junction id=":J_cc_17_0" type="internal" x="149.11" y="156.41" incLanes=":J_cc_3_0 -r8a_1 -r8a_2" intLanes=":J_cc_5_0 :J_cc_5_1 :J_cc_7_0 :J_cc_8_0 :J_cc_9_0 :J_cc_9_1 :J_cc_13_0 :J_cc_13_1 :J_cc_15_0 :J_cc_c0_0 :J_cc_c1_0"/>
     <junction id=":J_cc_18_0" type="internal" x="155.14" y="155.14" incLanes=":J_cc_4_0" intLanes=":J_cc_9_0 :J_cc_9_1 :J_cc_15_0 :J_cc_c0_0 :J_cc_c1_0"/>
-    <junction id=":J_cc_19_0" type="internal" x="156.41" y="150.89" incLanes=":J_cc_7_0 r5_1 r5_2" intLanes=":J_cc_1_0 :J_cc_1_1 :J_cc_3_0 :J_cc_9_0 :J_cc_9_1 :J_cc_11_0 :J_cc_12_0 :J_cc_13_0 :J_cc_13_1 :J_cc_c1_0 :J_cc_c2_0"/>
+    <junction id=":J_cc_19_0" type="internal" x="156.41" y="150.89" incLanes=":J_cc_7_0 r5b_1 r5b_2" intLanes=":J_cc_1_0 :J_cc_1_1 :J_cc_3_0 :J_cc_9_0 :J_cc_9_1 :J_cc_11_0 :J_cc_12_0 :J_cc_13_0 :J_cc_13_1 :J_cc_c1_0 :J_cc_c2_0"/>
     <junction id=":J_cc_20_0" type="internal" x="155.14" y="144.86" incLanes=":J_cc_8_0" intLanes=":J_cc_3_0 :J_cc_13_0 :J_cc_13_1 :J_cc_c1_0 :J_cc_c2_0"/>
-    <junction id=":J_cc_21_0" type="internal" x="150.89" y="143.59" incLanes=":J_cc_11_0 r3_1 r3_2" intLanes=":J_cc_0_0 :J_cc_1_0 :J_cc_1_1 :J_cc_5_0 :J_cc_5_1 :J_cc_7_0 :J_cc_13_0 :J_cc_13_1 :J_cc_15_0 :J_cc_c2_0 :J_cc_c3_0"/>
+    <junction id=":J_cc_21_0" type="internal" x="150.89" y="143.59" incLanes=":J_cc_11_0 r3b_1 r3b_2" intLanes=":J_cc_0_0 :J_cc_1_0 :J_cc_1_1 :J_cc_5_0 :J_cc_5_1 :J_cc_7_0 :J_cc_13_0 :J_cc_13_1 :J_cc_15_0 :J_cc_c2_0 :J_cc_c3_0"/>
     <junction id=":J_cc_22_0" type="internal" x="144.86" y="144.86" incLanes=":J_cc_12_0" intLanes=":J_cc_1_0 :J_cc_1_1 :J_cc_7_0 :J_cc_c2_0 :J_cc_c3_0"/>
-    <junction id=":J_cc_23_0" type="internal" x="143.59" y="149.11" incLanes=":J_cc_15_0 -r7_1 -r7_2" intLanes=":J_cc_1_0 :J_cc_1_1 :J_cc_3_0 :J_cc_4_0 :J_cc_5_0 :J_cc_5_1 :J_cc_9_0 :J_cc_9_1 :J_cc_11_0 :J_cc_c0_0 :J_cc_c3_0"/>
-    <junction id=":J_ce_14_0" type="internal" x="263.33" y="150.65" incLanes=":J_ce_3_0 -r10_1" intLanes=":J_ce_5_0 :J_ce_6_0 :J_ce_7_0 :J_ce_8_0 :J_ce_8_1 :J_ce_12_0 :J_ce_13_0"/>
+    <junction id=":J_cc_23_0" type="internal" x="143.59" y="149.11" incLanes=":J_cc_15_0 -r7a_1 -r7a_2" intLanes=":J_cc_1_0 :J_cc_1_1 :J_cc_3_0 :J_cc_4_0 :J_cc_5_0 :J_cc_5_1 :J_cc_9_0 :J_cc_9_1 :J_cc_11_0 :J_cc_c0_0 :J_cc_c3_0"/>
+    <junction id=":J_ce_14_0" type="internal" x="263.33" y="150.65" incLanes=":J_ce_3_0 -r10a_1" intLanes=":J_ce_5_0 :J_ce_6_0 :J_ce_7_0 :J_ce_8_0 :J_ce_8_1 :J_ce_12_0 :J_ce_13_0"/>
     <junction id=":J_ce_15_0" type="internal" x="261.22" y="143.66" incLanes=":J_ce_6_0 -r9_1 -r9_2" intLanes=":J_ce_1_0 :J_ce_1_1 :J_ce_3_0 :J_ce_8_0 :J_ce_8_1 :J_ce_10_0 :J_ce_11_0 :J_ce_12_0"/>
     <junction id=":J_cw_14_0" type="internal" x="44.85" y="150.89" incLanes=":J_cw_6_0 -r4_1 -r4_2" intLanes=":J_cw_1_0 :J_cw_2_0 :J_cw_8_0 :J_cw_9_0 :J_cw_10_0 :J_cw_11_0 :J_cw_11_1"/>
-    <junction id=":J_cw_15_0" type="internal" x="35.16" y="149.11" incLanes=":J_cw_13_0 -r5_1 -r5_2" intLanes=":J_cw_1_0 :J_cw_2_0 :J_cw_3_0 :J_cw_4_0 :J_cw_4_1 :J_cw_8_0 :J_cw_9_0"/>
-    <junction id=":J_nc_14_0" type="internal" x="155.23" y="261.09" incLanes=":J_nc_6_0 -r3_1 -r3_2" intLanes=":J_nc_1_0 :J_nc_1_1 :J_nc_3_0 :J_nc_8_0 :J_nc_8_1 :J_nc_10_0 :J_nc_11_0 :J_nc_12_0"/>
+    <junction id=":J_cw_15_0" type="internal" x="35.16" y="149.11" incLanes=":J_cw_13_0 -r5a_1 -r5a_2" intLanes=":J_cw_1_0 :J_cw_2_0 :J_cw_3_0 :J_cw_4_0 :J_cw_4_1 :J_cw_8_0 :J_cw_9_0"/>
+    <junction id=":J_nc_14_0" type="internal" x="155.23" y="261.09" incLanes=":J_nc_6_0 -r3a_1 -r3a_2" intLanes=":J_nc_1_0 :J_nc_1_1 :J_nc_3_0 :J_nc_8_0 :J_nc_8_1 :J_nc_10_0 :J_nc_11_0 :J_nc_12_0"/>
     <junction id=":J_nc_15_0" type="internal" x="151.09" y="254.08" incLanes=":J_nc_10_0 -r2aaa_1" intLanes=":J_nc_0_0 :J_nc_1_0 :J_nc_1_1 :J_nc_5_0 :J_nc_6_0 :J_nc_12_0 :J_nc_13_0"/>
     <junction id=":J_sc_14_0" type="internal" x="149.11" y="44.88" incLanes=":J_sc_3_0 -r11_1 -r11_2" intLanes=":J_sc_5_0 :J_sc_6_0 :J_sc_7_0 :J_sc_8_0 :J_sc_8_1 :J_sc_12_0 :J_sc_13_0"/>
-    <junction id=":J_sc_15_0" type="internal" x="150.85" y="35.17" incLanes=":J_sc_10_0 r8_1 r8_2" intLanes=":J_sc_0_0 :J_sc_1_0 :J_sc_1_1 :J_sc_5_0 :J_sc_6_0 :J_sc_12_0 :J_sc_13_0"/>
+    <junction id=":J_sc_15_0" type="internal" x="150.85" y="35.17" incLanes=":J_sc_10_0 r8b_1 r8b_2" intLanes=":J_sc_0_0 :J_sc_1_0 :J_sc_1_1 :J_sc_5_0 :J_sc_6_0 :J_sc_12_0 :J_sc_13_0"/>
 
     <connection from="-r0" to="r0" fromLane="2" toLane="2" via=":n0_0_0" dir="t" state="M"/>
-    <connection from="-r10" to="r9" fromLane="1" toLane="1" via=":J_ce_4_0" dir="r" state="M"/>
-    <connection from="-r10" to="-r2b" fromLane="1" toLane="1" via=":J_ce_5_0" dir="s" state="m"/>
-    <connection from="-r10" to="-r7" fromLane="1" toLane="2" via=":J_ce_6_0" dir="l" state="m"/>
-    <connection from="-r11" to="-r10" fromLane="1" toLane="1" via=":J_sc_7_0" dir="r" state="M"/>
-    <connection from="-r11" to="-r8" fromLane="1" toLane="1" via=":J_sc_8_0" dir="s" state="M"/>
-    <connection from="-r11" to="-r8" fromLane="2" toLane="2" via=":J_sc_8_1" dir="s" state="M"/>
-    <connection from="-r11" to="-r6" fromLane="2" toLane="1" via=":J_sc_10_0" dir="l" state="m"/>
-    <connection from="-r1a" to="r3" fromLane="1" toLane="1" via=":J_nc_11_0" dir="r" state="s"/>
+    <connection from="-r10a" to="r9" fromLane="1" toLane="1" via=":J_ce_4_0" dir="r" state="M"/>
+    <connection from="-r10a" to="-r2b" fromLane="1" toLane="1" via=":J_ce_5_0" dir="s" state="m"/>
+    <connection from="-r10a" to="-r7b" fromLane="1" toLane="2" via=":J_ce_6_0" dir="l" state="m"/>
+    <connection from="-r10ba" to="-r10a" fromLane="1" toLane="1" via=":r10_split_1_0" dir="s" state="M"/>
+    <connection from="-r10bb" to="-r10ba" fromLane="1" toLane="1" via=":r10b_split_1_0" dir="s" state="M"/>
+    <connection from="-r11" to="-r10bb" fromLane="1" toLane="1" via=":J_sc_7_0" dir="r" state="M"/>
+    <connection from="-r11" to="-r8b" fromLane="1" toLane="1" via=":J_sc_8_0" dir="s" state="M"/>
+    <connection from="-r11" to="-r8b" fromLane="2" toLane="2" via=":J_sc_8_1" dir="s" state="M"/>
+    <connection from="-r11" to="-r6bb" fromLane="2" toLane="1" via=":J_sc_10_0" dir="l" state="m"/>
+    <connection from="-r1a" to="r3a" fromLane="1" toLane="1" via=":J_nc_11_0" dir="r" state="s"/>
     <connection from="-r1a" to="r2aaa" fromLane="1" toLane="1" via=":J_nc_12_0" dir="s" state="s"/>
     <connection from="-r1a" to="-r0" fromLane="1" toLane="2" via=":J_nc_13_0" dir="l" state="s"/>
-    <connection from="-r1b" to="-r1a" fromLane="1" toLane="1" via=":r1_split_1_0" dir="s" state="m"/>
+    <connection from="-r1ba" to="-r1a" fromLane="1" toLane="1" via=":r1_split_1_0" dir="s" state="m"/>
+    <connection from="-r1bba" to="-r1ba" fromLane="1" toLane="1" via=":r1b_split_1_0" dir="s" state="M"/>
+    <connection from="-r1bbb" to="-r1bba" fromLane="1" toLane="1" via=":r1bb_split_1_0" dir="s" state="M"/>
     <connection from="-r2aaa" to="-r0" fromLane="1" toLane="1" via=":J_nc_4_0" dir="r" state="m"/>
     <connection from="-r2aaa" to="r1a" fromLane="1" toLane="1" via=":J_nc_5_0" dir="s" state="M"/>
-    <connection from="-r2aaa" to="r3" fromLane="1" toLane="2" via=":J_nc_6_0" dir="l" state="m"/>
+    <connection from="-r2aaa" to="r3a" fromLane="1" toLane="2" via=":J_nc_6_0" dir="l" state="m"/>
     <connection from="-r2aab" to="-r2aaa" fromLane="1" toLane="1" via=":r2aa_split_0_0" dir="s" state="M"/>
-    <connection from="-r2ab" to="-r2aab" fromLane="1" toLane="1" via=":r2a_split_0_0" dir="s" state="M"/>
-    <connection from="-r2b" to="-r2ab" fromLane="1" toLane="1" via=":r2_split_0_0" dir="s" state="m"/>
-    <connection from="-r3" to="r2aaa" fromLane="1" toLane="1" via=":J_nc_7_0" dir="r" state="M"/>
-    <connection from="-r3" to="-r0" fromLane="1" toLane="1" via=":J_nc_8_0" dir="s" state="m"/>
-    <connection from="-r3" to="-r0" fromLane="2" toLane="2" via=":J_nc_8_1" dir="s" state="m"/>
-    <connection from="-r3" to="r1a" fromLane="2" toLane="1" via=":J_nc_10_0" dir="l" state="m"/>
-    <connection from="-r4" to="r6" fromLane="1" toLane="1" via=":J_cw_10_0" dir="r" state="M"/>
-    <connection from="-r4" to="r5" fromLane="1" toLane="1" via=":J_cw_11_0" dir="s" state="M"/>
-    <connection from="-r4" to="r5" fromLane="2" toLane="2" via=":J_cw_11_1" dir="s" state="M"/>
-    <connection from="-r4" to="-r1b" fromLane="2" toLane="1" via=":J_cw_13_0" dir="l" state="m"/>
-    <connection from="-r5" to="-r1b" fromLane="1" toLane="1" via=":J_cw_3_0" dir="r" state="M"/>
-    <connection from="-r5" to="r4" fromLane="1" toLane="1" via=":J_cw_4_0" dir="s" state="M"/>
-    <connection from="-r5" to="r4" fromLane="2" toLane="2" via=":J_cw_4_1" dir="s" state="M"/>
-    <connection from="-r5" to="r6" fromLane="2" toLane="1" via=":J_cw_6_0" dir="l" state="m"/>
-    <connection from="-r6" to="r5" fromLane="1" toLane="1" via=":J_cw_7_0" dir="r" state="m"/>
-    <connection from="-r6" to="-r1b" fromLane="1" toLane="1" via=":J_cw_8_0" dir="s" state="m"/>
-    <connection from="-r6" to="r4" fromLane="1" toLane="2" via=":J_cw_9_0" dir="l" state="m"/>
-    <connection from="-r7" to="-r3" fromLane="1" toLane="1" via=":J_cc_4_0" tl="J_cc" linkIndex="4" dir="r" state="o"/>
-    <connection from="-r7" to="-r5" fromLane="1" toLane="1" via=":J_cc_5_0" tl="J_cc" linkIndex="5" dir="s" state="o"/>
-    <connection from="-r7" to="-r5" fromLane="2" toLane="2" via=":J_cc_5_1" tl="J_cc" linkIndex="6" dir="s" state="o"/>
-    <connection from="-r7" to="r8" fromLane="2" toLane="2" via=":J_cc_7_0" tl="J_cc" linkIndex="7" dir="l" state="o"/>
-    <connection from="-r8" to="r7" fromLane="1" toLane="1" via=":J_cc_8_0" tl="J_cc" linkIndex="8" dir="r" state="o"/>
-    <connection from="-r8" to="-r3" fromLane="1" toLane="1" via=":J_cc_9_0" tl="J_cc" linkIndex="9" dir="s" state="o"/>
-    <connection from="-r8" to="-r3" fromLane="2" toLane="2" via=":J_cc_9_1" tl="J_cc" linkIndex="10" dir="s" state="o"/>
-    <connection from="-r8" to="-r5" fromLane="2" toLane="2" via=":J_cc_11_0" tl="J_cc" linkIndex="11" dir="l" state="o"/>
+    <connection from="-r2aba" to="-r2aab" fromLane="1" toLane="1" via=":r2a_split_0_0" dir="s" state="M"/>
+    <connection from="-r2abb" to="-r2aba" fromLane="1" toLane="1" via=":r2ab_split_0_0" dir="s" state="M"/>
+    <connection from="-r2b" to="-r2abb" fromLane="1" toLane="1" via=":r2_split_0_0" dir="s" state="m"/>
+    <connection from="-r3a" to="r2aaa" fromLane="1" toLane="1" via=":J_nc_7_0" dir="r" state="M"/>
+    <connection from="-r3a" to="-r0" fromLane="1" toLane="1" via=":J_nc_8_0" dir="s" state="m"/>
+    <connection from="-r3a" to="-r0" fromLane="2" toLane="2" via=":J_nc_8_1" dir="s" state="m"/>
+    <connection from="-r3a" to="r1a" fromLane="2" toLane="1" via=":J_nc_10_0" dir="l" state="m"/>
+    <connection from="-r3b" to="-r3a" fromLane="1" toLane="1" via=":r3_split_2_0" dir="s" state="M"/>
+    <connection from="-r3b" to="-r3a" fromLane="2" toLane="2" via=":r3_split_2_1" dir="s" state="M"/>
+    <connection from="-r4" to="r6a" fromLane="1" toLane="1" via=":J_cw_10_0" dir="r" state="M"/>
+    <connection from="-r4" to="r5a" fromLane="1" toLane="1" via=":J_cw_11_0" dir="s" state="M"/>
+    <connection from="-r4" to="r5a" fromLane="2" toLane="2" via=":J_cw_11_1" dir="s" state="M"/>
+    <connection from="-r4" to="-r1bbb" fromLane="2" toLane="1" via=":J_cw_13_0" dir="l" state="m"/>
+    <connection from="-r5a" to="-r1bbb" fromLane="1" toLane="1" via=":J_cw_3_0" dir="r" state="M"/>
+    <connection from="-r5a" to="r4" fromLane="1" toLane="1" via=":J_cw_4_0" dir="s" state="M"/>
+    <connection from="-r5a" to="r4" fromLane="2" toLane="2" via=":J_cw_4_1" dir="s" state="M"/>
+    <connection from="-r5a" to="r6a" fromLane="2" toLane="1" via=":J_cw_6_0" dir="l" state="m"/>
+    <connection from="-r5b" to="-r5a" fromLane="1" toLane="1" via=":r5_split_0_0" dir="s" state="M"/>
+    <connection from="-r5b" to="-r5a" fromLane="2" toLane="2" via=":r5_split_0_1" dir="s" state="M"/>
+    <connection from="-r6a" to="r5a" fromLane="1" toLane="1" via=":J_cw_7_0" dir="r" state="m"/>
+    <connection from="-r6a" to="-r1bbb" fromLane="1" toLane="1" via=":J_cw_8_0" dir="s" state="m"/>
+    <connection from="-r6a" to="r4" fromLane="1" toLane="2" via=":J_cw_9_0" dir="l" state="m"/>
+    <connection from="-r6ba" to="-r6a" fromLane="1" toLane="1" via=":r6_split_1_0" dir="s" state="M"/>
+    <connection from="-r6bb" to="-r6ba" fromLane="1" toLane="1" via=":r6b_split_0_0" dir="s" state="M"/>
+    <connection from="-r7a" to="-r3b" fromLane="1" toLane="1" via=":J_cc_4_0" tl="J_cc" linkIndex="4" dir="r" state="o"/>
+    <connection from="-r7a" to="-r5b" fromLane="1" toLane="1" via=":J_cc_5_0" tl="J_cc" linkIndex="5" dir="s" state="o"/>
+    <connection from="-r7a" to="-r5b" fromLane="2" toLane="2" via=":J_cc_5_1" tl="J_cc" linkIndex="6" dir="s" state="o"/>
+    <connection from="-r7a" to="r8a" fromLane="2" toLane="2" via=":J_cc_7_0" tl="J_cc" linkIndex="7" dir="l" state="o"/>
+    <connection from="-r7b" to="-r7a" fromLane="1" toLane="1" via=":r7_split_0_0" dir="s" state="M"/>
+    <connection from="-r7b" to="-r7a" fromLane="2" toLane="2" via=":r7_split_0_1" dir="s" state="M"/>
+    <connection from="-r8a" to="r7a" fromLane="1" toLane="1" via=":J_cc_8_0" tl="J_cc" linkIndex="8" dir="r" state="o"/>
+    <connection from="-r8a" to="-r3b" fromLane="1" toLane="1" via=":J_cc_9_0" tl="J_cc" linkIndex="9" dir="s" state="o"/>
+    <connection from="-r8a" to="-r3b" fromLane="2" toLane="2" via=":J_cc_9_1" tl="J_cc" linkIndex="10" dir="s" state="o"/>
+    <connection from="-r8a" to="-r5b" fromLane="2" toLane="2" via=":J_cc_11_0" tl="J_cc" linkIndex="11" dir="l" state="o"/>
+    <connection from="-r8b" to="-r8a" fromLane="1" toLane="1" via=":r8_split_2_0" dir="s" state="M"/>
+    <connection from="-r8b" to="-r8a" fromLane="2" toLane="2" via=":r8_split_2_1" dir="s" state="M"/>
     <connection from="-r9" to="-r2b" fromLane="1" toLane="1" via=":J_ce_0_0" dir="r" state="m"/>
-    <connection from="-r9" to="-r7" fromLane="1" toLane="1" via=":J_ce_1_0" dir="s" state="M"/>
-    <connection from="-r9" to="-r7" fromLane="2" toLane="2" via=":J_ce_1_1" dir="s" state="M"/>
-    <connection from="-r9" to="r10" fromLane="2" toLane="1" via=":J_ce_3_0" dir="l" state="m"/>
+    <connection from="-r9" to="-r7b" fromLane="1" toLane="1" via=":J_ce_1_0" dir="s" state="M"/>
+    <connection from="-r9" to="-r7b" fromLane="2" toLane="2" via=":J_ce_1_1" dir="s" state="M"/>
+    <connection from="-r9" to="r10a" fromLane="2" toLane="1" via=":J_ce_3_0" dir="l" state="m"/>
     <connection from="r0" to="r1a" fromLane="1" toLane="1" via=":J_nc_0_0" dir="r" state="s"/>
-    <connection from="r0" to="r3" fromLane="1" toLane="1" via=":J_nc_1_0" dir="s" state="s"/>
-    <connection from="r0" to="r3" fromLane="2" toLane="2" via=":J_nc_1_1" dir="s" state="s"/>
+    <connection from="r0" to="r3a" fromLane="1" toLane="1" via=":J_nc_1_0" dir="s" state="s"/>
+    <connection from="r0" to="r3a" fromLane="2" toLane="2" via=":J_nc_1_1" dir="s" state="s"/>
     <connection from="r0" to="r2aaa" fromLane="2" toLane="1" via=":J_nc_3_0" dir="l" state="s"/>
-    <connection from="r10" to="-r8" fromLane="1" toLane="1" via=":J_sc_4_0" dir="r" state="m"/>
-    <connection from="r10" to="-r6" fromLane="1" toLane="1" via=":J_sc_5_0" dir="s" state="m"/>
-    <connection from="r10" to="r11" fromLane="1" toLane="2" via=":J_sc_6_0" dir="l" state="m"/>
+    <connection from="r10a" to="r10ba" fromLane="1" toLane="1" via=":r10_split_0_0" dir="s" state="M"/>
+    <connection from="r10ba" to="r10bb" fromLane="1" toLane="1" via=":r10b_split_0_0" dir="s" state="M"/>
+    <connection from="r10bb" to="-r8b" fromLane="1" toLane="1" via=":J_sc_4_0" dir="r" state="m"/>
+    <connection from="r10bb" to="-r6bb" fromLane="1" toLane="1" via=":J_sc_5_0" dir="s" state="m"/>
+    <connection from="r10bb" to="r11" fromLane="1" toLane="2" via=":J_sc_6_0" dir="l" state="m"/>
     <connection from="r11" to="-r11" fromLane="2" toLane="2" via=":n8_0_0" dir="t" state="M"/>
-    <connection from="r1a" to="r1b" fromLane="1" toLane="1" via=":r1_split_0_0" dir="s" state="m"/>
-    <connection from="r1b" to="r4" fromLane="1" toLane="1" via=":J_cw_0_0" dir="r" state="m"/>
-    <connection from="r1b" to="r6" fromLane="1" toLane="1" via=":J_cw_1_0" dir="s" state="m"/>
-    <connection from="r1b" to="r5" fromLane="1" toLane="2" via=":J_cw_2_0" dir="l" state="m"/>
+    <connection from="r1a" to="r1ba" fromLane="1" toLane="1" via=":r1_split_0_0" dir="s" state="m"/>
+    <connection from="r1ba" to="r1bba" fromLane="1" toLane="1" via=":r1b_split_0_0" dir="s" state="M"/>
+    <connection from="r1bba" to="r1bbb" fromLane="1" toLane="1" via=":r1bb_split_0_0" dir="s" state="M"/>
+    <connection from="r1bbb" to="r4" fromLane="1" toLane="1" via=":J_cw_0_0" dir="r" state="m"/>
+    <connection from="r1bbb" to="r6a" fromLane="1" toLane="1" via=":J_cw_1_0" dir="s" state="m"/>
+    <connection from="r1bbb" to="r5a" fromLane="1" toLane="2" via=":J_cw_2_0" dir="l" state="m"/>
     <connection from="r2aaa" to="r2aab" fromLane="1" toLane="1" via=":r2aa_split_1_0" dir="s" state="M"/>
-    <connection from="r2aab" to="r2ab" fromLane="1" toLane="1" via=":r2a_split_1_0" dir="s" state="M"/>
-    <connection from="r2ab" to="r2b" fromLane="1" toLane="1" via=":r2_split_1_0" dir="s" state="m"/>
-    <connection from="r2b" to="-r7" fromLane="1" toLane="1" via=":J_ce_11_0" dir="r" state="s"/>
-    <connection from="r2b" to="r10" fromLane="1" toLane="1" via=":J_ce_12_0" dir="s" state="s"/>
+    <connection from="r2aab" to="r2aba" fromLane="1" toLane="1" via=":r2a_split_1_0" dir="s" state="M"/>
+    <connection from="r2aba" to="r2abb" fromLane="1" toLane="1" via=":r2ab_split_1_0" dir="s" state="M"/>
+    <connection from="r2abb" to="r2b" fromLane="1" toLane="1" via=":r2_split_1_0" dir="s" state="m"/>
+    <connection from="r2b" to="-r7b" fromLane="1" toLane="1" via=":J_ce_11_0" dir="r" state="s"/>
+    <connection from="r2b" to="r10a" fromLane="1" toLane="1" via=":J_ce_12_0" dir="s" state="s"/>
     <connection from="r2b" to="r9" fromLane="1" toLane="2" via=":J_ce_13_0" dir="l" state="s"/>
-    <connection from="r3" to="-r5" fromLane="1" toLane="1" via=":J_cc_0_0" tl="J_cc" linkIndex="0" dir="r" state="o"/>
-    <connection from="r3" to="r8" fromLane="1" toLane="1" via=":J_cc_1_0" tl="J_cc" linkIndex="1" dir="s" state="o"/>
-    <connection from="r3" to="r8" fromLane="2" toLane="2" via=":J_cc_1_1" tl="J_cc" linkIndex="2" dir="s" state="o"/>
-    <connection from="r3" to="r7" fromLane="2" toLane="2" via=":J_cc_3_0" tl="J_cc" linkIndex="3" dir="l" state="o"/>
+    <connection from="r3a" to="r3b" fromLane="1" toLane="1" via=":r3_split_0_0" dir="s" state="M"/>
+    <connection from="r3a" to="r3b" fromLane="2" toLane="2" via=":r3_split_0_1" dir="s" state="M"/>
+    <connection from="r3b" to="-r5b" fromLane="1" toLane="1" via=":J_cc_0_0" tl="J_cc" linkIndex="0" dir="r" state="o"/>
+    <connection from="r3b" to="r8a" fromLane="1" toLane="1" via=":J_cc_1_0" tl="J_cc" linkIndex="1" dir="s" state="o"/>
+    <connection from="r3b" to="r8a" fromLane="2" toLane="2" via=":J_cc_1_1" tl="J_cc" linkIndex="2" dir="s" state="o"/>
+    <connection from="r3b" to="r7a" fromLane="2" toLane="2" via=":J_cc_3_0" tl="J_cc" linkIndex="3" dir="l" state="o"/>
     <connection from="r4" to="-r4" fromLane="2" toLane="2" via=":n6_0_0" dir="t" state="M"/>
-    <connection from="r5" to="r8" fromLane="1" toLane="1" via=":J_cc_12_0" tl="J_cc" linkIndex="12" dir="r" state="o"/>
-    <connection from="r5" to="r7" fromLane="1" toLane="1" via=":J_cc_13_0" tl="J_cc" linkIndex="13" dir="s" state="o"/>
-    <connection from="r5" to="r7" fromLane="2" toLane="2" via=":J_cc_13_1" tl="J_cc" linkIndex="14" dir="s" state="o"/>
-    <connection from="r5" to="-r3" fromLane="2" toLane="2" via=":J_cc_15_0" tl="J_cc" linkIndex="15" dir="l" state="o"/>
-    <connection from="r6" to="r11" fromLane="1" toLane="1" via=":J_sc_11_0" dir="r" state="m"/>
-    <connection from="r6" to="-r10" fromLane="1" toLane="1" via=":J_sc_12_0" dir="s" state="m"/>
-    <connection from="r6" to="-r8" fromLane="1" toLane="2" via=":J_sc_13_0" dir="l" state="m"/>
-    <connection from="r7" to="r10" fromLane="1" toLane="1" via=":J_ce_7_0" dir="r" state="s"/>
-    <connection from="r7" to="r9" fromLane="1" toLane="1" via=":J_ce_8_0" dir="s" state="s"/>
-    <connection from="r7" to="r9" fromLane="2" toLane="2" via=":J_ce_8_1" dir="s" state="s"/>
-    <connection from="r7" to="-r2b" fromLane="2" toLane="1" via=":J_ce_10_0" dir="l" state="s"/>
-    <connection from="r8" to="-r6" fromLane="1" toLane="1" via=":J_sc_0_0" dir="r" state="M"/>
-    <connection from="r8" to="r11" fromLane="1" toLane="1" via=":J_sc_1_0" dir="s" state="M"/>
-    <connection from="r8" to="r11" fromLane="2" toLane="2" via=":J_sc_1_1" dir="s" state="M"/>
-    <connection from="r8" to="-r10" fromLane="2" toLane="1" via=":J_sc_3_0" dir="l" state="m"/>
+    <connection from="r5a" to="r5b" fromLane="1" toLane="1" via=":r5_split_2_0" dir="s" state="M"/>
+    <connection from="r5a" to="r5b" fromLane="2" toLane="2" via=":r5_split_2_1" dir="s" state="M"/>
+    <connection from="r5b" to="r8a" fromLane="1" toLane="1" via=":J_cc_12_0" tl="J_cc" linkIndex="12" dir="r" state="o"/>
+    <connection from="r5b" to="r7a" fromLane="1" toLane="1" via=":J_cc_13_0" tl="J_cc" linkIndex="13" dir="s" state="o"/>
+    <connection from="r5b" to="r7a" fromLane="2" toLane="2" via=":J_cc_13_1" tl="J_cc" linkIndex="14" dir="s" state="o"/>
+    <connection from="r5b" to="-r3b" fromLane="2" toLane="2" via=":J_cc_15_0" tl="J_cc" linkIndex="15" dir="l" state="o"/>
+    <connection from="r6a" to="r6ba" fromLane="1" toLane="1" via=":r6_split_0_0" dir="s" state="M"/>
+    <connection from="r6ba" to="r6bb" fromLane="1" toLane="1" via=":r6b_split_1_0" dir="s" state="M"/>
+    <connection from="r6bb" to="r11" fromLane="1" toLane="1" via=":J_sc_11_0" dir="r" state="m"/>
+    <connection from="r6bb" to="-r10bb" fromLane="1" toLane="1" via=":J_sc_12_0" dir="s" state="m"/>
+    <connection from="r6bb" to="-r8b" fromLane="1" toLane="2" via=":J_sc_13_0" dir="l" state="m"/>
+    <connection from="r7a" to="r7b" fromLane="1" toLane="1" via=":r7_split_2_0" dir="s" state="M"/>
+    <connection from="r7a" to="r7b" fromLane="2" toLane="2" via=":r7_split_2_1" dir="s" state="M"/>
+    <connection from="r7b" to="r10a" fromLane="1" toLane="1" via=":J_ce_7_0" dir="r" state="s"/>
+    <connection from="r7b" to="r9" fromLane="1" toLane="1" via=":J_ce_8_0" dir="s" state="s"/>
+    <connection from="r7b" to="r9" fromLane="2" toLane="2" via=":J_ce_8_1" dir="s" state="s"/>
+    <connection from="r7b" to="-r2b" fromLane="2" toLane="1" via=":J_ce_10_0" dir="l" state="s"/>
+    <connection from="r8a" to="r8b" fromLane="1" toLane="1" via=":r8_split_0_0" dir="s" state="M"/>
+    <connection from="r8a" to="r8b" fromLane="2" toLane="2" via=":r8_split_0_1" dir="s" state="M"/>
+    <connection from="r8b" to="-r6bb" fromLane="1" toLane="1" via=":J_sc_0_0" dir="r" state="M"/>
+    <connection from="r8b" to="r11" fromLane="1" toLane="1" via=":J_sc_1_0" dir="s" state="M"/>
+    <connection from="r8b" to="r11" fromLane="2" toLane="2" via=":J_sc_1_1" dir="s" state="M"/>
+    <connection from="r8b" to="-r10bb" fromLane="2" toLane="1" via=":J_sc_3_0" dir="l" state="m"/>
     <connection from="r9" to="-r9" fromLane="2" toLane="2" via=":n5_0_0" dir="t" state="M"/>
 
-    <connection from=":J_cc_0" to="-r5" fromLane="0" toLane="1" via=":J_cc_16_0" dir="r" state="m"/>
-    <connection from=":J_cc_16" to="-r5" fromLane="0" toLane="1" dir="r" state="m"/>
-    <connection from=":J_cc_1" to="r8" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":J_cc_1" to="r8" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":J_cc_3" to="r7" fromLane="0" toLane="2" via=":J_cc_17_0" dir="l" state="m"/>
-    <connection from=":J_cc_17" to="r7" fromLane="0" toLane="2" dir="l" state="m"/>
-    <connection from=":J_cc_4" to="-r3" fromLane="0" toLane="1" via=":J_cc_18_0" dir="r" state="m"/>
-    <connection from=":J_cc_18" to="-r3" fromLane="0" toLane="1" dir="r" state="m"/>
-    <connection from=":J_cc_5" to="-r5" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":J_cc_5" to="-r5" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":J_cc_7" to="r8" fromLane="0" toLane="2" via=":J_cc_19_0" dir="l" state="m"/>
-    <connection from=":J_cc_19" to="r8" fromLane="0" toLane="2" dir="l" state="m"/>
-    <connection from=":J_cc_8" to="r7" fromLane="0" toLane="1" via=":J_cc_20_0" dir="r" state="m"/>
-    <connection from=":J_cc_20" to="r7" fromLane="0" toLane="1" dir="r" state="m"/>
-    <connection from=":J_cc_9" to="-r3" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":J_cc_9" to="-r3" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":J_cc_11" to="-r5" fromLane="0" toLane="2" via=":J_cc_21_0" dir="l" state="m"/>
-    <connection from=":J_cc_21" to="-r5" fromLane="0" toLane="2" dir="l" state="m"/>
-    <connection from=":J_cc_12" to="r8" fromLane="0" toLane="1" via=":J_cc_22_0" dir="r" state="m"/>
-    <connection from=":J_cc_22" to="r8" fromLane="0" toLane="1" dir="r" state="m"/>
-    <connection from=":J_cc_13" to="r7" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":J_cc_13" to="r7" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":J_cc_15" to="-r3" fromLane="0" toLane="2" via=":J_cc_23_0" dir="l" state="m"/>
-    <connection from=":J_cc_23" to="-r3" fromLane="0" toLane="2" dir="l" state="m"/>
+    <connection from=":J_cc_0" to="-r5b" fromLane="0" toLane="1" via=":J_cc_16_0" dir="r" state="m"/>
+    <connection from=":J_cc_16" to="-r5b" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":J_cc_1" to="r8a" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_cc_1" to="r8a" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":J_cc_3" to="r7a" fromLane="0" toLane="2" via=":J_cc_17_0" dir="l" state="m"/>
+    <connection from=":J_cc_17" to="r7a" fromLane="0" toLane="2" dir="l" state="m"/>
+    <connection from=":J_cc_4" to="-r3b" fromLane="0" toLane="1" via=":J_cc_18_0" dir="r" state="m"/>
+    <connection from=":J_cc_18" to="-r3b" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":J_cc_5" to="-r5b" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_cc_5" to="-r5b" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":J_cc_7" to="r8a" fromLane="0" toLane="2" via=":J_cc_19_0" dir="l" state="m"/>
+    <connection from=":J_cc_19" to="r8a" fromLane="0" toLane="2" dir="l" state="m"/>
+    <connection from=":J_cc_8" to="r7a" fromLane="0" toLane="1" via=":J_cc_20_0" dir="r" state="m"/>
+    <connection from=":J_cc_20" to="r7a" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":J_cc_9" to="-r3b" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_cc_9" to="-r3b" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":J_cc_11" to="-r5b" fromLane="0" toLane="2" via=":J_cc_21_0" dir="l" state="m"/>
+    <connection from=":J_cc_21" to="-r5b" fromLane="0" toLane="2" dir="l" state="m"/>
+    <connection from=":J_cc_12" to="r8a" fromLane="0" toLane="1" via=":J_cc_22_0" dir="r" state="m"/>
+    <connection from=":J_cc_22" to="r8a" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":J_cc_13" to="r7a" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_cc_13" to="r7a" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":J_cc_15" to="-r3b" fromLane="0" toLane="2" via=":J_cc_23_0" dir="l" state="m"/>
+    <connection from=":J_cc_23" to="-r3b" fromLane="0" toLane="2" dir="l" state="m"/>
     <connection from=":J_ce_0" to="-r2b" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":J_ce_1" to="-r7" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":J_ce_1" to="-r7" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":J_ce_3" to="r10" fromLane="0" toLane="1" via=":J_ce_14_0" dir="l" state="m"/>
-    <connection from=":J_ce_14" to="r10" fromLane="0" toLane="1" dir="l" state="M"/>
+    <connection from=":J_ce_1" to="-r7b" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_ce_1" to="-r7b" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":J_ce_3" to="r10a" fromLane="0" toLane="1" via=":J_ce_14_0" dir="l" state="m"/>
+    <connection from=":J_ce_14" to="r10a" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":J_ce_4" to="r9" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_ce_5" to="-r2b" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":J_ce_6" to="-r7" fromLane="0" toLane="2" via=":J_ce_15_0" dir="l" state="m"/>
-    <connection from=":J_ce_15" to="-r7" fromLane="0" toLane="2" dir="l" state="M"/>
-    <connection from=":J_ce_7" to="r10" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":J_ce_6" to="-r7b" fromLane="0" toLane="2" via=":J_ce_15_0" dir="l" state="m"/>
+    <connection from=":J_ce_15" to="-r7b" fromLane="0" toLane="2" dir="l" state="M"/>
+    <connection from=":J_ce_7" to="r10a" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_ce_8" to="r9" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_ce_8" to="r9" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":J_ce_10" to="-r2b" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":J_ce_11" to="-r7" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":J_ce_12" to="r10" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_ce_11" to="-r7b" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":J_ce_12" to="r10a" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_ce_13" to="r9" fromLane="0" toLane="2" dir="l" state="M"/>
     <connection from=":J_cw_0" to="r4" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":J_cw_1" to="r6" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":J_cw_2" to="r5" fromLane="0" toLane="2" dir="l" state="M"/>
-    <connection from=":J_cw_3" to="-r1b" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":J_cw_1" to="r6a" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_cw_2" to="r5a" fromLane="0" toLane="2" dir="l" state="M"/>
+    <connection from=":J_cw_3" to="-r1bbb" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_cw_4" to="r4" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_cw_4" to="r4" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":J_cw_6" to="r6" fromLane="0" toLane="1" via=":J_cw_14_0" dir="l" state="m"/>
-    <connection from=":J_cw_14" to="r6" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":J_cw_7" to="r5" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":J_cw_8" to="-r1b" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_cw_6" to="r6a" fromLane="0" toLane="1" via=":J_cw_14_0" dir="l" state="m"/>
+    <connection from=":J_cw_14" to="r6a" fromLane="0" toLane="1" dir="l" state="M"/>
+    <connection from=":J_cw_7" to="r5a" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":J_cw_8" to="-r1bbb" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_cw_9" to="r4" fromLane="0" toLane="2" dir="l" state="M"/>
-    <connection from=":J_cw_10" to="r6" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":J_cw_11" to="r5" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":J_cw_11" to="r5" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":J_cw_13" to="-r1b" fromLane="0" toLane="1" via=":J_cw_15_0" dir="l" state="m"/>
-    <connection from=":J_cw_15" to="-r1b" fromLane="0" toLane="1" dir="l" state="M"/>
+    <connection from=":J_cw_10" to="r6a" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":J_cw_11" to="r5a" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_cw_11" to="r5a" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":J_cw_13" to="-r1bbb" fromLane="0" toLane="1" via=":J_cw_15_0" dir="l" state="m"/>
+    <connection from=":J_cw_15" to="-r1bbb" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":J_nc_0" to="r1a" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":J_nc_1" to="r3" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":J_nc_1" to="r3" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":J_nc_1" to="r3a" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_nc_1" to="r3a" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":J_nc_3" to="r2aaa" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":J_nc_4" to="-r0" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_nc_5" to="r1a" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":J_nc_6" to="r3" fromLane="0" toLane="2" via=":J_nc_14_0" dir="l" state="m"/>
-    <connection from=":J_nc_14" to="r3" fromLane="0" toLane="2" dir="l" state="M"/>
+    <connection from=":J_nc_6" to="r3a" fromLane="0" toLane="2" via=":J_nc_14_0" dir="l" state="m"/>
+    <connection from=":J_nc_14" to="r3a" fromLane="0" toLane="2" dir="l" state="M"/>
     <connection from=":J_nc_7" to="r2aaa" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_nc_8" to="-r0" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_nc_8" to="-r0" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":J_nc_10" to="r1a" fromLane="0" toLane="1" via=":J_nc_15_0" dir="l" state="m"/>
     <connection from=":J_nc_15" to="r1a" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":J_nc_11" to="r3" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":J_nc_11" to="r3a" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_nc_12" to="r2aaa" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_nc_13" to="-r0" fromLane="0" toLane="2" dir="l" state="M"/>
-    <connection from=":J_sc_0" to="-r6" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":J_sc_0" to="-r6bb" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_sc_1" to="r11" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_sc_1" to="r11" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":J_sc_3" to="-r10" fromLane="0" toLane="1" via=":J_sc_14_0" dir="l" state="m"/>
-    <connection from=":J_sc_14" to="-r10" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":J_sc_4" to="-r8" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":J_sc_5" to="-r6" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_sc_3" to="-r10bb" fromLane="0" toLane="1" via=":J_sc_14_0" dir="l" state="m"/>
+    <connection from=":J_sc_14" to="-r10bb" fromLane="0" toLane="1" dir="l" state="M"/>
+    <connection from=":J_sc_4" to="-r8b" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":J_sc_5" to="-r6bb" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_sc_6" to="r11" fromLane="0" toLane="2" dir="l" state="M"/>
-    <connection from=":J_sc_7" to="-r10" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":J_sc_8" to="-r8" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":J_sc_8" to="-r8" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":J_sc_10" to="-r6" fromLane="0" toLane="1" via=":J_sc_15_0" dir="l" state="m"/>
-    <connection from=":J_sc_15" to="-r6" fromLane="0" toLane="1" dir="l" state="M"/>
+    <connection from=":J_sc_7" to="-r10bb" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":J_sc_8" to="-r8b" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_sc_8" to="-r8b" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":J_sc_10" to="-r6bb" fromLane="0" toLane="1" via=":J_sc_15_0" dir="l" state="m"/>
+    <connection from=":J_sc_15" to="-r6bb" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":J_sc_11" to="r11" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":J_sc_12" to="-r10" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":J_sc_13" to="-r8" fromLane="0" toLane="2" dir="l" state="M"/>
+    <connection from=":J_sc_12" to="-r10bb" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_sc_13" to="-r8b" fromLane="0" toLane="2" dir="l" state="M"/>
     <connection from=":n0_0" to="r0" fromLane="0" toLane="2" dir="t" state="M"/>
     <connection from=":n5_0" to="-r9" fromLane="0" toLane="2" dir="t" state="M"/>
     <connection from=":n6_0" to="-r4" fromLane="0" toLane="2" dir="t" state="M"/>
     <connection from=":n8_0" to="-r11" fromLane="0" toLane="2" dir="t" state="M"/>
-    <connection from=":r1_split_0" to="r1b" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r10_split_0" to="r10ba" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r10_split_1" to="-r10a" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r10b_split_0" to="r10bb" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r10b_split_1" to="-r10ba" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r1_split_0" to="r1ba" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":r1_split_1" to="-r1a" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":r2_split_0" to="-r2ab" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r1b_split_0" to="r1bba" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r1b_split_1" to="-r1ba" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r1bb_split_0" to="r1bbb" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r1bb_split_1" to="-r1bba" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2_split_0" to="-r2abb" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":r2_split_1" to="r2b" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":r2a_split_0" to="-r2aab" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":r2a_split_1" to="r2ab" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2a_split_1" to="r2aba" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":r2aa_split_0" to="-r2aaa" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":r2aa_split_1" to="r2aab" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2ab_split_0" to="-r2aba" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2ab_split_1" to="r2abb" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r3_split_0" to="r3b" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r3_split_0" to="r3b" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":r3_split_2" to="-r3a" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r3_split_2" to="-r3a" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":r5_split_0" to="-r5a" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r5_split_0" to="-r5a" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":r5_split_2" to="r5b" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r5_split_2" to="r5b" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":r6_split_0" to="r6ba" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r6_split_1" to="-r6a" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r6b_split_0" to="-r6ba" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r6b_split_1" to="r6bb" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r7_split_0" to="-r7a" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r7_split_0" to="-r7a" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":r7_split_2" to="r7b" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r7_split_2" to="r7b" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":r8_split_0" to="r8b" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r8_split_0" to="r8b" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":r8_split_2" to="-r8a" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r8_split_2" to="-r8a" fromLane="1" toLane="2" dir="s" state="M"/>
 
     <connection from=":J_cc_c0" to=":J_cc_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_cc_c1" to=":J_cc_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_cc_c2" to=":J_cc_w2" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_cc_c3" to=":J_cc_w3" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_cc_w0" to=":J_cc_c3" fromLane="0" toLane="0" tl="J_cc" linkIndex="19" dir="s" state="M"/>
-    <connection from=":J_cc_w0" to="-r5" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="r3" to=":J_cc_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_cc_w0" to="-r5b" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r3b" to=":J_cc_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_cc_w1" to=":J_cc_c0" fromLane="0" toLane="0" tl="J_cc" linkIndex="16" dir="s" state="M"/>
-    <connection from=":J_cc_w1" to="-r3" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="-r7" to=":J_cc_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_cc_w1" to="-r3b" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r7a" to=":J_cc_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_cc_w2" to=":J_cc_c1" fromLane="0" toLane="0" tl="J_cc" linkIndex="17" dir="s" state="M"/>
-    <connection from=":J_cc_w2" to="r7" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="-r8" to=":J_cc_w2" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_cc_w2" to="r7a" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r8a" to=":J_cc_w2" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_cc_w3" to=":J_cc_c2" fromLane="0" toLane="0" tl="J_cc" linkIndex="18" dir="s" state="M"/>
-    <connection from=":J_cc_w3" to="r8" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="r5" to=":J_cc_w3" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_cc_w3" to="r8a" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r5b" to=":J_cc_w3" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_ce_w0" to="-r2b" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r9" to=":J_ce_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_ce_w1" to="r9" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="-r10" to=":J_ce_w1" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_ce_w2" to="r10" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="r7" to=":J_ce_w2" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_ce_w3" to="-r7" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r10a" to=":J_ce_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_ce_w2" to="r10a" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r7b" to=":J_ce_w2" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_ce_w3" to="-r7b" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r2b" to=":J_ce_w3" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_cw_w0" to="r4" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="r1b" to=":J_cw_w0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_cw_w1" to="-r1b" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="-r5" to=":J_cw_w1" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_cw_w2" to="r5" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="-r6" to=":J_cw_w2" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_cw_w3" to="r6" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r1bbb" to=":J_cw_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_cw_w1" to="-r1bbb" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r5a" to=":J_cw_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_cw_w2" to="r5a" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r6a" to=":J_cw_w2" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_cw_w3" to="r6a" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r4" to=":J_cw_w3" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_nc_w0" to="r1a" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r0" to=":J_nc_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_nc_w1" to="-r0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r2aaa" to=":J_nc_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_nc_w2" to="r2aaa" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="-r3" to=":J_nc_w2" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_nc_w3" to="r3" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r3a" to=":J_nc_w2" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_nc_w3" to="r3a" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r1a" to=":J_nc_w3" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_sc_w0" to="-r6" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="r8" to=":J_sc_w0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_sc_w1" to="-r8" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="r10" to=":J_sc_w1" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_sc_w2" to="-r10" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_sc_w0" to="-r6bb" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r8b" to=":J_sc_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_sc_w1" to="-r8b" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r10bb" to=":J_sc_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_sc_w2" to="-r10bb" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r11" to=":J_sc_w2" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_sc_w3" to="r11" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="r6" to=":J_sc_w3" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r6bb" to=":J_sc_w3" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":n0_w0" to="r0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r0" to=":n0_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":n5_w0" to="-r9" fromLane="0" toLane="0" dir="s" state="M"/>
@@ -927,24 +1275,68 @@
     <connection from="r4" to=":n6_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":n8_w0" to="-r11" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r11" to=":n8_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r10_split_w0" to="r10ba" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r10a" to=":r10_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r10_split_w1" to="-r10a" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r10ba" to=":r10_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r10b_split_w0" to="r10bb" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r10ba" to=":r10b_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r10b_split_w1" to="-r10ba" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r10bb" to=":r10b_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r1_split_c0" to=":r1_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r1_split_w0" to=":r1_split_c0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":r1_split_w0" to="r1b" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r1_split_w0" to="r1ba" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r1a" to=":r1_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r1_split_w1" to="-r1a" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="-r1b" to=":r1_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r1ba" to=":r1_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r1b_split_w0" to="r1bba" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r1ba" to=":r1b_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r1b_split_w1" to="-r1ba" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r1bba" to=":r1b_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r1bb_split_w0" to="r1bbb" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r1bba" to=":r1bb_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r1bb_split_w1" to="-r1bba" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r1bbb" to=":r1bb_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r2_split_c0" to=":r2_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":r2_split_w0" to="-r2ab" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2_split_w0" to="-r2abb" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r2b" to=":r2_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r2_split_w1" to=":r2_split_c0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r2_split_w1" to="r2b" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="r2ab" to=":r2_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r2abb" to=":r2_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r2a_split_w0" to="-r2aab" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="-r2ab" to=":r2a_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":r2a_split_w1" to="r2ab" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r2aba" to=":r2a_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2a_split_w1" to="r2aba" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r2aab" to=":r2a_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r2aa_split_w0" to="-r2aaa" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r2aab" to=":r2aa_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r2aa_split_w1" to="r2aab" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r2aaa" to=":r2aa_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2ab_split_w0" to="-r2aba" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r2abb" to=":r2ab_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2ab_split_w1" to="r2abb" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r2aba" to=":r2ab_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r3_split_w0" to="r3b" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r3a" to=":r3_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r3_split_w1" to="-r3a" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r3b" to=":r3_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r5_split_w0" to="-r5a" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r5b" to=":r5_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r5_split_w1" to="r5b" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r5a" to=":r5_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r6_split_w0" to="r6ba" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r6a" to=":r6_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r6_split_w1" to="-r6a" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r6ba" to=":r6_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r6b_split_w0" to="-r6ba" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r6bb" to=":r6b_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r6b_split_w1" to="r6bb" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r6ba" to=":r6b_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r7_split_w0" to="-r7a" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r7b" to=":r7_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r7_split_w1" to="r7b" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r7a" to=":r7_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r8_split_w0" to="r8b" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r8a" to=":r8_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r8_split_w1" to="-r8a" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r8b" to=":r8_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
 </net>

@@ -12,4 +12,15 @@
     <node id="r1_split" x="140.500" y="260.000" type="priority"/>
     <node id="r2a_split" x="240.000" y="260.000" type="priority"/>
     <node id="r2aa_split" x="205.000" y="260.000" type="priority"/>
+    <node id="r3_split" x="150.000" y="205.500" type="priority"/>
+    <node id="r5_split" x="94.500" y="150.000" type="priority"/>
+    <node id="r6_split" x="40.000" y="76.683" type="priority"/>
+    <node id="r6b_split" x="77.137" y="40.132" type="priority"/>
+    <node id="r7_split" x="204.500" y="150.000" type="priority"/>
+    <node id="r8_split" x="150.000" y="95.500" type="priority"/>
+    <node id="r10_split" x="260.000" y="76.683" type="priority"/>
+    <node id="r10b_split" x="222.863" y="40.132" type="priority"/>
+    <node id="r1b_split" x="69.975" y="260.000" type="priority"/>
+    <node id="r1bb_split" x="40.127" y="219.831" type="priority"/>
+    <node id="r2ab_split" x="259.873" y="219.725" type="priority"/>
 </nodes>

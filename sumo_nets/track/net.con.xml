@@ -1,3 +1,3 @@
 <connections>
-    <crossing node="r2_split" edges="r2baa -r2baa" priority="true" width="4.00"/>
+    <crossing node="r2_split" edges="r2baaa -r2baaa" priority="true" width="4.00"/>
 </connections>

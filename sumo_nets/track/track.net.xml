@@ -31,10 +31,10 @@
         <lane id=":J_east_w0_0" index="0" allow="pedestrian" speed="2.78" length="4.24" width="2.00" shape="127.45,168.50 127.45,170.50 129.46,172.50 131.46,172.50 131.35,171.28 131.01,170.28 130.45,169.50 129.68,168.94 128.68,168.61"/>
     </edge>
     <edge id=":J_east_w1" function="walkingarea">
-        <lane id=":J_east_w1_0" index="0" allow="pedestrian" speed="2.78" length="14.98" width="2.00" shape="138.46,172.49 140.46,172.49 140.45,157.51 138.45,157.51"/>
+        <lane id=":J_east_w1_0" index="0" allow="pedestrian" speed="2.78" length="14.98" width="2.00" shape="138.46,172.49 140.46,172.49 140.45,157.51 138.45,157.50"/>
     </edge>
     <edge id=":J_east_w2" function="walkingarea">
-        <lane id=":J_east_w2_0" index="0" allow="pedestrian" speed="2.78" length="4.24" width="2.00" shape="131.45,157.50 129.45,157.50 127.45,159.50 127.45,161.50 128.68,161.39 129.67,161.06 130.45,160.50 131.01,159.72 131.34,158.72"/>
+        <lane id=":J_east_w2_0" index="0" allow="pedestrian" speed="2.78" length="4.24" width="2.00" shape="131.45,157.50 129.45,157.50 127.45,159.50 127.45,161.50 128.67,161.39 129.67,161.06 130.45,160.50 131.01,159.72 131.34,158.72"/>
     </edge>
     <edge id=":J_ring_east_0" function="internal">
         <lane id=":J_ring_east_0_0" index="0" disallow="pedestrian" speed="6.99" length="7.67" width="3.38" shape="106.23,166.75 104.54,167.05 103.08,167.94 101.85,169.44 100.86,171.53"/>
@@ -126,14 +126,38 @@
     <edge id=":J_west_w2" function="walkingarea">
         <lane id=":J_west_w2_0" index="0" allow="pedestrian" speed="2.78" length="14.98" width="2.00" shape="11.55,157.51 9.55,157.51 9.54,172.49 11.54,172.49"/>
     </edge>
+    <edge id=":r0_split_0" function="internal">
+        <lane id=":r0_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.50" shape="42.80,236.75 42.80,236.75"/>
+    </edge>
+    <edge id=":r0_split_1" function="internal">
+        <lane id=":r0_split_1_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.50" shape="42.80,233.25 42.80,233.25"/>
+    </edge>
+    <edge id=":r0_split_w0" function="walkingarea">
+        <lane id=":r0_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="42.80,238.50 42.80,240.50 42.80,238.50"/>
+    </edge>
+    <edge id=":r0_split_w1" function="walkingarea">
+        <lane id=":r0_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="42.80,231.50 42.80,229.50 42.80,231.50"/>
+    </edge>
+    <edge id=":r0b_split_0" function="internal">
+        <lane id=":r0b_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.50" shape="107.20,236.75 107.20,236.75"/>
+    </edge>
+    <edge id=":r0b_split_1" function="internal">
+        <lane id=":r0b_split_1_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.50" shape="107.20,233.25 107.20,233.25"/>
+    </edge>
+    <edge id=":r0b_split_w0" function="walkingarea">
+        <lane id=":r0b_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="107.20,238.50 107.20,240.50 107.20,238.50"/>
+    </edge>
+    <edge id=":r0b_split_w1" function="walkingarea">
+        <lane id=":r0b_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="107.20,231.50 107.20,229.50 107.20,231.50"/>
+    </edge>
     <edge id=":r2_split_0" function="internal">
         <lane id=":r2_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="4.00" width="3.50" shape="13.29,142.00 13.29,138.00"/>
     </edge>
     <edge id=":r2_split_1" function="internal">
         <lane id=":r2_split_1_0" index="0" disallow="pedestrian" speed="8.33" length="4.00" width="3.50" shape="16.79,138.00 16.79,142.00"/>
     </edge>
-    <edge id=":r2_split_c0" function="crossing" crossingEdges="r2baa -r2baa">
-        <lane id=":r2_split_c0_0" index="0" allow="pedestrian" speed="2.78" length="7.00" width="4.00" shape="11.54,140.00 18.54,140.00" outlineShape="11.54,138.00 18.64,138.00 18.54,142.00 11.54,142.00 11.54,138.00 9.54,138.00 9.54,142.00 11.54,142.00"/>
+    <edge id=":r2_split_c0" function="crossing" crossingEdges="r2baaa -r2baaa">
+        <lane id=":r2_split_c0_0" index="0" allow="pedestrian" speed="2.78" length="7.00" width="4.00" shape="11.54,140.00 18.54,140.00" outlineShape="11.54,138.00 18.54,138.00 20.54,142.00 20.54,138.00 18.54,138.00 18.54,142.00 11.54,142.00 11.44,138.00 9.54,138.00 9.54,142.00"/>
     </edge>
     <edge id=":r2_split_w0" function="walkingarea">
         <lane id=":r2_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="2.82" width="4.00" shape="11.54,142.00 11.54,138.00 9.54,138.00 9.54,142.00 11.54,142.00"/>
@@ -165,10 +189,42 @@
     <edge id=":r2ba_split_w1" function="walkingarea">
         <lane id=":r2ba_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="45.00,11.52 45.00,9.52 45.00,11.52"/>
     </edge>
+    <edge id=":r2baa_split_0" function="internal">
+        <lane id=":r2baa_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.50" shape="13.26,66.40 13.26,66.40"/>
+    </edge>
+    <edge id=":r2baa_split_1" function="internal">
+        <lane id=":r2baa_split_1_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.50" shape="16.76,66.40 16.76,66.40"/>
+    </edge>
+    <edge id=":r2baa_split_w0" function="walkingarea">
+        <lane id=":r2baa_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="11.51,66.40 9.51,66.40 11.51,66.40"/>
+    </edge>
+    <edge id=":r2baa_split_w1" function="walkingarea">
+        <lane id=":r2baa_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="18.51,66.40 20.51,66.40 18.51,66.40"/>
+    </edge>
+    <edge id=":r2bb_split_0" function="internal">
+        <lane id=":r2bb_split_0_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.50" shape="136.73,79.54 136.73,79.54"/>
+    </edge>
+    <edge id=":r2bb_split_1" function="internal">
+        <lane id=":r2bb_split_1_0" index="0" disallow="pedestrian" speed="8.33" length="0.10" width="3.50" shape="133.23,79.54 133.23,79.54"/>
+    </edge>
+    <edge id=":r2bb_split_w0" function="walkingarea">
+        <lane id=":r2bb_split_w0_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="138.48,79.54 140.48,79.54 138.48,79.54"/>
+    </edge>
+    <edge id=":r2bb_split_w1" function="walkingarea">
+        <lane id=":r2bb_split_w1_0" index="0" allow="pedestrian" speed="2.78" length="0.10" width="2.00" shape="131.48,79.54 129.48,79.54 131.48,79.54"/>
+    </edge>
 
-    <edge id="-r0" from="J_east" to="J_west" priority="2" shape="134.95,165.00 135.00,213.60 134.60,218.40 133.80,221.80 132.00,225.60 130.60,227.60 127.40,230.80 125.00,232.40 121.40,234.00 115.20,235.00 34.80,235.00 28.60,234.00 22.80,231.00 19.00,227.20 17.00,224.00 15.80,220.80 15.00,215.20 15.05,165.00">
-        <lane id="-r0_0" index="0" allow="pedestrian" speed="8.33" length="237.70" width="2.00" shape="139.46,172.49 139.50,213.78 139.06,219.11 138.07,223.30 135.90,227.87 134.06,230.50 130.27,234.30 127.18,236.36 122.69,238.35 115.56,239.50 34.44,239.50 27.17,238.33 20.11,234.68 15.46,230.02 12.94,226.00 11.41,221.92 10.50,215.52 10.54,172.49"/>
-        <lane id="-r0_1" index="1" disallow="pedestrian" speed="8.33" length="237.70" width="3.50" shape="136.71,172.49 136.75,213.67 136.33,218.67 135.46,222.38 133.52,226.48 131.95,228.73 128.51,232.16 125.85,233.94 121.90,235.69 115.34,236.75 34.66,236.75 28.04,235.68 21.75,232.43 17.62,228.30 15.42,224.78 14.09,221.24 13.25,215.32 13.29,172.49"/>
+    <edge id="-r0a" from="r0_split" to="J_west" priority="2" shape="42.80,235.00 34.80,235.00 28.60,234.00 22.80,231.00 19.00,227.20 17.00,224.00 15.80,220.80 15.00,215.20 15.05,165.00">
+        <lane id="-r0a_0" index="0" allow="pedestrian" speed="8.33" length="86.68" width="2.00" shape="42.80,239.50 34.44,239.50 27.17,238.33 20.11,234.68 15.46,230.02 12.94,226.00 11.41,221.92 10.50,215.52 10.54,172.49"/>
+        <lane id="-r0a_1" index="1" disallow="pedestrian" speed="8.33" length="86.68" width="3.50" shape="42.80,236.75 34.66,236.75 28.04,235.68 21.75,232.43 17.62,228.30 15.42,224.78 14.09,221.24 13.25,215.32 13.29,172.49"/>
+    </edge>
+    <edge id="-r0ba" from="r0b_split" to="r0_split" priority="2">
+        <lane id="-r0ba_0" index="0" allow="pedestrian" speed="8.33" length="64.40" width="2.00" shape="107.20,239.50 42.80,239.50"/>
+        <lane id="-r0ba_1" index="1" disallow="pedestrian" speed="8.33" length="64.40" width="3.50" shape="107.20,236.75 42.80,236.75"/>
+    </edge>
+    <edge id="-r0bb" from="J_east" to="r0b_split" priority="2" shape="134.95,165.00 135.00,213.60 134.60,218.40 133.80,221.80 132.00,225.60 130.60,227.60 127.40,230.80 125.00,232.40 121.40,234.00 115.20,235.00 107.20,235.00">
+        <lane id="-r0bb_0" index="0" allow="pedestrian" speed="8.33" length="86.62" width="2.00" shape="139.46,172.49 139.50,213.78 139.06,219.11 138.07,223.30 135.90,227.87 134.06,230.50 130.27,234.30 127.18,236.36 122.69,238.35 115.56,239.50 107.20,239.50"/>
+        <lane id="-r0bb_1" index="1" disallow="pedestrian" speed="8.33" length="86.62" width="3.50" shape="136.71,172.49 136.75,213.67 136.33,218.67 135.46,222.38 133.52,226.48 131.95,228.73 128.51,232.16 125.85,233.94 121.90,235.69 115.34,236.75 107.20,236.75"/>
     </edge>
     <edge id="-r1" from="J_ring_west" to="J_west" priority="2">
         <lane id="-r1_0" index="0" allow="pedestrian" speed="8.33" length="20.88" width="2.00" shape="43.42,169.50 22.55,169.50"/>
@@ -178,17 +234,25 @@
         <lane id="-r2a_0" index="0" allow="pedestrian" speed="8.33" length="15.50" width="2.00" shape="19.54,142.00 19.55,157.50"/>
         <lane id="-r2a_1" index="1" disallow="pedestrian" speed="8.33" length="15.50" width="3.50" shape="16.79,142.00 16.80,157.50"/>
     </edge>
-    <edge id="-r2baa" from="r2ba_split" to="r2_split" priority="2" shape="44.99,15.02 36.40,15.00 31.60,15.40 28.20,16.20 25.80,17.20 22.40,19.40 19.20,22.60 17.60,25.00 16.00,28.60 15.40,31.00 15.00,34.80 15.04,140.00">
-        <lane id="-r2baa_0" index="0" allow="pedestrian" speed="8.33" length="139.46" width="2.00" shape="44.98,19.52 36.58,19.50 32.31,19.86 29.59,20.50 27.90,21.20 25.24,22.92 22.70,25.47 21.56,27.18 20.27,30.07 19.84,31.79 19.50,35.04 19.54,138.00"/>
-        <lane id="-r2baa_1" index="1" disallow="pedestrian" speed="8.33" length="139.46" width="3.50" shape="44.99,16.77 36.47,16.75 31.87,17.13 28.74,17.87 26.62,18.75 23.51,20.77 20.56,23.71 19.14,25.85 17.66,29.17 17.13,31.31 16.75,34.89 16.79,138.00"/>
+    <edge id="-r2baaa" from="r2baa_split" to="r2_split" priority="2">
+        <lane id="-r2baaa_0" index="0" allow="pedestrian" speed="8.33" length="71.60" width="2.00" shape="19.51,66.40 19.54,138.00"/>
+        <lane id="-r2baaa_1" index="1" disallow="pedestrian" speed="8.33" length="71.60" width="3.50" shape="16.76,66.40 16.79,138.00"/>
+    </edge>
+    <edge id="-r2baab" from="r2ba_split" to="r2baa_split" priority="2" shape="44.99,15.02 36.40,15.00 31.60,15.40 28.20,16.20 25.80,17.20 22.40,19.40 19.20,22.60 17.60,25.00 16.00,28.60 15.40,31.00 15.00,34.80 15.01,66.40">
+        <lane id="-r2baab_0" index="0" allow="pedestrian" speed="8.33" length="67.86" width="2.00" shape="44.98,19.52 36.58,19.50 32.31,19.86 29.59,20.50 27.90,21.20 25.24,22.92 22.70,25.47 21.56,27.18 20.27,30.07 19.84,31.79 19.50,35.04 19.51,66.40"/>
+        <lane id="-r2baab_1" index="1" disallow="pedestrian" speed="8.33" length="67.86" width="3.50" shape="44.99,16.77 36.47,16.75 31.87,17.13 28.74,17.87 26.62,18.75 23.51,20.77 20.56,23.71 19.14,25.85 17.66,29.17 17.13,31.31 16.75,34.89 16.76,66.40"/>
     </edge>
     <edge id="-r2bab" from="r2b_split" to="r2ba_split" priority="2">
         <lane id="-r2bab_0" index="0" allow="pedestrian" speed="2.78" length="60.02" width="2.00" shape="105.00,19.67 44.98,19.52"/>
         <lane id="-r2bab_1" index="1" disallow="pedestrian" speed="2.78" length="60.02" width="3.50" shape="105.01,16.92 44.99,16.77"/>
     </edge>
-    <edge id="-r2bb" from="J_east" to="r2b_split" priority="2" shape="134.95,165.00 135.00,36.40 134.20,29.60 132.00,24.40 127.80,19.60 125.60,18.00 121.80,16.20 116.60,15.20 105.01,15.17">
-        <lane id="-r2bb_0" index="0" allow="pedestrian" speed="8.33" length="158.86" width="2.00" shape="130.45,157.50 130.50,36.66 129.81,30.76 128.14,26.82 124.75,22.94 123.29,21.89 120.39,20.51 116.17,19.70 105.00,19.67"/>
-        <lane id="-r2bb_1" index="1" disallow="pedestrian" speed="8.33" length="158.86" width="3.50" shape="133.20,157.50 133.25,36.50 132.49,30.05 130.50,25.34 126.61,20.90 124.70,19.51 121.25,17.88 116.43,16.95 105.01,16.92"/>
+    <edge id="-r2bba" from="r2bb_split" to="r2b_split" priority="2" shape="134.98,79.54 135.00,36.40 134.20,29.60 132.00,24.40 127.80,19.60 125.60,18.00 121.80,16.20 116.60,15.20 105.01,15.17">
+        <lane id="-r2bba_0" index="0" allow="pedestrian" speed="8.33" length="80.89" width="2.00" shape="130.48,79.54 130.50,36.66 129.81,30.76 128.14,26.82 124.75,22.94 123.29,21.89 120.39,20.51 116.17,19.70 105.00,19.67"/>
+        <lane id="-r2bba_1" index="1" disallow="pedestrian" speed="8.33" length="80.89" width="3.50" shape="133.23,79.54 133.25,36.50 132.49,30.05 130.50,25.34 126.61,20.90 124.70,19.51 121.25,17.88 116.43,16.95 105.01,16.92"/>
+    </edge>
+    <edge id="-r2bbb" from="J_east" to="r2bb_split" priority="2">
+        <lane id="-r2bbb_0" index="0" allow="pedestrian" speed="8.33" length="77.96" width="2.00" shape="130.45,157.50 130.48,79.54"/>
+        <lane id="-r2bbb_1" index="1" disallow="pedestrian" speed="8.33" length="77.96" width="3.50" shape="133.20,157.50 133.23,79.54"/>
     </edge>
     <edge id="-r3" from="J_ring_east" to="J_ring_west" priority="2" shape="100.00,165.00 99.20,171.20 97.20,176.60 94.60,180.60 90.40,184.80 85.40,187.80 79.60,189.60 75.60,190.00 70.40,189.60 66.60,188.60 62.60,186.80 58.60,184.00 55.00,180.20 52.60,176.40 50.40,169.80 49.95,165.00">
         <lane id="-r3_0" index="0" allow="pedestrian" speed="8.33" length="74.42" width="2.00" shape="103.53,171.87 103.48,172.25 101.13,178.58 98.02,183.37 93.11,188.28 87.20,191.82 80.48,193.91 75.65,194.39 69.67,193.93 65.14,192.74 60.43,190.62 55.73,187.33 51.53,182.90 48.62,178.29 46.51,171.98"/>
@@ -202,9 +266,17 @@
         <lane id="-r5_0" index="0" allow="pedestrian" speed="8.33" length="21.23" width="2.00" shape="106.23,160.50 127.45,160.50"/>
         <lane id="-r5_1" index="1" disallow="pedestrian" speed="8.33" length="21.23" width="3.50" shape="106.23,163.25 127.45,163.25"/>
     </edge>
-    <edge id="r0" from="J_west" to="J_east" priority="1" shape="15.05,165.00 15.00,215.20 15.80,220.80 17.00,224.00 19.00,227.20 22.80,231.00 28.60,234.00 34.80,235.00 115.20,235.00 121.40,234.00 125.00,232.40 127.40,230.80 130.60,227.60 132.00,225.60 133.80,221.80 134.60,218.40 135.00,213.60 134.95,165.00">
-        <lane id="r0_0" index="0" allow="pedestrian" speed="8.33" length="217.97" width="2.00" shape="19.54,172.50 19.50,214.88 20.19,219.68 21.06,222.00 22.54,224.38 25.49,227.32 30.03,229.67 35.16,230.50 114.84,230.50 120.11,229.65 122.82,228.44 124.53,227.30 127.14,224.70 128.10,223.33 129.53,220.30 130.14,217.69 130.50,213.42 130.46,172.50"/>
-        <lane id="r0_1" index="1" disallow="pedestrian" speed="8.33" length="217.97" width="3.50" shape="16.79,172.49 16.75,215.08 17.51,220.36 18.58,223.22 20.38,226.10 23.85,229.57 29.16,232.32 34.94,233.25 115.06,233.25 120.90,232.31 124.15,230.86 126.29,229.44 129.25,226.47 130.48,224.72 132.14,221.22 132.87,218.13 133.25,213.53 133.21,172.49"/>
+    <edge id="r0a" from="J_west" to="r0_split" priority="2" shape="15.05,165.00 15.00,215.20 15.80,220.80 17.00,224.00 19.00,227.20 22.80,231.00 28.60,234.00 34.80,235.00 42.80,235.00">
+        <lane id="r0a_0" index="0" allow="pedestrian" speed="8.33" length="76.80" width="2.00" shape="19.54,172.50 19.50,214.88 20.19,219.68 21.06,222.00 22.54,224.38 25.49,227.32 30.03,229.67 35.16,230.50 42.80,230.50"/>
+        <lane id="r0a_1" index="1" disallow="pedestrian" speed="8.33" length="76.80" width="3.50" shape="16.79,172.49 16.75,215.08 17.51,220.36 18.58,223.22 20.38,226.10 23.85,229.57 29.16,232.32 34.94,233.25 42.80,233.25"/>
+    </edge>
+    <edge id="r0ba" from="r0_split" to="r0b_split" priority="2">
+        <lane id="r0ba_0" index="0" allow="pedestrian" speed="8.33" length="64.40" width="2.00" shape="42.80,230.50 107.20,230.50"/>
+        <lane id="r0ba_1" index="1" disallow="pedestrian" speed="8.33" length="64.40" width="3.50" shape="42.80,233.25 107.20,233.25"/>
+    </edge>
+    <edge id="r0bb" from="r0b_split" to="J_east" priority="1" shape="107.20,235.00 115.20,235.00 121.40,234.00 125.00,232.40 127.40,230.80 130.60,227.60 132.00,225.60 133.80,221.80 134.60,218.40 135.00,213.60 134.95,165.00">
+        <lane id="r0bb_0" index="0" allow="pedestrian" speed="8.33" length="76.77" width="2.00" shape="107.20,230.50 114.84,230.50 120.11,229.65 122.82,228.44 124.53,227.30 127.14,224.70 128.10,223.33 129.53,220.30 130.14,217.69 130.50,213.42 130.46,172.50"/>
+        <lane id="r0bb_1" index="1" disallow="pedestrian" speed="8.33" length="76.77" width="3.50" shape="107.20,233.25 115.06,233.25 120.90,232.31 124.15,230.86 126.29,229.44 129.25,226.47 130.48,224.72 132.14,221.22 132.87,218.13 133.25,213.53 133.21,172.49"/>
     </edge>
     <edge id="r1" from="J_west" to="J_ring_west" priority="2">
         <lane id="r1_0" index="0" allow="pedestrian" speed="8.33" length="20.88" width="2.00" shape="22.55,160.50 43.42,160.50"/>
@@ -214,17 +286,25 @@
         <lane id="r2a_0" index="0" allow="pedestrian" speed="8.33" length="15.50" width="2.00" shape="10.55,157.51 10.54,142.00"/>
         <lane id="r2a_1" index="1" disallow="pedestrian" speed="8.33" length="15.50" width="3.50" shape="13.30,157.50 13.29,142.00"/>
     </edge>
-    <edge id="r2baa" from="r2_split" to="r2ba_split" priority="2" shape="15.04,140.00 15.00,34.80 15.40,31.00 16.00,28.60 17.60,25.00 19.20,22.60 22.40,19.40 25.80,17.20 28.20,16.20 31.60,15.40 36.40,15.00 44.99,15.02">
-        <lane id="r2baa_0" index="0" allow="pedestrian" speed="8.33" length="149.32" width="2.00" shape="10.54,138.00 10.50,34.56 10.96,30.21 11.73,27.13 13.64,22.82 15.70,19.73 19.56,15.88 23.70,13.20 26.81,11.90 30.89,10.94 36.22,10.50 45.00,10.52"/>
-        <lane id="r2baa_1" index="1" disallow="pedestrian" speed="8.33" length="149.32" width="3.50" shape="13.29,138.00 13.25,34.71 13.67,30.69 14.34,28.03 16.06,24.15 17.84,21.49 21.29,18.03 24.98,15.65 27.66,14.53 31.33,13.67 36.33,13.25 44.99,13.27"/>
+    <edge id="r2baaa" from="r2_split" to="r2baa_split" priority="2">
+        <lane id="r2baaa_0" index="0" allow="pedestrian" speed="8.33" length="71.60" width="2.00" shape="10.54,138.00 10.51,66.40"/>
+        <lane id="r2baaa_1" index="1" disallow="pedestrian" speed="8.33" length="71.60" width="3.50" shape="13.29,138.00 13.26,66.40"/>
+    </edge>
+    <edge id="r2baab" from="r2baa_split" to="r2ba_split" priority="2" shape="15.01,66.40 15.00,34.80 15.40,31.00 16.00,28.60 17.60,25.00 19.20,22.60 22.40,19.40 25.80,17.20 28.20,16.20 31.60,15.40 36.40,15.00 44.99,15.02">
+        <lane id="r2baab_0" index="0" allow="pedestrian" speed="8.33" length="77.72" width="2.00" shape="10.51,66.40 10.50,34.56 10.96,30.21 11.73,27.13 13.64,22.82 15.70,19.73 19.56,15.88 23.70,13.20 26.81,11.90 30.89,10.94 36.22,10.50 45.00,10.52"/>
+        <lane id="r2baab_1" index="1" disallow="pedestrian" speed="8.33" length="77.72" width="3.50" shape="13.26,66.40 13.25,34.71 13.67,30.69 14.34,28.03 16.06,24.15 17.84,21.49 21.29,18.03 24.98,15.65 27.66,14.53 31.33,13.67 36.33,13.25 44.99,13.27"/>
     </edge>
     <edge id="r2bab" from="r2ba_split" to="r2b_split" priority="2">
         <lane id="r2bab_0" index="0" allow="pedestrian" speed="2.78" length="60.02" width="2.00" shape="45.00,10.52 105.02,10.67"/>
         <lane id="r2bab_1" index="1" disallow="pedestrian" speed="2.78" length="60.02" width="3.50" shape="44.99,13.27 105.01,13.42"/>
     </edge>
-    <edge id="r2bb" from="r2b_split" to="J_east" priority="2" shape="105.01,15.17 116.60,15.20 121.80,16.20 125.60,18.00 127.80,19.60 132.00,24.40 134.20,29.60 135.00,36.40 134.95,165.00">
-        <lane id="r2bb_0" index="0" allow="pedestrian" speed="8.33" length="168.71" width="2.00" shape="105.02,10.67 117.03,10.70 123.21,11.89 127.91,14.11 130.85,16.26 135.86,21.98 138.59,28.44 139.50,36.14 139.45,157.51"/>
-        <lane id="r2bb_1" index="1" disallow="pedestrian" speed="8.33" length="168.71" width="3.50" shape="105.01,13.42 116.77,13.45 122.35,14.52 126.50,16.49 128.99,18.30 133.50,23.46 135.91,29.15 136.75,36.30 136.70,157.50"/>
+    <edge id="r2bba" from="r2b_split" to="r2bb_split" priority="2" shape="105.01,15.17 116.60,15.20 121.80,16.20 125.60,18.00 127.80,19.60 132.00,24.40 134.20,29.60 135.00,36.40 134.98,79.54">
+        <lane id="r2bba_0" index="0" allow="pedestrian" speed="8.33" length="90.75" width="2.00" shape="105.02,10.67 117.03,10.70 123.21,11.89 127.91,14.11 130.85,16.26 135.86,21.98 138.59,28.44 139.50,36.14 139.48,79.54"/>
+        <lane id="r2bba_1" index="1" disallow="pedestrian" speed="8.33" length="90.75" width="3.50" shape="105.01,13.42 116.77,13.45 122.35,14.52 126.50,16.49 128.99,18.30 133.50,23.46 135.91,29.15 136.75,36.30 136.73,79.54"/>
+    </edge>
+    <edge id="r2bbb" from="r2bb_split" to="J_east" priority="2">
+        <lane id="r2bbb_0" index="0" allow="pedestrian" speed="8.33" length="77.96" width="2.00" shape="139.48,79.54 139.45,157.50"/>
+        <lane id="r2bbb_1" index="1" disallow="pedestrian" speed="8.33" length="77.96" width="3.50" shape="136.73,79.54 136.70,157.50"/>
     </edge>
     <edge id="r3" from="J_ring_west" to="J_ring_east" priority="2" shape="49.95,165.00 50.40,169.80 52.60,176.40 55.00,180.20 58.60,184.00 62.60,186.80 66.60,188.60 70.40,189.60 75.60,190.00 79.60,189.60 85.40,187.80 90.40,184.80 94.60,180.60 97.20,176.60 99.20,171.20 100.00,165.00">
         <lane id="r3_0" index="0" allow="pedestrian" speed="8.33" length="56.65" width="2.00" shape="55.45,171.12 56.58,174.51 58.47,177.50 61.47,180.67 64.77,182.98 68.06,184.46 71.13,185.27 75.55,185.61 78.72,185.29 83.60,183.78 87.69,181.32 91.18,177.83 93.27,174.62 94.71,170.72"/>
@@ -246,7 +326,7 @@
         <phase duration="3"  state="yyGrrr"/>
     </tlLogic>
 
-    <junction id="J_east" type="priority_stop" x="134.95" y="165.00" incLanes="r0_0 r0_1 r2bb_0 r2bb_1 -r5_0 -r5_1" intLanes=":J_east_0_0 :J_east_1_0 :J_east_2_0 :J_east_3_0 :J_east_4_0 :J_east_6_0" shape="129.46,172.50 140.46,172.49 140.45,157.51 129.45,157.50 129.23,158.61 128.95,159.00 128.56,159.28 128.06,159.44 127.45,159.50 127.45,170.50 128.57,170.72 128.96,171.00 129.23,171.39 129.40,171.89">
+    <junction id="J_east" type="priority_stop" x="134.95" y="165.00" incLanes="r0bb_0 r0bb_1 r2bbb_0 r2bbb_1 -r5_0 -r5_1" intLanes=":J_east_0_0 :J_east_1_0 :J_east_2_0 :J_east_3_0 :J_east_4_0 :J_east_6_0" shape="129.46,172.50 140.46,172.49 140.45,157.51 129.45,157.50 129.23,158.61 128.95,159.00 128.56,159.28 128.06,159.44 127.45,159.50 127.45,170.50 128.57,170.72 128.96,171.00 129.23,171.39 129.40,171.89">
         <request index="0" response="001000" foes="001000" cont="0"/>
         <request index="1" response="111000" foes="111000" cont="0"/>
         <request index="2" response="000000" foes="100000" cont="0"/>
@@ -270,7 +350,7 @@
         <request index="4" response="000010" foes="000010" cont="0"/>
         <request index="5" response="001110" foes="001110" cont="0"/>
     </junction>
-    <junction id="J_west" type="traffic_light" x="15.05" y="165.00" incLanes="-r1_0 -r1_1 -r2a_0 -r2a_1 -r0_0 -r0_1" intLanes=":J_west_0_0 :J_west_1_0 :J_west_2_0 :J_west_3_0 :J_west_4_0 :J_west_6_0" shape="22.55,170.50 22.55,159.50 21.44,159.28 21.05,159.00 20.77,158.61 20.60,158.11 20.55,157.50 9.55,157.51 9.54,172.49 20.54,172.50 20.77,171.39 21.04,171.00 21.43,170.72 21.93,170.56">
+    <junction id="J_west" type="traffic_light" x="15.05" y="165.00" incLanes="-r1_0 -r1_1 -r2a_0 -r2a_1 -r0a_0 -r0a_1" intLanes=":J_west_0_0 :J_west_1_0 :J_west_2_0 :J_west_3_0 :J_west_4_0 :J_west_6_0" shape="22.55,170.50 22.55,159.50 21.44,159.28 21.05,159.00 20.77,158.61 20.60,158.11 20.55,157.50 9.55,157.51 9.54,172.49 20.54,172.50 20.77,171.39 21.04,171.00 21.43,170.72 21.93,170.56">
         <request index="0" response="001000" foes="001000" cont="0"/>
         <request index="1" response="111000" foes="111000" cont="0"/>
         <request index="2" response="000000" foes="100000" cont="0"/>
@@ -278,49 +358,73 @@
         <request index="4" response="000000" foes="000010" cont="0"/>
         <request index="5" response="001100" foes="001110" cont="1"/>
     </junction>
-    <junction id="r2_split" type="priority" x="15.04" y="140.00" incLanes="r2a_0 r2a_1 -r2baa_0 -r2baa_1 :r2_split_w0_0" intLanes=":r2_split_0_0 :r2_split_1_0 :r2_split_c0_0" shape="9.54,142.00 20.54,142.00 20.54,138.00 9.54,138.00">
+    <junction id="r0_split" type="priority" x="42.80" y="235.00" incLanes="-r0ba_0 -r0ba_1 r0a_0 r0a_1" intLanes=":r0_split_0_0 :r0_split_1_0" shape="42.80,240.50 42.80,229.50 42.80,240.50">
+        <request index="0" response="00" foes="00" cont="0"/>
+        <request index="1" response="00" foes="00" cont="0"/>
+    </junction>
+    <junction id="r0b_split" type="priority" x="107.20" y="235.00" incLanes="-r0bb_0 -r0bb_1 r0ba_0 r0ba_1" intLanes=":r0b_split_0_0 :r0b_split_1_0" shape="107.20,240.50 107.20,229.50 107.20,240.50">
+        <request index="0" response="00" foes="00" cont="0"/>
+        <request index="1" response="00" foes="00" cont="0"/>
+    </junction>
+    <junction id="r2_split" type="priority" x="15.04" y="140.00" incLanes="r2a_0 r2a_1 -r2baaa_0 -r2baaa_1 :r2_split_w0_0" intLanes=":r2_split_0_0 :r2_split_1_0 :r2_split_c0_0" shape="9.54,142.00 20.54,142.00 20.54,138.00 9.54,138.00">
         <request index="0" response="100" foes="100" cont="0"/>
         <request index="1" response="100" foes="100" cont="0"/>
         <request index="2" response="000" foes="011" cont="0"/>
     </junction>
-    <junction id="r2b_split" type="priority" x="105.01" y="15.17" incLanes="-r2bb_0 -r2bb_1 r2bab_0 r2bab_1" intLanes=":r2b_split_0_0 :r2b_split_1_0" shape="105.00,20.67 105.02,9.67 105.00,20.67">
+    <junction id="r2b_split" type="priority" x="105.01" y="15.17" incLanes="-r2bba_0 -r2bba_1 r2bab_0 r2bab_1" intLanes=":r2b_split_0_0 :r2b_split_1_0" shape="105.00,20.67 105.02,9.67 105.00,20.67">
         <request index="0" response="00" foes="00" cont="0"/>
         <request index="1" response="00" foes="00" cont="0"/>
     </junction>
-    <junction id="r2ba_split" type="priority" x="44.99" y="15.02" incLanes="-r2bab_0 -r2bab_1 r2baa_0 r2baa_1" intLanes=":r2ba_split_0_0 :r2ba_split_1_0" shape="44.98,20.52 45.00,9.52 44.98,20.52">
+    <junction id="r2ba_split" type="priority" x="44.99" y="15.02" incLanes="-r2bab_0 -r2bab_1 r2baab_0 r2baab_1" intLanes=":r2ba_split_0_0 :r2ba_split_1_0" shape="44.98,20.52 45.00,9.52 44.98,20.52">
+        <request index="0" response="00" foes="00" cont="0"/>
+        <request index="1" response="00" foes="00" cont="0"/>
+    </junction>
+    <junction id="r2baa_split" type="priority" x="15.01" y="66.40" incLanes="r2baaa_0 r2baaa_1 -r2baab_0 -r2baab_1" intLanes=":r2baa_split_0_0 :r2baa_split_1_0" shape="9.51,66.40 20.51,66.40 9.51,66.40">
+        <request index="0" response="00" foes="00" cont="0"/>
+        <request index="1" response="00" foes="00" cont="0"/>
+    </junction>
+    <junction id="r2bb_split" type="priority" x="134.98" y="79.54" incLanes="r2bba_0 r2bba_1 -r2bbb_0 -r2bbb_1" intLanes=":r2bb_split_0_0 :r2bb_split_1_0" shape="140.48,79.54 129.48,79.54 140.48,79.54">
         <request index="0" response="00" foes="00" cont="0"/>
         <request index="1" response="00" foes="00" cont="0"/>
     </junction>
 
-    <junction id=":J_east_6_0" type="internal" x="130.46" y="163.68" incLanes=":J_east_5_0 r2bb_1" intLanes=":J_east_1_0 :J_east_2_0 :J_east_3_0"/>
+    <junction id=":J_east_6_0" type="internal" x="130.46" y="163.68" incLanes=":J_east_5_0 r2bbb_1" intLanes=":J_east_1_0 :J_east_2_0 :J_east_3_0"/>
     <junction id=":J_ring_east_6_0" type="internal" x="99.57" y="167.06" incLanes=":J_ring_east_5_0 r4_1" intLanes=":J_ring_east_1_0 :J_ring_east_2_0 :J_ring_east_3_0"/>
     <junction id=":J_ring_west_6_0" type="internal" x="50.70" y="162.77" incLanes=":J_ring_west_3_0 -r3_1" intLanes=":J_ring_west_0_0 :J_ring_west_1_0 :J_ring_west_5_0"/>
     <junction id=":J_west_6_0" type="internal" x="14.09" y="168.10" incLanes=":J_west_5_0 -r2a_1" intLanes=":J_west_1_0 :J_west_2_0 :J_west_3_0"/>
 
-    <connection from="-r0" to="r2a" fromLane="1" toLane="1" via=":J_west_4_0" tl="J_west" linkIndex="4" dir="s" state="O"/>
-    <connection from="-r0" to="r1" fromLane="1" toLane="1" via=":J_west_5_0" tl="J_west" linkIndex="5" dir="l" state="o"/>
-    <connection from="-r1" to="r0" fromLane="1" toLane="1" via=":J_west_0_0" tl="J_west" linkIndex="0" dir="r" state="o"/>
+    <connection from="-r0a" to="r2a" fromLane="1" toLane="1" via=":J_west_4_0" tl="J_west" linkIndex="4" dir="s" state="O"/>
+    <connection from="-r0a" to="r1" fromLane="1" toLane="1" via=":J_west_5_0" tl="J_west" linkIndex="5" dir="l" state="o"/>
+    <connection from="-r0ba" to="-r0a" fromLane="1" toLane="1" via=":r0_split_0_0" dir="s" state="M"/>
+    <connection from="-r0bb" to="-r0ba" fromLane="1" toLane="1" via=":r0b_split_0_0" dir="s" state="M"/>
+    <connection from="-r1" to="r0a" fromLane="1" toLane="1" via=":J_west_0_0" tl="J_west" linkIndex="0" dir="r" state="o"/>
     <connection from="-r1" to="r2a" fromLane="1" toLane="1" via=":J_west_1_0" tl="J_west" linkIndex="1" dir="l" state="o"/>
     <connection from="-r2a" to="r1" fromLane="1" toLane="1" via=":J_west_2_0" tl="J_west" linkIndex="2" dir="r" state="O"/>
-    <connection from="-r2a" to="r0" fromLane="1" toLane="1" via=":J_west_3_0" tl="J_west" linkIndex="3" dir="s" state="O"/>
-    <connection from="-r2baa" to="-r2a" fromLane="1" toLane="1" via=":r2_split_1_0" dir="s" state="m"/>
-    <connection from="-r2bab" to="-r2baa" fromLane="1" toLane="1" via=":r2ba_split_0_0" dir="s" state="M"/>
-    <connection from="-r2bb" to="-r2bab" fromLane="1" toLane="1" via=":r2b_split_0_0" dir="s" state="M"/>
+    <connection from="-r2a" to="r0a" fromLane="1" toLane="1" via=":J_west_3_0" tl="J_west" linkIndex="3" dir="s" state="O"/>
+    <connection from="-r2baaa" to="-r2a" fromLane="1" toLane="1" via=":r2_split_1_0" dir="s" state="m"/>
+    <connection from="-r2baab" to="-r2baaa" fromLane="1" toLane="1" via=":r2baa_split_1_0" dir="s" state="M"/>
+    <connection from="-r2bab" to="-r2baab" fromLane="1" toLane="1" via=":r2ba_split_0_0" dir="s" state="M"/>
+    <connection from="-r2bba" to="-r2bab" fromLane="1" toLane="1" via=":r2b_split_0_0" dir="s" state="M"/>
+    <connection from="-r2bbb" to="-r2bba" fromLane="1" toLane="1" via=":r2bb_split_1_0" dir="s" state="M"/>
     <connection from="-r3" to="-r1" fromLane="1" toLane="1" via=":J_ring_west_0_0" dir="r" state="M"/>
     <connection from="-r3" to="r4" fromLane="1" toLane="1" via=":J_ring_west_1_0" dir="s" state="M"/>
     <connection from="-r4" to="r3" fromLane="1" toLane="1" via=":J_ring_west_2_0" dir="s" state="M"/>
     <connection from="-r4" to="-r1" fromLane="1" toLane="1" via=":J_ring_west_3_0" dir="l" state="m"/>
-    <connection from="-r5" to="-r2bb" fromLane="1" toLane="1" via=":J_east_4_0" dir="r" state="M"/>
-    <connection from="-r5" to="-r0" fromLane="1" toLane="1" via=":J_east_5_0" dir="l" state="m"/>
-    <connection from="r0" to="r5" fromLane="1" toLane="1" via=":J_east_0_0" dir="r" state="s"/>
-    <connection from="r0" to="-r2bb" fromLane="1" toLane="1" via=":J_east_1_0" dir="s" state="s"/>
+    <connection from="-r5" to="-r2bbb" fromLane="1" toLane="1" via=":J_east_4_0" dir="r" state="M"/>
+    <connection from="-r5" to="-r0bb" fromLane="1" toLane="1" via=":J_east_5_0" dir="l" state="m"/>
+    <connection from="r0a" to="r0ba" fromLane="1" toLane="1" via=":r0_split_1_0" dir="s" state="M"/>
+    <connection from="r0ba" to="r0bb" fromLane="1" toLane="1" via=":r0b_split_1_0" dir="s" state="M"/>
+    <connection from="r0bb" to="r5" fromLane="1" toLane="1" via=":J_east_0_0" dir="r" state="s"/>
+    <connection from="r0bb" to="-r2bbb" fromLane="1" toLane="1" via=":J_east_1_0" dir="s" state="s"/>
     <connection from="r1" to="r4" fromLane="1" toLane="1" via=":J_ring_west_4_0" dir="r" state="m"/>
     <connection from="r1" to="r3" fromLane="1" toLane="1" via=":J_ring_west_5_0" dir="l" state="m"/>
-    <connection from="r2a" to="r2baa" fromLane="1" toLane="1" via=":r2_split_0_0" dir="s" state="m"/>
-    <connection from="r2baa" to="r2bab" fromLane="1" toLane="1" via=":r2ba_split_1_0" dir="s" state="M"/>
-    <connection from="r2bab" to="r2bb" fromLane="1" toLane="1" via=":r2b_split_1_0" dir="s" state="M"/>
-    <connection from="r2bb" to="-r0" fromLane="1" toLane="1" via=":J_east_2_0" dir="s" state="M"/>
-    <connection from="r2bb" to="r5" fromLane="1" toLane="1" via=":J_east_3_0" dir="l" state="M"/>
+    <connection from="r2a" to="r2baaa" fromLane="1" toLane="1" via=":r2_split_0_0" dir="s" state="m"/>
+    <connection from="r2baaa" to="r2baab" fromLane="1" toLane="1" via=":r2baa_split_0_0" dir="s" state="M"/>
+    <connection from="r2baab" to="r2bab" fromLane="1" toLane="1" via=":r2ba_split_1_0" dir="s" state="M"/>
+    <connection from="r2bab" to="r2bba" fromLane="1" toLane="1" via=":r2b_split_1_0" dir="s" state="M"/>
+    <connection from="r2bba" to="r2bbb" fromLane="1" toLane="1" via=":r2bb_split_0_0" dir="s" state="M"/>
+    <connection from="r2bbb" to="-r0bb" fromLane="1" toLane="1" via=":J_east_2_0" dir="s" state="M"/>
+    <connection from="r2bbb" to="r5" fromLane="1" toLane="1" via=":J_east_3_0" dir="l" state="M"/>
     <connection from="r3" to="-r4" fromLane="1" toLane="1" via=":J_ring_east_4_0" dir="s" state="M"/>
     <connection from="r3" to="-r5" fromLane="1" toLane="1" via=":J_ring_east_5_0" dir="l" state="m"/>
     <connection from="r4" to="-r5" fromLane="1" toLane="1" via=":J_ring_east_2_0" dir="r" state="M"/>
@@ -329,12 +433,12 @@
     <connection from="r5" to="-r4" fromLane="1" toLane="1" via=":J_ring_east_1_0" dir="l" state="m"/>
 
     <connection from=":J_east_0" to="r5" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":J_east_1" to="-r2bb" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":J_east_2" to="-r0" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_east_1" to="-r2bbb" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_east_2" to="-r0bb" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_east_3" to="r5" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":J_east_4" to="-r2bb" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":J_east_5" to="-r0" fromLane="0" toLane="1" via=":J_east_6_0" dir="l" state="m"/>
-    <connection from=":J_east_6" to="-r0" fromLane="0" toLane="1" dir="l" state="M"/>
+    <connection from=":J_east_4" to="-r2bbb" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":J_east_5" to="-r0bb" fromLane="0" toLane="1" via=":J_east_6_0" dir="l" state="m"/>
+    <connection from=":J_east_6" to="-r0bb" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":J_ring_east_0" to="-r3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_ring_east_1" to="-r4" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":J_ring_east_2" to="-r5" fromLane="0" toLane="1" dir="r" state="M"/>
@@ -349,25 +453,33 @@
     <connection from=":J_ring_west_6" to="-r1" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":J_ring_west_4" to="r4" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_ring_west_5" to="r3" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":J_west_0" to="r0" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":J_west_0" to="r0a" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":J_west_1" to="r2a" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":J_west_2" to="r1" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":J_west_3" to="r0" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":J_west_3" to="r0a" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_west_4" to="r2a" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":J_west_5" to="r1" fromLane="0" toLane="1" via=":J_west_6_0" dir="l" state="m"/>
     <connection from=":J_west_6" to="r1" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":r2_split_0" to="r2baa" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r0_split_0" to="-r0a" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r0_split_1" to="r0ba" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r0b_split_0" to="-r0ba" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r0b_split_1" to="r0bb" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2_split_0" to="r2baaa" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":r2_split_1" to="-r2a" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":r2b_split_0" to="-r2bab" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":r2b_split_1" to="r2bb" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":r2ba_split_0" to="-r2baa" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2b_split_1" to="r2bba" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2ba_split_0" to="-r2baab" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":r2ba_split_1" to="r2bab" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2baa_split_0" to="r2baab" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2baa_split_1" to="-r2baaa" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2bb_split_0" to="r2bbb" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":r2bb_split_1" to="-r2bba" fromLane="0" toLane="1" dir="s" state="M"/>
 
     <connection from=":J_east_w0" to="r5" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="r0" to=":J_east_w0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_east_w1" to="-r0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="r2bb" to=":J_east_w1" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_east_w2" to="-r2bb" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r0bb" to=":J_east_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_east_w1" to="-r0bb" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r2bbb" to=":J_east_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_east_w2" to="-r2bbb" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r5" to=":J_east_w2" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_ring_east_w0" to="-r3" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r5" to=":J_ring_east_w0" fromLane="0" toLane="0" dir="s" state="M"/>
@@ -381,24 +493,40 @@
     <connection from="-r4" to=":J_ring_west_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_ring_west_w2" to="r4" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r1" to=":J_ring_west_w2" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":J_west_w0" to="r0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":J_west_w0" to="r0a" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r1" to=":J_west_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_west_w1" to="r1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r2a" to=":J_west_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":J_west_w2" to="r2a" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="-r0" to=":J_west_w2" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r0a" to=":J_west_w2" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r0_split_w0" to="-r0a" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r0ba" to=":r0_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r0_split_w1" to="r0ba" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r0a" to=":r0_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r0b_split_w0" to="-r0ba" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r0bb" to=":r0b_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r0b_split_w1" to="r0bb" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r0ba" to=":r0b_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r2_split_c0" to=":r2_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r2_split_w0" to=":r2_split_c0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":r2_split_w0" to="r2baa" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2_split_w0" to="r2baaa" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r2a" to=":r2_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r2_split_w1" to="-r2a" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="-r2baa" to=":r2_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r2baaa" to=":r2_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r2b_split_w0" to="-r2bab" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="-r2bb" to=":r2b_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":r2b_split_w1" to="r2bb" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r2bba" to=":r2b_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2b_split_w1" to="r2bba" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="r2bab" to=":r2b_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":r2ba_split_w0" to="-r2baa" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2ba_split_w0" to="-r2baab" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-r2bab" to=":r2ba_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":r2ba_split_w1" to="r2bab" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="r2baa" to=":r2ba_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r2baab" to=":r2ba_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2baa_split_w0" to="r2baab" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r2baaa" to=":r2baa_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2baa_split_w1" to="-r2baaa" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r2baab" to=":r2baa_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2bb_split_w0" to="r2bbb" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="r2bba" to=":r2bb_split_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":r2bb_split_w1" to="-r2bba" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-r2bbb" to=":r2bb_split_w1" fromLane="0" toLane="0" dir="s" state="M"/>
 </net>
