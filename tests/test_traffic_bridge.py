@@ -341,3 +341,13 @@ def test_an_orphaned_libsumo_is_closed_by_the_next_bridge(crossroads):
         b.start(np.zeros((0, 2)), VehicleState(x=0.0, y=0.0, theta=0.0))
         assert b.step().time_s == pytest.approx(0.1)
     assert not libsumo.simulation.isLoaded()
+
+
+def test_gui_uses_sumo_gui_over_traci_when_a_display_exists(crossroads, monkeypatch):
+    net_file, grid = crossroads
+    monkeypatch.setenv("DISPLAY", ":99")
+    b = SumoBridge(net_file, grid, _scenario(), gui=True)
+    cmd = b._sumo_command()
+    assert cmd[0].endswith("sumo-gui") and "--start" in cmd and "--quit-on-end" in cmd
+    import traci
+    assert b._open_api() is traci
