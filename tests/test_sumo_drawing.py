@@ -120,6 +120,7 @@ def test_shipped_drawings_import_with_linked_lights_and_covered_roads(tmp_path, 
     r = import_drawing(MAPS / name, name, out_root=tmp_path)
     print(*r.report_lines(), sep="\n")
     assert r.lane_coverage > 0.95
+    assert r.lanes_on_road > 0.9          # and the lanes stay on the drawn road
     grid = OccupancyGrid.load(r.map_dir)
     net = read_net(r.net_file)
     lights = [z for z in grid.zones if z.code == Code.TRAFFIC_LIGHT]

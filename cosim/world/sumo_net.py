@@ -543,21 +543,35 @@ def lane_coverage(grid: OccupancyGrid, net, road_mask: np.ndarray | None = None,
     ``road_mask`` defaults to the grid's drivable cells. The check that a net built from a drawing
     covers the drawn roads; ``reach_lane_widths=0.5`` is the stricter "on a lane's surface" figure.
     """
-    if isinstance(net, (str, Path)):
-        net = read_net(net)
     mask = grid.drivable() if road_mask is None else np.asarray(road_mask, bool)
     n_road = int(mask.sum())
     if n_road == 0:
         return 0.0
-    near = np.zeros(grid.shape, np.uint8)
-    paint_grid = OccupancyGrid(codes=near, resolution_m=grid.resolution_m, origin_xy_m=grid.origin_xy_m)
+    band = _lane_band(grid, net, reach_lane_widths)
+    return float(band[mask].sum() / n_road)
+
+
+def lanes_on_road(grid: OccupancyGrid, net, road_mask: np.ndarray | None = None) -> float:
+    """Share of the car lanes' surface lying on road cells: the converse check (lanes off the drawn road)."""
+    mask = grid.drivable() if road_mask is None else np.asarray(road_mask, bool)
+    band = _lane_band(grid, net, 0.5)
+    n = int(band.sum())
+    return float(mask[band].sum() / n) if n else 0.0
+
+
+def _lane_band(grid: OccupancyGrid, net, reach_lane_widths: float) -> np.ndarray:
+    """Cells within ``reach_lane_widths`` lane widths of a car lane's centre line."""
+    if isinstance(net, (str, Path)):
+        net = read_net(net)
+    paint_grid = OccupancyGrid(codes=np.zeros(grid.shape, np.uint8), resolution_m=grid.resolution_m,
+                               origin_xy_m=grid.origin_xy_m)
     painter = _Painter(paint_grid)
     for e in _car_edges(net, internal=True):
         for lane in e.getLanes():
             if is_car_lane(lane):
                 # within k lane widths of the centre line = a band 2k lane widths wide
                 painter.polyline(np.asarray(lane.getShape()), 2.0 * reach_lane_widths * lane.getWidth(), 1)
-    return float((paint_grid.codes[mask] > 0).sum() / n_road)
+    return paint_grid.codes > 0
 
 
 def copy_tree_atomic(src: Path, dst: Path) -> None:
@@ -1360,6 +1374,7 @@ class DrawingImportResult:
     lint: NetLint
     lane_coverage: float
     lane_surface_coverage: float
+    lanes_on_road: float
     graph_nodes: int
     graph_roads: int
     netconvert_s: float
@@ -1374,7 +1389,8 @@ class DrawingImportResult:
             f"netconvert {self.netconvert_s:.2f} s)",
             "light zones: " + (", ".join(f"{z.name} -> {z.tls_id}:{z.link_index}" for z in lights) or "none"),
             f"lane coverage: {100 * self.lane_coverage:.1f} % of road cells within a lane width of a lane centre "
-            f"({100 * self.lane_surface_coverage:.1f} % on a lane's surface)",
+            f"({100 * self.lane_surface_coverage:.1f} % on a lane's surface); "
+            f"{100 * self.lanes_on_road:.1f} % of the lanes' surface on the drawn road",
             *("lint: " + s for s in self.lint.lines()),
             f"total {self.total_s:.2f} s",
         ]
@@ -1441,11 +1457,14 @@ def import_drawing(folder: str | Path, name: str, *, out_root: str | Path | None
         grid.zones = [linked_by_index.get(z.index, z) for z in grid.zones]
         coverage = lane_coverage(grid, net, road_mask=road)
         surface = lane_coverage(grid, net, road_mask=road, reach_lane_widths=0.5)
+        on_road = lanes_on_road(grid, net, road_mask=road)
         lint = lint_net(net)
         grid.source.update({"net": f"sumo_nets/{name}/{name}.net.xml", "lane_coverage": round(coverage, 4),
-                            "lane_surface_coverage": round(surface, 4), "lint": lint.to_json()})
+                            "lane_surface_coverage": round(surface, 4), "lanes_on_road": round(on_road, 4),
+                            "lint": lint.to_json()})
         (net_dir / "import.json").write_text(json.dumps({
-            "source": _project_relative(folder), "lane_coverage": coverage, "lane_surface_coverage": surface, "lint": lint.to_json(),
+            "source": _project_relative(folder), "lane_coverage": coverage, "lane_surface_coverage": surface,
+            "lanes_on_road": on_road, "lint": lint.to_json(),
             "nodes": len(graph.nodes), "roads": len(graph.segments)}, indent=1))
         map_build = tmp / "map"
         map_build.mkdir()
@@ -1463,7 +1482,7 @@ def import_drawing(folder: str | Path, name: str, *, out_root: str | Path | None
         else:
             copy_tree_atomic(map_build, target_map)
     return DrawingImportResult(name=name, net_file=nets_dir / name / f"{name}.net.xml", map_dir=target_map, grid=grid,
-                               lint=lint, lane_coverage=coverage, lane_surface_coverage=surface,
+                               lint=lint, lane_coverage=coverage, lane_surface_coverage=surface, lanes_on_road=on_road,
                                graph_nodes=len(graph.nodes),
                                graph_roads=len(graph.segments), netconvert_s=netconvert_s,
                                total_s=time.perf_counter() - t0)
