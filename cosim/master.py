@@ -36,7 +36,7 @@ from cosim.bus.messages import (ControlInput, GridMessage, NodeSetup, PathUpdate
 from cosim.bus.node import RUN_NODES
 from cosim.bus.transport import InProcessTransport, Transport
 from cosim.errors import CosimError, MissingPartError
-from cosim.report.runlog import COLUMNS, RunLog
+from cosim.report.runlog import RunLog
 from cosim.scenario import (Scenario, ScenarioError, load_scenario, resolve_map_dir, resolve_net_file,
                             scenario_to_dict)
 from cosim.world.codes import Code
@@ -51,6 +51,8 @@ GOAL_TOLERANCE_M = 2.0
 #: a stop sign counts as obeyed when the car was this slow at some tick from STOP_LOOKBACK_S before the zone
 STOPPED_MPS = 0.1
 STOP_LOOKBACK_S = 10.0
+#: the master's own progress along the path (for replanning) is updated every this many ticks
+PROGRESS_EVERY = 10
 COMPONENTS = ("traffic", "sensors", "navigation", "control", "vehicle", "ego", "log")
 
 
@@ -313,6 +315,7 @@ class Master:
         self._checkpoint_index = self._checkpoint_indices(path, self._remaining_checkpoints)
         stp, self.stp_info = tuned_stp(path, sc, cache=self.opt.stp_cache)
         x0, y0, th0 = float(path.xy[0, 0]), float(path.xy[0, 1]), float(path.heading[0])
+        self._last_est_xy = (x0, y0)
         self.transport.setup("sensors", self._node_setup(path=path))
         self.transport.setup("navigation", self._node_setup(path=path, initial_pose=(x0, y0, th0)))
         self.transport.setup("control", self._node_setup(path=path, stp=stp))
@@ -369,6 +372,7 @@ class Master:
             self.replans.append({"tick": tick, "ok": False, "error": str(e)})
             return
         self._set_path(tick, reply)
+        self._last_est_xy = (est.x, est.y)
         self._remaining_checkpoints = np.asarray(remaining, float)
         self._checkpoint_index = self._checkpoint_indices(reply.path, self._remaining_checkpoints)
         upd = PathUpdate(path=reply.path)
@@ -412,8 +416,10 @@ class Master:
         t6 = pc()
         self.readings, self.estimate, self.command = readings, est, cmd
         st = self.state
-        if self._progress is not None:
-            self._progress.update(est.x, est.y)
+        if self._progress is not None and (k % PROGRESS_EVERY == 0 or est.kidnap_detected):
+            # the estimate before this tick's one: a kidnap detection has already moved the estimate
+            self._progress.update(self._last_est_xy[0], self._last_est_xy[1])
+        self._last_est_xy = (est.x, est.y) if not est.kidnap_detected else self._last_est_xy
         if est.kidnap_detected:
             event = (event + ";" if event else "") + "replan"
             self._replan(k)
@@ -424,21 +430,22 @@ class Master:
         P = est.covariance
         gps = readings.gps_xy
         # floats as float, flags as 0/1 ints, text as str (RunLog writes floats with repr: lossless)
-        self.log.append((
-            k, (k + 1) * dt,
+        nan = math.nan
+        self.log.append_row(k, (
+            (k + 1) * dt,
             float(st.x), float(st.y), float(st.theta), float(st.phi), float(st.v), float(st.a), float(st.energy_J),
             float(st.power_W),
             float(est.x), float(est.y), float(est.theta), float(P[0, 0]), float(P[1, 1]), float(P[2, 2]),
-            float(est.speed_cap_mps),
-            float(cmd.v_cmd), float(cmd.steer_rate_cmd), cmd.reason, int(bool(cmd.done)),
-            float(mu), int(gps is not None), float(gps[0]) if gps is not None else "",
-            float(gps[1]) if gps is not None else "",
+            float(est.speed_cap_mps), float(cmd.v_cmd), float(cmd.steer_rate_cmd), float(mu),
+            float(gps[0]) if gps is not None else nan, float(gps[1]) if gps is not None else nan,
+        ), (
+            int(bool(cmd.done)), int(gps is not None),
             int(f.red_light), int(f.stop_sign), int(f.person), int(f.crosswalk), int(f.speed_limit),
             int(f.inherent_collision), int(f.proximity_collision), int(f.gps_lost), int(f.energy_empty),
             int(bool(est.kidnap_detected)),
-            int(readings.collisions), int(readings.contact_ticks), zone, code, light,
-            len(self.snapshot.vehicle_ids), len(self.snapshot.person_ids), event,
-        ))
+            int(readings.collisions), int(readings.contact_ticks), zone, code,
+            len(self.snapshot.vehicle_ids), len(self.snapshot.person_ids),
+        ), (str(cmd.reason), light, event))
         t7 = pc()
         tm = self.timings
         tm["traffic"].append(t1 - t0)

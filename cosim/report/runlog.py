@@ -15,18 +15,24 @@ from typing import Sequence
 
 import numpy as np
 
-#: Columns of log.csv, in order (SI units; headings rad; flags 0/1).
-COLUMNS: tuple[str, ...] = (
-    "tick", "time_s",
+#: Columns of log.csv, in order (SI units; headings rad; flags 0/1): the tick, then floats, integers, text.
+FLOAT_COLUMNS: tuple[str, ...] = (
+    "time_s",
     "x_m", "y_m", "theta_rad", "phi_rad", "v_mps", "a_mps2", "energy_J", "power_W",
     "est_x_m", "est_y_m", "est_theta_rad", "cov_xx", "cov_yy", "cov_tt", "speed_cap_mps",
-    "v_cmd_mps", "steer_rate_cmd_radps", "reason", "done",
-    "mu", "gps_fix", "gps_x_m", "gps_y_m",
-    "red_light", "stop_sign", "person", "crosswalk", "speed_limit", "inherent_collision",
-    "proximity_collision", "gps_lost", "energy_empty", "kidnap_detected",
-    "collisions", "contact_ticks", "front_zone", "front_code", "front_light",
-    "n_vehicles", "n_persons", "event",
+    "v_cmd_mps", "steer_rate_cmd_radps", "mu", "gps_x_m", "gps_y_m",
 )
+INT_COLUMNS: tuple[str, ...] = (
+    "done", "gps_fix", "red_light", "stop_sign", "person", "crosswalk", "speed_limit", "inherent_collision",
+    "proximity_collision", "gps_lost", "energy_empty", "kidnap_detected",
+    "collisions", "contact_ticks", "front_zone", "front_code", "n_vehicles", "n_persons",
+)
+TEXT_COLUMNS: tuple[str, ...] = ("reason", "front_light", "event")
+COLUMNS: tuple[str, ...] = ("tick",) + FLOAT_COLUMNS + INT_COLUMNS + TEXT_COLUMNS
+
+
+def _text(v: str) -> str:
+    return v.replace(",", ";").replace("\n", " ").replace('"', "'")
 
 
 def _cell(v) -> str:
@@ -37,7 +43,7 @@ def _cell(v) -> str:
     if t is bool or t is np.bool_:
         return "1" if v else "0"
     if t is str:
-        return v.replace(",", ";").replace("\n", " ").replace('"', "'")
+        return _text(v)
     if isinstance(v, (float, np.floating)):
         return repr(float(v))
     if isinstance(v, (int, np.integer)):
@@ -58,6 +64,14 @@ class RunLog:
         self._file.flush()
         self._buffer: list[str] = []
         self.rows = 0
+
+    def append_row(self, tick: int, floats: Sequence[float], ints: Sequence[int], texts: Sequence[str]) -> None:
+        """The fast path for rows in :data:`COLUMNS` order (floats by repr, C-level joins)."""
+        self._buffer.append(f"{tick},{','.join(map(repr, floats))},{','.join(map(str, ints))},"
+                            f"{','.join(map(_text, texts))}")
+        self.rows += 1
+        if len(self._buffer) >= self.flush_every:
+            self.flush()
 
     def append(self, values: Sequence) -> None:
         if len(values) != len(self.columns):
