@@ -247,7 +247,7 @@ def write_animation(out_dir: Path, fmt: str = "auto") -> Path:
     for _, xy in paths:
         cv2.polylines(overview, [np.round(to_px(xy)).astype(np.int32)], False, (255, 255, 0), 1, cv2.LINE_AA)
     panel_w = 300
-    frame_w, frame_h = W + panel_w, max(H, 2 * panel_w)
+    frame_w, frame_h = W + panel_w, max(H, 640)
     frame_h += frame_h % 2
     zoom_px = 280
     zoom_scale_cell = grid.resolution_m * zoom_px / (2 * ZOOM_HALF_M)  # px per cell in the zoom
@@ -301,16 +301,19 @@ def write_animation(out_dir: Path, fmt: str = "auto") -> Path:
             ex, ey = log["est_x_m"][i], log["est_y_m"][i]
             cv2.circle(zoom, tuple(int(q) for q in zpx(np.array([ex, ey]))), 3, (0, 255, 255), -1)
             img[10:10 + zoom_px, W + 10:W + 10 + zoom_px] = zoom
-            # speed gauge
-            cx, cy, rad = W + panel_w // 2, 2 * panel_w - 60, 90
+            cv2.rectangle(img, (W + 9, 9), (W + 10 + zoom_px, 10 + zoom_px), (255, 255, 255), 1)
+            cv2.putText(img, f"zoom +-{ZOOM_HALF_M:g} m", (W + 14, 26), font, 0.4, (255, 255, 255), 1)
+            # speed gauge, energy bar and clock at the bottom of the panel
+            cx, cy, rad = W + panel_w // 2, frame_h - 110, 80
             frac = min(1.0, max(0.0, log["v_mps"][i] / v_max))
             cv2.ellipse(img, (cx, cy), (rad, rad), 0, 180, 360, (200, 200, 200), 2)
             ang = math.pi * (1 - frac)
             cv2.line(img, (cx, cy), (int(cx + rad * math.cos(ang)), int(cy - rad * math.sin(ang))), (255, 80, 80), 3)
             cv2.putText(img, f"{log['v_mps'][i] * 3.6:4.1f} km/h", (cx - 55, cy + 25), font, 0.6, (255, 255, 255), 1)
             e_share = log["energy_J"][i] / max(log["energy_J"][0], 1e-9)
-            cv2.rectangle(img, (W + 20, cy + 40), (W + 20 + int(260 * max(0.0, e_share)), cy + 52), (0, 200, 0), -1)
-            cv2.putText(img, f"t = {log['time_s'][i]:6.1f} s   energy {100 * e_share:5.1f} %", (W + 20, cy + 72), font,
+            cv2.rectangle(img, (W + 20, cy + 38), (W + 20 + int(260 * max(0.0, e_share)), cy + 50), (0, 200, 0), -1)
+            cv2.rectangle(img, (W + 20, cy + 38), (W + 280, cy + 50), (200, 200, 200), 1)
+            cv2.putText(img, f"t = {log['time_s'][i]:6.1f} s   energy {100 * e_share:5.1f} %", (W + 20, cy + 70), font,
                         0.45, (255, 255, 255), 1)
             labels = [name.replace("_", " ") for name in FLAG_ROWS if name in log and log[name][i] > 0]
             reason = str(log["reason"][i])
@@ -321,6 +324,9 @@ def write_animation(out_dir: Path, fmt: str = "auto") -> Path:
                 labels.append(f"EVENT: {log['event'][i]}")
             for j, text in enumerate(labels[:8]):
                 cv2.putText(img, text, (W + 20, zoom_px + 40 + 20 * j), font, 0.5, (255, 255, 0), 1, cv2.LINE_AA)
+            if i + stride >= n:  # the last frame says how the run ended
+                cv2.putText(img, "end of the run", (W + 20, zoom_px + 40 + 20 * min(len(labels), 8)), font, 0.5,
+                            (255, 255, 255), 1, cv2.LINE_AA)
             writer.append_data(img)
     return path
 
