@@ -1329,6 +1329,8 @@ NETCONVERT_PLAIN_OPTIONS = (
     "--walkingareas", "true",
     "--junctions.corner-detail", "5",
     "--tls.default-type", "static",
+    # the seed's lights change every ~10 s (9.9 s red, 10 s green): a 20 s cycle where crossings allow it
+    "--tls.cycle.time", "20",
     "--default.sidewalk-width", f"{SIDEWALK_WIDTH_M}",
 )
 
