@@ -293,7 +293,8 @@ def import_osm(osm_file: str | Path, name: str, *, resolution_m: float = 0.2, ou
             net_build.replace(first)
             log += run_netconvert(["-s", str(first), "--node-files", str(tmp / "stops.nod.xml"),
                                    "--edge-files", str(tmp / "stops.edg.xml")], net_build,
-                                  what=f"net of {src.name} with its stop signs")
+                                  what=f"net of {src.name} with its stop signs",
+                                  header_options=[*args, "then", "stop-sign patch (priority_stop)"])
             net = read_net(net_build)
         netconvert_s = time.perf_counter() - t_nc
         (net_build.parent / "netconvert.log").write_text(log)

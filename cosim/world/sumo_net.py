@@ -89,7 +89,7 @@ def _log_tail(text: str, lines: int = 40) -> str:
 
 
 def run_netconvert(args: Sequence[str], out_file: str | Path, *, what: str = "net",
-                   timeout_s: float = 600.0) -> str:
+                   timeout_s: float = 600.0, header_options: Sequence[str] | None = None) -> str:
     """Run netconvert writing ``out_file``; returns its log.
 
     The net is written into a temporary folder next to ``out_file`` and moved into place only when
@@ -113,7 +113,8 @@ def run_netconvert(args: Sequence[str], out_file: str | Path, *, what: str = "ne
             raise NetconvertError(
                 f"netconvert {how} building the {what}; nothing was written to {out_file}.\n"
                 f"command: {' '.join(cmd)}\n--- netconvert log (tail) ---\n{_log_tail(log)}")
-        _normalise_header(tmp_net, " ".join(a for a in map(str, args) if not a.startswith(("/", "."))))
+        shown = args if header_options is None else header_options
+        _normalise_header(tmp_net, " ".join(a for a in map(str, shown) if not a.startswith(("/", "."))))
         os.replace(tmp_net, out_file)
     return log
 
