@@ -351,3 +351,41 @@ def test_gui_uses_sumo_gui_over_traci_when_a_display_exists(crossroads, monkeypa
     assert cmd[0].endswith("sumo-gui") and "--start" in cmd and "--quit-on-end" in cmd
     import traci
     assert b._open_api() is traci
+
+
+def _stop_sign_merge(net_file, grid, ego_on_road: bool):
+    """A SUMO car stops at the crossroads' stop sign (way 101 into node 6) and turns left onto the
+    service road, north, while the ego drives north on that road through node 6 at 3 m/s."""
+    sc = _scenario()
+    y0, v = 110.0, 3.0
+    path = np.array([[452.0, 60.0], [452.0, 142.0], [452.1, 157.0], [452.2, 280.0]])
+    far = VehicleState(x=600.0, y=600.0, theta=0.0)
+    t_enter, t_ego_through, min_gap = None, None, np.inf
+    with SumoBridge(net_file, grid, sc) as b:
+        b.start(path, VehicleState(x=452.0, y=y0, theta=math.pi / 2, v=v) if ego_on_road else far)
+        b.add_vehicle("car", ["101", "103#1"], depart_pos_m=100.0, depart_speed="max")
+        for k in range(300):
+            snap = b.step()
+            ego = VehicleState(x=452.0, y=y0 + v * 0.1 * (k + 1), theta=math.pi / 2, v=v) if ego_on_road else far
+            b.move_ego(ego)
+            front_y = ego.y + sc.vehicle.wheelbase_m + sc.vehicle.front_overhang_m
+            if t_ego_through is None and ego_on_road and front_y > 149.5:
+                t_ego_through = snap.time_s
+            if "car" in snap.vehicle_ids:
+                if t_enter is None and b.api.vehicle.getRoadID("car").startswith(":6"):
+                    t_enter = snap.time_s
+                fp = snap.vehicle_footprints[snap.vehicle_ids.index("car")]
+                if ego_on_road:
+                    min_gap = min(min_gap, float(np.min(np.hypot(fp[:, 0] - ego.x, fp[:, 1] - front_y))))
+        assert not b.api.simulation.getCollisions()
+    return t_enter, t_ego_through, min_gap
+
+
+def test_a_car_at_a_stop_sign_yields_to_the_ego_on_the_major_road(crossroads):
+    net_file, grid = crossroads
+    t_alone, _, _ = _stop_sign_merge(net_file, grid, ego_on_road=False)
+    t_enter, t_ego_through, min_gap = _stop_sign_merge(net_file, grid, ego_on_road=True)
+    assert t_alone is not None and t_enter is not None and t_ego_through is not None
+    assert t_enter > t_alone + 3.0          # it waited for the ego ...
+    assert t_enter >= t_ego_through - 0.5   # ... until the ego's front was through the junction
+    assert min_gap > 2.0
