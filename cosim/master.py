@@ -572,7 +572,7 @@ def make_transport(sc: Scenario, opt: RunOptions, out_dir: Path):
     children = [n for n in RUN_NODES if n not in tc.external_nodes]
     procs = NodeProcesses(children, endpoint, cfg_file, log_dir=out_dir / "nodes")
     transport = ZenohTransport(endpoint, cfg_file, node_timeout_s=tc.node_timeout_s,
-                               startup_timeout_s=getattr(tc, "startup_timeout_s", 60.0),
+                               startup_timeout_s=tc.startup_timeout_s,
                                pattern=opt.pattern or DEFAULT_PATTERN, supervisor=procs.check,
                                external_nodes=tc.external_nodes)
     return transport, procs

@@ -238,6 +238,8 @@ class TransportConfig:
     #: a Zenoh JSON5 config file (TLS, user/password) for runs across machines
     zenoh_config: str | None = None
     node_timeout_s: float = Field(default=5.0, gt=0)
+    #: how long the master waits for every node to join (and for set-up: map, plan) before failing
+    startup_timeout_s: float = Field(default=60.0, gt=0)
     #: nodes started by hand (`cosim node NAME`) instead of by the master
     external_nodes: list[str] = field(default_factory=list)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import threading
 import time
 
@@ -136,3 +137,39 @@ def test_missing_node_times_out_with_the_command_to_start_it():
     finally:
         tr.close()
     assert messages and f"cosim node navigation --connect {ep}" in messages[0]
+
+
+def test_query_pattern_gives_the_same_answers(tmp_path):
+    ep = free_loopback_endpoint()
+    server = NodeServer(COUNTER, ep)
+    th = threading.Thread(target=server.serve, daemon=True)
+    th.start()
+    tr = ZenohTransport(ep, node_timeout_s=2.0, startup_timeout_s=10.0, pattern="query")
+    try:
+        tr.open("run-Q", [COUNTER])
+        tr.setup(COUNTER, {"seed": 5})
+        got = [tr.step(COUNTER, k, float(k))["total"] for k in range(20)]
+    finally:
+        tr.close()
+        server.stop()
+        th.join(5)
+    assert [g.hex() for g in got] == [r.hex() for r in _reference_totals(20)]
+
+
+def test_a_zenoh_config_file_is_used_and_bad_ones_are_named(tmp_path):
+    from cosim.bus.zenoh_bus import make_zenoh_config
+    from cosim.errors import CosimError
+
+    cfg_file = tmp_path / "zenoh.json5"
+    cfg_file.write_text('{ mode: "client", transport: { link: { tx: { lease: 12345 } } } }')
+    cfg = make_zenoh_config(listen=["tcp/127.0.0.1:0"], config_file=cfg_file)
+    get = lambda key: json.loads(cfg.get_json(key))  # noqa: E731
+    assert get("transport/link/tx/lease") == 12345  # the file's settings stay
+    assert get("mode") == "peer" and get("scouting/multicast/enabled") is False
+    assert get("listen/endpoints") == ["tcp/127.0.0.1:0"]
+    with pytest.raises(CosimError, match="not found"):
+        make_zenoh_config(config_file=tmp_path / "missing.json5")
+    bad = tmp_path / "bad.json5"
+    bad.write_text("{ this is not json5")
+    with pytest.raises(CosimError, match="bad.json5"):
+        make_zenoh_config(config_file=bad)
