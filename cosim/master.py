@@ -401,7 +401,8 @@ class Master:
         t1 = pc()
         if self.opt.tick_observer is not None:
             self.opt.tick_observer(self, k, "traffic")  # SUMO has stepped; the FMU has not yet
-        readings = tr.step("sensors", k, SensorsInput(true_state=self.state, snapshot=self.snapshot))
+        sensed = self.state  # the true state this tick starts from (what the sensors read); logged with the estimate
+        readings = tr.step("sensors", k, SensorsInput(true_state=sensed, snapshot=self.snapshot))
         t2 = pc()
         est = tr.step("navigation", k, readings)
         t3 = pc()
@@ -415,7 +416,7 @@ class Master:
             self.bridge.move_ego(self.state)
         t6 = pc()
         self.readings, self.estimate, self.command = readings, est, cmd
-        st = self.state
+        st = sensed
         if self._progress is not None and (k % PROGRESS_EVERY == 0 or est.kidnap_detected):
             # the estimate before this tick's one: a kidnap detection has already moved the estimate
             self._progress.update(self._last_est_xy[0], self._last_est_xy[1])
@@ -432,7 +433,7 @@ class Master:
         # floats as float, flags as 0/1 ints, text as str (RunLog writes floats with repr: lossless)
         nan = math.nan
         self.log.append_row(k, (
-            (k + 1) * dt,
+            t,
             float(st.x), float(st.y), float(st.theta), float(st.phi), float(st.v), float(st.a), float(st.energy_J),
             float(st.power_W),
             float(est.x), float(est.y), float(est.theta), float(P[0, 0]), float(P[1, 1]), float(P[2, 2]),
@@ -459,6 +460,7 @@ class Master:
         if self.opt.tick_observer is not None:
             self.opt.tick_observer(self, k, "end")
         # end conditions
+        st = self.state
         if cmd.done:
             end = self.paths[-1][1].xy[-1]
             if math.hypot(st.x - end[0], st.y - end[1]) <= GOAL_TOLERANCE_M:

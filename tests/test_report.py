@@ -99,8 +99,9 @@ def test_summary_has_the_design_keys_and_agrees_with_the_log(short_run):
         assert k in s["plan"], k
     log = read_log(out / "log.csv")
     assert s["ticks"] == 120 and math.isclose(s["sim_time_s"], 12.0)
+    assert log["time_s"][0] == 0.0 and math.isclose(log["time_s"][-1], 11.9)
     assert s["end_reason"] == "max_ticks" and s["reached_goal"] is False
-    assert math.isclose(s["energy_left_J"], log["energy_J"][-1])
+    assert s["energy_left_J"] < log["energy_J"][-1]  # one more FMU step after the last row
     err = np.hypot(log["est_x_m"] - log["x_m"], log["est_y_m"] - log["y_m"])
     assert math.isclose(s["estimate_error_max_m"], float(err.max()))
     steps = np.hypot(np.diff(log["x_m"]), np.diff(log["y_m"]))

@@ -16,6 +16,8 @@ from typing import Sequence
 import numpy as np
 
 #: Columns of log.csv, in order (SI units; headings rad; flags 0/1): the tick, then floats, integers, text.
+#: A row is one tick: time_s and the true state it starts from (what the sensors read), the estimate and
+#: the commands computed in it.
 FLOAT_COLUMNS: tuple[str, ...] = (
     "time_s",
     "x_m", "y_m", "theta_rad", "phi_rad", "v_mps", "a_mps2", "energy_J", "power_W",

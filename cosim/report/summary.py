@@ -116,7 +116,9 @@ def build_summary(master) -> dict[str, Any]:
         red, stops = rule_violations(log, dt)
         end_heading = math.radians(sc.route.end_heading_deg)
         start_heading = math.radians(sc.route.start_heading_deg)
-        energy_left = float(log["energy_J"][-1])
+        # the log holds the state each tick starts from; the run ends one FMU step later
+        final = master.state if master.state is not None and master.end_reason != "error" else None
+        energy_left = float(final.energy_J) if final is not None else float(log["energy_J"][-1])
         straight = math.hypot(x[-1] - x0, y[-1] - y0)
         out.update({
             "distance_driven_m": dist,
