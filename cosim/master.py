@@ -620,7 +620,17 @@ def run_command(scenario, transport=None, out=None, gui=False, real_time=False, 
     sc = load_scenario(scenario or DEFAULT_SCENARIO)
     opt = RunOptions(transport=transport, out=out, gui=gui, real_time=True if real_time else None,
                      progress=progress, plots=plots, animation=animation)
-    result = run_scenario(sc, opt)
+    if opt.out is None:
+        opt.out = default_out_dir(sc)
+    try:
+        result = run_scenario(sc, opt)
+    except KeyboardInterrupt:
+        print(f"interrupted: the run stopped; its log so far is in {opt.out}", file=sys.stderr, flush=True)
+        raise
+    except CosimError:
+        if (Path(opt.out) / "log.csv").is_file():
+            print(f"the run's log so far is in {opt.out}", file=sys.stderr, flush=True)
+        raise
     s = result.summary
     print(f"run {s['run_id']} ({s['transport']}): {result.end_reason}; "
           f"{s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.1f} s ({s['real_time_factor']:.0f}x real time), "

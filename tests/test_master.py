@@ -203,3 +203,33 @@ def test_shipped_scenarios_reach_their_goals(tmp_path, name):
     assert s["cross_track_error_max_m"] < 1.0
     assert s["energy_used_J"] > 0 and s["distance_driven_m"] > 0.9 * s["plan"]["distance_m"]
     assert s["final_orientation_error_deg"] < 30.0
+
+
+def test_ctrl_c_stops_every_child_and_keeps_the_log(tmp_path):
+    from cosim.bus.zenoh_bus import free_loopback_endpoint
+
+    scn = scenario_copy(tmp_path, "track_basic", transport={"endpoint": free_loopback_endpoint()})
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(scn), "--out", str(out), "--real-time",
+                             "--no-plots", "--no-animation", "--no-progress"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            if (out / "log.csv").is_file() and (out / "log.csv").read_text().count("\n") > 1:
+                break
+            assert proc.poll() is None, proc.communicate()
+            time.sleep(0.1)
+        children = _children_of(proc.pid)
+        assert len([c for c in children.values() if " node " in c]) == 4
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130 and "interrupted" in err
+    for pid in children:
+        assert not Path(f"/proc/{pid}").exists() or "zombie" in Path(f"/proc/{pid}/status").read_text()
+    assert len(read_log(out / "log.csv")["tick"]) >= 50
+    import json
+    assert json.loads((out / "summary.json").read_text())["end_reason"] == "interrupted"
