@@ -187,9 +187,15 @@ def tuned_stp(path, sc: Scenario, cache: bool = True) -> tuple[float | None, dic
             pass
     res = ctl.tune_stp(path, sc)
     d = {"stp": float(res.stp), "tracking_error_m": float(res.tracking_error_m), "seconds": float(res.seconds)}
-    if cache:
+    if cache:  # written whole then renamed: parallel runs never read half a file
+        import os
+        import tempfile
+
         cache_file.parent.mkdir(parents=True, exist_ok=True)
-        cache_file.write_text(json.dumps(d))
+        fd, tmp = tempfile.mkstemp(dir=cache_file.parent, suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            f.write(json.dumps(d))
+        os.replace(tmp, cache_file)
     return float(res.stp), {**d, "source": "tuned"}
 
 

@@ -173,3 +173,27 @@ def test_a_zenoh_config_file_is_used_and_bad_ones_are_named(tmp_path):
     bad.write_text("{ this is not json5")
     with pytest.raises(CosimError, match="bad.json5"):
         make_zenoh_config(config_file=bad)
+
+
+def test_an_endpoint_in_use_is_a_clear_error():
+    from cosim.errors import CosimError
+
+    ep = free_loopback_endpoint()
+    first = open_session(listen=[ep])
+    try:
+        tr = ZenohTransport(ep, startup_timeout_s=1.0)
+        with pytest.raises(CosimError, match=r"cannot listen on .*port in use"):
+            tr.open("run-P", [COUNTER])
+        tr.close()
+    finally:
+        first.close()
+
+
+def test_unknown_node_names_are_refused_with_the_choices():
+    from cosim.bus.node import make_node
+    from cosim.errors import CosimError
+
+    with pytest.raises(CosimError, match="unknown node 'navigaton'.*control.*guidance.*navigation.*sensors"):
+        make_node("navigaton")
+    with pytest.raises(CosimError, match="cannot load"):
+        make_node("tests.test_bus_helpers:NoSuchNode")
