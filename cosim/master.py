@@ -250,6 +250,7 @@ class Master:
         self.run_id = ""
         self.stp_info: dict[str, Any] = {}
         self.fmu_file: Path | None = None
+        self.energy0 = 0.0
         self.net_file: Path | None = None
         self._route_zones: frozenset[int] = frozenset()
         self._checkpoint_index: list[int] = []

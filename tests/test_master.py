@@ -233,3 +233,16 @@ def test_ctrl_c_stops_every_child_and_keeps_the_log(tmp_path):
     assert len(read_log(out / "log.csv")["tick"]) >= 50
     import json
     assert json.loads((out / "summary.json").read_text())["end_reason"] == "interrupted"
+
+
+def test_a_failure_before_tick_0_still_leaves_a_summary(tmp_path):
+    from cosim.bus.zenoh_bus import free_loopback_endpoint
+
+    scn = scenario_copy(tmp_path, "track_basic", transport={"startup_timeout_s": 1.0,
+                                                             "external_nodes": ["guidance"]})
+    with pytest.raises(NodeError, match="guidance did not join within 1 s"):
+        run_scenario(load_scenario(scn), quick(transport="zenoh", out=tmp_path / "run",
+                                               endpoint=free_loopback_endpoint()))
+    import json
+    s = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert s["end_reason"] == "error" and "guidance did not join" in s["error"] and s["ticks"] == 0

@@ -341,6 +341,8 @@ class NodeServer:
         self.foreign_dropped = 0
         self.runs_served = 0
         self._handle_lock = threading.Lock()
+        self._handled = 0
+        self._handling_s = 0.0
         self._last_message = time.monotonic()
         self._stop = threading.Event()
         self.session = None
@@ -392,12 +394,15 @@ class NodeServer:
 
     def _on_message(self, data: bytes, query) -> None:
         with self._handle_lock:
+            t0 = time.perf_counter()
             self._last_message = time.monotonic()
             try:
                 finished = self._handle(data, query)
             except Exception as e:  # a reply that could not be sent; the master's timeout names this node
                 self.log(f"node {self.name}: could not answer: {type(e).__name__}: {e}")
                 return
+            self._handled += 1
+            self._handling_s += time.perf_counter() - t0
             if finished and self.once:
                 self._stop.set()
 
@@ -444,7 +449,10 @@ class NodeServer:
         base = dict(node=self.key, run_id=env.run_id, tick=env.tick, seq=env.seq, instance=self.instance)
         if env.kind == CLOSE:
             if self.bound_run:
-                self.log(f"node {self.name}: run {self.bound_run} closed")
+                mean_us = 1e6 * self._handling_s / max(1, self._handled)
+                self.log(f"node {self.name}: run {self.bound_run} closed ({self._handled} messages, "
+                         f"{mean_us:.0f} us each to decode, compute, encode and send)")
+                self._handled, self._handling_s = 0, 0.0
                 self.runs_served += 1
             self._unbind()
             return True
