@@ -246,3 +246,19 @@ def test_a_failure_before_tick_0_still_leaves_a_summary(tmp_path):
     import json
     s = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert s["end_reason"] == "error" and "guidance did not join" in s["error"] and s["ticks"] == 0
+
+
+def test_wet_road_sets_mu_for_its_window(tmp_path):
+    scn = scenario_copy(tmp_path, "track_basic", events={"wet_road": [{"start_time_s": 2.0, "end_time_s": 5.0,
+                                                                       "mu": 0.5}]})
+    run_scenario(load_scenario(scn), quick(transport="inprocess", out=tmp_path / "run", max_ticks=80))
+    log = read_log(tmp_path / "run" / "log.csv")
+    wet = (log["time_s"] >= 2.0 - 1e-9) & (log["time_s"] < 5.0 - 1e-9)
+    assert set(log["mu"][wet]) == {0.5} and set(log["mu"][~wet]) == {0.7} and wet.sum() == 30
+
+
+def test_an_empty_battery_ends_the_run(tmp_path):
+    scn = scenario_copy(tmp_path, "track_basic", vehicle={"energy_J": 20000.0})
+    res = run_scenario(load_scenario(scn), quick(transport="inprocess", out=tmp_path / "run"))
+    assert res.end_reason == "energy" and not res.reached_goal
+    assert res.summary["energy_left_J"] <= 0.0 and res.summary["sim_time_s"] < 60.0
