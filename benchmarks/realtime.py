@@ -6,8 +6,9 @@ Prints one line per configuration (real-time factor, mean tick, ratio to the
 in-process run without traffic measured first in this process) and, per
 configuration, the share of a tick each component takes (traffic = SUMO step
 and snapshot, sensors/navigation/control = node calls including transport,
-vehicle = FMU doStep, ego = moving the ego in SUMO, log = bookkeeping and the
-CSV row). Targets: >= 600x in-process without traffic, 75x with traffic,
+vehicle = FMU doStep, ego = moving the ego in SUMO, master = the loop's own
+work: progress, zones, the CSV row). With traffic, the top-up of vehicles and
+persons (every second) is outside the components but inside the wall time. Targets: >= 600x in-process without traffic, 75x with traffic,
 60x over Zenoh.
 """
 

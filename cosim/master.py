@@ -53,7 +53,8 @@ STOPPED_MPS = 0.1
 STOP_LOOKBACK_S = 10.0
 #: the master's own progress along the path (for replanning) is updated every this many ticks
 PROGRESS_EVERY = 10
-COMPONENTS = ("traffic", "sensors", "navigation", "control", "vehicle", "ego", "log")
+#: parts of a tick, timed: master = the loop's own work (progress, replans, zones, the log row)
+COMPONENTS = ("traffic", "sensors", "navigation", "control", "vehicle", "ego", "master")
 
 
 @dataclass
@@ -219,13 +220,12 @@ class PathProgress:
 class Master:
     """One run: set up every part, loop the ticks, write the outputs. ``run()`` once."""
 
-    def __init__(self, scenario: Scenario, transport: Transport, out_dir: Path, options: RunOptions | None = None,
-                 announce: Callable[[str], None] | None = None) -> None:
+    def __init__(self, scenario: Scenario, transport: Transport, out_dir: Path,
+                 options: RunOptions | None = None) -> None:
         self.sc = scenario
         self.transport = transport
         self.out_dir = Path(out_dir)
         self.opt = options or RunOptions()
-        self.announce = announce or (lambda m: print(m, file=sys.stderr, flush=True))
         self.dt = float(scenario.simulation.dt_s)
         self.real_time = self.opt.real_time if self.opt.real_time is not None else scenario.simulation.real_time
         self.scenario_dir = Path(scenario.source_path).parent if scenario.source_path else Path.cwd()
@@ -257,7 +257,6 @@ class Master:
         self._progress: PathProgress | None = None
         self.wall_start = 0.0
         self.wall_loop_s = 0.0
-        self.trajectory: dict[str, list] = {"x": [], "y": [], "est_x": [], "est_y": []}
 
     # -- set-up ---------------------------------------------------------------
     def _load_world(self) -> None:
@@ -318,7 +317,8 @@ class Master:
         self.plan_reply = self._plan(-1, cps, math.radians(sc.route.start_heading_deg))
         path = self.plan_reply.path
         self._set_path(0, self.plan_reply)
-        self._remaining_checkpoints = cps[1:]
+        passed = path.checkpoints_xy if path.checkpoints_xy is not None and len(path.checkpoints_xy) >= 2 else cps
+        self._remaining_checkpoints = np.asarray(passed, float)[1:]  # what a replan still has to visit
         self._checkpoint_index = self._checkpoint_indices(path, self._remaining_checkpoints)
         stp, self.stp_info = tuned_stp(path, sc, cache=self.opt.stp_cache)
         x0, y0, th0 = float(path.xy[0, 0]), float(path.xy[0, 1]), float(path.heading[0])
@@ -408,6 +408,7 @@ class Master:
         t1 = pc()
         if self.opt.tick_observer is not None:
             self.opt.tick_observer(self, k, "traffic")  # SUMO has stepped; the FMU has not yet
+            t1 = pc()  # an observer's own work is no component's
         sensed = self.state  # the true state this tick starts from (what the sensors read); logged with the estimate
         readings = tr.step("sensors", k, SensorsInput(true_state=sensed, snapshot=self.snapshot))
         t2 = pc()
@@ -462,7 +463,7 @@ class Master:
         tm["control"].append(t4 - t3)
         tm["vehicle"].append(t5 - t4)
         tm["ego"].append(t6 - t5)
-        tm["log"].append(t7 - t6)
+        tm["master"].append(t7 - t6)
         self.tick = k
         if self.opt.tick_observer is not None:
             self.opt.tick_observer(self, k, "end")
