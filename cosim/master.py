@@ -291,7 +291,9 @@ class Master:
     def _plan(self, tick: int, checkpoints_xy: np.ndarray, start_heading: float) -> PlanReply:
         req = PlanRequest(checkpoints_xy=np.asarray(checkpoints_xy, float), start_heading_rad=float(start_heading),
                           end_heading_rad=math.radians(self.sc.route.end_heading_deg))
-        reply = self.transport.step("guidance", tick, req)
+        # planning takes longer than a tick: it gets the start-up timeout
+        reply = self.transport.step("guidance", tick, req, timeout_s=max(self.sc.transport.node_timeout_s,
+                                                                          self.sc.transport.startup_timeout_s))
         for w in reply.warnings:
             self.warnings.append(f"plan at tick {tick}: {w}")
         return reply

@@ -45,7 +45,8 @@ class Transport:
     def setup(self, name: str, config: Any) -> Any:
         raise NotImplementedError
 
-    def step(self, name: str, tick: int, inputs: Any) -> Any:
+    def step(self, name: str, tick: int, inputs: Any, timeout_s: float | None = None) -> Any:
+        """One lock-step call; ``timeout_s`` overrides the node timeout (e.g. for planning)."""
         raise NotImplementedError
 
     def call(self, name: str, op: str, payload: Any, tick: int = -1) -> Any:
@@ -99,7 +100,7 @@ class InProcessTransport(Transport):
         except Exception as e:
             raise _wrap_failure(name, "setup", e) from e
 
-    def step(self, name: str, tick: int, inputs: Any) -> Any:
+    def step(self, name: str, tick: int, inputs: Any, timeout_s: float | None = None) -> Any:
         try:
             return self._io(self._node(name).step(tick, self._io(inputs)))
         except Exception as e:

@@ -285,8 +285,8 @@ class ZenohTransport(Transport):
         return self._request(name, SETUP, -1, config, timeout_s=max(self.node_timeout_s, self.startup_timeout_s),
                              what="setup")
 
-    def step(self, name: str, tick: int, inputs: Any) -> Any:
-        return self._request(name, STEP, tick, inputs, what=f"tick {tick}")
+    def step(self, name: str, tick: int, inputs: Any, timeout_s: float | None = None) -> Any:
+        return self._request(name, STEP, tick, inputs, what=f"tick {tick}", timeout_s=timeout_s)
 
     def call(self, name: str, op: str, payload: Any, tick: int = -1) -> Any:
         return self._request(name, CALL, tick, payload, op=op, what=op,
