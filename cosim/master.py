@@ -251,6 +251,8 @@ class Master:
         self.stp_info: dict[str, Any] = {}
         self.fmu_file: Path | None = None
         self.energy0 = 0.0
+        #: (tick, vehicle footprints, person positions) per tick, kept for the animation when one is wanted
+        self._traffic_frames: list | None = [] if self.opt.animation else None
         self.net_file: Path | None = None
         self._route_zones: frozenset[int] = frozenset()
         self._checkpoint_index: list[int] = []
@@ -407,6 +409,8 @@ class Master:
             self.events.append({"tick": k, "time_s": t, "event": "kidnap", "to": list(jump)})
         t0 = pc()
         self.snapshot = self.bridge.step() if self.bridge is not None else self._empty_snapshot(t + dt)
+        if self._traffic_frames is not None:  # references only (each snapshot is new): the animation draws them
+            self._traffic_frames.append((k, self.snapshot.vehicle_footprints, self.snapshot.persons_xy))
         t1 = pc()
         if self.opt.tick_observer is not None:
             self.opt.tick_observer(self, k, "traffic")  # SUMO has stepped; the FMU has not yet
@@ -526,10 +530,16 @@ class Master:
             from cosim.report.outputs import write_paths
             write_paths(self.out_dir, self.paths)
 
+    def _write_traffic(self) -> None:
+        if self._traffic_frames and self.out_dir.is_dir():
+            from cosim.report.outputs import write_traffic
+            write_traffic(self.out_dir, self._traffic_frames)
+
     def close(self) -> None:
         """Release everything (each step guarded: closing must not hide the run's outcome)."""
         for fn in (lambda: self.log and self.log.close(),
                    self._write_paths,
+                   self._write_traffic,
                    lambda: self.transport.close(),
                    lambda: self.bridge and self.bridge.close(),
                    lambda: self.vehicle and self.vehicle.close()):

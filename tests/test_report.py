@@ -135,3 +135,18 @@ def test_plots_and_animation_are_written(short_run):
         reader.close()
     assert n == 120  # a short run: every tick is a frame
     assert shape[0] >= 600 and shape[1] >= 300 + 200  # overview + the zoom/gauge panel
+
+
+def test_traffic_is_kept_for_the_animation(tmp_path):
+    from cosim.report.outputs import read_traffic
+
+    res = run_scenario(load_scenario("campus_gps_pedestrians"),
+                       RunOptions(transport="inprocess", out=tmp_path, progress=False, plots=False, animation=True,
+                                  max_ticks=250))
+    assert res.summary.get("report_problems") is None
+    frames = read_traffic(tmp_path)
+    log = read_log(tmp_path / "log.csv")
+    assert sorted(frames) == list(range(250))
+    counts = np.array([len(frames[k][1]) for k in range(250)])
+    assert np.array_equal(counts, log["n_persons"]) and counts.max() > 0
+    assert (tmp_path / "animation.mp4").is_file() or (tmp_path / "animation.gif").is_file()

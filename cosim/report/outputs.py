@@ -1,6 +1,6 @@
 """After a run: the seed's figures (matplotlib, Agg) and an animation of the run (OpenCV frames, imageio).
 
-Both read only the run folder (scenario.toml, log.csv, plan_paths.csv) and the
+Both read only the run folder (scenario.toml, log.csv, plan_paths.csv, traffic.npz) and the
 map it names, so they can be re-made for any finished or crashed run:
 ``python -m cosim.report.outputs RUN_DIR``.
 """
@@ -33,6 +33,32 @@ def write_paths(out_dir: Path, paths: list) -> Path:
             for (x, y), h in zip(np.asarray(path.xy, float), np.asarray(path.heading, float)):
                 w.writerow([i, tick, repr(float(x)), repr(float(y)), repr(float(h))])
     return p
+
+
+TRAFFIC_FILE = "traffic.npz"
+
+
+def write_traffic(out_dir: Path, frames: list) -> Path:
+    """Other vehicles' footprints and persons per tick (for the animation), as flat arrays with tick indices."""
+    ticks = np.array([f[0] for f in frames], np.int64)
+    nv = np.array([len(f[1]) for f in frames], np.int64)
+    npers = np.array([len(f[2]) for f in frames], np.int64)
+    veh = np.concatenate([np.asarray(f[1], float).reshape(-1, 4, 2) for f in frames]) if nv.sum() else np.zeros((0, 4, 2))
+    per = np.concatenate([np.asarray(f[2], float).reshape(-1, 2) for f in frames]) if npers.sum() else np.zeros((0, 2))
+    p = Path(out_dir) / TRAFFIC_FILE
+    np.savez_compressed(p, ticks=ticks, n_vehicles=nv, n_persons=npers, vehicles=veh, persons=per)
+    return p
+
+
+def read_traffic(out_dir: Path) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """tick -> (vehicle footprints (V, 4, 2), person positions (P, 2)); empty when the run kept none."""
+    p = Path(out_dir) / TRAFFIC_FILE
+    if not p.is_file():
+        return {}
+    d = np.load(p)
+    iv = np.concatenate([[0], np.cumsum(d["n_vehicles"])])
+    ip = np.concatenate([[0], np.cumsum(d["n_persons"])])
+    return {int(t): (d["vehicles"][iv[i]:iv[i + 1]], d["persons"][ip[i]:ip[i + 1]]) for i, t in enumerate(d["ticks"])}
 
 
 def read_paths(out_dir: Path) -> list[tuple[int, np.ndarray]]:
@@ -230,8 +256,17 @@ def write_animation(out_dir: Path, fmt: str = "auto") -> Path:
     # the overview: the area the run used, scaled to about 640 px
     xs = np.concatenate([log["x_m"]] + [p[1][:, 0] for p in paths])
     ys = np.concatenate([log["y_m"]] + [p[1][:, 1] for p in paths])
-    rc0 = grid.world_to_cell(np.array([xs.min() - 15, ys.max() + 15]))
-    rc1 = grid.world_to_cell(np.array([xs.max() + 15, ys.min() - 15]))
+    x_lo, x_hi, y_lo, y_hi = xs.min() - 15, xs.max() + 15, ys.min() - 15, ys.max() + 15
+    # no sliver of a view for a straight route: each side at least 60 % of the other
+    for lo, hi, other in (("x_lo", "x_hi", y_hi - y_lo), ("y_lo", "y_hi", x_hi - x_lo)):
+        span = {"x_lo": x_hi - x_lo, "y_lo": y_hi - y_lo}[lo]
+        grow = max(0.0, 0.6 * other - span) / 2
+        if lo == "x_lo":
+            x_lo, x_hi = x_lo - grow, x_hi + grow
+        else:
+            y_lo, y_hi = y_lo - grow, y_hi + grow
+    rc0 = grid.world_to_cell(np.array([x_lo, y_hi]))
+    rc1 = grid.world_to_cell(np.array([x_hi, y_lo]))
     r0, c0 = max(0, rc0[0]), max(0, rc0[1])
     r1, c1 = min(grid.height, rc1[0] + 1), min(grid.width, rc1[1] + 1)
     crop = base[r0:r1, c0:c1]
@@ -264,6 +299,7 @@ def write_animation(out_dir: Path, fmt: str = "auto") -> Path:
         writer = imageio.get_writer(path, mode="I", duration=1.0 / FPS, loop=0)
     font = cv2.FONT_HERSHEY_SIMPLEX
     trail = to_px(np.stack([log["x_m"], log["y_m"]], -1))
+    traffic = read_traffic(out_dir)
     with writer:
         for i in range(0, n, stride):
             x, y, th = log["x_m"][i], log["y_m"][i], log["theta_rad"][i]
@@ -272,6 +308,11 @@ def write_animation(out_dir: Path, fmt: str = "auto") -> Path:
             cv2.polylines(ov, [np.round(trail[: i + 1]).astype(np.int32)], False, (255, 0, 0), 1, cv2.LINE_AA)
             for poly, col in ((cam_fp, (0, 200, 0)), (lid_fp, (255, 128, 0))):
                 cv2.polylines(ov, [np.round(to_px(_to_world(poly, x, y, th))).astype(np.int32)], True, col, 1)
+            others, persons = traffic.get(int(log["tick"][i]), (np.zeros((0, 4, 2)), np.zeros((0, 2))))
+            if len(others):
+                cv2.fillPoly(ov, list(np.round(to_px(others)).astype(np.int32)), (230, 230, 230))
+            for q in np.round(to_px(persons)).astype(np.int32):
+                cv2.circle(ov, (int(q[0]), int(q[1])), 2, (255, 0, 255), -1)
             cv2.fillPoly(ov, [np.round(to_px(_car_polygon(x, y, th, sc.vehicle))).astype(np.int32)], (255, 0, 0))
             img[:H, :W] = ov
             # zoom: +-ZOOM_HALF_M around the car, drawn at full resolution
@@ -295,6 +336,10 @@ def write_animation(out_dir: Path, fmt: str = "auto") -> Path:
                 near = np.hypot(xy[:, 0] - x, xy[:, 1] - y) < 1.5 * ZOOM_HALF_M
                 if near.any():
                     cv2.polylines(zoom, [zpx(xy[near])], False, (255, 255, 0), 1, cv2.LINE_AA)
+            for fp in others:
+                cv2.fillPoly(zoom, [zpx(fp)], (230, 230, 230))
+            for q in zpx(persons):
+                cv2.circle(zoom, (int(q[0]), int(q[1])), max(2, int(0.3 * zs / grid.resolution_m)), (255, 0, 255), -1)
             for poly, col in ((cam_fp, (0, 200, 0)), (lid_fp, (255, 128, 0))):
                 cv2.polylines(zoom, [zpx(_to_world(poly, x, y, th))], True, col, 1, cv2.LINE_AA)
             cv2.polylines(zoom, [zpx(_car_polygon(x, y, th, sc.vehicle))], True, (255, 0, 0), 2, cv2.LINE_AA)
