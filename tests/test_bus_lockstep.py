@@ -197,3 +197,39 @@ def test_unknown_node_names_are_refused_with_the_choices():
         make_node("navigaton")
     with pytest.raises(CosimError, match="cannot load"):
         make_node("tests.test_bus_helpers:NoSuchNode")
+
+
+def test_an_external_node_that_dies_is_noticed_without_waiting_for_the_timeout():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    ep = free_loopback_endpoint()
+    root = Path(__file__).resolve().parent.parent
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "node", COUNTER, "--connect", ep], cwd=root,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    tr = ZenohTransport(ep, node_timeout_s=30.0, startup_timeout_s=60.0)  # no supervisor: not our child
+    try:
+        tr.open("run-X", [COUNTER])
+        tr.setup(COUNTER, {"seed": 1})
+        assert tr.step(COUNTER, 0, 1.0)["tick"] == 0
+        proc.kill()
+        t0 = time.monotonic()
+        with pytest.raises(NodeError, match=r"CounterNode \(instance \w+\) left the run"):
+            tr.step(COUNTER, 1, 1.0)
+        assert time.monotonic() - t0 < 1.5
+    finally:
+        tr.close()
+        proc.kill()
+        proc.wait(5)
+
+
+def test_a_hand_started_node_is_released_when_its_master_goes(served_counter):
+    tr, server, ep = served_counter
+    assert tr.step(COUNTER, 0, 0.0)["tick"] == 0
+    assert server.bound_run == "run-A"
+    tr.session.close()  # the master vanishes without closing the run
+    deadline = time.monotonic() + 3.0
+    while server.bound_run and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert server.bound_run == ""

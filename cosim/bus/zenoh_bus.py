@@ -32,6 +32,10 @@ from cosim.bus.node import Node, make_node
 from cosim.bus.transport import Transport
 from cosim.errors import CosimError, NodeError
 
+#: liveliness tokens: a master per run, a node per process
+ALIVE_MASTER = "cosim/alive/master"
+ALIVE_NODE = "cosim/alive/node"
+
 PUBSUB = "pubsub"
 QUERY = "query"
 #: Chosen by benchmarks/bus_pattern.py: the pattern with the lower p99 round trip.
@@ -143,6 +147,7 @@ class ZenohTransport(Transport):
         self._sub = None
         self._closed = False
         self._last_decode_error = ""
+        self._gone: dict[str, str] = {}
 
     # -- receiving ----------------------------------------------------------
     def _on_sample(self, sample) -> None:
@@ -152,6 +157,25 @@ class ZenohTransport(Transport):
             self._undecodable(e)
             return
         self._accept(env)
+
+    def _on_liveliness(self, sample) -> None:
+        zenoh = _zenoh()
+        if sample.kind != zenoh.SampleKind.DELETE:
+            return
+        parts = str(sample.key_expr).split("/")
+        key, instance = parts[-2], parts[-1]
+        with self._lock:
+            for name, inst in self._instances.items():
+                if inst == instance and node_key(name) == key:
+                    self._gone[name] = instance
+
+    def _check_nodes(self) -> None:
+        """Raise NodeError when a node of this run left the network (its process ended or its link dropped)."""
+        self.supervisor()
+        if self._gone:
+            name, instance = next(iter(self._gone.items()))
+            raise NodeError(f"node {name} (instance {instance}) left the run: its process ended or its network "
+                            f"link to {self.endpoint} dropped")
 
     def _undecodable(self, e: Exception) -> None:
         with self._lock:
@@ -186,6 +210,9 @@ class ZenohTransport(Transport):
         names = list(names)
         self.session = open_session(listen=[self.endpoint], config_file=self.config_file)
         self._sub = self.session.declare_subscriber("cosim/node/*/rep", self._on_sample)
+        # liveliness: nodes see this run's master go, the master sees a node's process or link go
+        self._token = self.session.liveliness().declare_token(f"{ALIVE_MASTER}/{self.run_id}")
+        self._alive_sub = self.session.liveliness().declare_subscriber(f"{ALIVE_NODE}/**", self._on_liveliness)
         for name in names:
             self._pubs[name] = self.session.declare_publisher(
                 f"cosim/node/{node_key(name)}/req", congestion_control=zenoh.CongestionControl.BLOCK, express=True)
@@ -220,7 +247,7 @@ class ZenohTransport(Transport):
                     f"node(s) {', '.join(missing)} did not join within {self.startup_timeout_s:g} s on "
                     f"{self.endpoint}{hint}. Start a missing node with `cosim node NAME --connect {self.endpoint}` "
                     "or check the endpoint and firewall")
-            self.supervisor()
+            self._check_nodes()
             for name in missing:
                 self._send(name, Envelope(kind=PING, node=node_key(name), run_id=self.run_id))
             time.sleep(PING_PERIOD_S)
@@ -257,7 +284,7 @@ class ZenohTransport(Transport):
                 reply = self._replies.get(timeout=max(0.0, min(POLL_SLICE_S, remaining)))
                 break
             except queue.Empty:
-                self.supervisor()
+                self._check_nodes()
                 if time.monotonic() >= deadline:
                     with self._lock:
                         self._expect = None
@@ -345,10 +372,14 @@ class NodeServer:
         self._handling_s = 0.0
         self._last_message = time.monotonic()
         self._stop = threading.Event()
+        self._wake = threading.Event()
+        self._master_gone = False
+        self._master_watch = None
         self.session = None
 
     def stop(self) -> None:
         self._stop.set()
+        self._wake.set()
 
     def _parent_gone(self) -> bool:
         if self.parent_pid is None:
@@ -374,12 +405,20 @@ class NodeServer:
                                            lambda q: self._on_message(q.payload.to_bytes() if q.payload else b"", q))
             self._pub = self.session.declare_publisher(f"cosim/node/{self.key}/rep",
                                                        congestion_control=zenoh.CongestionControl.BLOCK, express=True)
+            self._token = self.session.liveliness().declare_token(f"{ALIVE_NODE}/{self.key}/{self.instance}")
             self.log(f"node {self.name}: connecting to {self.endpoint}; waiting for a run")
-            while not self._stop.wait(0.25):
+            while not self._stop.is_set():
+                self._wake.wait(0.25)
+                self._wake.clear()
+                if self._stop.is_set():
+                    break
                 if self._parent_gone():
                     self.log(f"node {self.name}: the master process is gone; exiting")
                     return 1
                 with self._handle_lock:
+                    if self.bound_run and self._master_gone:
+                        self.log(f"node {self.name}: the master of run {self.bound_run} is gone; released")
+                        self._unbind()
                     if self.bound_run and time.monotonic() - self._last_message > self.idle_unbind_s:
                         self.log(f"node {self.name}: run {self.bound_run} silent for {self.idle_unbind_s:g} s; "
                                  "released")
@@ -406,7 +445,28 @@ class NodeServer:
             if finished and self.once:
                 self._stop.set()
 
+    def _watch_master(self, run_id: str) -> None:
+        zenoh = _zenoh()
+
+        def on_change(sample) -> None:
+            if sample.kind == zenoh.SampleKind.DELETE:
+                self._master_gone = True
+                if self.once:
+                    self._stop.set()
+                else:
+                    self._wake.set()
+
+        self._master_gone = False
+        self._master_watch = self.session.liveliness().declare_subscriber(f"{ALIVE_MASTER}/{run_id}", on_change)
+
     def _unbind(self) -> None:
+        watch, self._master_watch = getattr(self, "_master_watch", None), None
+        if watch is not None:
+            try:
+                watch.undeclare()
+            except Exception:
+                pass
+        self._master_gone = False
         if self.node is not None:
             try:
                 self.node.close()
@@ -468,6 +528,7 @@ class NodeServer:
                 self._unbind()
                 self.node = self.node_factory()
                 self.bound_run = env.run_id
+                self._watch_master(env.run_id)
                 self.log(f"node {self.name}: serving run {env.run_id}")
                 out = self.node.setup(env.payload)
             elif self.node is None:
