@@ -151,12 +151,15 @@ def write_scenario_toml(sc: Scenario, path: Path) -> None:
 
 def default_out_dir(sc: Scenario) -> Path:
     stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-    out = paths.RUNS_DIR / f"{sc.name}-{stamp}"
+    paths.RUNS_DIR.mkdir(parents=True, exist_ok=True)
     n = 1
-    while out.exists():
-        n += 1
-        out = paths.RUNS_DIR / f"{sc.name}-{stamp}-{n}"
-    return out
+    while True:  # created here, so two runs started in the same second never share a folder
+        out = paths.RUNS_DIR / (f"{sc.name}-{stamp}" if n == 1 else f"{sc.name}-{stamp}-{n}")
+        try:
+            out.mkdir()
+            return out
+        except FileExistsError:
+            n += 1
 
 
 def mu_at(sc: Scenario, time_s: float) -> float:
