@@ -18,8 +18,9 @@ from cosim.errors import CosimError
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
 from cosim.world.osm import OsmError, clean_osm, import_osm, parse_bbox
-from cosim.world.sumo_net import (NetconvertError, largest_component_edges, read_net, sumo_proj_latlon_to_world,
-                                  sumo_proj_lonlat_to_xy, sumo_proj_world_to_latlon, sumo_proj_xy_to_lonlat)
+from cosim.world.georef import (latlon_to_world, sumo_proj_latlon_to_world, sumo_proj_lonlat_to_xy,
+                               sumo_proj_world_to_latlon, sumo_proj_xy_to_lonlat, world_to_latlon)
+from cosim.world.sumo_net import NetconvertError, largest_component_edges, read_net
 
 from sumo_helpers import CROSSROADS_NODES, local_to_latlon, write_crossroads_osm
 
@@ -84,6 +85,9 @@ def test_georeference_is_exact_both_ways(crossroads):
     latlon = sumo_proj_world_to_latlon(geo, pts)
     assert latlon[:, 0] == pytest.approx(sumo_proj_xy_to_lonlat(geo, pts)[:, 1])
     assert np.abs(sumo_proj_latlon_to_world(geo, latlon) - pts).max() < 1e-6
+    # the generic georeference functions dispatch to the net's projection
+    assert np.array_equal(world_to_latlon(geo, pts), latlon)
+    assert np.abs(latlon_to_world(geo, latlon) - pts).max() < 1e-6
 
 
 def test_grid_cells_match_the_net_frame(crossroads):

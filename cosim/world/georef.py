@@ -1,12 +1,14 @@
-"""Flat-earth georeference: world metres <-> latitude/longitude, and GeoJSON export of a path.
+"""Georeference: world metres <-> latitude/longitude, and GeoJSON export of a path.
 
-Two kinds, stored as plain dicts in ``OccupancyGrid.georeference`` (and grid.json):
+Three kinds, stored as plain dicts in ``OccupancyGrid.georeference`` (and grid.json):
 
 - ``{"kind": "two_points", "points": [{"xy_m": [x, y], "lat_deg": .., "lon_deg": ..}, x2]}``:
   the seed's rule (seed-algorithms G1): latitude is linear in world y and
   longitude linear in world x, through the two reference points (north-up map).
 - ``{"kind": "anchor", "xy_m": [x, y], "lat_deg": .., "lon_deg": ..}``: one point,
   local tangent plane (north = +y, metres per degree from a spherical earth).
+- ``{"kind": "sumo_proj", "proj_parameter": .., "net_offset_m": [ox, oy], ...}``: a SUMO
+  net's own projection (OSM imports), exact through pyproj as SUMO projects.
 
 Earth radius 6 371 000 m, as the seed.
 """
@@ -20,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.errors import CosimError
+from cosim.errors import CosimError, MissingPartError
 
 EARTH_RADIUS_M = 6_371_000.0
 
@@ -92,11 +94,49 @@ def _linear_coefficients(georef: dict[str, Any]) -> tuple[float, float, float, f
         dlat_dy = math.degrees(1.0 / EARTH_RADIUS_M)
         dlon_dx = math.degrees(1.0 / (EARTH_RADIUS_M * math.cos(math.radians(la0))))
         return la0 - y0 * dlat_dy, dlat_dy, lo0 - x0 * dlon_dx, dlon_dx
-    raise GeoreferenceError(f"unknown georeference kind {kind!r} (allowed: two_points, anchor)")
+    raise GeoreferenceError(f"unknown georeference kind {kind!r} (allowed: two_points, anchor, sumo_proj)")
+
+
+def _proj(georef: dict[str, Any]):
+    if georef.get("kind") != "sumo_proj":
+        raise GeoreferenceError(f"georeference kind {georef.get('kind')!r} is not 'sumo_proj'")
+    try:
+        import pyproj
+    except ImportError as e:  # pragma: no cover - dependency
+        raise MissingPartError("pyproj is needed to convert SUMO net metres to lat/lon: pip install pyproj") from e
+    return pyproj.Proj(georef["proj_parameter"])
+
+
+def sumo_proj_xy_to_lonlat(georef: dict[str, Any], xy: np.ndarray) -> np.ndarray:
+    """World (net) metres (..., 2) -> (lon, lat) degrees (..., 2), exactly as SUMO projects."""
+    xy = np.asarray(xy, dtype=float)
+    ox, oy = georef["net_offset_m"]
+    lon, lat = _proj(georef)(xy[..., 0] - ox, xy[..., 1] - oy, inverse=True)
+    return np.stack([lon, lat], axis=-1)
+
+
+def sumo_proj_lonlat_to_xy(georef: dict[str, Any], lonlat: np.ndarray) -> np.ndarray:
+    """(lon, lat) degrees (..., 2) -> world (net) metres (..., 2)."""
+    ll = np.asarray(lonlat, dtype=float)
+    ox, oy = georef["net_offset_m"]
+    x, y = _proj(georef)(ll[..., 0], ll[..., 1])
+    return np.stack([np.asarray(x) + ox, np.asarray(y) + oy], axis=-1)
+
+
+def sumo_proj_world_to_latlon(georef: dict[str, Any], xy_m: np.ndarray) -> np.ndarray:
+    """World (net) metres (..., 2) -> [lat_deg, lon_deg] (..., 2): the order of cosim.world.georef."""
+    return sumo_proj_xy_to_lonlat(georef, xy_m)[..., ::-1]
+
+
+def sumo_proj_latlon_to_world(georef: dict[str, Any], latlon_deg: np.ndarray) -> np.ndarray:
+    """[lat_deg, lon_deg] (..., 2) -> world (net) metres (..., 2)."""
+    return sumo_proj_lonlat_to_xy(georef, np.asarray(latlon_deg, float)[..., ::-1])
 
 
 def world_to_latlon(georef: dict[str, Any], xy_m: np.ndarray) -> np.ndarray:
     """World points (..., 2) [x, y] -> (..., 2) [lat_deg, lon_deg]."""
+    if isinstance(georef, dict) and georef.get("kind") == "sumo_proj":
+        return sumo_proj_world_to_latlon(georef, xy_m)
     lat0, dlat_dy, lon0, dlon_dx = _linear_coefficients(georef)
     xy = np.asarray(xy_m, dtype=float)
     return np.stack([lat0 + xy[..., 1] * dlat_dy, lon0 + xy[..., 0] * dlon_dx], axis=-1)
@@ -104,6 +144,8 @@ def world_to_latlon(georef: dict[str, Any], xy_m: np.ndarray) -> np.ndarray:
 
 def latlon_to_world(georef: dict[str, Any], latlon_deg: np.ndarray) -> np.ndarray:
     """(..., 2) [lat_deg, lon_deg] -> world points (..., 2) [x, y]."""
+    if isinstance(georef, dict) and georef.get("kind") == "sumo_proj":
+        return sumo_proj_latlon_to_world(georef, latlon_deg)
     lat0, dlat_dy, lon0, dlon_dx = _linear_coefficients(georef)
     ll = np.asarray(latlon_deg, dtype=float)
     return np.stack([(ll[..., 1] - lon0) / dlon_dx, (ll[..., 0] - lat0) / dlat_dy], axis=-1)

@@ -29,8 +29,8 @@ from cosim import paths
 from cosim.errors import CosimError
 from cosim.world.grid import OccupancyGrid
 from cosim.world.sumo_net import (NetLint, RasterOptions, copy_tree_atomic, is_car_lane, lint_net,
-                                  net_georeference, rasterise_net, read_net, run_netconvert, sumo_home,
-                                  sumo_proj_lonlat_to_xy)
+                                  net_georeference, rasterise_net, read_net, run_netconvert, sumo_home)
+from cosim.world.georef import sumo_proj_lonlat_to_xy
 
 OVERPASS_URL = "https://overpass-api.de/api/interpreter"
 OSM_SUFFIXES = (".osm", ".osm.xml", ".xml", ".osm.gz", ".osm.xml.gz")

@@ -293,42 +293,6 @@ def net_georeference(net) -> dict[str, Any] | None:
     }
 
 
-def _proj(georef: dict[str, Any]):
-    if georef.get("kind") != "sumo_proj":
-        raise CosimError(f"georeference kind {georef.get('kind')!r} is not 'sumo_proj'")
-    try:
-        import pyproj
-    except ImportError as e:  # pragma: no cover - dependency
-        raise MissingPartError("pyproj is needed to convert SUMO net metres to lat/lon: pip install pyproj") from e
-    return pyproj.Proj(georef["proj_parameter"])
-
-
-def sumo_proj_xy_to_lonlat(georef: dict[str, Any], xy: np.ndarray) -> np.ndarray:
-    """World (net) metres (..., 2) -> (lon, lat) degrees (..., 2), exactly as SUMO projects."""
-    xy = np.asarray(xy, dtype=float)
-    ox, oy = georef["net_offset_m"]
-    lon, lat = _proj(georef)(xy[..., 0] - ox, xy[..., 1] - oy, inverse=True)
-    return np.stack([lon, lat], axis=-1)
-
-
-def sumo_proj_lonlat_to_xy(georef: dict[str, Any], lonlat: np.ndarray) -> np.ndarray:
-    """(lon, lat) degrees (..., 2) -> world (net) metres (..., 2)."""
-    ll = np.asarray(lonlat, dtype=float)
-    ox, oy = georef["net_offset_m"]
-    x, y = _proj(georef)(ll[..., 0], ll[..., 1])
-    return np.stack([np.asarray(x) + ox, np.asarray(y) + oy], axis=-1)
-
-
-def sumo_proj_world_to_latlon(georef: dict[str, Any], xy_m: np.ndarray) -> np.ndarray:
-    """World (net) metres (..., 2) -> [lat_deg, lon_deg] (..., 2): the order of cosim.world.georef."""
-    return sumo_proj_xy_to_lonlat(georef, xy_m)[..., ::-1]
-
-
-def sumo_proj_latlon_to_world(georef: dict[str, Any], latlon_deg: np.ndarray) -> np.ndarray:
-    """[lat_deg, lon_deg] (..., 2) -> world (net) metres (..., 2)."""
-    return sumo_proj_lonlat_to_xy(georef, np.asarray(latlon_deg, float)[..., ::-1])
-
-
 # --------------------------------------------------------------------------- rasterising
 @dataclass
 class RasterOptions:
