@@ -337,9 +337,20 @@ def resolve_map_dir(sc: Scenario) -> Path:
 
 
 def resolve_net_file(sc: Scenario) -> Path | None:
-    """The SUMO net of the scenario's map (sumo_nets/NAME/NAME.net.xml), or None if there is none."""
-    name = Path(sc.map).name
-    for c in (paths.SUMO_NETS_DIR / name / f"{name}.net.xml", paths.SUMO_NETS_DIR / name / f"{name}.net.xml.gz"):
-        if c.is_file():
-            return c
+    """The SUMO net of the scenario's map, or None if there is none.
+
+    Looked for as sumo_nets/NAME/NAME.net.xml(.gz) beside the map folder's maps/ (a map imported
+    with --out-root elsewhere), then in the project's sumo_nets/.
+    """
+    try:
+        map_dir = resolve_map_dir(sc)
+    except ScenarioError:
+        map_dir = None
+    name = map_dir.name if map_dir is not None else Path(sc.map).name
+    roots = [map_dir.resolve().parent.parent / "sumo_nets"] if map_dir is not None else []
+    roots.append(paths.SUMO_NETS_DIR)
+    for root in roots:
+        for c in (root / name / f"{name}.net.xml", root / name / f"{name}.net.xml.gz"):
+            if c.is_file():
+                return c
     return None

@@ -100,3 +100,18 @@ def test_campus_lights_stops_route_meets_light_stop_speed_zone_and_crosswalk():
         codes |= set(c.tolist())
     assert {Code.TRAFFIC_LIGHT, Code.STOP_SIGN, Code.SPEED_LIMIT, Code.CROSSWALK} <= codes
     assert mid[0] == 260.0  # the mid checkpoint lies on the east street leg
+
+
+def test_net_file_found_beside_a_map_imported_elsewhere(tmp_path):
+    """A map imported with --out-root DIR has its net in DIR/sumo_nets/NAME, found from the map folder."""
+    from cosim.scenario import resolve_net_file, scenario_from_dict
+
+    _grid("track").save(tmp_path / "maps" / "mine")
+    net = tmp_path / "sumo_nets" / "mine" / "mine.net.xml"
+    sc = scenario_from_dict({"map": str(tmp_path / "maps" / "mine")})
+    assert resolve_net_file(sc) is None
+    net.parent.mkdir(parents=True)
+    net.write_text("<net/>")
+    assert resolve_net_file(sc) == net.resolve()
+    # a project map still resolves to the project's net
+    assert resolve_net_file(scenario_from_dict({"map": "track"})) == ROOT / "sumo_nets" / "track" / "track.net.xml"
