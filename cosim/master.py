@@ -261,6 +261,7 @@ class Master:
         self._checkpoint_index: list[int] = []
         self._progress: PathProgress | None = None
         self.wall_start = 0.0
+        self.setup_wall_s = 0.0
         self.wall_loop_s = 0.0
 
     # -- set-up ---------------------------------------------------------------
@@ -557,6 +558,7 @@ class Master:
         self.wall_start = time.perf_counter()
         try:
             self.setup()
+            self.setup_wall_s = time.perf_counter() - self.wall_start
             self.loop()
         except BaseException as e:
             self.error = f"{type(e).__name__}: {e}" if not isinstance(e, KeyboardInterrupt) else "interrupted (Ctrl-C)"

@@ -100,7 +100,8 @@ def build_summary(master) -> dict[str, Any]:
     out["end_reason"] = master.end_reason
     out["sim_time_s"] = sim_time
     out["ticks"] = n
-    out["wall_time_s"] = wall
+    out["wall_time_s"] = wall  # the loop's; set-up (nodes, plan, stp, SUMO, FMU) is setup_wall_time_s
+    out["setup_wall_time_s"] = float(master.setup_wall_s)
     out["real_time_factor"] = sim_time / wall if wall > 0 else 0.0
     if n:
         x, y = log["x_m"], log["y_m"]
