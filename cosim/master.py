@@ -319,7 +319,10 @@ class Master:
         register_part_types()  # the nodes' replies carry the parts' own types
         self.out_dir.mkdir(parents=True, exist_ok=True)
         write_scenario_toml(sc, self.out_dir / "scenario.toml")
-        self.transport.open(self.run_id, RUN_NODES)
+        # the bus tells runs apart by run id plus a random suffix: two runs of one scenario are still two runs
+        import uuid
+        self.bus_run_id = f"{self.run_id}.{uuid.uuid4().hex[:8]}"
+        self.transport.open(self.bus_run_id, RUN_NODES)
         self.transport.setup("guidance", self._node_setup())
         cps = np.asarray(sc.route.checkpoints, float)
         self.plan_reply = self._plan(-1, cps, math.radians(sc.route.start_heading_deg))
