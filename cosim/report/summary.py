@@ -151,6 +151,7 @@ def build_summary(master) -> dict[str, Any]:
     out["bus"] = master.transport.counters.to_json()
     out["seed"] = int(sc.simulation.seed)
     out["run_id"] = master.run_id
+    out["bus_run_id"] = getattr(master, "bus_run_id", "")
     out["scenario"] = sc.name
     out["stp"] = master.stp_info
     out["node_step_time_s"] = {name: _stats(master.timings[name]) for name in ("sensors", "navigation", "control")}
