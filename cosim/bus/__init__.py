@@ -1,1 +1,12 @@
-"""Bus: nodes, typed messages, transports (in-process, Zenoh) and the lock-step protocol."""
+"""Bus: nodes, typed messages, transports (in-process, Zenoh) and the lock-step protocol.
+
+    from cosim.bus.node import Node, make_node, RUN_NODES        # the node contract and registry
+    from cosim.bus.transport import InProcessTransport            # direct calls (fastest)
+    from cosim.bus.zenoh_bus import ZenohTransport, serve_node    # master side / node side over Zenoh
+    from cosim.bus.processes import NodeProcesses                 # child node processes and their supervision
+    from cosim.bus import codec                                   # lossless msgpack wire format
+
+A transport is used the same way whatever carries it: ``open(run_id, names)``,
+``setup(name, config)``, ``step(name, tick, inputs)``, ``call(name, op, payload)``,
+``close()``. Every call is lock-step: it returns once that node answered it.
+"""
