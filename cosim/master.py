@@ -24,7 +24,7 @@ import math
 import signal
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
@@ -35,13 +35,13 @@ from cosim.bus.messages import (ControlInput, GridMessage, NodeSetup, PathUpdate
                                 SensorsInput)
 from cosim.bus.node import RUN_NODES
 from cosim.bus.transport import InProcessTransport, Transport
-from cosim.errors import CosimError, MissingPartError
+from cosim.errors import CosimError
 from cosim.report.runlog import RunLog
 from cosim.scenario import (Scenario, ScenarioError, load_scenario, resolve_map_dir, resolve_net_file,
                             scenario_to_dict)
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
-from cosim.world.state import VehicleState, wrap_angle
+from cosim.world.state import VehicleState
 
 DEFAULT_SCENARIO = "campus_lights_stops"
 #: the seed aborts a run after this many consecutive ticks of contact ("car lost")

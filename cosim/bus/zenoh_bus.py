@@ -297,15 +297,8 @@ class ZenohTransport(Transport):
         return reply.payload
 
     def _on_reply(self, reply) -> None:
-        ok = reply.ok
-        if ok is None:
-            return
-        try:
-            env = codec.decode(ok.payload.to_bytes())
-        except codec.CodecError as e:
-            self._undecodable(e)
-            return
-        self._accept(env)
+        if reply.ok is not None:
+            self._on_sample(reply.ok)
 
     def setup(self, name: str, config: Any) -> Any:
         # set-up may load a map, plan or tune: allow it the start-up time, not just a tick's timeout

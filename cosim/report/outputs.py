@@ -88,7 +88,8 @@ def _map_rgb(grid) -> np.ndarray:
     return colour_lut()[grid.codes]
 
 
-def _cross_track(log, paths) -> np.ndarray:
+def cross_track_errors(log: dict[str, np.ndarray], paths: list[tuple[int, np.ndarray]]) -> np.ndarray:
+    """Per log row: distance from the true position to the path in force at that tick (nearest sample)."""
     from scipy.spatial import cKDTree
 
     t = log["tick"].astype(int)
@@ -148,7 +149,7 @@ def write_plots(out_dir: Path) -> list[Path]:
     save(fig, "path_map.png")
 
     # 2. position errors
-    cte = _cross_track(log, paths)
+    cte = cross_track_errors(log, paths)
     est_err = np.hypot(log["est_x_m"] - log["x_m"], log["est_y_m"] - log["y_m"])
     fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     ax[0].plot(t, cte, color="tab:red")

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from cosim.report.outputs import cross_track_errors
 from cosim.report.runlog import read_log
 from cosim.world.codes import Code
 from cosim.world.state import wrap_angle
@@ -31,23 +32,6 @@ def _stats(values) -> dict[str, float]:
         return {"mean_s": 0.0, "p99_s": 0.0, "max_s": 0.0, "total_s": 0.0, "n": 0}
     return {"mean_s": float(a.mean()), "p99_s": float(np.percentile(a, 99)), "max_s": float(a.max()),
             "total_s": float(a.sum()), "n": int(len(a))}
-
-
-def _cross_track(log: dict[str, np.ndarray], paths: list[tuple[int, Any]]) -> np.ndarray:
-    from scipy.spatial import cKDTree
-
-    n = len(log["tick"])
-    out = np.full(n, np.nan)
-    if not paths or not n:
-        return out
-    ticks = log["tick"].astype(int)
-    starts = [p[0] for p in paths] + [10 ** 12]
-    pts = np.stack([log["x_m"], log["y_m"]], axis=-1)
-    for (t0, path), t1 in zip(paths, starts[1:]):
-        sel = (ticks >= t0) & (ticks < t1)
-        if sel.any():
-            out[sel] = cKDTree(np.asarray(path.xy, float)).query(pts[sel])[0]
-    return out
 
 
 def _zone_visits(log: dict[str, np.ndarray], code: int) -> list[tuple[int, int, int]]:
@@ -112,7 +96,7 @@ def build_summary(master) -> dict[str, Any]:
         ev = log["event"]
         jumps[:] = [("kidnap" in str(e)) for e in ev]
         dist = float(step[~jumps].sum())
-        cte = _cross_track(log, master.paths)
+        cte = cross_track_errors(log, [(t0, np.asarray(p.xy, float)) for t0, p in master.paths])
         est_err = np.hypot(log["est_x_m"] - x, log["est_y_m"] - y)
         red, stops = rule_violations(log, dt)
         end_heading = math.radians(sc.route.end_heading_deg)
