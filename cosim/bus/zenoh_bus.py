@@ -173,6 +173,10 @@ class ZenohTransport(Transport):
         """Raise NodeError when a node of this run left the network (its process ended or its link dropped)."""
         self.supervisor()
         if self._gone:
+            # a child process that exited says more (its exit code): give its exit a moment to show
+            for _ in range(4):
+                time.sleep(0.05)
+                self.supervisor()
             name, instance = next(iter(self._gone.items()))
             raise NodeError(f"node {name} (instance {instance}) left the run: its process ended or its network "
                             f"link to {self.endpoint} dropped")
