@@ -70,8 +70,8 @@ def _open_osm_text(path: Path) -> bytes:
     if raw[:2] == b"\x1f\x8b":
         try:
             raw = gzip.decompress(raw)
-        except OSError as e:
-            raise OsmError(f"{path}: a broken gzip file ({e})") from e
+        except (OSError, EOFError) as e:  # EOFError: a truncated download
+            raise OsmError(f"{path}: a broken gzip file ({e}); download or compress it again") from e
     return raw
 
 
