@@ -82,6 +82,17 @@ def _tc(api):
     return api.constants
 
 
+def require_display() -> None:
+    """Raise MissingPartError unless sumo-gui can open a window (a display, and sumo-gui installed).
+
+    `cosim run --gui` calls it before any work, so a run never plans and tunes only to fail at SUMO's start.
+    """
+    if os.name != "nt" and not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+        raise MissingPartError("--gui needs a display (DISPLAY is not set): run without --gui, on a desktop, "
+                               "with X forwarding (ssh -X), or under a virtual display (xvfb-run cosim run --gui)")
+    sumo_binary("sumo-gui")  # a missing binary is named here too, not after the planning
+
+
 class SumoBridge:
     """SUMO world of one run. ``start`` -> ``step``/``move_ego`` per tick -> ``close``."""
 
@@ -155,9 +166,7 @@ class SumoBridge:
 
     def _open_api(self):
         if self.gui:
-            if os.name != "nt" and not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
-                raise MissingPartError("--gui needs a display (DISPLAY is not set): run without --gui, "
-                                       "or on a desktop / with X forwarding")
+            require_display()
             import traci
             return traci
         import libsumo
