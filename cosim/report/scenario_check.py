@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from cosim import paths
-from cosim.errors import CosimError
+from cosim.errors import CosimError, MissingPartError
 from cosim.scenario import (Scenario, ScenarioError, VehicleConfig, load_scenario, resolve_map_dir,
                             resolve_net_file)
 from cosim.world.codes import Code
@@ -180,6 +180,52 @@ def _check_events(sc: Scenario, grid: OccupancyGrid, rep: CheckReport) -> None:
     rep.summary.append("events:    " + ", ".join(parts))
 
 
+def missing_net_message(sc: Scenario, map_dir: Path | None) -> str:
+    """What to say when a scenario's map has no SUMO net: where it was looked for and how to build it."""
+    map_name = map_dir.name if map_dir is not None else Path(sc.map).name
+    looked = [paths.SUMO_NETS_DIR / map_name / f"{map_name}.net.xml"]
+    if map_dir is not None and map_dir.resolve().parent.parent / "sumo_nets" != paths.SUMO_NETS_DIR:
+        looked.insert(0, map_dir.resolve().parent.parent / "sumo_nets" / map_name / f"{map_name}.net.xml")
+    how = f"`cosim import drawing {map_dir or 'maps/' + map_name} --name {map_name}`"
+    if map_dir is not None and not (map_dir / "drawing.json").is_file():
+        how = f"`cosim import osm FILE --name {map_name}` (or `cosim import drawing DIR --name {map_name}`)"
+    return (f"map {map_name!r} has no SUMO net ({' nor '.join(str(p) for p in looked)} found); "
+            f"build it with {how}")
+
+
+def require_net_file(sc: Scenario) -> Path:
+    """The scenario's SUMO net; a map without one is a MissingPartError saying how to build it.
+
+    `cosim run` calls it before any work: SUMO is the world (lights, traffic, persons), and a run
+    without it would quietly drive an empty map.
+    """
+    net = resolve_net_file(sc)
+    if net is None:
+        try:
+            map_dir = resolve_map_dir(sc)
+        except ScenarioError:
+            map_dir = None
+        raise MissingPartError(f"{sc.source_path or sc.name}: {missing_net_message(sc, map_dir)}")
+    return net
+
+
+def _check_plan(sc: Scenario, grid: OccupancyGrid, rep: CheckReport) -> None:
+    """Plan the route as `cosim run` will: an unreachable checkpoint is an error here, not at run time."""
+    from cosim.report.plan_plot import plan_scenario
+
+    try:
+        _, result = plan_scenario(sc, grid=grid)
+    except CosimError as e:  # PlanningError, or planner settings it refuses
+        rep.errors.append(f"{rep.where}: route.checkpoints: {e}")
+        return
+    m = result.metrics
+    for w in result.warnings:
+        rep.warnings.append(f"{rep.where}: plan: {w}")
+    rep.summary.append(f"plan:      {m.distance_m:.1f} m, predicted {m.predicted_duration_s:.1f} s at "
+                       f"{m.mean_velocity_kmh:.1f} km/h mean, on road: {'yes' if m.on_road else 'NO'}"
+                       + (f", checkpoints skipped: {list(m.checkpoints_skipped)}" if m.checkpoints_skipped else ""))
+
+
 def _check_files(sc: Scenario, rep: CheckReport, vehicle_check: VehicleCheck | None) -> None:
     where = rep.where
     base = Path(sc.source_path).parent if sc.source_path else Path(".")
@@ -187,11 +233,7 @@ def _check_files(sc: Scenario, rep: CheckReport, vehicle_check: VehicleCheck | N
     rep.net_file = net
     map_name = Path(sc.map).name
     if net is None:
-        how = f"`cosim import drawing maps/{map_name} --name {map_name}`"
-        if rep.map_dir is not None and not (rep.map_dir / "drawing.json").is_file():
-            how = f"`cosim import osm FILE --name {map_name}`"
-        rep.errors.append(f"{where}: map {map_name!r} has no SUMO net ({paths.SUMO_NETS_DIR / map_name / (map_name + '.net.xml')} "
-                          f"not found); build it with {how}")
+        rep.errors.append(f"{where}: {missing_net_message(sc, rep.map_dir)}")
     elif rep.grid is not None:
         unlinked = [z.name for z in rep.grid.zones if z.code == Code.TRAFFIC_LIGHT and not z.tls_id]
         if unlinked:
@@ -256,7 +298,10 @@ def check_scenario(path: str | Path, vehicle_check: VehicleCheck | None = None) 
         rep.errors.append(str(e))
     if rep.grid is not None:
         rep.summary.append(describe_grid(rep.grid, rep.map_dir))
+        n_errors = len(rep.errors)
         _check_route(sc, rep.grid, rep)
+        if len(rep.errors) == n_errors:  # checkpoints on the road: can the planner join them?
+            _check_plan(sc, rep.grid, rep)
         _check_events(sc, rep.grid, rep)
     _check_files(sc, rep, vehicle_check)
     if sc.simulation.end_time_s < sc.simulation.dt_s:
