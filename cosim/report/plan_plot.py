@@ -139,14 +139,18 @@ def plan_table(metrics_json: dict, title: str = "") -> str:
     return "\n".join(lines)
 
 
-def plan_scenario(scenario) -> tuple[OccupancyGrid, PlanResult]:
-    """Load the scenario's map and plan its route (what `cosim plan` and the master do before tick 0)."""
+def plan_scenario(scenario, grid: OccupancyGrid | None = None) -> tuple[OccupancyGrid, PlanResult]:
+    """Plan the scenario's route on its map (what `cosim plan` and the master do before tick 0).
+
+    ``grid``: the scenario's map, when the caller has loaded it already.
+    """
     import math
 
     from cosim.guidance import plan_route
     from cosim.scenario import resolve_map_dir
 
-    grid = OccupancyGrid.load(resolve_map_dir(scenario))
+    if grid is None:
+        grid = OccupancyGrid.load(resolve_map_dir(scenario))
     route = scenario.route
     result = plan_route(grid, np.asarray(route.checkpoints, dtype=float).reshape(-1, 2),
                         math.radians(route.start_heading_deg), math.radians(route.end_heading_deg),
@@ -160,3 +164,28 @@ def plot_target(plot: str | Path, scenario_name: str) -> Path:
     if p.is_dir() or str(plot).endswith(("/", "\\")) or p.suffix == "":
         return p / f"{scenario_name}_plan.png"
     return p
+
+
+def plan_geojson(grid: OccupancyGrid, result: PlanResult, scenario_name: str = "") -> dict:
+    """The planned path (LineString) and its checkpoints (Points) as GeoJSON lon/lat, the plan's figures as
+    the path's properties. The grid must be georeferenced (else a GeoreferenceError saying so)."""
+    from cosim.world.georef import path_to_geojson, world_to_latlon
+
+    figures = result.metrics.to_json()
+    gj = path_to_geojson(grid, result.path.xy, {"scenario": scenario_name, "kind": "planned_path", **figures})
+    cps = result.path.checkpoints_xy if result.path.checkpoints_xy is not None else np.zeros((0, 2))
+    for i, (lat, lon) in enumerate(world_to_latlon(grid.georeference, np.asarray(cps, float).reshape(-1, 2))):
+        gj["features"].append({"type": "Feature", "geometry": {"type": "Point", "coordinates": [float(lon), float(lat)]},
+                               "properties": {"kind": "checkpoint", "index": i,
+                                              "xy_m": [float(cps[i][0]), float(cps[i][1])]}})
+    return gj
+
+
+def write_plan_geojson(grid: OccupancyGrid, result: PlanResult, out: str | Path, scenario_name: str = "") -> Path:
+    """`cosim plan --geojson FILE`: write :func:`plan_geojson` to FILE (a folder gets <scenario>_plan.geojson)."""
+    from cosim.world.georef import write_geojson
+
+    p = Path(out)
+    if p.is_dir() or str(out).endswith(("/", "\\")):
+        p = p / f"{scenario_name}_plan.geojson"
+    return write_geojson(p, plan_geojson(grid, result, scenario_name))
