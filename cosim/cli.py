@@ -44,9 +44,16 @@ def run(
     plots: Annotated[bool, typer.Option(help="write the plots after the run")] = True,
     animation: Annotated[bool, typer.Option(help="render the animation after the run")] = True,
 ) -> None:
-    """Run a scenario closed-loop and write the run's outputs."""
-    from cosim.master import run_command
+    """Run a scenario closed-loop and write the run's outputs (runs/<scenario>-<UTC time>/ unless --out)."""
+    from cosim.master import DEFAULT_SCENARIO, run_command
+    from cosim.report.scenario_check import require_net_file
+    from cosim.scenario import load_scenario
 
+    # what would fail at SUMO's start fails here, before planning, tuning and starting the nodes
+    if gui:
+        from cosim.traffic import require_display
+        require_display()
+    require_net_file(load_scenario(scenario or DEFAULT_SCENARIO))
     run_command(scenario, transport=transport.value if transport else None, out=out, gui=gui,
                 real_time=real_time, progress=progress, plots=plots, animation=animation)
 
@@ -55,16 +62,25 @@ def run(
 def plan(
     scenario: Annotated[str, typer.Argument(help="scenario file or name")],
     json_out: Annotated[bool, typer.Option("--json", help="print the figures as JSON (DESIGN keys)")] = False,
-    plot: Annotated[Optional[Path], typer.Option(help="where to write the plan plot (PNG)")] = None,
+    plot: Annotated[Optional[Path], typer.Option(help="where to write the plan plot (PNG, or a folder)")] = None,
+    geojson: Annotated[Optional[Path], typer.Option(
+        help="also write the path as GeoJSON lon/lat (georeferenced maps: campus, OSM imports)")] = None,
 ) -> None:
     """Guidance only: plan, smooth, print the predicted table."""
     import json
 
-    from cosim.report.plan_plot import plan_scenario, plan_table, plot_plan, plot_target
+    from cosim.report.plan_plot import plan_scenario, plan_table, plot_plan, plot_target, write_plan_geojson
+    from cosim.report.scenario_check import load_map_of
     from cosim.scenario import load_scenario
 
     sc = load_scenario(scenario)
-    grid, result = plan_scenario(sc)
+    _, grid = load_map_of(sc)
+    if geojson is not None and not grid.georeference:  # say so before planning
+        from cosim.world.georef import GeoreferenceError
+        raise GeoreferenceError(f"--geojson: map {grid.name!r} of {sc.source_path} has no georeference, so its "
+                                "path has no lat/lon: drop --geojson, give the map's drawing a two_points scale "
+                                "or an anchor, or use an OSM import")
+    grid, result = plan_scenario(sc, grid=grid)
     for w in result.warnings:
         typer.secho(f"warning: {w}", err=True, fg=typer.colors.YELLOW)
     figures = result.metrics.to_json()
@@ -76,6 +92,8 @@ def plan(
     if plot is not None:
         out = plot_plan(grid, result, plot_target(plot, sc.name), sc.vehicle.max_speed_kmh, title=f"{sc.name}")
         typer.secho(f"plot: {out}", err=True)
+    if geojson is not None:
+        typer.secho(f"geojson: {write_plan_geojson(grid, result, geojson, sc.name)}", err=True)
 
 
 @app.command()
