@@ -1,9 +1,11 @@
 """Grid sensors: camera, lidar, proximity and inherent-collision prediction on the occupancy grid.
 
-Pure and vectorised: a :class:`GridSampler` holds every footprint's points in
-the car frame, pre-scaled to cells; each tick it rotates and translates them
-with the pose and reads the (dynamic) layer with one ``np.take``. The
-evaluation functions below turn the sampled codes into detections and flags.
+Pure: a :class:`GridSampler` holds every footprint's points in the car
+frame, pre-scaled to cells; each tick one compiled loop (:func:`_gather`)
+rotates and translates them with the pose and reads codes and zones of the
+cells they fall on (a dozen numpy passes over ~1700 points cost more than the
+arithmetic). The evaluation functions below turn the sampled codes into
+detections and flags.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
@@ -23,7 +26,7 @@ CAMERA_CODES = (Code.CROSSWALK, Code.TRAFFIC_LIGHT, Code.STOP_SIGN, Code.PERSON,
 #: Codes that are solid to the lidar, the proximity sensor and collision prediction.
 OBSTACLE_CODES = (Code.OFF_ROAD, Code.PERSON, VEHICLE_CODE)
 
-#: Look-up tables code -> bool (one fancy index instead of np.isin in the hot path).
+#: Look-up tables code -> bool (one ``take`` instead of np.isin in the hot path; take beats fancy indexing).
 CAMERA_LUT = np.zeros(256, dtype=bool)
 CAMERA_LUT[list(CAMERA_CODES)] = True
 SOLID_LUT = np.zeros(256, dtype=bool)
@@ -32,6 +35,28 @@ SOLID_LUT[list(OBSTACLE_CODES)] = True
 #: Seed N7: thr(n) = 1.0630 - 1.0630/(11 - n) m for n = 1..10, tested on the distance of step n-1.
 INHERENT_STEPS = 10
 INHERENT_THRESHOLDS_M = np.array([1.0630 - 1.0630 / (11 - n) for n in range(1, INHERENT_STEPS + 1)])
+
+
+@njit(cache=True)
+def _gather(px, py, c, s, col_offset, row_offset, height, width, flat, zone_flat, has_zones,
+            idx, row, col, codes, zones):
+    """Cells of car-frame points (in cells) at a pose, and the codes and zones there.
+
+    col = (c*px - s*py) + col_offset, row = (-s*px - c*py) + row_offset, floored
+    (the offsets carry the +0.5 of rounding half up: cell centres at integers);
+    a point off the grid reads the sentinel cell at the end of ``flat``. Two
+    loops: the arithmetic one runs at full speed, the gather one waits on memory.
+    """
+    sentinel = height * width
+    for i in range(px.shape[0]):
+        ci = int(math.floor(px[i] * c - py[i] * s + col_offset))
+        ri = int(math.floor(px[i] * -s - py[i] * c + row_offset))
+        row[i] = ri
+        col[i] = ci
+        idx[i] = ri * width + ci if (0 <= ci < width and 0 <= ri < height) else sentinel
+    for i in range(px.shape[0]):
+        codes[i] = flat[idx[i]]
+        zones[i] = zone_flat[idx[i]] if has_zones else 0
 
 
 class GridSampler:
@@ -68,42 +93,25 @@ class GridSampler:
             self._zone_flat[: h * w] = grid.zone_index.ravel()
         self._sentinel = h * w
         self._n = len(self.points_car)
-        self._col = np.empty(self._n)
-        self._row = np.empty(self._n)
-        self._tmp = np.empty(self._n)
+        self._no_zones = np.zeros(1, dtype=np.uint16)
 
-    def _cells(self, x: float, y: float, theta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(row, col, inside) of every point at pose (x, y, theta); row/col are whole floats."""
+    def _gather_at(self, x: float, y: float, theta: float):
+        """(codes, flat indices, zones, rows, cols) of every point at the pose (fresh arrays)."""
         g = self.grid
-        c, s = math.cos(theta), math.sin(theta)
+        n = self._n
+        idx, row, col = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
+        codes = np.empty(n, np.uint8)
+        zones = np.empty(n, np.uint16)
+        zone_flat = self._zone_flat if self._zone_flat is not None else self._no_zones
         ox, oy = g.origin_xy_m
         res = g.resolution_m
-        col, row, tmp = self._col, self._row, self._tmp
-        # col = (c*px - s*py) + (x - ox)/res ; row = -(s*px + c*py) + (oy - y)/res ; then round half up
-        np.multiply(self._px, c, out=col)
-        np.multiply(self._py, s, out=tmp)
-        col -= tmp
-        col += (x - ox) / res + 0.5
-        np.multiply(self._px, -s, out=row)
-        np.multiply(self._py, c, out=tmp)
-        row -= tmp
-        row += (oy - y) / res + 0.5
-        np.floor(col, out=col)
-        np.floor(row, out=row)
-        h, w = g.shape
-        inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)
-        return row, col, inside
-
-    def _indices(self, x: float, y: float, theta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        row, col, inside = self._cells(x, y, theta)
-        ri, ci = row.astype(np.int64), col.astype(np.int64)
-        idx = ri * self.grid.width + ci
-        idx[~inside] = self._sentinel
-        return idx, ri, ci, inside
+        _gather(self._px, self._py, math.cos(theta), math.sin(theta), (x - ox) / res + 0.5, (oy - y) / res + 0.5,
+                g.height, g.width, self._flat, zone_flat, self._zone_flat is not None, idx, row, col, codes, zones)
+        return codes, idx, zones, row, col
 
     def flat_indices(self, x: float, y: float, theta: float) -> np.ndarray:
         """Flat cell index of every point at pose (x, y, theta); the sentinel where off the grid."""
-        return self._indices(x, y, theta)[0]
+        return self._gather_at(x, y, theta)[1]
 
     def sample(self, x: float, y: float, theta: float, paint=None) -> tuple[np.ndarray, np.ndarray]:
         """(codes, flat indices) at every point for the pose.
@@ -113,9 +121,18 @@ class GridSampler:
         its own origin) and returns that window's codes with persons and
         vehicles painted in (e.g. :func:`cosim.world.dynamic.paint_dynamic_layer`).
         """
-        idx, ri, ci, inside = self._indices(x, y, theta)
-        if paint is None or not inside.any():
-            return np.take(self._flat, idx), idx
+        codes, idx, _ = self.sample_with_zones(x, y, theta, paint)
+        return codes, idx
+
+    def sample_with_zones(self, x: float, y: float, theta: float, paint=None
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(codes, flat indices, zone indices) at every point: :meth:`sample` plus :meth:`zones`, in one pass."""
+        codes, idx, zones, ri, ci = self._gather_at(x, y, theta)
+        if paint is None:
+            return codes, idx, zones
+        inside = idx != self._sentinel
+        if not inside.any():
+            return codes, idx, zones
         g = self.grid
         rin, cin = ri[inside], ci[inside]
         r0, r1, c0, c1 = int(rin.min()), int(rin.max()) + 1, int(cin.min()), int(cin.max()) + 1
@@ -128,7 +145,7 @@ class GridSampler:
         layer[:size] = paint(window).ravel()
         local = (ri - r0) * (c1 - c0) + (ci - c0)
         local[~inside] = size
-        return np.take(layer, local), idx
+        return np.take(layer, local), idx, zones
 
     def zones(self, idx: np.ndarray) -> np.ndarray:
         """Zone index (0 = none) at flat indices from :meth:`sample`."""
@@ -179,7 +196,7 @@ def camera_detections(codes: np.ndarray, zones: np.ndarray, points_car: np.ndarr
 
     ``light_of_zone(zone_index) -> letter`` gives the colour of a light zone.
     """
-    seen = CAMERA_LUT[codes]
+    seen = CAMERA_LUT.take(codes)
     if not seen.any():
         return []
     sel = np.flatnonzero(seen)
@@ -202,7 +219,7 @@ def camera_detections(codes: np.ndarray, zones: np.ndarray, points_car: np.ndarr
 
 def lidar_returns(codes: np.ndarray, points_car: np.ndarray, front_offset_m: float) -> LidarReturns:
     """Hits on solid codes (off-road/obstacle, person, vehicle) with their distance to the front-centre point."""
-    hit = SOLID_LUT[codes]
+    hit = SOLID_LUT.take(codes)
     if not hit.any():
         return LidarReturns()
     rel = points_car[hit] - (front_offset_m, 0.0)
@@ -244,4 +261,4 @@ def moving_collision(rel_xy_car: np.ndarray, velocity_car_mps: np.ndarray, speed
 
 def any_contact(codes: np.ndarray) -> bool:
     """Proximity: True when any sample of the grown car box lies on a solid code."""
-    return bool(SOLID_LUT[codes].any())
+    return bool(SOLID_LUT.take(codes).any())

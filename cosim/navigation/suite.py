@@ -125,6 +125,7 @@ class SensorSuite:
         pts = self.sampler.points_car
         self._cam_pts, self._lid_pts = pts[self._cam], pts[self._lid]
         self._person_corridor_m = 0.5 * self.car.width_m + s.camera.person_corridor_m
+        self._cam_in_corridor = np.abs(self._cam_pts[:, 1]) <= self._person_corridor_m
         streams = np.random.SeedSequence([sc.simulation.seed, NAVIGATION_STREAM]).spawn(len(STREAMS))
         rng = {name: np.random.default_rng(ss) for name, ss in zip(STREAMS, streams)}
         self._compass_rng, self._vo_rng = rng["compass"], rng["visual_odometry"]
@@ -199,11 +200,10 @@ class SensorSuite:
             def paint(window: OccupancyGrid) -> np.ndarray:
                 return paint_dynamic_layer(window, snap, vehicle_code=VEHICLE_CODE)
         self._light_states = snapshot.light_states
-        codes, idx = self.sampler.sample(x, y, th, paint)
+        codes, idx, zones = self.sampler.sample_with_zones(x, y, th, paint)
         front = self.car.front_offset_m
-        cam_codes, cam_idx = codes[self._cam], idx[self._cam]
-        cam_zones = self.sampler.zones(cam_idx)
-        detections = camera_detections(cam_codes, cam_zones, self._cam_pts, front, self._light)
+        cam_codes = codes[self._cam]
+        detections = camera_detections(cam_codes, zones[self._cam], self._cam_pts, front, self._light)
         lidar = lidar_returns(codes[self._lid], self._lid_pts, front)
         body_codes = codes[self._body]
         contact = any_contact(body_codes)
@@ -213,7 +213,7 @@ class SensorSuite:
             self.contact_ticks += 1
         else:
             self.contact_ticks = 0
-        flags = self._flags(detections, cam_codes, lidar, body_codes, idx[self._body], true_state)
+        flags = self._flags(detections, cam_codes, lidar, body_codes, zones[self._body], true_state)
         flags.proximity_collision = contact
         flags.inherent_collision = (inherent_collision(lidar.points_car, float(true_state.v), self.dt_s)
                                     or self._persons_collision(snap, x, y, th, float(true_state.v)))
@@ -245,7 +245,7 @@ class SensorSuite:
         return moving_collision(rel, vel, v, self.dt_s, PERSON_RADIUS_M)
 
     def _flags(self, detections: list[CameraDetection], cam_codes: np.ndarray, lidar: LidarReturns,
-               body_codes: np.ndarray, body_idx: np.ndarray, true_state: VehicleState) -> EventFlags:
+               body_codes: np.ndarray, body_zones: np.ndarray, true_state: VehicleState) -> EventFlags:
         f = EventFlags()
         limits: list[tuple[float, float]] = []
         for d in detections:                       # sorted nearest first
@@ -262,13 +262,13 @@ class SensorSuite:
                 limits.append((d.distance_m, self._speed_limit_of_zone.get(d.zone_index, self._default_limit_mps)))
         in_zone = body_codes == _LIMIT
         if in_zone.any():
-            for z in np.unique(self.sampler.zones(body_idx[in_zone])):
+            for z in np.unique(body_zones[in_zone]):
                 limits.append((0.0, self._speed_limit_of_zone.get(int(z), self._default_limit_mps)))
         if limits:
             f.speed_limit = True
             f.speed_limit_mps = min(v for _, v in limits)
             f.speed_limit_distance_m = min(d for d, _ in limits)
-        persons = (cam_codes == _PERSON) & (np.abs(self._cam_pts[:, 1]) <= self._person_corridor_m)
+        persons = (cam_codes == _PERSON) & self._cam_in_corridor
         if persons.any():
             f.person = True
             f.person_distance_m = float(self._cam_pts[persons, 0].min() - self.car.front_offset_m)
