@@ -10,13 +10,14 @@ plugins and tests).
 from __future__ import annotations
 
 import importlib
+from abc import ABC, abstractmethod
 from typing import Any, Callable
 
 from cosim.errors import CosimError
 
 
-class Node:
-    """Base class of a node. Subclasses override ``setup`` and ``step``; ``call`` for extra operations."""
+class Node(ABC):
+    """Base class of a node. Subclasses implement ``step`` and override ``setup``; ``call`` for extra operations."""
 
     name = "node"
 
@@ -24,8 +25,10 @@ class Node:
         """Build the part from the run's configuration; the return value is sent back to the master."""
         return None
 
+    @abstractmethod
     def step(self, tick: int, inputs: Any) -> Any:
-        raise NotImplementedError
+        """Answer tick ``tick``: the part's outputs for ``inputs`` (lock step: one reply per tick)."""
+        ...
 
     def call(self, op: str, payload: Any) -> Any:
         """An extra operation by name (e.g. 'replace_path'); unknown names are errors."""

@@ -8,6 +8,7 @@ node has answered that tick.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, Iterable
 
@@ -30,8 +31,8 @@ class BusCounters:
                 "messages_sent": self.messages_sent, "messages_received": self.messages_received}
 
 
-class Transport:
-    """Master side of a transport."""
+class Transport(ABC):
+    """Master side of a transport (abstract: InProcessTransport, ZenohTransport)."""
 
     kind = "abstract"
 
@@ -39,18 +40,25 @@ class Transport:
         self.counters = BusCounters()
         self.run_id = ""
 
+    @abstractmethod
     def open(self, run_id: str, names: Iterable[str]) -> None:
-        raise NotImplementedError
+        """Start a run ``run_id`` and make sure the nodes ``names`` are there (a missing one is a NodeError)."""
+        ...
 
+    @abstractmethod
     def setup(self, name: str, config: Any) -> Any:
-        raise NotImplementedError
+        """Send node ``name`` its configuration; returns what its ``setup`` returned."""
+        ...
 
+    @abstractmethod
     def step(self, name: str, tick: int, inputs: Any, timeout_s: float | None = None) -> Any:
         """One lock-step call; ``timeout_s`` overrides the node timeout (e.g. for planning)."""
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def call(self, name: str, op: str, payload: Any, tick: int = -1) -> Any:
-        raise NotImplementedError
+        """An extra operation ``op`` of node ``name`` (e.g. 'replace_path'); returns its answer."""
+        ...
 
     def close(self) -> None:
         """Tell the nodes the run is over and release the transport (idempotent, never raises)."""

@@ -17,6 +17,7 @@ estimator can gate outliers without computing the innovation twice.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter, MerweScaledSigmaPoints, UnscentedKalmanFilter
@@ -164,7 +165,7 @@ class _ModelEKF(ExtendedKalmanFilter):
         self.x = np.array([self.x[0] + n_m * math.cos(th), self.x[1] + n_m * math.sin(th), th + dtheta])
 
 
-class _FilterpyCore:
+class _FilterpyCore(ABC):
     """What filterpy's EKF and UKF share here: state access, reset, gating and the update calls."""
 
     kf = None
@@ -185,8 +186,11 @@ class _FilterpyCore:
     def P(self) -> np.ndarray:
         return self.kf.P.copy()
 
+    @abstractmethod
     def _update(self, z: np.ndarray, R: np.ndarray, heading_only: bool) -> None:
-        raise NotImplementedError
+        """The filter's own measurement update with ``z`` and its covariance ``R``: the full pose (x, y,
+        theta) or, with ``heading_only``, the heading alone."""
+        ...
 
     def update_pose(self, z, r0: float, r1: float, r2: float, gate_d2: float) -> float:
         R = np.diag([r0, r1, r2])
