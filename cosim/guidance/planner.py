@@ -553,6 +553,13 @@ def _plan_seed(grid, cps, start_heading, end_heading, planner, vehicle) -> PlanR
     d = np.diff(xy, axis=0)
     th = np.arctan2(d[:, 1], d[:, 0])
     heading = wrap_angle(np.append(th, th[-1]))
+    # The seed's spline starts at the checkpoint and can first step towards the Dijkstra's first run point
+    # behind it (a spur of a fraction of a pixel, kept: the seed's figures count it). The start heading is
+    # where the path goes, not that step: the car starts along it (on IST_campus the spur points east on
+    # a road driven west, and a car started east is lost at once).
+    away = np.flatnonzero(np.hypot(*(xy - xy[0]).T) >= grid_gap_px(res) * res)
+    if len(away):
+        heading[0] = math.atan2(xy[away[0], 1] - xy[0, 1], xy[away[0], 0] - xy[0, 0])
     un = np.unwrap(heading)
     curvature = np.gradient(un, s_m) if len(xy) > 2 else np.zeros(len(xy))
     route_xy = grid.cell_to_world(route.run_points_px[:, ::-1] - 1.0)
