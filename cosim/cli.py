@@ -35,10 +35,12 @@ def _fail(message: str, code: int = 2) -> None:
 
 @app.command()
 def run(
-    scenario: Annotated[Optional[str], typer.Argument(help="scenario file or name (default: the campus scenario)")] = None,
-    transport: Annotated[Optional[Transport], typer.Option(help="override the scenario's transport")] = None,
+    scenario: Annotated[Optional[str], typer.Argument(
+        help="scenario file or name under scenarios/ (default: campus_lights_stops)")] = None,
+    transport: Annotated[Optional[Transport], typer.Option(
+        help="override the scenario's transport: zenoh = one process per node, inprocess = one process")] = None,
     out: Annotated[Optional[Path], typer.Option(help="output folder (default runs/<scenario>-<time>)")] = None,
-    gui: Annotated[bool, typer.Option(help="show the run live in sumo-gui")] = False,
+    gui: Annotated[bool, typer.Option(help="show the run live in sumo-gui (needs a display)")] = False,
     real_time: Annotated[bool, typer.Option("--real-time", help="pace the loop to the wall clock")] = False,
     progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
     plots: Annotated[bool, typer.Option(help="write the plots after the run")] = True,
@@ -172,6 +174,7 @@ def import_seed(
     folder: Annotated[Path, typer.Argument(help="a seed map folder (occupancy_matrix.mat, ...)")],
     name: Annotated[str, typer.Option(help="name of the map")],
     out_dir: Annotated[Optional[Path], typer.Option(
+        "--out-dir", "--out-root",
         help="write DIR/maps/NAME, DIR/sumo_nets/NAME and DIR/scenarios/NAME.toml instead of the project's")] = None,
     net: Annotated[bool, typer.Option(help="also build the SUMO net from the seed's road polygons")] = True,
 ) -> None:
@@ -210,11 +213,11 @@ def build_fmu(
 
 @app.command()
 def node(
-    name: Annotated[str, typer.Argument(help="guidance, sensors, navigation or control")],
+    name: Annotated[str, typer.Argument(help="guidance, sensors, navigation or control (or echo, to test a link)")],
     connect: Annotated[str, typer.Option(help="Zenoh endpoint of the master, e.g. tcp/127.0.0.1:7447")] = "tcp/127.0.0.1:7447",
     zenoh_config: Annotated[Optional[Path], typer.Option(help="Zenoh JSON5 config (TLS, auth)")] = None,
 ) -> None:
-    """Serve one node over Zenoh for a run started elsewhere."""
+    """Serve one node over Zenoh for a run started elsewhere (a scenario's transport.external_nodes)."""
     import os
 
     from cosim.bus.node import make_node
