@@ -52,6 +52,9 @@ def run(
     from cosim.scenario import load_scenario
 
     # what would fail at SUMO's start fails here, before planning, tuning and starting the nodes
+    if out is not None and any((out / f).exists() for f in ("log.csv", "summary.json")):
+        raise CosimError(f"--out {out}: holds another run's outputs (log.csv, summary.json); a new run there "
+                         "would mix its files with the old ones: give a new or empty folder, or delete that one")
     if gui:
         from cosim.traffic import require_display
         require_display()

@@ -207,3 +207,13 @@ def test_the_console_script_prints_the_message_without_a_traceback(tmp_path):
     r = subprocess.run([str(COSIM), "check", str(p)], capture_output=True, text=True, env=env, timeout=60)
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert r.stderr.startswith(f"error: {p}: not valid TOML")
+
+
+def test_run_refuses_an_out_folder_holding_another_run(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "old_run"
+    out.mkdir()
+    (out / "summary.json").write_text('{"run_id": "old"}')
+    code, _, err = run_cli(monkeypatch, capsys, "run", "track_basic", "--out", str(out))
+    assert code == 2 and str(out) in err and "another run" in err and "new or empty folder" in err
+    assert sorted(p.name for p in out.iterdir()) == ["summary.json"]   # the old run is untouched
+    assert json.loads((out / "summary.json").read_text()) == {"run_id": "old"}
