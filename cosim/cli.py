@@ -85,7 +85,12 @@ def plan(
         raise GeoreferenceError(f"--geojson: map {grid.name!r} of {sc.source_path} has no georeference, so its "
                                 "path has no lat/lon: drop --geojson, give the map's drawing a two_points scale "
                                 "or an anchor, or use an OSM import")
-    grid, result = plan_scenario(sc, grid=grid)
+    try:
+        grid, result = plan_scenario(sc, grid=grid)
+    except CosimError as e:  # the planner's message names the checkpoint; this names the file too
+        named = CosimError(f"{sc.source_path}: {e}")
+        named.exit_code = e.exit_code
+        raise named from None
     for w in result.warnings:
         typer.secho(f"warning: {w}", err=True, fg=typer.colors.YELLOW)
     figures = result.metrics.to_json()

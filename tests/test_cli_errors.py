@@ -98,6 +98,8 @@ def test_a_checkpoint_off_the_road(tmp_path, monkeypatch, capsys, command):
     code, _, err = run_cli(monkeypatch, capsys, command, str(p), *extra)
     assert code == 2 and "(50.00, 120.00)" in err and "off the road" in err
     assert "route.checkpoints" in err or "move it onto a road" in err
+    if command != "run":
+        assert str(p) in err
     if command == "run":  # the run's folder keeps what was known: the scenario and a summary naming the error
         summary = json.loads((tmp_path / "run" / "summary.json").read_text())
         assert summary["end_reason"] == "error" and "off the road" in summary["error"]
@@ -112,7 +114,7 @@ def test_an_unreachable_goal_on_a_road_island(tmp_path, monkeypatch, capsys, isl
         assert code == 3 and "no SUMO net" in err and "cosim import" in err
         assert not (tmp_path / "run").exists()
         return
-    assert code == 2
+    assert code == 2 and str(p) in err
     assert "checkpoint 1 at (50.00, 14.00) m cannot be reached" in err and "a road joins them" in err
 
 
