@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import operator
+import threading
 from pathlib import PurePath
 from typing import Any
 
@@ -58,7 +60,7 @@ def registered_types() -> dict[str, type]:
 class _ClassInfo:
     """Per registered dataclass: its wire marker and field names (cached: the hot path is one dict lookup)."""
 
-    __slots__ = ("cls", "key", "names", "init", "marker", "signature")
+    __slots__ = ("cls", "key", "names", "init", "marker", "signature", "values")
 
     def __init__(self, cls: type) -> None:
         import hashlib
@@ -67,6 +69,9 @@ class _ClassInfo:
         self.cls = cls
         self.key = type_key(cls)
         self.names = tuple(f.name for f in fields)
+        # obj -> tuple of its field values in one C call (attrgetter of one name returns the bare value)
+        getter = operator.attrgetter(*self.names) if self.names else (lambda obj: ())
+        self.values = getter if len(self.names) != 1 else (lambda obj, g=getter: (g(obj),))
         self.init = tuple(f.init for f in fields)
         # the field names travel as a short hash: both sides must agree on the layout, not only the version
         self.signature = hashlib.sha1(",".join(self.names).encode()).hexdigest()[:8]
@@ -113,11 +118,14 @@ def _default(obj: Any) -> Any:
     t = type(obj)
     if t is np.ndarray:
         return msgpack.ExtType(_EXT_NDARRAY, _pack_array(obj))
+    info = _INFO.get(t)  # a dataclass already seen: the common case, one dict look-up
+    if info is not None:
+        return [info.marker, *info.values(obj)]
     if t is tuple:
         return [_TUPLE, *obj]
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         info = _info(t)
-        return [info.marker, *[getattr(obj, n) for n in info.names]]
+        return [info.marker, *info.values(obj)]
     if isinstance(obj, np.ndarray):
         return msgpack.ExtType(_EXT_NDARRAY, _pack_array(np.asarray(obj)))
     if isinstance(obj, np.generic):
@@ -143,11 +151,24 @@ def _default(obj: Any) -> Any:
     raise CodecError(f"cannot send a value of type {type(obj).__name__} over the bus")
 
 
+_ARRAY_HEADS: dict[bytes, tuple[np.dtype, tuple[int, ...]]] = {}
+
+
+def _array_head(head: bytes) -> tuple[np.dtype, tuple[int, ...]]:
+    """dtype and shape of an array header b"<f8;3,3" (cached: a run sends few distinct ones)."""
+    parsed = _ARRAY_HEADS.get(head)
+    if parsed is None:
+        dtype, shape = head.split(b";")
+        parsed = (np.dtype(dtype.decode()), tuple(int(x) for x in shape.split(b",")) if shape else ())
+        if len(_ARRAY_HEADS) < 4096:
+            _ARRAY_HEADS[head] = parsed
+    return parsed
+
+
 def _unpack_array(data: bytes) -> np.ndarray:
-    dtype, shape, _ = data.split(b";", 2)
-    start = len(dtype) + len(shape) + 2
-    dims = tuple(int(x) for x in shape.split(b",")) if shape else ()
-    return np.frombuffer(data, dtype=np.dtype(dtype.decode()), offset=start).reshape(dims).copy()
+    end = data.index(b";", data.index(b";") + 1)  # the payload is not split off: no copy of the bytes
+    dtype, dims = _array_head(data[:end])
+    return np.frombuffer(data, dtype=dtype, offset=end + 1).reshape(dims).copy()
 
 
 def _marker(data: bytes) -> _Marker:
@@ -209,10 +230,22 @@ def _unpackb(data: bytes) -> Any:
     return msgpack.unpackb(data, ext_hook=_ext_hook, list_hook=_list_hook, raw=False, strict_map_key=False)
 
 
+_PACKERS = threading.local()
+
+
+def _packer() -> msgpack.Packer:
+    """This thread's packer (building one per message costs more than packing a small one)."""
+    packer = getattr(_PACKERS, "packer", None)
+    if packer is None:
+        packer = _PACKERS.packer = msgpack.Packer(default=_default, use_bin_type=True, strict_types=True)
+    return packer
+
+
 def encode(value: Any) -> bytes:
     """Value (registered dataclasses, arrays, scalars, lists, dicts, tuples) -> bytes."""
+    packer = _packer()
     try:
-        return msgpack.packb(value, default=_default, use_bin_type=True, strict_types=True)
+        return packer.pack(value)
     except CodecError:
         raise
     except (TypeError, ValueError, OverflowError) as e:
