@@ -58,7 +58,10 @@ def run(
     if gui:
         from cosim.traffic import require_display
         require_display()
-    require_net_file(load_scenario(scenario or DEFAULT_SCENARIO))
+    sc = load_scenario(scenario or DEFAULT_SCENARIO)
+    require_net_file(sc)
+    from cosim.vehicle import check_vehicle
+    check_vehicle(sc.vehicle, Path(sc.source_path).parent if sc.source_path else None)  # FMU and variable map
     run_command(scenario, transport=transport.value if transport else None, out=out, gui=gui,
                 real_time=real_time, progress=progress, plots=plots, animation=animation)
 

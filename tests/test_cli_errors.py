@@ -171,7 +171,7 @@ def test_an_fmu_lacking_a_mapped_variable(tmp_path, monkeypatch, capsys, command
     assert code == 2
     assert "dynamic-bicycle-fmi2.fmu" in err and "'position_x'" in err and "[vehicle.variables] x =" in err
     if command == "run":
-        assert not (tmp_path / "run" / "log.csv").exists()   # before tick 0
+        assert not (tmp_path / "run").exists()   # before any work: no planning, no folder
 
 
 # ----------------------------------------------------------------------------- other commands
