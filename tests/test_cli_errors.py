@@ -170,6 +170,7 @@ def test_an_fmu_lacking_a_mapped_variable(tmp_path, monkeypatch, capsys, command
     code, _, err = run_cli(monkeypatch, capsys, command, str(p), *extra)
     assert code == 2
     assert "dynamic-bicycle-fmi2.fmu" in err and "'position_x'" in err and "[vehicle.variables] x =" in err
+    assert "its outputs like it: 'pos_x'" in err   # the FMU's own names that look like it
     if command == "run":
         assert not (tmp_path / "run").exists()   # before any work: no planning, no folder
 

@@ -8,6 +8,7 @@ not set). Everything is checked before tick 0.
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Literal
@@ -103,8 +104,11 @@ def resolve_interface(model_description, variables: Mapping[str, str] | None = N
         mapped = f"{theirs!r} (our {ours.name!r})" if theirs != ours.name else repr(theirs)
         var = by_name.get(theirs)
         if var is None:
+            same_role = [v.name for v in model_description.modelVariables if v.causality == ours.causality]
+            close = difflib.get_close_matches(theirs, same_role, n=3, cutoff=0.5)
             problems.append(f"has no variable {mapped}, the {ours.causality} '{ours.meaning}' [{ours.unit}]; "
-                            + _hint(ours.name))
+                            + _hint(ours.name)
+                            + (f" (its {ours.causality}s like it: {', '.join(map(repr, close))})" if close else ""))
             continue
         if var.type not in real_types:
             problems.append(f"variable {mapped} is of type {var.type}, must be {' or '.join(real_types)}")
