@@ -101,7 +101,7 @@ def open_session(listen: Iterable[str] = (), connect: Iterable[str] = (), config
         return zenoh.open(make_zenoh_config(listen, connect, config_file))
     except Exception as e:
         where = f"listen on {', '.join(listen)}" if listen else f"connect to {', '.join(connect)}"
-        raise CosimError(f"Zenoh: cannot {where}: {e} (is the port in use? choose another transport.endpoint)") \
+        raise CosimError(f"Zenoh: cannot {where}: {e} (endpoints read like tcp/127.0.0.1:7447; is the port in use? choose another transport.endpoint)") \
             from None
 
 
