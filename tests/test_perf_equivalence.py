@@ -63,3 +63,24 @@ def test_sampler_paints_the_dynamic_layer_in_its_window_only():
     whole = paint_dynamic_layer(g, snap)
     assert np.array_equal(codes, g.lookup(s.world_points("a", *pose), layer=whole))
     assert not np.array_equal(codes, s.sample(*pose)[0])  # the persons are in view
+
+
+def test_only_objects_near_the_window_are_painted_and_the_layer_is_the_same():
+    """Many persons and (overlapping, rotated) vehicles around a window: painting the near ones gives the same cells."""
+    from cosim.navigation.grid_sensors import VEHICLE_CODE
+    from cosim.navigation.suite import objects_near
+
+    rng = np.random.default_rng(4)
+    g = OccupancyGrid(codes=np.ones((60, 80), np.uint8), resolution_m=0.25, origin_xy_m=(5.0, 20.0))
+    box = np.array([[-2.0, -0.9], [2.0, -0.9], [2.0, 0.9], [-2.0, 0.9]])
+    for trial in range(30):
+        centres = rng.uniform((-10.0, -10.0), (40.0, 35.0), (40, 2))
+        angles = rng.uniform(-math.pi, math.pi, 40)
+        c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
+        feet = np.stack([centres[:, :1] + c * box[:, 0] - s * box[:, 1],
+                         centres[:, 1:] + s * box[:, 0] + c * box[:, 1]], axis=-1)
+        snap = TrafficSnapshot(persons_xy=rng.uniform((-5.0, -10.0), (35.0, 30.0), (40, 2)), vehicle_footprints=feet)
+        near = objects_near(snap, g)
+        assert len(near.vehicle_footprints) < 40 and len(near.persons_xy) < 40
+        assert np.array_equal(paint_dynamic_layer(g, near, vehicle_code=VEHICLE_CODE),
+                              paint_dynamic_layer(g, snap, vehicle_code=VEHICLE_CODE)), trial

@@ -63,6 +63,34 @@ def seed_light_colour(tick: int) -> str:
     return "r" if tick % SEED_LIGHT_PERIOD_TICKS < SEED_LIGHT_RED_TICKS else "g"
 
 
+def objects_near(snapshot: TrafficSnapshot, window: OccupancyGrid, margin_cells: float = 2.0) -> TrafficSnapshot:
+    """The persons and vehicle footprints that can touch ``window`` (for painting only; the rest are far away).
+
+    Painting the others draws nothing in the window: a person's disc or a
+    footprint whose bounding box lies wholly outside it (with a margin for
+    rounding) adds no cell, and cv2.fillPoly's scanline parity inside the
+    window is unchanged without a polygon lying wholly to one side. The
+    sensors see the same layer, at a cost that no longer grows with every
+    object on the map.
+    """
+    res = window.resolution_m
+    ox, oy = window.origin_xy_m
+    h, w = window.shape
+    margin = margin_cells * res
+    x0, x1 = ox - margin, ox + (w - 1) * res + margin
+    y0, y1 = oy - (h - 1) * res - margin, oy + margin
+    persons = snapshot.persons_xy
+    if len(persons):
+        r = PERSON_RADIUS_M
+        px, py = persons[:, 0], persons[:, 1]
+        persons = persons[(px >= x0 - r) & (px <= x1 + r) & (py >= y0 - r) & (py <= y1 + r)]
+    feet = snapshot.vehicle_footprints
+    if len(feet):
+        fx, fy = feet[..., 0], feet[..., 1]
+        feet = feet[(fx.max(axis=1) >= x0) & (fx.min(axis=1) <= x1) & (fy.max(axis=1) >= y0) & (fy.min(axis=1) <= y1)]
+    return TrafficSnapshot(persons_xy=persons, vehicle_footprints=feet)
+
+
 def kidnap_pose(scenario: Scenario, tick: int) -> tuple[float, float, float] | None:
     """The pose a scenario's kidnap event moves the car to at this tick (the master applies it), else None."""
     dt = scenario.simulation.dt_s
@@ -198,7 +226,7 @@ class SensorSuite:
         paint = None
         if len(snap.persons_xy) or len(snap.vehicle_footprints):
             def paint(window: OccupancyGrid) -> np.ndarray:
-                return paint_dynamic_layer(window, snap, vehicle_code=VEHICLE_CODE)
+                return paint_dynamic_layer(window, objects_near(snap, window), vehicle_code=VEHICLE_CODE)
         self._light_states = snapshot.light_states
         codes, idx, zones = self.sampler.sample_with_zones(x, y, th, paint)
         front = self.car.front_offset_m
