@@ -40,8 +40,8 @@ def run(
     transport: Annotated[Optional[Transport], typer.Option(
         help="override the scenario's transport: zenoh = one process per node, inprocess = one process")] = None,
     out: Annotated[Optional[Path], typer.Option(help="output folder (default runs/<scenario>-<time>)")] = None,
-    gui: Annotated[bool, typer.Option(help="show the run live in sumo-gui (needs a display)")] = False,
-    real_time: Annotated[bool, typer.Option("--real-time", help="pace the loop to the wall clock")] = False,
+    gui: Annotated[bool, typer.Option(help="show the run live in sumo-gui, paced to the wall clock (needs a display)")] = False,
+    real_time: Annotated[bool, typer.Option("--real-time", help="pace the loop to the wall clock (--gui does)")] = False,
     progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
     plots: Annotated[bool, typer.Option(help="write the plots after the run")] = True,
     animation: Annotated[bool, typer.Option(help="render the animation after the run")] = True,
@@ -62,8 +62,9 @@ def run(
     require_net_file(sc)
     from cosim.vehicle import check_vehicle
     check_vehicle(sc.vehicle, Path(sc.source_path).parent if sc.source_path else None)  # FMU and variable map
+    # sumo-gui's own delay does not pace TraCI steps: unpaced, a GUI run is over before it can be watched
     run_command(scenario, transport=transport.value if transport else None, out=out, gui=gui,
-                real_time=real_time, progress=progress, plots=plots, animation=animation)
+                real_time=real_time or gui, progress=progress, plots=plots, animation=animation)
 
 
 @app.command()
