@@ -296,8 +296,9 @@ class SensorSuite:
             f.speed_limit = True
             f.speed_limit_mps = min(v for _, v in limits)
             f.speed_limit_distance_m = min(d for d, _ in limits)
-        persons = (cam_codes == _PERSON) & self._cam_in_corridor
-        if persons.any():
+        persons_seen = any(d.code == _PERSON for d in detections)  # the camera names persons when it sees any
+        persons = (cam_codes == _PERSON) & self._cam_in_corridor if persons_seen else None
+        if persons is not None and persons.any():
             f.person = True
             f.person_distance_m = float(self._cam_pts[persons, 0].min() - self.car.front_offset_m)
         f.obstacle_distance_m = lidar.nearest_m()
