@@ -33,6 +33,24 @@ def _fail(message: str, code: int = 2) -> None:
     raise typer.Exit(code)
 
 
+def _refuse_overwrite(name: str, root: Optional[Path], force: bool, source: Optional[Path] = None,
+                      scenario: bool = False) -> None:
+    """An import never replaces an existing map (or its net, or scenario) unless --force: `--name campus`
+    would otherwise overwrite a shipped map. Re-importing a drawn map into its own folder is allowed."""
+    from cosim import paths
+
+    base = Path(root) if root is not None else paths.PROJECT_ROOT
+    targets = [base / "maps" / name, base / "sumo_nets" / name]
+    if scenario:
+        targets.append((base / "scenarios" if root is not None else paths.SCENARIOS_DIR) / f"{name}.toml")
+    if source is not None and Path(source).resolve() == targets[0].resolve():
+        return  # the drawing's own folder: rebuilding its grid and net is what is asked
+    existing = [str(t) for t in targets if t.exists()]
+    if existing and not force:
+        raise CosimError(f"--name {name}: {' and '.join(existing)} already exist{'s' if len(existing) == 1 else ''}; "
+                         "choose another --name, or add --force to replace them")
+
+
 @app.command()
 def run(
     scenario: Annotated[Optional[str], typer.Argument(
@@ -151,10 +169,12 @@ def import_osm(
     crop: Annotated[bool, typer.Option(help="crop the net to the extract's <bounds>")] = False,
     overpass_url: Annotated[str, typer.Option(help="Overpass API endpoint for --bbox")] = "https://overpass-api.de/api/interpreter",
     speed_zone_below: Annotated[float, typer.Option(help="lanes slower than this (km/h) become speed-limit zones")] = 20.0,
+    force: Annotated[bool, typer.Option(help="replace an existing map (and net) of that name")] = False,
 ) -> None:
     """OSM extract -> sumo_nets/NAME (netconvert) and maps/NAME (rasterised grid). With --bbox, FILE is where the download goes."""
     from cosim.world.osm import download_overpass, import_osm, parse_bbox
 
+    _refuse_overwrite(name, out_root, force)
     if bbox is not None:
         box = parse_bbox(bbox)
         typer.echo(f"downloading {bbox} from {overpass_url} -> {file}")
@@ -172,10 +192,12 @@ def import_drawing(
     folder: Annotated[Path, typer.Argument(help="folder with the image and its annotation JSON")],
     name: Annotated[str, typer.Option(help="name of the map")],
     out_root: Annotated[Optional[Path], typer.Option(help="write DIR/sumo_nets/NAME and DIR/maps/NAME (default: the project)")] = None,
+    force: Annotated[bool, typer.Option(help="replace an existing map (and net) of that name")] = False,
 ) -> None:
-    """Drawn map (image + annotation polygons) -> grid + SUMO net."""
+    """Drawn map (image + annotation polygons) -> grid + SUMO net (into the drawing's own folder: rebuilt in place)."""
     from cosim.world.sumo_net import import_drawing as build
 
+    _refuse_overwrite(name, out_root, force, source=folder)
     result = build(folder, name, out_root=out_root)
     for line in result.report_lines():
         typer.echo(line)
@@ -189,10 +211,13 @@ def import_seed(
         "--out-dir", "--out-root",
         help="write DIR/maps/NAME, DIR/sumo_nets/NAME and DIR/scenarios/NAME.toml instead of the project's")] = None,
     net: Annotated[bool, typer.Option(help="also build the SUMO net from the seed's road polygons")] = True,
+    force: Annotated[bool, typer.Option(help="replace an existing map, net and scenario of that name")] = False,
 ) -> None:
     """A seed simulator map folder -> grid (+ SUMO net, + scenario replaying its route)."""
     from cosim import paths
     from cosim.world.seed_import import import_seed as run_import
+
+    _refuse_overwrite(name, out_dir, force, scenario=True)
 
     maps_dir = out_dir / "maps" if out_dir else paths.MAPS_DIR
     scenarios_dir = out_dir / "scenarios" if out_dir else paths.SCENARIOS_DIR

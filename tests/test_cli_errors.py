@@ -220,3 +220,33 @@ def test_run_refuses_an_out_folder_holding_another_run(tmp_path, monkeypatch, ca
     assert code == 2 and str(out) in err and "another run" in err and "new or empty folder" in err
     assert sorted(p.name for p in out.iterdir()) == ["summary.json"]   # the old run is untouched
     assert json.loads((out / "summary.json").read_text()) == {"run_id": "old"}
+
+
+@pytest.mark.parametrize("command", ["osm", "drawing", "seed"])
+def test_an_import_never_replaces_an_existing_map_without_force(tmp_path, monkeypatch, capsys, command):
+    root = tmp_path / "root"
+    (root / "maps" / "mine").mkdir(parents=True)
+    (root / "maps" / "mine" / "grid.json").write_text("{}")
+    src = {"osm": tmp_path / "new.osm", "drawing": ROOT / "maps" / "track", "seed": tmp_path / "seed"}[command]
+    out_flag = "--out-dir" if command == "seed" else "--out-root"
+    code, _, err = run_cli(monkeypatch, capsys, "import", command, str(src), "--name", "mine", out_flag, str(root))
+    assert code == 2 and f"{root / 'maps' / 'mine'} already exists" in err and "--force" in err
+    assert (root / "maps" / "mine" / "grid.json").read_text() == "{}"
+    # with --force the import goes on (here to the next problem: the source is not there)
+    if command != "drawing":
+        code, _, err = run_cli(monkeypatch, capsys, "import", command, str(src), "--name", "mine", out_flag,
+                               str(root), "--force")
+        assert code == 2 and "already exist" not in err and ("not found" in err or "not a folder" in err)
+
+
+def test_a_drawn_map_is_rebuilt_in_its_own_folder(tmp_path, monkeypatch, capsys):
+    import shutil
+
+    own = tmp_path / "maps" / "track"
+    shutil.copytree(ROOT / "maps" / "track", own)
+    for _ in range(2):   # the second time its net exists too: still its own map
+        code, out, err = run_cli(monkeypatch, capsys, "import", "drawing", str(own), "--name", "track",
+                                 "--out-root", str(tmp_path))
+        assert code == 0, err
+    assert (tmp_path / "sumo_nets" / "track" / "track.net.xml").is_file()
+    assert OccupancyGrid.load(own).shape == OccupancyGrid.load(ROOT / "maps" / "track").shape
