@@ -64,6 +64,23 @@ def island_map(tmp_path_factory) -> Path:
     return root / "maps" / "island"
 
 
+@pytest.fixture(scope="module")
+def drawn_island_map(tmp_path_factory) -> Path:
+    """A drawn map, with its SUMO net: a main road (y = 76 m) and an island road (y = 26 m) it does not join."""
+    from cosim.world.sumo_net import import_drawing
+
+    root = tmp_path_factory.mktemp("drawn_island")
+    (root / "src").mkdir()
+    (root / "src" / "drawing.json").write_text(json.dumps({
+        "format": "gnc-cosim-drawing", "format_version": 1, "name": "islands",
+        "size_px": {"width": 500, "height": 200}, "scale": {"metres_per_pixel": 0.5},
+        "roads": [{"id": "main", "polygon": [[10, 40], [490, 40], [490, 54], [10, 54]]},
+                  {"id": "island", "polygon": [[100, 140], [300, 140], [300, 154], [100, 154]]}]}))
+    result = import_drawing(root / "src", "islands", out_root=root)
+    assert result.net_file.is_file()
+    return root / "maps" / "islands"
+
+
 def island_scenario(tmp_path: Path, island_map: Path, goal: tuple[float, float]) -> Path:
     p = tmp_path / "island.toml"
     p.write_text(f'map = "{island_map}"\n[route]\ncheckpoints = [[10.0, 36.5], [{goal[0]}, {goal[1]}]]\n'
@@ -106,16 +123,22 @@ def test_a_checkpoint_off_the_road(tmp_path, monkeypatch, capsys, command):
 
 
 @pytest.mark.parametrize("command", ["check", "plan", "run"])
-def test_an_unreachable_goal_on_a_road_island(tmp_path, monkeypatch, capsys, island_map, command):
-    p = island_scenario(tmp_path, island_map, goal=(50.0, 14.0))
+def test_an_unreachable_goal_on_a_road_island(tmp_path, monkeypatch, capsys, drawn_island_map, command):
+    p = tmp_path / "island.toml"
+    p.write_text(f'map = "{drawn_island_map}"\n[route]\ncheckpoints = [[20.0, 76.0], [100.0, 26.0]]\n'
+                 '[traffic]\nvehicles_per_hour = 0.0\npersons_per_hour = 0.0\n[simulation]\nend_time_s = 1.0\n')
     extra = ["--out", str(tmp_path / "run"), "--transport", "inprocess"] if command == "run" else []
-    code, _, err = run_cli(monkeypatch, capsys, command, str(p), *extra)
-    if command == "run":  # the map has no SUMO net either: that is said first, before any planning
-        assert code == 3 and "no SUMO net" in err and "cosim import" in err
-        assert not (tmp_path / "run").exists()
-        return
-    assert code == 2 and str(p) in err
-    assert "checkpoint 1 at (50.00, 14.00) m cannot be reached" in err and "a road joins them" in err
+    code, out, err = run_cli(monkeypatch, capsys, command, str(p), *extra)
+    assert code == 2
+    assert "checkpoint 1 at (100.00, 26.00) m cannot be reached" in err and "a road joins them" in err
+    if command == "run":  # planning is before tick 0: the run folder has the scenario and the error, no log
+        summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+        assert summary["end_reason"] == "error" and "cannot be reached" in summary["error"]
+        assert summary["ticks"] == 0 and not (tmp_path / "run" / "log.csv").exists()
+    else:
+        assert str(p) in err
+    if command == "check":
+        assert "map:       islands" in out
 
 
 def test_check_reports_the_plan_of_a_reachable_route(tmp_path, monkeypatch, capsys, island_map):
