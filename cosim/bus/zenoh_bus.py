@@ -41,8 +41,6 @@ QUERY = "query"
 #: Chosen by benchmarks/bus_pattern.py: the pattern with the lower p99 round trip.
 DEFAULT_PATTERN = PUBSUB
 
-#: A step request whose op is THEN_OP + "<node key>:<instance>": pass the output on as that node's step input.
-THEN_OP = "then:"
 #: How often the master re-sends its discovery ping while waiting for nodes.
 PING_PERIOD_S = 0.1
 #: Slice of a wait between two supervision checks (child processes alive?).
@@ -93,8 +91,6 @@ def make_zenoh_config(listen: Iterable[str] = (), connect: Iterable[str] = (), c
     cfg.insert_json5("scouting/gossip/enabled", "false")
     cfg.insert_json5("listen/endpoints", json.dumps(list(listen)))
     cfg.insert_json5("connect/endpoints", json.dumps(list(connect)))
-    # peers route for one another: a node's output can reach the next node through the master's session
-    cfg.insert_json5("routing/peer/mode", '"linkstate"')
     return cfg
 
 
@@ -148,8 +144,7 @@ class ZenohTransport(Transport):
         self._pongs: dict[str, dict[str, Pong]] = {}
         self._replies: queue.SimpleQueue = queue.SimpleQueue()
         self._lock = threading.Lock()
-        #: replies the call in progress waits for: (node, instance, seq) (two when a step is passed on)
-        self._expect: set[tuple[str, str, int]] = set()
+        self._expect: tuple[str, str, int] | None = None  # (node, instance, seq)
         self._seq = 0
         self._sub = None
         self._closed = False
@@ -208,12 +203,11 @@ class ZenohTransport(Transport):
             if env.run_id != self.run_id:
                 self.counters.foreign_dropped += 1
                 return
-            key = (env.node, env.instance, env.seq)
-            if key not in self._expect:
+            if self._expect is None or (env.node, env.instance, env.seq) != self._expect:
                 self.counters.stale_dropped += 1
                 return
-            self._expect.discard(key)
-        self._replies.put((env, time.perf_counter()))
+            self._expect = None
+        self._replies.put(env)
 
     # -- lifecycle ----------------------------------------------------------
     def open(self, run_id: str, names: Iterable[str]) -> None:
@@ -271,29 +265,14 @@ class ZenohTransport(Transport):
 
     def _request(self, name: str, kind: str, tick: int, payload: Any, op: str = "", timeout_s: float | None = None,
                  what: str = "") -> Any:
-        return self._exchange(name, kind, tick, payload, op=op, timeout_s=timeout_s, what=what)[0][0]
-
-    def _exchange(self, name: str, kind: str, tick: int, payload: Any, op: str = "", timeout_s: float | None = None,
-                  what: str = "", then: str | None = None) -> tuple[list[Any], float]:
-        """Send one request and wait for its reply, and with ``then`` for that node's reply too.
-
-        ``then``: node ``name`` passes its output straight on to node ``then``
-        as that node's step input (same tick and sequence number); both reply
-        to the master. Returns the payloads in call order and the
-        perf_counter time ``name``'s reply arrived.
-        """
         if self.session is None or self._closed:
             raise NodeError(f"node {name}: the Zenoh transport is not open")
-        names = [name] + ([then] if then else [])
-        instances = [self._instances[n] for n in names]
+        instance = self._instances[name]
         with self._lock:
             self._seq += 1
             seq = self._seq
-            waiting = {(node_key(n), i, seq): n for n, i in zip(names, instances)}
-            self._expect = set(waiting)
-        if then:
-            op = f"{THEN_OP}{node_key(then)}:{instances[1]}"
-        env = Envelope(kind=kind, node=node_key(name), run_id=self.run_id, tick=tick, seq=seq, instance=instances[0],
+            self._expect = (node_key(name), instance, seq)
+        env = Envelope(kind=kind, node=node_key(name), run_id=self.run_id, tick=tick, seq=seq, instance=instance,
                        op=op, payload=payload)
         data = codec.encode(env)
         if self.pattern == PUBSUB:
@@ -305,31 +284,23 @@ class ZenohTransport(Transport):
             self.counters.messages_sent += 1
         timeout_s = timeout_s or self.node_timeout_s
         deadline = time.monotonic() + timeout_s
-        got: dict[str, tuple[Any, float]] = {}
-        while len(got) < len(names):
+        while True:
             remaining = deadline - time.monotonic()
             try:
-                reply, at = self._replies.get(timeout=max(0.0, min(POLL_SLICE_S, remaining)))
+                reply = self._replies.get(timeout=max(0.0, min(POLL_SLICE_S, remaining)))
+                break
             except queue.Empty:
                 self._check_nodes()
                 if time.monotonic() >= deadline:
                     with self._lock:
-                        self._expect = set()
+                        self._expect = None
                     extra = (f"; a message could not be decoded: {self._last_decode_error}"
                              if self._last_decode_error else "")
-                    late = next(n for n in names if n not in got)
-                    raise NodeError(f"node {late} did not answer {what or kind} within {timeout_s:g} s "
+                    raise NodeError(f"node {name} did not answer {what or kind} within {timeout_s:g} s "
                                     f"(transport.node_timeout_s){extra}")
-                continue
-            who = waiting.get((reply.node, reply.instance, reply.seq))
-            if who is None:  # left over from an earlier call that timed out
-                continue
-            if reply.kind == ERROR:
-                with self._lock:
-                    self._expect = set()
-                raise _failure_error(who, what or kind, reply.payload)
-            got[who] = (reply.payload, at)
-        return [got[n][0] for n in names], got[name][1]
+        if reply.kind == ERROR:
+            raise _failure_error(name, what or kind, reply.payload)
+        return reply.payload
 
     def _on_reply(self, reply) -> None:
         if reply.ok is not None:
@@ -342,15 +313,6 @@ class ZenohTransport(Transport):
 
     def step(self, name: str, tick: int, inputs: Any, timeout_s: float | None = None) -> Any:
         return self._request(name, STEP, tick, inputs, what=f"tick {tick}", timeout_s=timeout_s)
-
-    def step_then(self, first: str, second: str, tick: int, inputs: Any,
-                  timeout_s: float | None = None) -> tuple[Any, Any, float]:
-        """First's output goes from node to node (pub/sub: one publish less and no wait in the master)."""
-        if self.pattern != PUBSUB:  # a query's reply reaches the querier only
-            return super().step_then(first, second, tick, inputs, timeout_s)
-        (out_first, out_second), first_done = self._exchange(first, STEP, tick, inputs, what=f"tick {tick}",
-                                                             timeout_s=timeout_s, then=second)
-        return out_first, out_second, first_done
 
     def call(self, name: str, op: str, payload: Any, tick: int = -1) -> Any:
         return self._request(name, CALL, tick, payload, op=op, what=op,
@@ -412,7 +374,6 @@ class NodeServer:
         self._wake = threading.Event()
         self._master_gone = False
         self._master_watch = None
-        self._next_pubs: dict[str, Any] = {}  # publishers to the nodes this one passes its output on to
         self.session = None
 
     def stop(self) -> None:
@@ -523,21 +484,6 @@ class NodeServer:
         else:
             self._pub.put(data)
 
-    def _pass_on(self, env: Envelope, out: Any) -> None:
-        """This step's output as the step input of the node the master named (same run, tick and sequence)."""
-        key, _, instance = env.op[len(THEN_OP):].partition(":")
-        try:
-            data = codec.encode(Envelope(kind=STEP, node=key, run_id=env.run_id, tick=env.tick, seq=env.seq,
-                                         instance=instance, payload=out))
-        except codec.CodecError:
-            return  # the reply to the master fails the same way and names this node
-        pub = self._next_pubs.get(key)
-        if pub is None:
-            zenoh = _zenoh()
-            pub = self._next_pubs[key] = self.session.declare_publisher(
-                f"cosim/node/{key}/req", congestion_control=zenoh.CongestionControl.BLOCK, express=True)
-        pub.put(data)
-
     def _handle(self, data: bytes, query) -> bool:
         """Handle one message; True when a run was closed."""
         try:
@@ -599,8 +545,6 @@ class NodeServer:
             reply = Envelope(kind=ERROR, payload=NodeFailure(type(e).__name__, str(e), code), **base)
             if env.kind == SETUP:
                 self._unbind()
-        if env.kind == STEP and reply.kind == REPLY and env.op.startswith(THEN_OP) and query is None:
-            self._pass_on(env, out)  # first: the next node starts while the master takes this reply
         try:
             self._reply(reply, query)
         except codec.CodecError as e:
