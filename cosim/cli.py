@@ -12,7 +12,9 @@ import typer
 from cosim.errors import CosimError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
-                  help="gnc-cosim: closed-loop GNC co-simulation of an autonomous electric car.")
+                  help="gnc-cosim: closed-loop GNC co-simulation of an autonomous electric car.",
+                  epilog="Exit codes: 0 done, 2 bad input (the message names the field and the fix), "
+                         "3 a part is missing, 4 a node failed, 130 interrupted. A tour: README.md.")
 import_app = typer.Typer(no_args_is_help=True, help="Import a map: OSM extract, drawn map, or a seed map folder.")
 app.add_typer(import_app, name="import")
 
