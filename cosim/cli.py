@@ -276,6 +276,15 @@ def main() -> None:
     except CosimError as e:
         typer.secho(f"error: {e}", err=True, fg=typer.colors.RED)
         sys.exit(e.exit_code)
+    except OSError as e:  # a path that cannot be read or written (--out, --plot, ...): the system's words, no traceback
+        import os
+
+        if os.environ.get("COSIM_DEBUG") == "1":
+            raise
+        what = f"{e.strerror}: {e.filename}" if e.strerror and e.filename else str(e)
+        typer.secho(f"error: {what} (check the path and its permissions; COSIM_DEBUG=1 shows where it happened)",
+                    err=True, fg=typer.colors.RED)
+        sys.exit(2)
     except KeyboardInterrupt:
         typer.secho("interrupted", err=True)
         sys.exit(130)

@@ -273,3 +273,16 @@ def test_a_drawn_map_is_rebuilt_in_its_own_folder(tmp_path, monkeypatch, capsys)
         assert code == 0, err
     assert (tmp_path / "sumo_nets" / "track" / "track.net.xml").is_file()
     assert OccupancyGrid.load(own).shape == OccupancyGrid.load(ROOT / "maps" / "track").shape
+
+
+@pytest.mark.parametrize("args", [
+    ["show", "campus", "--out", "{blocked}/campus.png"],
+    ["plan", "track_basic", "--plot", "{blocked}/plan.png"],
+    ["plan", "campus_lights_stops", "--geojson", "{blocked}/plan.geojson"],
+    ["run", "track_basic", "--out", "{blocked}/run", "--transport", "inprocess"],
+], ids=["show", "plan-plot", "plan-geojson", "run-out"])
+def test_an_output_path_that_cannot_be_written(tmp_path, monkeypatch, capsys, args):
+    blocked = tmp_path / "a_file"   # a file where a folder should be
+    blocked.write_text("")
+    code, _, err = run_cli(monkeypatch, capsys, *[a.format(blocked=blocked) for a in args])
+    assert code == 2 and str(blocked) in err and "check the path" in err
