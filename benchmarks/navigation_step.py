@@ -6,8 +6,8 @@ Rows:
 - EKF predict + update: the unrolled EKF (what filter="ekf" runs) vs filterpy's
   ExtendedKalmanFilter used as documented (F, Q, predict, update with
   HJacobian/Hx/residual), and filterpy's UKF;
-- grid sampling of the camera footprint: precomputed car-frame offsets and one
-  ``np.take`` (what the sensors run) vs naive numpy (rotation matrix, world
+- grid sampling of the camera footprint: precomputed car-frame offsets gathered in
+  one compiled pass (GridSampler, what the sensors run) vs naive numpy (rotation matrix, world
   points, OccupancyGrid.lookup) vs ``cv2.warpAffine`` nearest;
 - the whole tick: SensorSuite.measure + Estimator.step on a 160 m x 160 m grid
   at 0.1 m with a light, a crosswalk, a person and another vehicle in view.
@@ -98,7 +98,7 @@ def bench_sampling(n: int, grid: OccupancyGrid) -> dict[str, float]:
         world = pts @ np.array([[c, s], [-s, c]]) + (x, y)
         return grid.lookup(world)
 
-    def take(i):
+    def gather(i):
         return sampler.sample(*poses[i])[0]
 
     cam = sc.sensors.camera
@@ -120,9 +120,9 @@ def bench_sampling(n: int, grid: OccupancyGrid) -> dict[str, float]:
                               flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_CONSTANT,
                               borderValue=0)
 
-    agree = np.mean([np.array_equal(naive(i), take(i)) for i in range(50)])
-    return {"points": len(pts), "naive_numpy": per_call_us(naive, n), "take": per_call_us(take, n),
-            "warp_affine": per_call_us(warp, n), "take_equals_naive": agree}
+    agree = np.mean([np.array_equal(naive(i), gather(i)) for i in range(50)])
+    return {"points": len(pts), "naive_numpy": per_call_us(naive, n), "gather": per_call_us(gather, n),
+            "warp_affine": per_call_us(warp, n), "gather_equals_naive": agree}
 
 
 def bench_tick(n: int, grid: OccupancyGrid, snap: TrafficSnapshot, camera_range_m: float) -> dict[str, float]:
@@ -195,11 +195,11 @@ def main() -> None:
           f"{f['ekf_filterpy'] / f['ukf_filterpy']:11.2f}x")
     label = f"camera {s['points']} pts, naive numpy lookup (baseline)"
     print(f"{label:52s} {s['naive_numpy']:9.1f} {1.0:11.2f}x")
-    print(f"{'camera, precomputed offsets + one take (used)':52s} {s['take']:9.1f} "
-          f"{s['naive_numpy'] / s['take']:11.2f}x")
+    print(f"{'camera, precomputed offsets, compiled gather (used)':52s} {s['gather']:9.1f} "
+          f"{s['naive_numpy'] / s['gather']:11.2f}x")
     print(f"{'camera, cv2.warpAffine nearest':52s} {s['warp_affine']:9.1f} "
           f"{s['naive_numpy'] / s['warp_affine']:11.2f}x")
-    print(f"(take reads the same cells as the naive lookup in {s['take_equals_naive']:.0%} of poses)")
+    print(f"(the gather reads the same cells as the naive lookup in {s['gather_equals_naive']:.0%} of poses)")
     for rng_m in (3.0, 30.0):
         t = bench_tick(max(200, n // 4), grid, snap, rng_m)
         label = f"SensorSuite.measure, {rng_m:g} m camera ({t['points']} pts)"
