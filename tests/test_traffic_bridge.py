@@ -279,6 +279,22 @@ def test_gui_without_a_display_is_a_clear_error(crossroads, monkeypatch):
     assert SumoBridge._active is None
 
 
+def test_gui_with_a_display_nobody_serves_fails_at_once(crossroads, monkeypatch):
+    """A stale DISPLAY (no X server there) is named before SUMO starts, not after TraCI's minute of retries."""
+    import time
+    from pathlib import Path
+
+    n = next(i for i in range(250, 400) if not Path(f"/tmp/.X11-unix/X{i}").exists())
+    net_file, grid = crossroads
+    monkeypatch.setenv("DISPLAY", f":{n}")
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    t0 = time.monotonic()
+    with pytest.raises(MissingPartError, match=f"DISPLAY=:{n} does not answer"):
+        SumoBridge(net_file, grid, _scenario(), gui=True).start(np.zeros((0, 2)), VehicleState(x=0.0, y=0.0, theta=0.0))
+    assert time.monotonic() - t0 < 3.0
+    assert SumoBridge._active is None
+
+
 def test_a_light_zone_naming_an_unknown_light_is_an_error(crossroads):
     net_file, grid = crossroads
     from dataclasses import replace
@@ -346,6 +362,7 @@ def test_an_orphaned_libsumo_is_closed_by_the_next_bridge(crossroads):
 def test_gui_uses_sumo_gui_over_traci_when_a_display_exists(crossroads, monkeypatch):
     net_file, grid = crossroads
     monkeypatch.setenv("DISPLAY", ":99")
+    monkeypatch.setattr("cosim.traffic.bridge.x_display_answers", lambda display: True)
     b = SumoBridge(net_file, grid, _scenario(), gui=True)
     cmd = b._sumo_command()
     assert cmd[0].endswith("sumo-gui") and "--start" in cmd and "--quit-on-end" in cmd

@@ -46,6 +46,9 @@ def test_sumo_gui_runs_with_the_ego_highlighted_and_tracked(virtual_display, tmp
     from cosim.world.grid import OccupancyGrid
     from cosim.world.state import VehicleState
 
+    from cosim.traffic.bridge import x_display_answers
+
+    assert x_display_answers(virtual_display)
     require_display()
     grid = OccupancyGrid.load(ROOT / "maps" / "track")
     sc = scenario_from_dict({"map": "track", "traffic": {"vehicles_per_hour": 0.0, "persons_per_hour": 0.0}})
