@@ -67,6 +67,11 @@ class Transport(ABC):
         return {"kind": self.kind}
 
 
+def tick_label(tick: int) -> str:
+    """How an error names a tick: ticks before 0 are the set-up calls (planning)."""
+    return f"tick {tick}" if tick >= 0 else "planning, before tick 0"
+
+
 def _wrap_failure(name: str, what: str, e: BaseException) -> CosimError:
     if isinstance(e, CosimError):
         return e
@@ -112,7 +117,7 @@ class InProcessTransport(Transport):
         try:
             return self._io(self._node(name).step(tick, self._io(inputs)))
         except Exception as e:
-            raise _wrap_failure(name, f"tick {tick}", e) from e
+            raise _wrap_failure(name, tick_label(tick), e) from e
 
     def call(self, name: str, op: str, payload: Any, tick: int = -1) -> Any:
         try:

@@ -29,7 +29,7 @@ from cosim.bus import codec
 from cosim.bus.messages import (CALL, CLOSE, ERROR, PING, PONG, PROTOCOL_VERSION, REPLY, SETUP, STEP, Envelope,
                                 NodeFailure, Pong)
 from cosim.bus.node import Node, make_node
-from cosim.bus.transport import Transport
+from cosim.bus.transport import Transport, tick_label
 from cosim.errors import CosimError, NodeError
 
 #: liveliness tokens: a master per run, a node per process
@@ -312,7 +312,7 @@ class ZenohTransport(Transport):
                              what="setup")
 
     def step(self, name: str, tick: int, inputs: Any, timeout_s: float | None = None) -> Any:
-        return self._request(name, STEP, tick, inputs, what=f"tick {tick}", timeout_s=timeout_s)
+        return self._request(name, STEP, tick, inputs, what=tick_label(tick), timeout_s=timeout_s)
 
     def call(self, name: str, op: str, payload: Any, tick: int = -1) -> Any:
         return self._request(name, CALL, tick, payload, op=op, what=op,
