@@ -140,6 +140,21 @@ def scenario_for_toml(sc: Scenario) -> dict[str, Any]:
         return v
     d = dataclasses.asdict(sc)
     d.pop("source_path", None)
+    if sc.source_path:  # paths relative to the original file become absolute, so the copy runs from anywhere
+        base = Path(sc.source_path).resolve().parent
+
+        def absolute(p: str | None, is_map: bool = False) -> str | None:
+            if not p or Path(p).is_absolute() or p.startswith("builtin"):
+                return p
+            cand = (base / p).resolve()
+            if is_map:  # a map may also be a name under maps/
+                return str(cand) if (cand / "grid.json").is_file() else p
+            return str(cand)  # files are relative to the scenario's folder
+
+        d["map"] = absolute(d["map"], is_map=True)
+        d["vehicle"]["fmu"] = absolute(d["vehicle"]["fmu"])
+        d["traffic"]["route_file"] = absolute(d["traffic"]["route_file"])
+        d["transport"]["zenoh_config"] = absolute(d["transport"]["zenoh_config"])
     return clean(d)
 
 
@@ -600,12 +615,37 @@ def make_transport(sc: Scenario, opt: RunOptions, out_dir: Path):
         raise ScenarioError(f"transport.external_nodes: unknown node(s) {unknown}; the nodes are "
                             f"{', '.join(RUN_NODES)}")
     children = [n for n in RUN_NODES if n not in tc.external_nodes]
+    if not tc.external_nodes and opt.endpoint is None:
+        endpoint = _usable_loopback_endpoint(endpoint)
     procs = NodeProcesses(children, endpoint, cfg_file, log_dir=out_dir / "nodes")
     transport = ZenohTransport(endpoint, cfg_file, node_timeout_s=tc.node_timeout_s,
                                startup_timeout_s=tc.startup_timeout_s,
                                pattern=opt.pattern or DEFAULT_PATTERN, supervisor=procs.check,
                                external_nodes=tc.external_nodes)
     return transport, procs
+
+
+def _usable_loopback_endpoint(endpoint: str) -> str:
+    """The endpoint, or a free loopback port when it is a busy loopback port (another run holds it).
+
+    Only for runs whose nodes are all our own children: nobody else needs to know the port.
+    """
+    import socket
+
+    from cosim.bus.zenoh_bus import free_loopback_endpoint
+
+    proto, _, addr = endpoint.partition("/")
+    host, _, port = addr.rpartition(":")
+    if proto != "tcp" or host not in ("127.0.0.1", "localhost") or not port.isdigit():
+        return endpoint
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind(("127.0.0.1", int(port)))
+            return endpoint
+        except OSError:
+            free = free_loopback_endpoint()
+            print(f"note: {endpoint} is in use (another run?); this run's nodes use {free}", file=sys.stderr)
+            return free
 
 
 def run_scenario(sc: Scenario, options: RunOptions | None = None) -> RunResult:

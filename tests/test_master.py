@@ -262,3 +262,33 @@ def test_an_empty_battery_ends_the_run(tmp_path):
     res = run_scenario(load_scenario(scn), quick(transport="inprocess", out=tmp_path / "run"))
     assert res.end_reason == "energy" and not res.reached_goal
     assert res.summary["energy_left_J"] <= 0.0 and res.summary["sim_time_s"] < 60.0
+
+
+def test_scenario_copy_keeps_working_away_from_its_folder(tmp_path):
+    """The run folder's scenario.toml resolves the same map and FMU as the original file."""
+    from cosim.master import write_scenario_toml
+    from cosim.scenario import load_scenario, resolve_map_dir
+
+    root = Path(__file__).resolve().parent.parent
+    sc = load_scenario(root / "scenarios" / "track_heavy_car.toml")
+    write_scenario_toml(sc, tmp_path / "scenario.toml")
+    copy = load_scenario(tmp_path / "scenario.toml")
+    assert Path(copy.vehicle.fmu) == (root / "fmu" / "build" / "dynamic-bicycle-fmi2.fmu").resolve()
+    assert resolve_map_dir(copy).resolve() == resolve_map_dir(sc).resolve()
+    assert copy.vehicle.variables == sc.vehicle.variables
+
+
+def test_a_busy_loopback_endpoint_is_replaced_for_a_run_of_our_own_nodes():
+    import socket
+
+    from cosim.master import _usable_loopback_endpoint
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        busy = f"tcp/127.0.0.1:{s.getsockname()[1]}"
+        other = _usable_loopback_endpoint(busy)
+        assert other != busy and other.startswith("tcp/127.0.0.1:")
+    free = other
+    assert _usable_loopback_endpoint(free) == free  # a free port is kept
+    assert _usable_loopback_endpoint("tcp/192.0.2.1:7447") == "tcp/192.0.2.1:7447"  # not ours to change
