@@ -36,6 +36,7 @@ from cosim.bus.messages import (ControlInput, GridMessage, NodeSetup, PathUpdate
 from cosim.bus.node import RUN_NODES
 from cosim.bus.transport import InProcessTransport, Transport
 from cosim.errors import CosimError
+from cosim.navigation.energy import PathProgress
 from cosim.report.runlog import RunLog
 from cosim.scenario import (Scenario, ScenarioError, load_scenario, resolve_map_dir, resolve_net_file,
                             scenario_to_dict)
@@ -53,6 +54,8 @@ STOPPED_MPS = 0.1
 STOP_LOOKBACK_S = 10.0
 #: the master's own progress along the path (for replanning) is updated every this many ticks
 PROGRESS_EVERY = 10
+#: ... searched this far ahead of the last progress point (more than PROGRESS_EVERY ticks at top speed)
+PROGRESS_WINDOW_M = 20.0
 #: parts of a tick, timed: master = the loop's own work (progress, replans, zones, the log row)
 COMPONENTS = ("traffic", "sensors", "navigation", "control", "vehicle", "ego", "master")
 
@@ -218,22 +221,6 @@ def tuned_stp(path, sc: Scenario, cache: bool = True) -> tuple[float | None, dic
     return float(res.stp), {**d, "source": "tuned"}
 
 
-class PathProgress:
-    """Monotone index of the path sample nearest to a point, searched in a window ahead (cheap per tick)."""
-
-    def __init__(self, xy: np.ndarray, window: int = 400) -> None:
-        self.xy = np.asarray(xy, float)
-        self.index = 0
-        self.window = window
-
-    def update(self, x: float, y: float) -> int:
-        lo = self.index
-        hi = min(len(self.xy), lo + self.window)
-        d = self.xy[lo:hi] - (x, y)
-        self.index = lo + int(np.argmin(np.einsum("ij,ij->i", d, d)))
-        return self.index
-
-
 # ----------------------------------------------------------------------------- the loop
 class Master:
     """One run: set up every part, loop the ticks, write the outputs. ``run()`` once."""
@@ -305,7 +292,7 @@ class Master:
     def _set_path(self, tick: int, reply: PlanReply) -> None:
         path = reply.path
         self.paths.append((tick, path))
-        self._progress = PathProgress(path.xy)
+        self._progress = PathProgress(path, window_m=PROGRESS_WINDOW_M)
         zi = self.grid.zone_at(np.asarray(path.xy, float))
         self._route_zones = frozenset(int(v) for v in np.unique(zi) if v)
 
@@ -519,13 +506,11 @@ class Master:
         return True
 
     def loop(self) -> None:
-        n_max = int(math.ceil(self.sc.simulation.end_time_s / self.dt - 1e-9))
-        if self.opt.max_ticks is not None:
-            n_max = min(n_max, self.opt.max_ticks)
         bar = None
-        if self.opt.progress:
+        if self.opt.progress:  # how much of the path is behind the car, with sim time and speed-up
             from tqdm import tqdm
-            bar = tqdm(total=n_max, unit="tick", desc=self.sc.name, leave=False, mininterval=0.5, file=sys.stderr)
+            bar = tqdm(total=100, desc=self.sc.name, leave=False, mininterval=0.5,
+                       file=sys.stderr, bar_format="{desc}: {percentage:3.0f}% of the path |{bar}|{postfix}")
         start = time.perf_counter()
         try:
             k = 0
@@ -533,8 +518,13 @@ class Master:
                 go = self._tick(k)
                 if bar is not None and (k % 50 == 49 or not go):
                     el = time.perf_counter() - start
-                    bar.set_postfix_str(f"{(k + 1) * self.dt / max(el, 1e-9):.0f}x real time", refresh=False)
-                    bar.update(k + 1 - bar.n)
+                    p = self._progress
+                    share = 100.0 * p.index / max(1, len(p.xy) - 1) if p is not None else 0.0
+                    if not go and self.end_reason == "goal":
+                        share = 100.0
+                    bar.set_postfix_str(f"t {(k + 1) * self.dt:.0f} s, {(k + 1) * self.dt / max(el, 1e-9):.0f}x "
+                                        "real time", refresh=False)
+                    bar.update(share - bar.n)
                 if not go:
                     break
                 k += 1
@@ -639,6 +629,7 @@ def _usable_loopback_endpoint(endpoint: str) -> str:
     if proto != "tcp" or host not in ("127.0.0.1", "localhost") or not port.isdigit():
         return endpoint
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # a port left in TIME_WAIT is free to Zenoh too
         try:
             s.bind(("127.0.0.1", int(port)))
             return endpoint
