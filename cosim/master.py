@@ -462,13 +462,14 @@ class Master:
             float(est.x), float(est.y), float(est.theta), float(P[0, 0]), float(P[1, 1]), float(P[2, 2]),
             float(est.speed_cap_mps), float(cmd.v_cmd), float(cmd.steer_rate_cmd), float(mu),
             float(gps[0]) if gps is not None else nan, float(gps[1]) if gps is not None else nan,
+            float(f.vehicle_ahead_distance_m),
         ), (
             int(bool(cmd.done)), int(gps is not None),
             int(f.red_light), int(f.stop_sign), int(f.person), int(f.crosswalk), int(f.speed_limit),
             int(f.inherent_collision), int(f.proximity_collision), int(f.gps_lost), int(f.energy_empty),
             int(bool(est.kidnap_detected)),
             int(readings.collisions), int(readings.contact_ticks), zone, code,
-            len(self.snapshot.vehicle_ids), len(self.snapshot.person_ids),
+            len(self.snapshot.vehicle_ids), len(self.snapshot.person_ids), int(f.vehicle_ahead),
         ), (str(cmd.reason), light, event))
         t7 = pc()
         tm = self.timings

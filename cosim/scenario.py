@@ -115,6 +115,9 @@ class ControllerConfig:
     stop_sign_rearm_m: float = Field(default=3.0, ge=0)
     crosswalk_speed_mps: float = Field(default=2.0, gt=0)
     inherent_collision_speed_mps: float = Field(default=1.0, gt=0)
+    #: car following: the front stops this far behind a vehicle ahead, and keeps this much more per m/s
+    follow_standstill_gap_m: float = Field(default=2.5, ge=0)
+    follow_headway_s: float = Field(default=1.5, ge=0)
     #: done when stopped within this distance of the goal (path end)
     goal_tolerance_m: float = Field(default=0.5, gt=0)
     #: farther than this from the path (estimate), the car stops until it is back or the path is replaced
@@ -160,6 +163,10 @@ class SensorsConfig:
     visual_odometry_sigma_rad: float = Field(default=0.001, ge=0)
     camera: CameraConfig = field(default_factory=CameraConfig)
     lidar: LidarConfig = field(default_factory=LidarConfig)
+    #: other vehicles are looked for this far along the path ahead (at least camera.range_m)
+    vehicle_range_m: float = Field(default=40.0, gt=0)
+    #: ... and this far beyond half the car's width either side of the path
+    vehicle_corridor_margin_m: float = Field(default=0.3, ge=0)
 
 
 @dataclass(config=_STRICT)

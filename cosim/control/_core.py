@@ -343,6 +343,25 @@ def stop_speed_from(distance_m, v_now, decel_mps2, dt):
 
 
 @njit(cache=True)
+def headway_stop_speed(distance_m, headway_s, v_now, decel_mps2, dt):
+    """:func:`stop_speed_from` with a time headway: the largest v that stops within distance_m - headway_s*v.
+
+    Solving for the command itself (rather than taking the headway at the present speed) keeps the
+    headway term out of the loop gain: with headway_s*v_now the limit would fall by about
+    headway * decel / v per m/s of speed gained, which rings for any headway above ~v/decel.
+    With headway_s = 0 it is :func:`stop_speed_from`.
+    """
+    if v_now <= STANDSTILL_MPS and distance_m <= STANDING_TOLERANCE_M:
+        return 0.0
+    d = distance_m - 0.5 * v_now * dt
+    if d <= STOP_TOLERANCE_M:
+        return 0.0
+    b = 0.5 * decel_mps2 * dt + decel_mps2 * headway_s
+    v = -b + math.sqrt(b * b + 2.0 * decel_mps2 * d)
+    return max(v, min(CREEP_SPEED_MPS, d / dt))
+
+
+@njit(cache=True)
 def approach_speed(distance_m, v_final, decel_mps2, dt):
     """Largest speed from which the car is down to v_final one tick before distance_m.
 

@@ -147,7 +147,8 @@ class Controller:
             stop_margin_m=config.stop_margin_m, person_margin_m=config.person_margin_m,
             stop_sign_wait_s=config.stop_sign_wait_s, stop_sign_rearm_m=config.stop_sign_rearm_m,
             crosswalk_speed_mps=config.crosswalk_speed_mps,
-            inherent_collision_speed_mps=config.inherent_collision_speed_mps))
+            inherent_collision_speed_mps=config.inherent_collision_speed_mps,
+            follow_standstill_gap_m=config.follow_standstill_gap_m, follow_headway_s=config.follow_headway_s))
         self._v_cmd = 0.0
         self._done = False
         self.replace_path(path)
@@ -214,7 +215,7 @@ class Controller:
         if abs(lateral) > self.config.off_path_stop_m:
             # lost (estimate far from the path, e.g. kidnapped): stop rather than chase it; replan
             limits.append(SpeedLimit(0.0, "off_path"))
-        limits += self.rules.limits(time_s, flags, s_car, v, self._v_cmd, brake_plan, dt)
+        limits += self.rules.limits(time_s, flags, s_car, v, self._v_cmd, brake_plan, dt, brake)
         if self._done:
             limits.append(SpeedLimit(0.0, self._done_reason))
         binding = pick_limit(limits)

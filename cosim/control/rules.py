@@ -16,7 +16,11 @@ Departures from the seed (seed-algorithms.md C8, C9, W2, X), made knowingly:
   further along the path re-arms the rule (the seed: 20 s re-arm timer);
 - crosswalk and inherent collision really slow the car (the seed's slow-down
   input was overwritten with false);
-- battery empty latches: stop and stay stopped.
+- battery empty latches: stop and stay stopped;
+- car following (not in the seed): behind a vehicle on the path ahead the
+  speed is bounded so that the car can stop the standstill gap behind the
+  point where the vehicle would stop if it braked at full friction, keeping a
+  further time headway (gap = standstill gap + headway * v).
 """
 
 from __future__ import annotations
@@ -31,7 +35,8 @@ from cosim.world.state import EventFlags
 STOP_SIGN_REACHED_M = 1.0
 
 #: when two limits are equal, the earlier reason is the one reported
-REASON_PRIORITY = ("energy_empty", "off_path", "person", "red_light", "stop_sign", "goal", "inherent_collision",
+REASON_PRIORITY = ("energy_empty", "off_path", "person", "red_light", "stop_sign", "goal", "vehicle_ahead",
+                   "inherent_collision",
                    "crosswalk", "speed_limit", "energy_cap", "curve", "cruise")
 
 
@@ -45,6 +50,8 @@ class RuleParams:
     stop_sign_rearm_m: float = 3.0
     crosswalk_speed_mps: float = 2.0
     inherent_collision_speed_mps: float = 1.0
+    follow_standstill_gap_m: float = 2.5
+    follow_headway_s: float = 1.5
 
 
 @dataclass(frozen=True)
@@ -98,8 +105,13 @@ class TrafficRules:
         return ",".join(parts) or "idle"
 
     def limits(self, time_s: float, flags: EventFlags, s_car_m: float, v_mps: float,
-               v_prev_cmd_mps: float, decel_plan_mps2: float, dt_s: float) -> list[SpeedLimit]:
-        """Speed limits of every active rule at this tick (may be empty)."""
+               v_prev_cmd_mps: float, decel_plan_mps2: float, dt_s: float,
+               brake_mps2: float | None = None) -> list[SpeedLimit]:
+        """Speed limits of every active rule at this tick (may be empty).
+
+        ``brake_mps2`` is the full friction deceleration mu*g (what a vehicle ahead can brake with);
+        None = ``decel_plan_mps2``.
+        """
         p = self.params
         out: list[SpeedLimit] = []
 
@@ -141,6 +153,10 @@ class TrafficRules:
             v = v_cw if not math.isfinite(d) else _core.approach_speed(d - 0.5 * v_mps * dt_s, v_cw, decel_plan_mps2, dt_s)
             out.append(SpeedLimit(v, "crosswalk"))
 
+        if flags.vehicle_ahead:
+            out.append(SpeedLimit(self.follow_speed(flags.vehicle_ahead_distance_m, flags.vehicle_ahead_speed_mps,
+                                                    v_mps, decel_plan_mps2, dt_s, brake_mps2), "vehicle_ahead"))
+
         if flags.inherent_collision:
             out.append(SpeedLimit(p.inherent_collision_speed_mps, "inherent_collision"))
 
@@ -152,6 +168,24 @@ class TrafficRules:
                 v_lim = _core.approach_speed(d - 0.5 * v_mps * dt_s, v_lim, decel_plan_mps2, dt_s)
             out.append(SpeedLimit(v_lim, "speed_limit"))
         return out
+
+    def follow_speed(self, distance_m: float, leader_speed_mps: float, v_mps: float, decel_plan_mps2: float,
+                     dt_s: float, brake_mps2: float | None = None) -> float:
+        """Largest speed that keeps the car able to stop the standstill gap behind a vehicle ahead.
+
+        The vehicle ahead (at ``distance_m`` from the car's front, moving at ``leader_speed_mps`` along the
+        path) could brake at full friction and stop v_l^2/(2*mu*g) further on; the car plans its own stop,
+        with the planning deceleration like every stop rule, the standstill gap plus headway * v before that
+        point, with v the speed commanded (so the limit does not ring). A vehicle coming towards the car counts as standing.
+        """
+        p = self.params
+        if not math.isfinite(distance_m):
+            return 0.0                     # seen but no distance: stop now
+        v_lead = max(leader_speed_mps, 0.0) if math.isfinite(leader_speed_mps) else 0.0
+        brake = decel_plan_mps2 if brake_mps2 is None or not brake_mps2 > 0.0 else brake_mps2
+        leader_stop_m = v_lead * v_lead / (2.0 * brake)
+        room_m = distance_m + leader_stop_m - p.follow_standstill_gap_m
+        return _core.headway_stop_speed(max(room_m, 0.0), p.follow_headway_s, v_mps, decel_plan_mps2, dt_s)
 
     def _stop_sign(self, time_s, flags, s_car_m, v_mps, v_prev_cmd_mps, stop_at) -> SpeedLimit | None:
         p = self.params

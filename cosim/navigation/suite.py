@@ -21,7 +21,12 @@ Departures from the seed (N1-N8, W, X), on purpose:
   random ones with the scenario's probability and duration (the seed: fixed
   0.001, the first one 10 steps, the bounds test with swapped axes);
 - wheel odometry reads nothing while the car stands or is moved bodily
-  (kidnap): the seed's drift is added only to real motion.
+  (kidnap): the seed's drift is added only to real motion;
+- other vehicles (not in the seed): the nearest one whose footprint lies in
+  the corridor of the reference path ahead is reported with its distance
+  along the path and its speed along it, for car following (the lidar's
+  nearest return also sees the road's edges in curves, so it cannot say
+  whether a car is in the way).
 """
 
 from __future__ import annotations
@@ -54,6 +59,12 @@ PERSON_PREDICTION_RADIUS_M = 12.0
 STOP_LIGHTS = frozenset("ryu")
 #: Seed W1 cycle for a light zone SUMO does not drive: 99 ticks red, then 100 green.
 SEED_LIGHT_RED_TICKS, SEED_LIGHT_PERIOD_TICKS = 99, 199
+#: a vehicle ahead is looked for from this far behind the car's reference point (points there are not ahead)
+VEHICLE_WINDOW_BACK_M = 3.0
+#: on a new path the car is looked for in its first stretch this long (plus what it can have driven since)
+PATH_LOCATE_M = 20.0
+#: spacing of the coarse look at the path that picks the footprints worth a close one
+COARSE_STEP_M = 0.5
 _PERSON, _CROSSWALK, _LIGHT, _STOP, _LIMIT = (int(c) for c in (Code.PERSON, Code.CROSSWALK, Code.TRAFFIC_LIGHT,
                                                                  Code.STOP_SIGN, Code.SPEED_LIMIT))
 
@@ -89,6 +100,73 @@ def objects_near(snapshot: TrafficSnapshot, window: OccupancyGrid, margin_cells:
         fx, fy = feet[..., 0], feet[..., 1]
         feet = feet[(fx.max(axis=1) >= x0) & (fx.min(axis=1) <= x1) & (fy.max(axis=1) >= y0) & (fy.min(axis=1) <= y1)]
     return TrafficSnapshot(persons_xy=persons, vehicle_footprints=feet)
+
+
+def vehicle_ahead(path_xy: np.ndarray, path_s_m: np.ndarray, path_heading: np.ndarray, k_car: int,
+                  front_offset_m: float, footprints: np.ndarray, speeds_mps: np.ndarray, range_m: float,
+                  half_width_m: float) -> tuple[float, float]:
+    """Nearest other vehicle in the corridor of the path ahead: (distance from the car's front, speed along the path).
+
+    The path samples from VEHICLE_WINDOW_BACK_M behind sample ``k_car`` (the car's reference point) to
+    ``range_m`` beyond the front make the corridor's centre line; a footprint (corners (V, 4, 2)) is in
+    it when a point of its outline (edges sampled finer than ``half_width_m``) lies within
+    ``half_width_m`` of a sample at or ahead of the car. The distance is the arc length of the nearest
+    such point minus the front's (0 when it overlaps the front), accurate to a path sample; the speed
+    is the vehicle's speed projected on the path's heading there (< 0 when it comes towards the car).
+    (inf, 0.0) when none.
+    """
+    n = len(path_s_m)
+    if not len(footprints) or n == 0:
+        return math.inf, 0.0
+    s_car = float(path_s_m[k_car])
+    lo = int(np.searchsorted(path_s_m, s_car - VEHICLE_WINDOW_BACK_M))
+    hi = min(n, int(np.searchsorted(path_s_m, s_car + front_offset_m + range_m, side="right")) + 1)
+    win = path_xy[lo:hi]
+    r = half_width_m
+    fx, fy = footprints[..., 0], footprints[..., 1]
+    near = ((fx.max(axis=1) >= win[:, 0].min() - r) & (fx.min(axis=1) <= win[:, 0].max() + r)
+            & (fy.max(axis=1) >= win[:, 1].min() - r) & (fy.min(axis=1) <= win[:, 1].max() + r))
+    if not near.any():
+        return math.inf, 0.0
+    idx = np.flatnonzero(near)
+    # only footprints whose centre comes near the path (every ~0.5 m of it) are looked at closely
+    centres = footprints[idx].mean(axis=1)
+    reach = np.sqrt(((footprints[idx] - centres[:, None, :]) ** 2).sum(axis=-1)).max(axis=1)
+    step = max(1, int(len(win) * COARSE_STEP_M / max(float(path_s_m[hi - 1] - path_s_m[lo]), 1e-9)))
+    coarse = win[::step]
+    cx, cy = coarse[:, 0], coarse[:, 1]
+    gap2 = ((centres[:, 0, None] - cx) ** 2 + (centres[:, 1, None] - cy) ** 2).min(axis=1)
+    idx = idx[gap2 <= (reach + r + COARSE_STEP_M) ** 2]
+    if not len(idx):
+        return math.inf, 0.0
+    corners = footprints[idx]                                       # (M, 4, 2)
+    edges = np.roll(corners, -1, axis=1) - corners
+    longest = float(np.sqrt((edges ** 2).sum(axis=-1)).max())
+    m = max(1, int(math.ceil(longest / max(r, 1e-3))))
+    t = np.arange(m) / m
+    outline = corners[:, :, None, :] + t[None, None, :, None] * edges[:, :, None, :]   # (M, 4, m, 2)
+    pts = outline.reshape(-1, 2)
+    # nearest coarse sample, then the nearest fine one within a coarse step of it
+    px, py = pts[:, 0, None], pts[:, 1, None]
+    jc = ((px - cx) ** 2 + (py - cy) ** 2).argmin(axis=1) * step
+    cand = np.clip(jc[:, None] + np.arange(-step, step + 1)[None, :], 0, len(win) - 1)     # (P, 2 step + 1)
+    d2 = (px - win[cand, 0]) ** 2 + (py - win[cand, 1]) ** 2
+    a = d2.argmin(axis=1)
+    rows = np.arange(len(pts))
+    j = cand[rows, a]
+    s_pt = path_s_m[lo + j]
+    # a point nearest the window's first or last sample may lie beyond it (behind the car, beyond the range)
+    inside = ((j > 0) | (lo == 0)) & ((j < len(win) - 1) | (hi == n))
+    ok = (d2[rows, a] <= r * r) & (s_pt >= s_car) & inside
+    if not ok.any():
+        return math.inf, 0.0
+    best = int(np.flatnonzero(ok)[np.argmin(s_pt[ok])])
+    v = best // (4 * m)
+    distance = max(float(s_pt[best]) - s_car - front_offset_m, 0.0)
+    fwd = corners[v, 0] - corners[v, 3]                              # rear-left -> front-left
+    speed = float(speeds_mps[idx[v]]) if len(speeds_mps) == len(footprints) else 0.0
+    heading = math.atan2(float(fwd[1]), float(fwd[0]))
+    return distance, speed * math.cos(heading - float(path_heading[lo + j[best]]))
 
 
 def kidnap_pose(scenario: Scenario, tick: int) -> tuple[float, float, float] | None:
@@ -169,6 +247,10 @@ class SensorSuite:
                                      for z in grid.zones if z.code == Code.SPEED_LIMIT}
         self._default_limit_mps = ev.speed_limit_kmh / 3.6
         self.route_zones: frozenset[int] | None = None
+        self._vehicle_range_m = max(s.vehicle_range_m, s.camera.range_m)
+        self._vehicle_half_width_m = 0.5 * self.car.width_m + s.vehicle_corridor_margin_m
+        self._v_max_mps = sc.vehicle.max_speed_kmh / 3.6
+        self._tick = 0
         self.set_path(path)
         self._prev: tuple[float, float, float] | None = None
         self._odo_x = self._odo_y = 0.0
@@ -179,7 +261,18 @@ class SensorSuite:
 
     # ------------------------------------------------------------------ configuration
     def set_path(self, path: ReferencePath | None) -> None:
-        """Zones the path passes through: lights, stop signs, crosswalks and speed zones off it raise no flag."""
+        """Zones the path passes through: lights, stop signs, crosswalks and speed zones off it raise no flag.
+
+        The path is also the corridor in which other vehicles count as ahead; the car is at its start.
+        """
+        self._path = path if path is not None and len(path) else None
+        if self._path is not None:
+            self._path_xy = np.ascontiguousarray(path.xy, float)
+            self._path_s = np.asarray(path.s_m, float)
+            self._path_heading = np.asarray(path.heading, float)
+        self._path_k = 0
+        self._path_k_tick = self._tick
+        self._path_located = False
         if path is None or not len(path) or self.grid.zone_index is None:
             self.route_zones = None
             return
@@ -221,8 +314,10 @@ class SensorSuite:
         snap = snapshot
         if self.ego_vehicle_id in snapshot.vehicle_ids:
             keep = [i for i, v in enumerate(snapshot.vehicle_ids) if v != self.ego_vehicle_id]
+            speed = snapshot.vehicle_speed
             snap = dataclasses.replace(snapshot, vehicle_ids=tuple(snapshot.vehicle_ids[i] for i in keep),
-                                       vehicle_footprints=snapshot.vehicle_footprints[keep])
+                                       vehicle_footprints=snapshot.vehicle_footprints[keep],
+                                       vehicle_speed=speed[keep] if len(speed) == len(snapshot.vehicle_ids) else speed)
         paint = None
         if len(snap.persons_xy) or len(snap.vehicle_footprints):
             def paint(window: OccupancyGrid) -> np.ndarray:
@@ -246,6 +341,13 @@ class SensorSuite:
         flags.inherent_collision = (inherent_collision(lidar.points_car, float(true_state.v), self.dt_s)
                                     or self._persons_collision(snap, x, y, th, float(true_state.v)))
         flags.gps_lost = self.gps.in_breakup
+        if len(snap.vehicle_footprints) and self._path is not None:
+            d, v_lead = vehicle_ahead(self._path_xy, self._path_s, self._path_heading,
+                                      self._path_index(x, y, teleported), self.car.front_offset_m,
+                                      snap.vehicle_footprints, snap.vehicle_speed, self._vehicle_range_m,
+                                      self._vehicle_half_width_m)
+            if math.isfinite(d):
+                flags.vehicle_ahead, flags.vehicle_ahead_distance_m, flags.vehicle_ahead_speed_mps = True, d, v_lead
         return SensorReadings(
             tick=tick, time_s=tick * self.dt_s,
             gps_xy=None if fix is None else fix.xy, gps_time_s=float("nan") if fix is None else fix.measured_time_s,
@@ -253,6 +355,25 @@ class SensorSuite:
             energy_J=float(true_state.energy_J), speed_mps=float(true_state.v), camera=detections, lidar=lidar,
             flags=flags, collisions=self.collisions, contact_ticks=self.contact_ticks, teleported=teleported,
             odometry_xy=(self._odo_x, self._odo_y))
+
+    def _path_index(self, x: float, y: float, teleported: bool) -> int:
+        """The path sample nearest the car, searched ahead of the last one as far as the car can have driven."""
+        xy = self._path_xy
+        reach_m = (self._tick - self._path_k_tick + 1) * self._v_max_mps * self.dt_s * 1.5 + 2.0
+        if teleported:
+            lo, hi = 0, len(xy)
+        elif not self._path_located:
+            # a new path starts at the car: its first stretch (not a loop's end, which may come back here)
+            lo = 0
+            hi = int(np.searchsorted(self._path_s, self._path_s[0] + PATH_LOCATE_M + reach_m, side="right"))
+        else:
+            spacing = self._path.sample_spacing_m if self._path.sample_spacing_m > 0 else 0.05
+            lo, hi = self._path_k, self._path_k + int(math.ceil(reach_m / spacing)) + 1
+        seg = xy[lo:min(len(xy), hi)]
+        self._path_k = lo + int(np.argmin((seg[:, 0] - x) ** 2 + (seg[:, 1] - y) ** 2))
+        self._path_k_tick = self._tick
+        self._path_located = True
+        return self._path_k
 
     def _persons_collision(self, snap: TrafficSnapshot, x: float, y: float, th: float, v: float) -> bool:
         """Walking persons near the car: N7 with both moving at their present velocities."""

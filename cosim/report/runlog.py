@@ -22,12 +22,12 @@ FLOAT_COLUMNS: tuple[str, ...] = (
     "time_s",
     "x_m", "y_m", "theta_rad", "phi_rad", "v_mps", "a_mps2", "energy_J", "power_W",
     "est_x_m", "est_y_m", "est_theta_rad", "cov_xx", "cov_yy", "cov_tt", "speed_cap_mps",
-    "v_cmd_mps", "steer_rate_cmd_radps", "mu", "gps_x_m", "gps_y_m",
+    "v_cmd_mps", "steer_rate_cmd_radps", "mu", "gps_x_m", "gps_y_m", "vehicle_ahead_distance_m",
 )
 INT_COLUMNS: tuple[str, ...] = (
     "done", "gps_fix", "red_light", "stop_sign", "person", "crosswalk", "speed_limit", "inherent_collision",
     "proximity_collision", "gps_lost", "energy_empty", "kidnap_detected",
-    "collisions", "contact_ticks", "front_zone", "front_code", "n_vehicles", "n_persons",
+    "collisions", "contact_ticks", "front_zone", "front_code", "n_vehicles", "n_persons", "vehicle_ahead",
 )
 TEXT_COLUMNS: tuple[str, ...] = ("reason", "front_light", "event")
 COLUMNS: tuple[str, ...] = ("tick",) + FLOAT_COLUMNS + INT_COLUMNS + TEXT_COLUMNS

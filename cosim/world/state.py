@@ -74,6 +74,9 @@ class TrafficSnapshot:
 class EventFlags:
     """Flags and distances the sensors raise for control (distances in metres ahead, inf = none)."""
 
+    #: layout version on the bus (2: vehicle_ahead fields)
+    SCHEMA_VERSION = 2
+
     red_light: bool = False
     red_light_distance_m: float = float("inf")
     crosswalk: bool = False
@@ -90,6 +93,11 @@ class EventFlags:
     proximity_collision: bool = False
     energy_empty: bool = False
     gps_lost: bool = False
+    #: another vehicle's footprint lies in the corridor of the path ahead; distance along the path from the
+    #: car's front to its nearest point; its speed along the path there (< 0 when it comes towards the car)
+    vehicle_ahead: bool = False
+    vehicle_ahead_distance_m: float = float("inf")
+    vehicle_ahead_speed_mps: float = 0.0
 
 
 @dataclass
