@@ -137,3 +137,15 @@ def test_the_ego_in_the_snapshot_is_not_ahead_and_the_others_keep_their_speeds()
     f = flags_of(STRAIGHT, both)
     assert f.vehicle_ahead_distance_m == pytest.approx(15.0 - FRONT, abs=TOL)
     assert f.vehicle_ahead_speed_mps == pytest.approx(2.5)
+
+
+def test_the_vehicle_ahead_fields_cross_the_bus():
+    from cosim.bus import messages  # noqa: F401  (registers the message types)
+    from cosim.bus.codec import decode, encode, schema_version
+    from cosim.world.state import EventFlags
+
+    f = EventFlags(vehicle_ahead=True, vehicle_ahead_distance_m=12.25, vehicle_ahead_speed_mps=-1.5)
+    back = decode(encode(f))
+    assert back == f and type(back) is EventFlags
+    assert decode(encode(EventFlags())).vehicle_ahead_distance_m == math.inf
+    assert schema_version(EventFlags) == 2
