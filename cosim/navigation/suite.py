@@ -36,6 +36,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from cosim.navigation.filters import _wrap
 from cosim.navigation.footprints import CarGeometry, body_points, camera_points, lidar_points
@@ -121,52 +122,73 @@ def vehicle_ahead(path_xy: np.ndarray, path_s_m: np.ndarray, path_heading: np.nd
     s_car = float(path_s_m[k_car])
     lo = int(np.searchsorted(path_s_m, s_car - VEHICLE_WINDOW_BACK_M))
     hi = min(n, int(np.searchsorted(path_s_m, s_car + front_offset_m + range_m, side="right")) + 1)
-    win = path_xy[lo:hi]
-    r = half_width_m
-    fx, fy = footprints[..., 0], footprints[..., 1]
-    near = ((fx.max(axis=1) >= win[:, 0].min() - r) & (fx.min(axis=1) <= win[:, 0].max() + r)
-            & (fy.max(axis=1) >= win[:, 1].min() - r) & (fy.min(axis=1) <= win[:, 1].max() + r))
-    if not near.any():
+    span_m = float(path_s_m[hi - 1] - path_s_m[lo])
+    step = max(1, int((hi - lo) * COARSE_STEP_M / max(span_m, 1e-9)))
+    feet = np.ascontiguousarray(footprints, dtype=np.float64)
+    v, j = _nearest_in_corridor(np.ascontiguousarray(path_xy[lo:hi], dtype=np.float64), lo == 0, hi == n,
+                                np.ascontiguousarray(path_s_m[lo:hi], dtype=np.float64), s_car, feet,
+                                float(half_width_m), step, COARSE_STEP_M)
+    if v < 0:
         return math.inf, 0.0
-    idx = np.flatnonzero(near)
-    # only footprints whose centre comes near the path (every ~0.5 m of it) are looked at closely
-    centres = footprints[idx].mean(axis=1)
-    reach = np.sqrt(((footprints[idx] - centres[:, None, :]) ** 2).sum(axis=-1)).max(axis=1)
-    step = max(1, int(len(win) * COARSE_STEP_M / max(float(path_s_m[hi - 1] - path_s_m[lo]), 1e-9)))
-    coarse = win[::step]
-    cx, cy = coarse[:, 0], coarse[:, 1]
-    gap2 = ((centres[:, 0, None] - cx) ** 2 + (centres[:, 1, None] - cy) ** 2).min(axis=1)
-    idx = idx[gap2 <= (reach + r + COARSE_STEP_M) ** 2]
-    if not len(idx):
-        return math.inf, 0.0
-    corners = footprints[idx]                                       # (M, 4, 2)
-    edges = np.roll(corners, -1, axis=1) - corners
-    longest = float(np.sqrt((edges ** 2).sum(axis=-1)).max())
-    m = max(1, int(math.ceil(longest / max(r, 1e-3))))
-    t = np.arange(m) / m
-    outline = corners[:, :, None, :] + t[None, None, :, None] * edges[:, :, None, :]   # (M, 4, m, 2)
-    pts = outline.reshape(-1, 2)
-    # nearest coarse sample, then the nearest fine one within a coarse step of it
-    px, py = pts[:, 0, None], pts[:, 1, None]
-    jc = ((px - cx) ** 2 + (py - cy) ** 2).argmin(axis=1) * step
-    cand = np.clip(jc[:, None] + np.arange(-step, step + 1)[None, :], 0, len(win) - 1)     # (P, 2 step + 1)
-    d2 = (px - win[cand, 0]) ** 2 + (py - win[cand, 1]) ** 2
-    a = d2.argmin(axis=1)
-    rows = np.arange(len(pts))
-    j = cand[rows, a]
-    s_pt = path_s_m[lo + j]
-    # a point nearest the window's first or last sample may lie beyond it (behind the car, beyond the range)
-    inside = ((j > 0) | (lo == 0)) & ((j < len(win) - 1) | (hi == n))
-    ok = (d2[rows, a] <= r * r) & (s_pt >= s_car) & inside
-    if not ok.any():
-        return math.inf, 0.0
-    best = int(np.flatnonzero(ok)[np.argmin(s_pt[ok])])
-    v = best // (4 * m)
-    distance = max(float(s_pt[best]) - s_car - front_offset_m, 0.0)
-    fwd = corners[v, 0] - corners[v, 3]                              # rear-left -> front-left
-    speed = float(speeds_mps[idx[v]]) if len(speeds_mps) == len(footprints) else 0.0
+    distance = max(float(path_s_m[lo + j]) - s_car - front_offset_m, 0.0)
+    fwd = feet[v, 0] - feet[v, 3]                                    # rear-left -> front-left
+    speed = float(speeds_mps[v]) if len(speeds_mps) == len(footprints) else 0.0
     heading = math.atan2(float(fwd[1]), float(fwd[0]))
-    return distance, speed * math.cos(heading - float(path_heading[lo + j[best]]))
+    return distance, speed * math.cos(heading - float(path_heading[lo + j]))
+
+
+@njit(cache=True)
+def _nearest_in_corridor(win, first_is_start, last_is_end, win_s, s_car, feet, r, step, coarse_m):
+    """(vehicle, window sample) of the outline point nearest along the path within r of it; (-1, -1) if none.
+
+    Only footprints whose bounding box meets the window's and whose centre comes within reach of a
+    coarse sample (every ``step``) are sampled; each outline point's nearest sample is searched among
+    the coarse ones, then among the fine ones within a coarse step of it. A point nearest the window's
+    first or last sample may lie beyond it (behind the car, beyond the range) and does not count.
+    """
+    w = win.shape[0]
+    x0, x1, y0, y1 = win[0, 0], win[0, 0], win[0, 1], win[0, 1]
+    for k in range(w):
+        x0, x1 = min(x0, win[k, 0]), max(x1, win[k, 0])
+        y0, y1 = min(y0, win[k, 1]), max(y1, win[k, 1])
+    r2 = r * r
+    best_v, best_j, best_s = -1, -1, math.inf
+    for v in range(feet.shape[0]):
+        fx0, fx1 = feet[v, :, 0].min(), feet[v, :, 0].max()
+        fy0, fy1 = feet[v, :, 1].min(), feet[v, :, 1].max()
+        if fx1 < x0 - r or fx0 > x1 + r or fy1 < y0 - r or fy0 > y1 + r:
+            continue
+        cx, cy = feet[v, :, 0].mean(), feet[v, :, 1].mean()
+        reach = 0.0
+        for c in range(4):
+            reach = max(reach, math.hypot(feet[v, c, 0] - cx, feet[v, c, 1] - cy))
+        gap2 = math.inf
+        for k in range(0, w, step):
+            gap2 = min(gap2, (win[k, 0] - cx) ** 2 + (win[k, 1] - cy) ** 2)
+        if gap2 > (reach + r + coarse_m) ** 2:
+            continue
+        for e in range(4):
+            ax, ay = feet[v, e, 0], feet[v, e, 1]
+            ex, ey = feet[v, (e + 1) % 4, 0] - ax, feet[v, (e + 1) % 4, 1] - ay
+            m = max(1, int(math.ceil(math.hypot(ex, ey) / max(r, 1e-3))))
+            for q in range(m):
+                px, py = ax + ex * q / m, ay + ey * q / m
+                jc, dc = 0, math.inf
+                for k in range(0, w, step):
+                    d2 = (win[k, 0] - px) ** 2 + (win[k, 1] - py) ** 2
+                    if d2 < dc:
+                        jc, dc = k, d2
+                j, dj = jc, math.inf
+                for k in range(max(0, jc - step), min(w, jc + step + 1)):
+                    d2 = (win[k, 0] - px) ** 2 + (win[k, 1] - py) ** 2
+                    if d2 < dj:
+                        j, dj = k, d2
+                if dj > r2 or win_s[j] < s_car or win_s[j] >= best_s:
+                    continue
+                if (j == 0 and not first_is_start) or (j == w - 1 and not last_is_end):
+                    continue
+                best_v, best_j, best_s = v, j, win_s[j]
+    return best_v, best_j
 
 
 def kidnap_pose(scenario: Scenario, tick: int) -> tuple[float, float, float] | None:
