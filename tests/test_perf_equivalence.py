@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from cosim.control.controller import wrap_rad
 from cosim.navigation import GridSampler
 from cosim.world.dynamic import paint_dynamic_layer
 from cosim.world.grid import OccupancyGrid
@@ -18,7 +17,7 @@ def _same_float(a: float, b: float) -> bool:
     return (math.isnan(a) and math.isnan(b)) or (a == b and math.copysign(1.0, a) == math.copysign(1.0, b))
 
 
-def test_wrap_rad_is_wrap_angle_to_the_bit():
+def test_wrap_angle_float_path_is_its_array_path_to_the_bit():
     """Random angles, multiples of pi and their neighbours, signed zeros, huge values, inf and nan."""
     rng = np.random.default_rng(3)
     multiples = np.array([k * math.pi for k in range(-9, 10)])
@@ -26,9 +25,10 @@ def test_wrap_rad_is_wrap_angle_to_the_bit():
                              np.nextafter(multiples, -100.0),
                              [0.0, -0.0, 1e-17, -1e-17, 1e300, -1e300, math.inf, -math.inf, math.nan]])
     with np.errstate(invalid="ignore"):
-        bad = [v for v in values.tolist() if not _same_float(wrap_rad(v), wrap_angle(v))]
+        array_path = wrap_angle(values)
+        bad = [v for v, w in zip(values.tolist(), array_path.tolist()) if not _same_float(wrap_angle(v), w)]
     assert bad == []
-    assert wrap_rad(-math.pi) == math.pi and wrap_rad(3 * math.pi) == math.pi
+    assert wrap_angle(-math.pi) == math.pi and wrap_angle(3 * math.pi) == math.pi
 
 
 def _grid_with_zones(rng) -> OccupancyGrid:

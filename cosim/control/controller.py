@@ -30,7 +30,7 @@ from cosim.control import _core
 from cosim.control.rules import RuleParams, SpeedLimit, TrafficRules, pick_limit
 from cosim.errors import CosimError
 from cosim.scenario import ControllerConfig, Scenario, VehicleConfig
-from cosim.world.state import ControlCommand, EventFlags, Estimate, ReferencePath
+from cosim.world.state import ControlCommand, EventFlags, Estimate, ReferencePath, wrap_angle
 
 #: the seed's stp grid (C6): 0.001 ... 0.1
 STP_MIN = 0.001
@@ -60,18 +60,6 @@ class ControllerState:
     done: bool = False
 
 
-_TWO_PI = 2.0 * math.pi
-
-
-def wrap_rad(a: float) -> float:
-    """:func:`~cosim.world.state.wrap_angle` for one float, to the bit, without numpy's per-call cost (2 us)."""
-    if not math.isfinite(a):
-        return math.nan
-    w = math.fmod(a + math.pi, _TWO_PI)
-    if w < 0.0:
-        w += _TWO_PI   # np.mod's sign rule (the divisor's)
-    w -= math.pi
-    return math.pi if w == -math.pi else w
 
 
 def ahead_distance_m(stp: float, spacing_m: float) -> float:
@@ -191,7 +179,7 @@ class Controller:
             raise ControlError(f"control: estimate is not finite ({estimate.x}, {estimate.y}, {estimate.theta})")
         if not mu > 0:
             raise ControlError(f"control: road friction mu must be > 0, got {mu}")
-        x, y, theta = float(estimate.x), float(estimate.y), wrap_rad(float(estimate.theta))
+        x, y, theta = float(estimate.x), float(estimate.y), wrap_angle(float(estimate.theta))
         v = max(float(v_mps), 0.0)
         phi = float(phi_rad)
         if self._needs_locate:

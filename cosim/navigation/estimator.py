@@ -26,9 +26,9 @@ from scipy.stats import chi2
 
 from cosim.errors import CosimError
 from cosim.navigation.energy import PathProgress, energy_speed_cap_mps
-from cosim.navigation.filters import FastEKF, FilterpyEKF, FilterpyUKF, _wrap
+from cosim.navigation.filters import FastEKF, FilterpyEKF, FilterpyUKF
 from cosim.scenario import Scenario
-from cosim.world.state import Estimate, ReferencePath
+from cosim.world.state import Estimate, ReferencePath, wrap_angle
 
 if TYPE_CHECKING:  # pragma: no cover
     from cosim.navigation.suite import SensorReadings
@@ -111,7 +111,7 @@ class Estimator:
         gap = max(1.0, (offset[0] - t0) / self.dt_s)
         vp = 2.0 * self.r_pos + gap * self.q_pos
         vt = 2.0 * self.r_theta + gap * self.q_theta
-        d2 = ((offset[1] - ox) ** 2 + (offset[2] - oy) ** 2) / vp + _wrap(offset[3] - oth) ** 2 / vt
+        d2 = ((offset[1] - ox) ** 2 + (offset[2] - oy) ** 2) / vp + wrap_angle(offset[3] - oth) ** 2 / vt
         return d2 <= self.gate_d2_pose
 
     def step(self, readings: "SensorReadings") -> Estimate:
@@ -135,7 +135,7 @@ class Estimator:
                 self._rejected.clear()
             else:
                 rejected = True
-                offset = (readings.time_s, z[0] - prior[0], z[1] - prior[1], _wrap(z[2] - prior[2]))
+                offset = (readings.time_s, z[0] - prior[0], z[1] - prior[1], wrap_angle(z[2] - prior[2]))
                 if not self._persistent(offset):
                     self._rejected.clear()
                 self._rejected.append(offset)

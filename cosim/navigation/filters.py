@@ -22,15 +22,8 @@ from abc import ABC, abstractmethod
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter, MerweScaledSigmaPoints, UnscentedKalmanFilter
 
-_TWO_PI = 2.0 * math.pi
+from cosim.world.state import wrap_angle
 
-
-def _wrap(a: float) -> float:
-    """(-pi, pi] for a Python float (the hot path avoids numpy scalars)."""
-    w = math.fmod(a + math.pi, _TWO_PI)
-    if w <= 0.0:
-        w += _TWO_PI
-    return w - math.pi
 
 
 class FastEKF:
@@ -42,7 +35,7 @@ class FastEKF:
         self.reset(x0, P0)
 
     def reset(self, x0, P0) -> None:
-        self.x0, self.x1, self.x2 = float(x0[0]), float(x0[1]), _wrap(float(x0[2]))
+        self.x0, self.x1, self.x2 = float(x0[0]), float(x0[1]), wrap_angle(float(x0[2]))
         P = np.asarray(P0, float)
         self.p00, self.p01, self.p02 = float(P[0, 0]), float(P[0, 1]), float(P[0, 2])
         self.p11, self.p12, self.p22 = float(P[1, 1]), float(P[1, 2]), float(P[2, 2])
@@ -71,11 +64,11 @@ class FastEKF:
         self.p22 = p22 + q_theta
         self.x0 += n_m * c
         self.x1 += n_m * s
-        self.x2 = _wrap(self.x2 + dtheta_rad)
+        self.x2 = wrap_angle(self.x2 + dtheta_rad)
 
     def update_pose(self, z, r0: float, r1: float, r2: float, gate_d2: float) -> float:
         """GPS (x, y) + compass theta; returns the squared Mahalanobis distance (update applied if <= gate_d2)."""
-        y0, y1, y2 = z[0] - self.x0, z[1] - self.x1, _wrap(z[2] - self.x2)
+        y0, y1, y2 = z[0] - self.x0, z[1] - self.x1, wrap_angle(z[2] - self.x2)
         p00, p01, p02, p11, p12, p22 = self.p00, self.p01, self.p02, self.p11, self.p12, self.p22
         s00, s11, s22 = p00 + r0, p11 + r1, p22 + r2
         c00 = s11 * s22 - p12 * p12
@@ -95,7 +88,7 @@ class FastEKF:
         # x += P S^-1 y ; P -= P S^-1 P (K = P S^-1)
         self.x0 += p00 * w0 + p01 * w1 + p02 * w2
         self.x1 += p01 * w0 + p11 * w1 + p12 * w2
-        self.x2 = _wrap(self.x2 + p02 * w0 + p12 * w1 + p22 * w2)
+        self.x2 = wrap_angle(self.x2 + p02 * w0 + p12 * w1 + p22 * w2)
         k00 = p00 * i00 + p01 * i01 + p02 * i02
         k01 = p00 * i01 + p01 * i11 + p02 * i12
         k02 = p00 * i02 + p01 * i12 + p02 * i22
@@ -115,7 +108,7 @@ class FastEKF:
 
     def update_heading(self, z_theta: float, r2: float, gate_d2: float) -> float:
         """Compass alone (no GPS fix this tick)."""
-        y = _wrap(z_theta - self.x2)
+        y = wrap_angle(z_theta - self.x2)
         s = self.p22 + r2
         d2 = y * y / s
         if d2 > gate_d2:
@@ -124,7 +117,7 @@ class FastEKF:
         g = y / s
         self.x0 += p02 * g
         self.x1 += p12 * g
-        self.x2 = _wrap(self.x2 + p22 * g)
+        self.x2 = wrap_angle(self.x2 + p22 * g)
         self.p00 -= p02 * p02 / s
         self.p01 -= p02 * p12 / s
         self.p02 -= p02 * p22 / s
@@ -137,7 +130,7 @@ class FastEKF:
 # ------------------------------------------------------------------------ filterpy reference cores
 def _residual_pose(a, b):
     y = np.subtract(a, b)
-    y[-1] = _wrap(float(y[-1]))
+    y[-1] = wrap_angle(float(y[-1]))
     return y
 
 
@@ -171,7 +164,7 @@ class _FilterpyCore(ABC):
     kf = None
 
     def reset(self, x0, P0) -> None:
-        self.kf.x = np.array([float(x0[0]), float(x0[1]), _wrap(float(x0[2]))])
+        self.kf.x = np.array([float(x0[0]), float(x0[1]), wrap_angle(float(x0[2]))])
         self.kf.P = np.array(P0, float)
 
     @property
@@ -198,15 +191,15 @@ class _FilterpyCore(ABC):
         d2 = _mahalanobis2(_residual_pose(z, self.kf.x), self.kf.P + R)
         if d2 <= gate_d2:
             self._update(z, R, heading_only=False)
-            self.kf.x[2] = _wrap(self.kf.x[2])
+            self.kf.x[2] = wrap_angle(self.kf.x[2])
         return d2
 
     def update_heading(self, z_theta: float, r2: float, gate_d2: float) -> float:
-        y = _wrap(z_theta - self.kf.x[2])
+        y = wrap_angle(z_theta - self.kf.x[2])
         d2 = y * y / (self.kf.P[2, 2] + r2)
         if d2 <= gate_d2:
             self._update(np.array([z_theta]), np.array([[r2]]), heading_only=True)
-            self.kf.x[2] = _wrap(self.kf.x[2])
+            self.kf.x[2] = wrap_angle(self.kf.x[2])
         return d2
 
 
@@ -224,7 +217,7 @@ class FilterpyEKF(_FilterpyCore):
         self.kf.F = np.array([[1.0, 0.0, -n_m * math.sin(th)], [0.0, 1.0, n_m * math.cos(th)], [0.0, 0.0, 1.0]])
         self.kf.Q = process_noise(th, q_along, q_theta)
         self.kf.predict(u=(n_m, dtheta_rad))
-        self.kf.x[2] = _wrap(self.kf.x[2])
+        self.kf.x[2] = wrap_angle(self.kf.x[2])
 
     def _update(self, z: np.ndarray, R: np.ndarray, heading_only: bool) -> None:
         if heading_only:
@@ -259,7 +252,7 @@ class FilterpyUKF(_FilterpyCore):
     def predict(self, n_m: float, dtheta_rad: float, q_along: float, q_theta: float) -> None:
         self.kf.Q = process_noise(self.kf.x[2], q_along, q_theta)
         self.kf.predict(n_m=n_m, dtheta=dtheta_rad)
-        self.kf.x[2] = _wrap(self.kf.x[2])
+        self.kf.x[2] = wrap_angle(self.kf.x[2])
 
     def _update(self, z: np.ndarray, R: np.ndarray, heading_only: bool) -> None:
         self.kf.update(z, R=R, hx=(lambda x: x[2:3]) if heading_only else None)

@@ -38,7 +38,6 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from cosim.navigation.filters import _wrap
 from cosim.navigation.footprints import CarGeometry, body_points, camera_points, lidar_points
 from cosim.navigation.gps import BreakupZones, GpsReceiver
 from cosim.navigation.grid_sensors import (
@@ -327,10 +326,10 @@ class SensorSuite:
                 self._odo_x += dx
                 self._odo_y += dy
                 increment = -math.hypot(dx, dy) if backwards else math.hypot(dx, dy)
-                dth_true = _wrap(th - self._prev[2])
+                dth_true = wrap_angle(th - self._prev[2])
         self._prev = (x, y, th)
         vo = dth_true + self.vo_sigma_rad * float(self._vo_rng.standard_normal())
-        compass = _wrap(th + self.compass_sigma_rad * float(self._compass_rng.standard_normal()))
+        compass = wrap_angle(th + self.compass_sigma_rad * float(self._compass_rng.standard_normal()))
         fix = self.gps.step(tick, x, y)
         # grid sensors on the static grid + persons and other vehicles
         snap = snapshot

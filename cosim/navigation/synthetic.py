@@ -12,9 +12,8 @@ import math
 
 import numpy as np
 
-from cosim.navigation.filters import _wrap
 from cosim.world.grid import OccupancyGrid
-from cosim.world.state import ReferencePath
+from cosim.world.state import ReferencePath, wrap_angle
 
 #: Corners of the seed's Z-shaped test path (world metres): two legs east joined by a diagonal.
 Z_CORNERS = np.array([[0.0, 0.0], [40.0, 0.0], [5.0, -30.0], [45.0, -30.0]])
@@ -56,14 +55,14 @@ def drive(n_ticks: int = 400, corners: np.ndarray = Z_CORNERS, speed_mps: float 
         win = path[k:k + 200]
         k += int(np.argmin(np.hypot(win[:, 0] - x, win[:, 1] - y)))
         tx, ty = path[min(len(path) - 1, k + ahead)]
-        alpha = _wrap(math.atan2(ty - y, tx - x) - th)
+        alpha = wrap_angle(math.atan2(ty - y, tx - x) - th)
         if abs(alpha) > math.pi / 2:            # target behind: turn as hard as the car can
             omega = math.copysign(w_max, alpha)
         else:
             omega = max(-w_max, min(w_max, speed_mps * 2.0 * math.sin(alpha) / lookahead_m))
         x += speed_mps * math.cos(th) * dt_s
         y += speed_mps * math.sin(th) * dt_s
-        th = _wrap(th + omega * dt_s)
+        th = wrap_angle(th + omega * dt_s)
     return out
 
 

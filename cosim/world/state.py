@@ -7,13 +7,29 @@ Each type is owned by the part that produces it (named in its docstring).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 
+_TWO_PI = 2.0 * math.pi
+
+
 def wrap_angle(a):
-    """Wrap radians to (-pi, pi] (scalars or arrays)."""
+    """Wrap radians to (-pi, pi] (scalars or arrays).
+
+    A Python float takes a math-only path (the hot loop calls this every tick; numpy costs
+    about 2 us a call) that gives the array path's result to the bit.
+    """
+    if isinstance(a, float):  # numpy float64 too
+        if not math.isfinite(a):
+            return math.nan
+        w = math.fmod(a + math.pi, _TWO_PI)
+        if w < 0.0:
+            w += _TWO_PI  # np.mod's sign rule (the divisor's)
+        w -= math.pi
+        return math.pi if w == -math.pi else w
     w = np.mod(np.asarray(a, dtype=float) + np.pi, 2.0 * np.pi) - np.pi
     w = np.where(w == -np.pi, np.pi, w)
     return float(w) if np.ndim(w) == 0 else w
