@@ -45,7 +45,7 @@ def campus_path():
         sc = load_scenario("campus_lights_stops")
         grid = OccupancyGrid.load(resolve_map_dir(sc))
         res = plan_route(grid, np.asarray(sc.route.checkpoints, dtype=float),
-                         math.radians(sc.route.start_heading_deg), math.radians(sc.route.end_heading_deg),
+                         sc.route.start_heading_rad, sc.route.end_heading_rad,
                          sc.planner, sc.vehicle)
         return "campus (guidance)", res.path
     except Exception as e:  # guidance or the map not there: say so and use the synthetic route

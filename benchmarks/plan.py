@@ -67,8 +67,8 @@ def our_campus():
         sc = load_scenario("campus_lights_stops")
         grid = OccupancyGrid.load(resolve_map_dir(sc))
         grid.name = "campus (maps/campus)"
-        return (grid, np.array(sc.route.checkpoints), math.radians(sc.route.start_heading_deg),
-                math.radians(sc.route.end_heading_deg), sc.planner, sc.vehicle)
+        return (grid, np.array(sc.route.checkpoints), sc.route.start_heading_rad,
+                sc.route.end_heading_rad, sc.planner, sc.vehicle)
     except Exception:
         return None
 

@@ -298,7 +298,7 @@ class Master:
 
     def _plan(self, tick: int, checkpoints_xy: np.ndarray, start_heading: float) -> PlanReply:
         req = PlanRequest(checkpoints_xy=np.asarray(checkpoints_xy, float), start_heading_rad=float(start_heading),
-                          end_heading_rad=math.radians(self.sc.route.end_heading_deg))
+                          end_heading_rad=self.sc.route.end_heading_rad)
         # planning takes longer than a tick: it gets the start-up timeout
         reply = self.transport.step("guidance", tick, req, timeout_s=max(self.sc.transport.node_timeout_s,
                                                                           self.sc.transport.startup_timeout_s))
@@ -327,7 +327,7 @@ class Master:
         self.transport.open(self.bus_run_id, RUN_NODES)
         self.transport.setup("guidance", self._node_setup())
         cps = np.asarray(sc.route.checkpoints, float)
-        self.plan_reply = self._plan(-1, cps, math.radians(sc.route.start_heading_deg))
+        self.plan_reply = self._plan(-1, cps, sc.route.start_heading_rad)
         path = self.plan_reply.path
         self._set_path(0, self.plan_reply)
         passed = path.checkpoints_xy if path.checkpoints_xy is not None and len(path.checkpoints_xy) >= 2 else cps
@@ -361,7 +361,7 @@ class Master:
 
     def _front_zone(self, st: VehicleState, tick: int) -> tuple[int, int, str]:
         v = self.sc.vehicle
-        d = v.wheelbase_m + v.front_overhang_m
+        d = v.front_offset_m
         fx, fy = st.x + d * math.cos(st.theta), st.y + d * math.sin(st.theta)
         g = self.grid  # the grid's transform (cell centres at integers), without numpy for one point
         c = math.floor((fx - g.origin_xy_m[0]) / g.resolution_m + 0.5)

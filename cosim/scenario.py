@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 import tomllib
 from dataclasses import field
 from pathlib import Path
@@ -38,6 +39,14 @@ class RouteConfig:
     checkpoints: list[Point] = field(default_factory=list)
     start_heading_deg: float = 0.0
     end_heading_deg: float = 0.0
+
+    @property
+    def start_heading_rad(self) -> float:
+        return math.radians(self.start_heading_deg)
+
+    @property
+    def end_heading_rad(self) -> float:
+        return math.radians(self.end_heading_deg)
 
 
 @dataclass(config=_STRICT)
@@ -81,6 +90,21 @@ class VehicleConfig:
     max_accel_mps2: float = Field(default=3.3, gt=0)
     max_steer_rad: float = Field(default=0.7853981633974483, gt=0)
     max_steer_rate_radps: float = Field(default=1.5, gt=0)
+
+    @property
+    def max_speed_mps(self) -> float:
+        """The speed limit of the car in m/s (the file says km/h)."""
+        return self.max_speed_kmh / 3.6
+
+    @property
+    def front_offset_m(self) -> float:
+        """From the rear axle (the pose's point) to the front bumper."""
+        return self.wheelbase_m + self.front_overhang_m
+
+    @property
+    def length_m(self) -> float:
+        """Bumper to bumper."""
+        return self.rear_overhang_m + self.wheelbase_m + self.front_overhang_m
 
 
 @dataclass(config=_STRICT)
@@ -191,6 +215,10 @@ class PedestrianEvent:
     duration_s: float = Field(default=5.0, gt=0)
     distance_m: float = Field(default=20.0, gt=0)
 
+    @property
+    def heading_rad(self) -> float:
+        return math.radians(self.heading_deg)
+
 
 @dataclass(config=_STRICT)
 class WetRoadEvent:
@@ -204,6 +232,10 @@ class KidnapEvent:
     time_s: float
     to: Point
     heading_deg: float = 0.0
+
+    @property
+    def heading_rad(self) -> float:
+        return math.radians(self.heading_deg)
 
 
 @dataclass(config=_STRICT)

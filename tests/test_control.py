@@ -15,7 +15,7 @@ from cosim.scenario import ControllerConfig, Scenario, scenario_from_dict
 from cosim.world.state import EventFlags, Estimate, wrap_angle
 
 SC = Scenario()
-V_MAX = SC.vehicle.max_speed_kmh / 3.6
+V_MAX = SC.vehicle.max_speed_mps
 
 
 def drive(path, kind="avatar", stp=0.05, scenario=SC, **kw):

@@ -18,7 +18,7 @@ from cosim.scenario import Scenario, load_scenario
 from cosim.world.state import EventFlags, Estimate
 
 SC = Scenario()
-FRONT_M = SC.vehicle.wheelbase_m + SC.vehicle.front_overhang_m
+FRONT_M = SC.vehicle.front_offset_m
 
 
 def car_scenario(model):

@@ -20,7 +20,7 @@ from cosim.scenario import Scenario
 from cosim.world.state import EventFlags
 
 SC = Scenario()
-FRONT_M = SC.vehicle.wheelbase_m + SC.vehicle.front_overhang_m
+FRONT_M = SC.vehicle.front_offset_m
 GAP_M = SC.controller.follow_standstill_gap_m
 HEADWAY_S = SC.controller.follow_headway_s
 RANGE_M = SC.sensors.vehicle_range_m

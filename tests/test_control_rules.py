@@ -21,9 +21,9 @@ from cosim.scenario import Scenario
 from cosim.world.state import EventFlags
 
 SC = Scenario()
-FRONT_M = SC.vehicle.wheelbase_m + SC.vehicle.front_overhang_m
+FRONT_M = SC.vehicle.front_offset_m
 SENSOR_RANGE_M = 12.0
-V_MAX = SC.vehicle.max_speed_kmh / 3.6
+V_MAX = SC.vehicle.max_speed_mps
 
 
 def front_s(car) -> float:

@@ -27,7 +27,7 @@ def campus():
     sc = load_scenario("campus_lights_stops")
     grid = OccupancyGrid.load(resolve_map_dir(sc))
     path = guidance.plan_route(grid, np.asarray(sc.route.checkpoints, float),
-                               math.radians(sc.route.start_heading_deg), math.radians(sc.route.end_heading_deg),
+                               sc.route.start_heading_rad, sc.route.end_heading_rad,
                                sc.planner, sc.vehicle).path
     return sc, grid, path, navigation
 
@@ -39,7 +39,7 @@ def drive_to_the_light(campus, mu, camera_range_m):
     suite = navigation.SensorSuite(grid, sc, path)
     ctrl = make_controller(sc, path, stp=0.06)
     car = KinematicCar.on_path_start(path, vehicle=sc.vehicle, speed_ramp=True)
-    front_m = sc.vehicle.wheelbase_m + sc.vehicle.front_overhang_m
+    front_m = sc.vehicle.front_offset_m
     light_offset = 100          # seed light cycle shifted so the car meets the light red
     rows = []
     for tick in range(400):

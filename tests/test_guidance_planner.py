@@ -187,7 +187,7 @@ def test_metrics_json_has_exactly_the_design_keys():
     j = r.metrics.to_json()
     assert list(j) == keys
     m = r.metrics
-    assert m.predicted_duration_s > m.distance_m / (VEHICLE.max_speed_kmh / 3.6)
+    assert m.predicted_duration_s > m.distance_m / (VEHICLE.max_speed_mps)
     assert abs(m.mean_velocity_kmh - 3.6 * m.distance_m / m.predicted_duration_s) < 1e-9
     assert abs(m.speed_kmh - 3.6 * 45.0 / m.predicted_duration_s) < 1e-6
     assert 0 < m.plan_time_s < 5
@@ -267,8 +267,8 @@ def test_default_path_never_enters_forbidden_cells_on_our_maps(scenario):
         pytest.skip(f"{scenario}: {e}")
     for headings in (8, 16):
         pc = dataclasses.replace(sc.planner, headings=headings)
-        r = plan_route(grid, np.array(sc.route.checkpoints), math.radians(sc.route.start_heading_deg),
-                       math.radians(sc.route.end_heading_deg), pc, sc.vehicle)
+        r = plan_route(grid, np.array(sc.route.checkpoints), sc.route.start_heading_rad,
+                       sc.route.end_heading_rad, pc, sc.vehicle)
         assert r.metrics.on_road
         assert_clear_of_forbidden(grid, r.path.xy, forbidden_distance_m(pc, sc.vehicle))
         assert r.metrics.final_orientation_error_deg < 3.0

@@ -18,7 +18,7 @@ def test_seed_path_starts_along_the_start_heading(tmp_path, seed_maps_dir, name)
     sc = load_scenario(scen)
     _, result = plan_scenario(sc)
     path = result.path
-    start = math.radians(sc.route.start_heading_deg)
+    start = sc.route.start_heading_rad
     err = abs(math.remainder(path.heading[0] - start, 2 * math.pi))
     assert err < math.radians(25), (name, math.degrees(path.heading[0]), sc.route.start_heading_deg)
     # the first metre of the path runs along heading[0]

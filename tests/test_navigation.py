@@ -206,7 +206,7 @@ def test_speed_cap_from_path_progress():
     assert caps[0] == pytest.approx(2e5 / path.length_m / 1000.0, rel=0.02)
     assert np.all(np.diff(caps) >= -1e-9)
     _, _, _, info = run(sc, energy_J=2e5)
-    assert info[0][4] == pytest.approx(sc.vehicle.max_speed_kmh / 3.6)    # no path: only the zone maximum
+    assert info[0][4] == pytest.approx(sc.vehicle.max_speed_mps)    # no path: only the zone maximum
 
 
 def test_path_progress_monotone():
@@ -230,7 +230,7 @@ def test_speed_cap_obeys_the_speed_limit_flag_and_empty_battery():
     suite = SensorSuite(open_grid(), sc)
     est = make_estimator(sc, tuple(TRUTH[0, :3]), path=reference_path())
     r = suite.measure(0, VehicleState(*TRUTH[0, :3], v=3.0, energy_J=1e7), TrafficSnapshot())
-    assert est.step(r).speed_cap_mps == pytest.approx(sc.vehicle.max_speed_kmh / 3.6)
+    assert est.step(r).speed_cap_mps == pytest.approx(sc.vehicle.max_speed_mps)
     r = suite.measure(1, VehicleState(*TRUTH[1, :3], v=3.0, energy_J=1e7), TrafficSnapshot())
     r.flags.speed_limit, r.flags.speed_limit_mps = True, 2.5
     assert est.step(r).speed_cap_mps == pytest.approx(2.5)

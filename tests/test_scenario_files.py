@@ -75,7 +75,7 @@ def test_campus_scenarios_have_their_events():
     assert {"gps_tower_southwest", "gps_tower_northwest"} <= zones
     # every pedestrian starts beside a crosswalk and walks across it
     for p in gps.events.pedestrians:
-        u = np.array([math.cos(math.radians(p.heading_deg)), math.sin(math.radians(p.heading_deg))])
+        u = np.array([math.cos(p.heading_rad), math.sin(p.heading_rad)])
         walk = np.array(p.start) + np.linspace(0, p.distance_m, 200)[:, None] * u
         assert Code.CROSSWALK in grid.lookup(walk)
     lights = load_scenario(ROOT / "scenarios" / "campus_lights_stops.toml")

@@ -385,7 +385,7 @@ def _stop_sign_merge(net_file, grid, ego_on_road: bool):
             snap = b.step()
             ego = VehicleState(x=452.0, y=y0 + v * 0.1 * (k + 1), theta=math.pi / 2, v=v) if ego_on_road else far
             b.move_ego(ego)
-            front_y = ego.y + sc.vehicle.wheelbase_m + sc.vehicle.front_overhang_m
+            front_y = ego.y + sc.vehicle.front_offset_m
             if t_ego_through is None and ego_on_road and front_y > 149.5:
                 t_ego_through = snap.time_s
             if "car" in snap.vehicle_ids:

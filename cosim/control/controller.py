@@ -84,7 +84,7 @@ def control_params(vehicle: VehicleConfig, controller: ControllerConfig, dt_s: f
     p[_core.P_RATE_MAX] = vehicle.max_steer_rate_radps
     p[_core.P_GAIN] = controller.steering_gain
     p[_core.P_ACCEL] = vehicle.max_accel_mps2
-    p[_core.P_V_MAX] = vehicle.max_speed_kmh / 3.6
+    p[_core.P_V_MAX] = vehicle.max_speed_mps
     p[_core.P_AHEAD_M] = ahead_distance_m(stp, spacing_m)
     p[_core.P_STEER_V_FLOOR] = controller.steer_speed_floor_mps
     p[_core.P_COMPLEXITY_M] = 10.0
@@ -130,7 +130,7 @@ class Controller:
         self.config = config
         self.dt_s = float(dt_s)
         self.stp = check_stp(stp)
-        self.v_max_mps = vehicle.max_speed_kmh / 3.6
+        self.v_max_mps = vehicle.max_speed_mps
         self.rules = TrafficRules(RuleParams(
             stop_margin_m=config.stop_margin_m, person_margin_m=config.person_margin_m,
             stop_sign_wait_s=config.stop_sign_wait_s, stop_sign_rearm_m=config.stop_sign_rearm_m,

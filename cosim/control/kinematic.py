@@ -56,5 +56,5 @@ class KinematicCar:
 
     def front_xy(self, offset_m: float | None = None) -> np.ndarray:
         """The front-centre point (seed: L + front overhang ahead of the rear axle)."""
-        d = self.vehicle.wheelbase_m + self.vehicle.front_overhang_m if offset_m is None else offset_m
+        d = self.vehicle.front_offset_m if offset_m is None else offset_m
         return np.array([self.x + d * np.cos(self.theta), self.y + d * np.sin(self.theta)])

@@ -339,7 +339,7 @@ def _plan_default(grid, cps, start_heading, end_heading, planner, vehicle) -> Pl
         bad = xy[~on_samples]
         warnings.append(f"{len(bad)} path samples lie on forbidden or off-road cells "
                         f"(first at ({bad[0][0]:.2f}, {bad[0][1]:.2f}) m)")
-    v_max = vehicle.max_speed_kmh / 3.6
+    v_max = vehicle.max_speed_mps
     v, n_stops = speed_profile(s_m, curvature, grid.lookup(xy), v_max, vehicle.max_accel_mps2,
                                zone_speed_limits_mps(grid, xy))
     t4 = time.perf_counter()

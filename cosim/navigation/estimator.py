@@ -59,7 +59,7 @@ class Estimator:
         self.reset_sigma_rad = max(0.1, 3.0 * s.compass_sigma_rad)
         self.dt_s = scenario.simulation.dt_s
         self.idle_power_W = scenario.vehicle.idle_power_W
-        self.max_speed_mps = scenario.vehicle.max_speed_kmh / 3.6
+        self.max_speed_mps = scenario.vehicle.max_speed_mps
         self.progress = PathProgress(path) if path is not None and len(path) else None
         # dead-reckoned displacement so far, to carry a late (latency) fix to the present
         self._dr_x = self._dr_y = 0.0

@@ -195,7 +195,7 @@ def kidnap_pose(scenario: Scenario, tick: int) -> tuple[float, float, float] | N
     dt = scenario.simulation.dt_s
     for ev in scenario.events.kidnap:
         if int(round(ev.time_s / dt)) == tick:
-            return float(ev.to[0]), float(ev.to[1]), float(wrap_angle(math.radians(ev.heading_deg)))
+            return float(ev.to[0]), float(ev.to[1]), float(wrap_angle(ev.heading_rad))
     return None
 
 
@@ -263,14 +263,14 @@ class SensorSuite:
         self.compass_sigma_rad = s.compass_sigma_rad
         self.vo_sigma_rad = s.visual_odometry_sigma_rad
         self.odometry_drift_m = s.odometry_drift_m
-        self.max_step_m = 2.0 * sc.vehicle.max_speed_kmh / 3.6 * self.dt_s + 0.5
+        self.max_step_m = 2.0 * sc.vehicle.max_speed_mps * self.dt_s + 0.5
         self._speed_limit_of_zone = {z.index: (z.speed_limit_kmh or ev.speed_limit_kmh) / 3.6
                                      for z in grid.zones if z.code == Code.SPEED_LIMIT}
         self._default_limit_mps = ev.speed_limit_kmh / 3.6
         self.route_zones: frozenset[int] | None = None
         self._vehicle_range_m = max(s.vehicle_range_m, s.camera.range_m)
         self._vehicle_half_width_m = 0.5 * self.car.width_m + s.vehicle_corridor_margin_m
-        self._v_max_mps = sc.vehicle.max_speed_kmh / 3.6
+        self._v_max_mps = sc.vehicle.max_speed_mps
         self._tick = 0
         self.set_path(path)
         self._prev: tuple[float, float, float] | None = None

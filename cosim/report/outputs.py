@@ -223,8 +223,8 @@ def write_plots(out_dir: Path) -> list[Path]:
 
 # ----------------------------------------------------------------------------- animation
 def _car_polygon(x, y, th, v) -> np.ndarray:
-    pts = np.array([[-v.rear_overhang_m, -v.width_m / 2], [v.wheelbase_m + v.front_overhang_m, -v.width_m / 2],
-                    [v.wheelbase_m + v.front_overhang_m, v.width_m / 2], [-v.rear_overhang_m, v.width_m / 2]])
+    pts = np.array([[-v.rear_overhang_m, -v.width_m / 2], [v.front_offset_m, -v.width_m / 2],
+                    [v.front_offset_m, v.width_m / 2], [-v.rear_overhang_m, v.width_m / 2]])
     return _to_world(pts, x, y, th)
 
 
@@ -235,7 +235,7 @@ def _to_world(pts, x, y, th) -> np.ndarray:
 
 def _footprints(sc) -> tuple[np.ndarray, np.ndarray]:
     v, cam, lid = sc.vehicle, sc.sensors.camera, sc.sensors.lidar
-    f = v.wheelbase_m + v.front_overhang_m
+    f = v.front_offset_m
     camera = np.array([[f, -cam.width_m / 2], [f + cam.range_m, -cam.width_m / 2], [f + cam.range_m, cam.width_m / 2],
                        [f, cam.width_m / 2]])
     lidar = np.array([[f + lid.min_range_m, -lid.near_width_m / 2], [f + lid.range_m, -lid.far_width_m / 2],
@@ -288,7 +288,7 @@ def write_animation(out_dir: Path, fmt: str = "auto") -> Path:
     zoom_px = 280
     zoom_scale_cell = grid.resolution_m * zoom_px / (2 * ZOOM_HALF_M)  # px per cell in the zoom
     cam_fp, lid_fp = _footprints(sc)
-    v_max = sc.vehicle.max_speed_kmh / 3.6
+    v_max = sc.vehicle.max_speed_mps
     stride = max(1, int(math.ceil(n / MAX_FRAMES)))
     fmt = fmt if fmt != "auto" else "mp4"
     path = out_dir / f"animation.{fmt}"

@@ -153,7 +153,7 @@ def plan_scenario(scenario, grid: OccupancyGrid | None = None) -> tuple[Occupanc
         grid = OccupancyGrid.load(resolve_map_dir(scenario))
     route = scenario.route
     result = plan_route(grid, np.asarray(route.checkpoints, dtype=float).reshape(-1, 2),
-                        math.radians(route.start_heading_deg), math.radians(route.end_heading_deg),
+                        route.start_heading_rad, route.end_heading_rad,
                         scenario.planner, scenario.vehicle)
     return grid, result
 

@@ -151,7 +151,7 @@ def _check_events(sc: Scenario, grid: OccupancyGrid, rep: CheckReport) -> None:
                               f"(x {grid.bounds_xy_m[0]:.1f}..{grid.bounds_xy_m[2]:.1f}, "
                               f"y {grid.bounds_xy_m[1]:.1f}..{grid.bounds_xy_m[3]:.1f} m)")
         else:
-            a = math.radians(p.heading_deg)
+            a = p.heading_rad
             end = np.asarray(p.start, dtype=float) + p.distance_m * np.array([math.cos(a), math.sin(a)])
             if not bool(grid.contains(end)):
                 rep.warnings.append(f"{where}: events.pedestrians[{i}] walks off the map (ends at {_fmt(end)})")

@@ -99,8 +99,8 @@ def build_summary(master) -> dict[str, Any]:
         cte = cross_track_errors(log, [(t0, np.asarray(p.xy, float)) for t0, p in master.paths])
         est_err = np.hypot(log["est_x_m"] - x, log["est_y_m"] - y)
         red, stops = rule_violations(log, dt)
-        end_heading = math.radians(sc.route.end_heading_deg)
-        start_heading = math.radians(sc.route.start_heading_deg)
+        end_heading = sc.route.end_heading_rad
+        start_heading = sc.route.start_heading_rad
         # the log holds the state each tick starts from; the run ends one FMU step later
         final = master.state if master.state is not None and master.end_reason != "error" else None
         energy_left = float(final.energy_J) if final is not None else float(log["energy_J"][-1])

@@ -167,8 +167,8 @@ class SumoBridge:
         self._n_added = 0
         self._n_persons_added = 0
         v = scenario.vehicle
-        self.ego_length_m = v.rear_overhang_m + v.wheelbase_m + v.front_overhang_m
-        self.ego_front_offset_m = v.wheelbase_m + v.front_overhang_m
+        self.ego_length_m = v.length_m
+        self.ego_front_offset_m = v.front_offset_m
         self.ego_width_m = v.width_m
 
     # ------------------------------------------------------------------ start

@@ -78,7 +78,7 @@ class ScriptedPedestrian:
 
     @classmethod
     def from_event(cls, person_id: str, ev: PedestrianEvent) -> "ScriptedPedestrian":
-        return cls(person_id, (float(ev.start[0]), float(ev.start[1])), math.radians(ev.heading_deg),
+        return cls(person_id, (float(ev.start[0]), float(ev.start[1])), ev.heading_rad,
                    float(ev.start_time_s), float(ev.duration_s), float(ev.distance_m))
 
     @property

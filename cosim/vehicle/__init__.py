@@ -67,7 +67,7 @@ def vehicle_parameters(vehicle, x0: float, y0: float, theta0: float) -> dict[str
         "mass": vehicle.mass_kg,
         "P0": vehicle.idle_power_W,
         "a_max": vehicle.max_accel_mps2,
-        "v_max": vehicle.max_speed_kmh / 3.6,
+        "v_max": vehicle.max_speed_mps,
         "phi_max": vehicle.max_steer_rad,
         "steer_rate_max": vehicle.max_steer_rate_radps,
     }
