@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 
 from cosim.world.codes import Code
@@ -175,6 +174,8 @@ class OccupancyGrid:
     # -- files -------------------------------------------------------------
     def save(self, folder: str | Path) -> Path:
         """Write ``grid.png`` (lossless codes), ``zones.png`` (16-bit) and ``grid.json``."""
+        import cv2  # here, not at the top: a grid in memory (the traffic bridge's) needs no OpenCV
+
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         if not cv2.imwrite(str(folder / GRID_PNG), self.codes):
@@ -201,6 +202,8 @@ class OccupancyGrid:
     @classmethod
     def load(cls, folder: str | Path) -> "OccupancyGrid":
         """Read a grid written by :meth:`save`; errors name the file and the fix."""
+        import cv2
+
         folder = Path(folder)
         meta_path, png_path = folder / GRID_JSON, folder / GRID_PNG
         for p in (meta_path, png_path):
