@@ -30,7 +30,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from cosim.scenario import scenario_from_dict  # noqa: E402
 from cosim.traffic import SumoBridge  # noqa: E402
 from cosim.world.state import VehicleState  # noqa: E402
-from cosim.world.sumo_net import RasterOptions, rasterise_net, read_net, sumo_binary  # noqa: E402
+from cosim.world.net_lanes import read_net  # noqa: E402
+from cosim.world.net_raster import RasterOptions, rasterise_net  # noqa: E402
+from cosim.world.sumo_tools import sumo_binary  # noqa: E402
 
 POPULATIONS = ((0, 0), (0, 50), (50, 50), (500, 50))
 MODES = ("sumo only", "subscriptions", "getters")

@@ -181,7 +181,7 @@ def import_osm(
         box = parse_bbox(bbox)
         typer.echo(f"downloading {bbox} from {overpass_url} -> {file}")
         download_overpass(box, file, url=overpass_url)
-    from cosim.world.sumo_net import RasterOptions
+    from cosim.world.net_raster import RasterOptions
 
     result = import_osm(file, name, resolution_m=resolution, out_root=out_root, crop_to_bounds=crop,
                         raster=RasterOptions(speed_zone_below_kmh=speed_zone_below))
@@ -197,7 +197,7 @@ def import_drawing(
     force: Annotated[bool, typer.Option(help="replace an existing map (and net) of that name")] = False,
 ) -> None:
     """Drawn map (image + annotation polygons) -> grid + SUMO net (into the drawing's own folder: rebuilt in place)."""
-    from cosim.world.sumo_net import import_drawing as build
+    from cosim.world.drawing_import import import_drawing as build
 
     _refuse_overwrite(name, out_root, force, source=folder)
     result = build(folder, name, out_root=out_root)

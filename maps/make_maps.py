@@ -234,7 +234,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def build_nets(out: Path, names: list[str]) -> None:
     """SUMO nets of the drawings just built, with their light zones linked (`cosim import drawing`)."""
-    from cosim.world.sumo_net import import_drawing
+    from cosim.world.drawing_import import import_drawing
 
     nets = ROOT / "sumo_nets" if out.resolve() == (ROOT / "maps").resolve() else out / "sumo_nets"
     for name in names:

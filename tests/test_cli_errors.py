@@ -67,7 +67,7 @@ def island_map(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def drawn_island_map(tmp_path_factory) -> Path:
     """A drawn map, with its SUMO net: a main road (y = 76 m) and an island road (y = 26 m) it does not join."""
-    from cosim.world.sumo_net import import_drawing
+    from cosim.world.drawing_import import import_drawing
 
     root = tmp_path_factory.mktemp("drawn_island")
     (root / "src").mkdir()

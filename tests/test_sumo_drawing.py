@@ -13,7 +13,10 @@ from cosim.world.codes import Code
 from cosim.world.drawn import load_drawing, rasterise_drawing
 from cosim.world.grid import OccupancyGrid
 from cosim.world.state import VehicleState
-from cosim.world.sumo_net import (import_drawing, lane_coverage, read_net, road_graph_from_mask)
+from cosim.world.drawing_import import import_drawing
+from cosim.world.net_lanes import read_net
+from cosim.world.net_quality import lane_coverage
+from cosim.world.road_skeleton import road_graph_from_mask
 from conftest import PROJECT_ROOT
 
 MAPS = PROJECT_ROOT / "maps"
@@ -235,7 +238,7 @@ def test_a_roundabout_with_a_stray_blob_builds_a_connected_net(tmp_path):
     src.mkdir()
     (src / "drawing.json").write_text(json.dumps(d))
     # the island: draw the ring as a disc, then cut the island out of the drawing's raster by hand
-    import cosim.world.sumo_net as sn
+    import cosim.world.road_skeleton as sn
     from cosim.world.drawn import load_drawing as _load
     drawing = _load(src)
     grid = rasterise_drawing(drawing)

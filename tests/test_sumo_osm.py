@@ -20,7 +20,8 @@ from cosim.world.grid import OccupancyGrid
 from cosim.world.osm import OsmError, clean_osm, import_osm, parse_bbox
 from cosim.world.georef import (latlon_to_world, sumo_proj_latlon_to_world, sumo_proj_lonlat_to_xy,
                                sumo_proj_world_to_latlon, sumo_proj_xy_to_lonlat, world_to_latlon)
-from cosim.world.sumo_net import NetconvertError, largest_component_edges, read_net
+from cosim.world.net_lanes import largest_component_edges, read_net
+from cosim.world.sumo_tools import NetconvertError
 
 from sumo_helpers import CROSSROADS_NODES, local_to_latlon, write_crossroads_osm
 
@@ -174,7 +175,7 @@ def test_netconvert_crash_is_reported_with_its_signal(tmp_path, monkeypatch):
     fake = tmp_path / "netconvert"
     fake.write_text("#!/bin/sh\necho 'Loading types...'\nkill -SEGV $$\n")
     fake.chmod(fake.stat().st_mode | stat.S_IEXEC)
-    import cosim.world.sumo_net as sn
+    import cosim.world.sumo_tools as sn
     monkeypatch.setattr(sn, "sumo_binary", lambda name: fake)
     osm = write_crossroads_osm(tmp_path)
     with pytest.raises(NetconvertError, match=r"crashed \(signal 11\)[\s\S]*Loading types"):

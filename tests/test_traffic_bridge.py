@@ -16,7 +16,7 @@ from cosim.world.dynamic import paint_dynamic_layer
 from cosim.world.grid import OccupancyGrid
 from cosim.world.osm import import_osm
 from cosim.world.state import VehicleState
-from cosim.world.sumo_net import read_net
+from cosim.world.net_lanes import read_net
 
 from sumo_helpers import write_crossroads_osm, write_straight_osm
 
@@ -349,7 +349,7 @@ def test_route_file_demand_is_loaded_relative_to_the_scenario(crossroads, tmp_pa
 def test_an_orphaned_libsumo_is_closed_by_the_next_bridge(crossroads):
     import libsumo
 
-    from cosim.world.sumo_net import sumo_binary
+    from cosim.world.sumo_tools import sumo_binary
 
     net_file, grid = crossroads
     libsumo.start([str(sumo_binary("sumo")), "-n", str(net_file), "--no-step-log", "true"])  # never closed

@@ -9,7 +9,7 @@ import pytest
 
 from cosim.scenario import PedestrianEvent
 from cosim.traffic.demand import PoissonArrivals, ScriptedPedestrian, crossing_walks
-from cosim.world.sumo_net import read_net
+from cosim.world.net_lanes import read_net
 
 
 def test_poisson_arrivals_have_the_asked_rate_and_repeat_with_the_seed():

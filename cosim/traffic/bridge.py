@@ -27,7 +27,8 @@ from cosim.traffic.demand import CrossingWalk, PoissonArrivals, ScriptedPedestri
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
 from cosim.world.state import TrafficSnapshot, VehicleState, wrap_angle
-from cosim.world.sumo_net import LaneMatcher, largest_component_edges, read_net, sumo_binary
+from cosim.world.net_lanes import LaneMatcher, largest_component_edges, read_net
+from cosim.world.sumo_tools import sumo_binary
 
 EGO_ID = "ego"
 EGO_TYPE = "ego"

@@ -11,8 +11,6 @@ stand on. The grid keeps the net's projection (georeference kind ``sumo_proj``),
 from __future__ import annotations
 
 import gzip
-import json
-import tempfile
 import time
 import urllib.error
 import urllib.parse
@@ -25,12 +23,14 @@ from typing import Any
 
 import numpy as np
 
-from cosim import paths
 from cosim.errors import CosimError
-from cosim.world.grid import OccupancyGrid
-from cosim.world.sumo_net import (NetLint, RasterOptions, copy_tree_atomic, is_car_lane, lint_net,
-                                  net_georeference, rasterise_net, read_net, run_netconvert, sumo_home)
 from cosim.world.georef import sumo_proj_lonlat_to_xy
+from cosim.world.grid import OccupancyGrid
+from cosim.world.import_staging import ImportTargets, record_lint, staged_build
+from cosim.world.net_lanes import is_car_lane, net_georeference, read_net
+from cosim.world.net_quality import NetLint
+from cosim.world.net_raster import RasterOptions, rasterise_net
+from cosim.world.sumo_tools import run_netconvert, sumo_home
 
 OVERPASS_URL = "https://overpass-api.de/api/interpreter"
 OSM_SUFFIXES = (".osm", ".osm.xml", ".xml", ".osm.gz", ".osm.xml.gz")
@@ -258,16 +258,11 @@ def import_osm(osm_file: str | Path, name: str, *, resolution_m: float = 0.2, ou
     when everything succeeded.
     """
     t0 = time.perf_counter()
-    if not name or any(c in name for c in "/\\ ") or name.startswith("."):
-        raise OsmError(f"--name {name!r}: use a plain folder name (letters, digits, - or _)")
+    targets = ImportTargets.under(name, out_root, error=OsmError)
     src = check_osm_path(Path(osm_file))
-    root = Path(out_root) if out_root is not None else paths.PROJECT_ROOT
-    nets_dir, maps_dir = root / "sumo_nets", root / "maps"
-    nets_dir.mkdir(parents=True, exist_ok=True)
-    maps_dir.mkdir(parents=True, exist_ok=True)
     home = sumo_home()
-    with tempfile.TemporaryDirectory(prefix=f".import-{name}-", dir=nets_dir) as tmp_s:
-        tmp = Path(tmp_s)
+    with staged_build(targets) as build:
+        tmp = build.folder
         clean_src = tmp / "clean.osm.xml"
         cleaning = clean_osm(src, clean_src)
         types = tmp / "campus.typ.xml"
@@ -280,7 +275,7 @@ def import_osm(osm_file: str | Path, name: str, *, resolution_m: float = 0.2, ou
                 raise OsmError(f"{src}: no <bounds> element to crop to; drop --crop")
             s, w, n, e = cleaning.bounds
             args += ["--keep-edges.in-geo-boundary", f"{w},{s},{e},{n}"]
-        net_build = tmp / "net" / f"{name}.net.xml"
+        net_build = build.net_file
         t_nc = time.perf_counter()
         log = run_netconvert(args, net_build, what=f"net of {src.name}")
         net = read_net(net_build)
@@ -297,7 +292,7 @@ def import_osm(osm_file: str | Path, name: str, *, resolution_m: float = 0.2, ou
                                   header_options=[*args, "then", "stop-sign patch (priority_stop)"])
             net = read_net(net_build)
         netconvert_s = time.perf_counter() - t_nc
-        (net_build.parent / "netconvert.log").write_text(log)
+        build.write_netconvert_log(log)
         t_r = time.perf_counter()
         opt = raster or RasterOptions()
         opt.resolution_m = resolution_m
@@ -308,21 +303,17 @@ def import_osm(osm_file: str | Path, name: str, *, resolution_m: float = 0.2, ou
             "kind": "osm", "file": src.name, "net": f"sumo_nets/{name}/{name}.net.xml",
             "netconvert_options": list(NETCONVERT_OSM_OPTIONS) + (["--keep-edges.in-geo-boundary"] if crop_to_bounds else []),
             "attribution": "(c) OpenStreetMap contributors, ODbL"})
-        lint = lint_net(net)
-        grid.source["lint"] = lint.to_json()
-        grid_build = tmp / "map"
-        grid.save(grid_build)
+        lint = record_lint(grid, net)
+        grid.save(build.map_dir)
         raster_s = time.perf_counter() - t_r
-        (net_build.parent / "import.json").write_text(json.dumps({
+        build.write_record({
             "source": src.name, "lint": lint.to_json(), "netconvert_s": round(netconvert_s, 3),
             "raster_s": round(raster_s, 3), "resolution_m": resolution_m,
             "orphan_crossings_untagged": cleaning.orphan_crossings_untagged,
             "stop_signs": [s[0] for s in cleaning.stop_signs],
-            "attribution": "(c) OpenStreetMap contributors, ODbL"}, indent=1))
-        copy_tree_atomic(net_build.parent, nets_dir / name)
-        copy_tree_atomic(grid_build, maps_dir / name)
+            "attribution": "(c) OpenStreetMap contributors, ODbL"})
+        build.publish()
     warnings = sum(1 for line in log.splitlines() if line.startswith("Warning"))
-    return OsmImportResult(name=name, net_file=nets_dir / name / f"{name}.net.xml", map_dir=maps_dir / name,
+    return OsmImportResult(name=name, net_file=targets.net_file, map_dir=targets.map_dir,
                            grid=grid, lint=lint, netconvert_s=netconvert_s, raster_s=raster_s,
                            total_s=time.perf_counter() - t0, cleaning=cleaning, netconvert_warnings=warnings)
-

@@ -273,12 +273,12 @@ def seed_drawing_dict(seed: SeedMap) -> dict[str, Any]:
 def build_seed_net(seed: SeedMap, map_dir: Path) -> Any:
     """Build the SUMO net of an imported seed map from its polygons (``drawing.json`` in ``map_dir``).
 
-    The net builder (cosim.world.sumo_net.import_drawing) writes ``<root>/sumo_nets/NAME`` and
+    The net builder (cosim.world.drawing_import.import_drawing) writes ``<root>/sumo_nets/NAME`` and
     re-rasterises the drawing into the map folder; the seed's own matrix is then saved back over
     it, keeping only the light links (by zone name) and the net's provenance, so the grid stays
     the seed's cell for cell. Returns the net builder's result.
     """
-    from cosim.world.sumo_net import import_drawing
+    from cosim.world.drawing_import import import_drawing
 
     result = import_drawing(map_dir, seed.name, out_root=map_dir.parent.parent)
     links = {z.name: z for z in result.grid.zones if z.tls_id is not None}
