@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from cosim.world.grid import OccupancyGrid
+from cosim.world.polyline import arc_length
 from cosim.world.state import ReferencePath, wrap_angle
 
 #: Corners of the seed's Z-shaped test path (world metres): two legs east joined by a diagonal.
@@ -35,7 +36,7 @@ def reference_path(corners: np.ndarray = Z_CORNERS, spacing_m: float = 0.05) -> 
     xy = polyline_samples(corners, spacing_m)
     d = np.diff(xy, axis=0)
     heading = np.r_[np.arctan2(d[:, 1], d[:, 0]), math.atan2(d[-1, 1], d[-1, 0])]
-    s = np.r_[0.0, np.cumsum(np.hypot(d[:, 0], d[:, 1]))]
+    s = arc_length(xy)
     return ReferencePath(xy=xy, heading=heading, curvature=np.zeros(len(xy)), s_m=s, sample_spacing_m=spacing_m)
 
 

@@ -9,6 +9,7 @@ import numpy as np
 from cosim.guidance import PlanResult
 from cosim.world.codes import CODE_COLOURS_RGB
 from cosim.world.grid import OccupancyGrid
+from cosim.world.polyline import arc_length
 
 #: tint of the road cells the reference point may not enter (closer than the forbidden distance)
 FORBIDDEN_RGB = (150, 70, 70)
@@ -24,10 +25,6 @@ def map_image(grid: OccupancyGrid, admissible: np.ndarray | None = None) -> np.n
         band = (grid.codes != 0) & ~admissible
         img[band] = FORBIDDEN_RGB
     return img
-
-
-def _route_arclength(xy: np.ndarray) -> np.ndarray:
-    return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))]) if len(xy) else np.zeros(0)
 
 
 def plot_plan(grid: OccupancyGrid, result: PlanResult, out_path: str | Path, max_speed_kmh: float,
@@ -75,7 +72,7 @@ def plot_plan(grid: OccupancyGrid, result: PlanResult, out_path: str | Path, max
     ax_map.legend(loc="best", fontsize=7, framealpha=0.7)
     ax_map.set_title(title or f"plan on {grid.name} ({result.mode} mode)")
 
-    s_route = _route_arclength(result.route_xy)
+    s_route = arc_length(result.route_xy)
     ax_cost = fig.add_subplot(gs[0, 1])
     ax_cost.plot(s_route, result.route_cost, color="tab:red", lw=1.2)
     ax_cost.set_ylabel("search cost (cumulative)")

@@ -23,6 +23,7 @@ from cosim.scenario import (Scenario, ScenarioError, VehicleConfig, load_scenari
                             resolve_net_file)
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
+from cosim.world.polyline import polyline_length
 
 #: Checks a scenario's vehicle (FMU file or sources, variable map); returns a one-line status or
 #: raises a CosimError naming the problem. The vehicle part provides it (cosim.vehicle.check_vehicle);
@@ -61,7 +62,7 @@ def load_map_of(sc: Scenario) -> tuple[Path, OccupancyGrid]:
 def route_length_m(checkpoints_xy_m: np.ndarray) -> float:
     """Straight-line length through the checkpoints (m)."""
     cps = np.asarray(checkpoints_xy_m, dtype=float).reshape(-1, 2)
-    return float(np.linalg.norm(np.diff(cps, axis=0), axis=1).sum()) if len(cps) > 1 else 0.0
+    return polyline_length(cps)
 
 
 def nearest_drivable_xy(grid: OccupancyGrid, xy: np.ndarray) -> tuple[np.ndarray, float] | None:

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from cosim.world.polyline import segment_lengths
+
 #: Distance (pixels) below which a pixel centre counts as lying on an edge.
 _ON_EDGE_TOL_PX = 1e-9
 
@@ -93,7 +95,7 @@ def thick_polyline_px(centre_px: np.ndarray, half_width_px: float) -> np.ndarray
     if len(c) < 2:
         raise ValueError("a polyline needs at least two points")
     seg = np.diff(c, axis=0)
-    seg_len = np.linalg.norm(seg, axis=1, keepdims=True)
+    seg_len = segment_lengths(c)[:, None]
     if np.any(seg_len == 0):
         raise ValueError("polyline has repeated consecutive points")
     t = seg / seg_len
