@@ -5,7 +5,7 @@
 Rows, for the FMI 2 and the FMI 3 builds of fmu/vehicle (the simple car) and fmu/dynamic_bicycle
 (the heavy car, RK4 at 2 ms inside; its variables mapped as in scenarios/track_heavy_car.toml):
   C loop           the FMU's own functions called from a small C program (no Python): the floor
-  cosim adapter    VehicleFMU.step: ctypes prototypes bound once, pre-allocated arrays
+  cosim adapter    VehicleFMU.step (from open_fmu): ctypes prototypes bound once, pre-allocated arrays
   fmpy slave API   FMU2Slave/FMU3Slave setReal/doStep/getReal (lists in, lists out) per tick
   fmpy simulate    fmpy.simulate_fmu over the same number of steps (with constant input signals)
 The ratio column is against the cosim adapter. Best of R repeats.
@@ -26,7 +26,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from cosim.scenario import load_scenario  # noqa: E402
-from cosim.vehicle import VehicleFMU, ensure_fmu  # noqa: E402
+from cosim.vehicle import ensure_fmu, open_fmu  # noqa: E402
 from cosim.vehicle.build import find_compiler, fmi_headers_dir  # noqa: E402
 
 DT = 0.1
@@ -121,7 +121,7 @@ def c_loop_us(fmu_path: Path, version: int, ticks: int, workdir: Path) -> float:
 
 
 def adapter_us(fmu_path: Path, ticks: int, variables: dict[str, str]) -> float:
-    with VehicleFMU(fmu_path, variables=variables, parameters={"x0": 0.0, "y0": 0.0, "theta0": 0.0}) as car:
+    with open_fmu(fmu_path, variables=variables, parameters={"x0": 0.0, "y0": 0.0, "theta0": 0.0}) as car:
         step = car.step
         t0 = time.perf_counter()
         for k in range(ticks):

@@ -17,7 +17,7 @@ from fmpy.validation import validate_fmu
 
 from cosim import paths
 from cosim.errors import MissingPartError
-from cosim.vehicle import MODELS, VehicleFMU, build_fmu, ensure_fmu
+from cosim.vehicle import MODELS, build_fmu, ensure_fmu, open_fmu
 from cosim.vehicle.build import file_sha256, fmu_path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -246,20 +246,20 @@ def test_wrong_guid_refuses_to_instantiate(built):
 
 
 def test_adapter_captures_event_log_when_logging_on(built):
-    with VehicleFMU(built["vehicle", 2], parameters={"x0": 0, "y0": 0, "theta0": 0, "energy0": 500.0},
-                    logging_on=True) as car:
+    with open_fmu(built["vehicle", 2], parameters={"x0": 0, "y0": 0, "theta0": 0, "energy0": 500.0},
+                  logging_on=True) as car:
         for _ in range(10):
             car.step(1.0, 0.0, 0.7, 0.1)
         # 0 -> 1 m/s: 810 * 3.3 * 3.3 t^2 / 2 + 1000 t = 500 J at t = 0.2419 s
         assert any("battery empty at t=0.2419 s" in m for m in car.messages)
-    with VehicleFMU(built["vehicle", 3], parameters={"x0": 0, "y0": 0, "theta0": 0, "energy0": 500.0}) as car:
+    with open_fmu(built["vehicle", 3], parameters={"x0": 0, "y0": 0, "theta0": 0, "energy0": 500.0}) as car:
         for _ in range(10):
             car.step(1.0, 0.0, 0.7, 0.1)
         assert not car.messages  # events only when asked for
 
 
 def test_relocate_keeps_energy_and_clock(built):
-    with VehicleFMU(built["vehicle", 2], parameters={"x0": 0, "y0": 0, "theta0": 0}) as car:
+    with open_fmu(built["vehicle", 2], parameters={"x0": 0, "y0": 0, "theta0": 0}) as car:
         for _ in range(20):
             car.step(3.0, 0.0, 0.7, 0.1)
         e = car.state.energy_J
@@ -336,7 +336,7 @@ def test_source_fmu_compiles_with_fmpy_and_drives_the_same(built, tmp_path, vers
                 z.write(f, f.relative_to(unzip).as_posix())
 
     def drive(path):
-        with VehicleFMU(path, parameters={"x0": 1.0, "y0": 2.0, "theta0": 0.3}) as car:
+        with open_fmu(path, parameters={"x0": 1.0, "y0": 2.0, "theta0": 0.3}) as car:
             for k in range(100):
                 s = car.step(4.0, 0.8 if (k // 10) % 2 else -0.6, 0.7, 0.1)
         return s

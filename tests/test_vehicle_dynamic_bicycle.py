@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from cosim.scenario import load_scenario
-from cosim.vehicle import FmuInterfaceError, VehicleFMU, ensure_fmu, open_vehicle
+from cosim.vehicle import FmuInterfaceError, ensure_fmu, open_fmu, open_vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "track_heavy_car.toml"
@@ -25,8 +25,8 @@ def heavy():
 
 def _car(heavy, fmi=2, **fmu_parameters):
     sc, paths = heavy
-    return VehicleFMU(paths[fmi], variables=sc.vehicle.variables, parameters={"x0": 0.0, "y0": 0.0, "theta0": 0.0},
-                      fmu_parameters=fmu_parameters)
+    return open_fmu(paths[fmi], variables=sc.vehicle.variables, parameters={"x0": 0.0, "y0": 0.0, "theta0": 0.0},
+                    fmu_parameters=fmu_parameters)
 
 
 def _steady_radius(car, v, delta, dt=0.1):
@@ -56,7 +56,7 @@ def test_scenario_opens_the_heavy_car_through_the_variable_map(heavy):
 def test_our_names_do_not_fit_without_the_map(heavy):
     _, paths = heavy
     with pytest.raises(FmuInterfaceError) as e:
-        VehicleFMU(paths[2], parameters={"x0": 0.0, "y0": 0.0, "theta0": 0.0})
+        open_fmu(paths[2], parameters={"x0": 0.0, "y0": 0.0, "theta0": 0.0})
     msg = str(e.value)
     for ours in ("v_cmd", "mu", "x", "theta", "energy", "x0"):
         assert f"has no variable '{ours}'" in msg

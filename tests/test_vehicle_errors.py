@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import zipfile
+from types import SimpleNamespace
 from pathlib import Path
 
 import pytest
 
 from cosim.errors import CosimError
 from cosim.scenario import VehicleConfig
-from cosim.vehicle import (FmuCallError, FmuFileError, FmuInterfaceError, VehicleFMU, VehicleFmuError,
-                           ensure_fmu, open_vehicle)
+from cosim.vehicle import (Fmi2VehicleFMU, Fmi3VehicleFMU, FmuCallError, FmuFileError, FmuInterfaceError,
+                           VehicleFMU, VehicleFmuError, ensure_fmu, fmu_class, inspect_fmu, open_fmu, open_vehicle)
 
 START = {"x0": 0.0, "y0": 0.0, "theta0": 0.0}
 
@@ -40,26 +41,46 @@ def rewrite(src: Path, dst: Path, xml=None, rename=None, drop=()) -> Path:
 
 def test_missing_file(tmp_path):
     with pytest.raises(FmuFileError, match="no such file.*cosim build-fmu"):
-        VehicleFMU(tmp_path / "nope.fmu", parameters=START)
+        open_fmu(tmp_path / "nope.fmu", parameters=START)
 
 
 def test_not_a_zip(tmp_path):
     p = tmp_path / "car.fmu"
     p.write_text("this is not an FMU")
     with pytest.raises(FmuFileError, match="not an FMU.*zip archive"):
-        VehicleFMU(p, parameters=START)
+        open_fmu(p, parameters=START)
 
 
 def test_zip_without_model_description(tmp_path, fmu2):
     p = rewrite(fmu2, tmp_path / "car.fmu", drop=("modelDescription.xml",))
     with pytest.raises(FmuFileError, match="no modelDescription.xml"):
-        VehicleFMU(p, parameters=START)
+        open_fmu(p, parameters=START)
 
 
 def test_broken_model_description(tmp_path, fmu2):
     p = rewrite(fmu2, tmp_path / "car.fmu", xml=lambda s: s[: len(s) // 2])
     with pytest.raises(FmuFileError, match="invalid modelDescription.xml"):
-        VehicleFMU(p, parameters=START)
+        open_fmu(p, parameters=START)
+
+
+@pytest.mark.parametrize("which", [2, 3])
+def test_open_fmu_picks_the_class_of_the_fmi_version(fmu2, fmu3, which):
+    with open_fmu(fmu2 if which == 2 else fmu3, parameters=START) as car:
+        assert type(car) is {2: Fmi2VehicleFMU, 3: Fmi3VehicleFMU}[which]
+        assert car.fmi_version == car.interface.fmi_version == which
+        assert car.step(1.0, 0.0, 0.7, 0.1).v > 0
+
+
+def test_fmu_class_refuses_other_fmi_versions():
+    assert fmu_class(SimpleNamespace(fmiVersion="2.0")) is Fmi2VehicleFMU
+    assert fmu_class(SimpleNamespace(fmiVersion="3.0-beta")) is Fmi3VehicleFMU
+    with pytest.raises(FmuFileError, match=r"car.fmu: FMI 1.0 is not supported; export it as FMI 2.0 or 3.0"):
+        fmu_class(SimpleNamespace(fmiVersion="1.0"), where="car.fmu")
+
+
+def test_the_common_base_is_not_an_fmu_by_itself(fmu2):
+    with pytest.raises(TypeError, match="abstract"):
+        VehicleFMU(fmu2, inspect_fmu(fmu2), parameters=START)
 
 
 def test_model_exchange_only(tmp_path, fmu2):
@@ -70,7 +91,7 @@ def test_model_exchange_only(tmp_path, fmu2):
 
     p = rewrite(fmu2, tmp_path / "car.fmu", xml=to_me)
     with pytest.raises(FmuFileError, match="Model Exchange only.*Co-Simulation"):
-        VehicleFMU(p, parameters=START)
+        open_fmu(p, parameters=START)
 
 
 @pytest.mark.parametrize("which", [2, 3])
@@ -80,7 +101,7 @@ def test_binary_for_another_platform(tmp_path, fmu2, fmu3, which):
     p = rewrite(src, tmp_path / "car.fmu",
                 rename=lambda n: f"binaries/{folder}/vehicle.dll" if n.startswith("binaries/") else n)
     with pytest.raises(FmuFileError, match=f"no binary for this platform.*the FMU has {folder}"):
-        VehicleFMU(p, parameters=START)
+        open_fmu(p, parameters=START)
 
 
 def test_binary_that_does_not_load(tmp_path, fmu2):
@@ -91,24 +112,24 @@ def test_binary_that_does_not_load(tmp_path, fmu2):
         for n in zin.namelist():
             zout.writestr(n, b"\x7fELF garbage" if n == lib else zin.read(n))
     with pytest.raises(FmuFileError, match="cannot load its binary"):
-        VehicleFMU(p, parameters=START)
+        open_fmu(p, parameters=START)
 
 
 def test_missing_variable_names_it_and_the_fix(tmp_path, fmu2):
     p = rewrite(fmu2, tmp_path / "car.fmu", xml=lambda s: s.replace('name="mu"', 'name="road_friction"'))
     with pytest.raises(FmuInterfaceError) as e:
-        VehicleFMU(p, parameters=START)
+        open_fmu(p, parameters=START)
     msg = str(e.value)
     assert "has no variable 'mu'" in msg and "[vehicle.variables] mu =" in msg
     # mapped, the same FMU works (the binary does not care about names)
-    with VehicleFMU(p, variables={"mu": "road_friction"}, parameters=START) as car:
+    with open_fmu(p, variables={"mu": "road_friction"}, parameters=START) as car:
         assert car.step(1.0, 0.0, 0.7, 0.1).v > 0
         assert car.interface.fmu_names["mu"] == "road_friction"
 
 
 def test_mapped_name_missing(fmu2):
     with pytest.raises(FmuInterfaceError, match="has no variable 'speed' \\(our 'v'\\)"):
-        VehicleFMU(fmu2, variables={"v": "speed"}, parameters=START)
+        open_fmu(fmu2, variables={"v": "speed"}, parameters=START)
 
 
 def test_wrong_type(tmp_path, fmu2):
@@ -119,7 +140,7 @@ def test_wrong_type(tmp_path, fmu2):
 
     p = rewrite(fmu2, tmp_path / "car.fmu", xml=x_as_integer)
     with pytest.raises(FmuInterfaceError, match="variable 'x' is of type Integer, must be Real"):
-        VehicleFMU(p, parameters=START)
+        open_fmu(p, parameters=START)
 
 
 def test_wrong_causality(tmp_path, fmu3):
@@ -127,18 +148,18 @@ def test_wrong_causality(tmp_path, fmu3):
                 xml=lambda s: s.replace('name="energy" valueReference="10" causality="output"',
                                         'name="energy" valueReference="10" causality="local"'))
     with pytest.raises(FmuInterfaceError, match="variable 'energy' has causality 'local', must be 'output'"):
-        VehicleFMU(p, parameters=START)
+        open_fmu(p, parameters=START)
 
 
 def test_all_problems_reported_at_once(fmu2):
     with pytest.raises(FmuInterfaceError) as e:
-        VehicleFMU(fmu2, variables={"x": "px", "y": "py", "energy": ""}, parameters=START)
+        open_fmu(fmu2, variables={"x": "px", "y": "py", "energy": ""}, parameters=START)
     msg = str(e.value)
     assert "'px'" in msg and "'py'" in msg and "energy (energy left in the battery) is required" in msg
 
 
 def test_optional_variables_may_be_absent(fmu2):
-    with VehicleFMU(fmu2, variables={"power": "", "a": "", "L": ""}, parameters={**START, "L": 99.0}) as car:
+    with open_fmu(fmu2, variables={"power": "", "a": "", "L": ""}, parameters={**START, "L": 99.0}) as car:
         s = car.step(2.0, 0.0, 0.7, 0.1)
         assert s.power_W == 0.0 and s.a == 0.0 and s.v > 0  # not read
         assert car.interface.parameter_vrs["L"] is None      # and L=99 not set (the FMU keeps 2.2)
@@ -146,22 +167,22 @@ def test_optional_variables_may_be_absent(fmu2):
 
 def test_unknown_map_key_and_unknown_fmu_parameter(fmu2):
     with pytest.raises(FmuInterfaceError, match="unknown name.*'speed'"):
-        VehicleFMU(fmu2, variables={"speed": "v"}, parameters=START)
+        open_fmu(fmu2, variables={"speed": "v"}, parameters=START)
     with pytest.raises(FmuInterfaceError, match=r"\[vehicle.parameters\] names 'turbo'"):
-        VehicleFMU(fmu2, parameters=START, fmu_parameters={"turbo": 1.0})
+        open_fmu(fmu2, parameters=START, fmu_parameters={"turbo": 1.0})
     with pytest.raises(FmuInterfaceError, match=r"\[vehicle.parameters\] 'x' is not a real parameter"):
-        VehicleFMU(fmu2, parameters=START, fmu_parameters={"x": 1.0})
+        open_fmu(fmu2, parameters=START, fmu_parameters={"x": 1.0})
 
 
 def test_bad_parameter_fails_initialisation_with_the_fmu_log(fmu2):
     with pytest.raises(FmuCallError) as e:
-        VehicleFMU(fmu2, parameters={**START, "L": -1.0})
+        open_fmu(fmu2, parameters={**START, "L": -1.0})
     assert "invalid parameter: L (wheelbase) must be > 0" in str(e.value)
 
 
 @pytest.mark.parametrize("which", [2, 3])
 def test_do_step_failure_carries_the_fmu_log(fmu2, fmu3, which):
-    car = VehicleFMU(fmu2 if which == 2 else fmu3, parameters=START)
+    car = open_fmu(fmu2 if which == 2 else fmu3, parameters=START)
     car.step(1.0, 0.0, 0.7, 0.1)
     with pytest.raises(FmuCallError) as e:
         car.step(1.0, 0.0, 0.0, 0.1)
@@ -198,7 +219,7 @@ def test_instantiate_failure_carries_the_fmu_log(tmp_path, fmu2, fmu3, which):
     p = rewrite(fmu2 if which == 2 else fmu3, tmp_path / "car.fmu",
                 xml=lambda s: s.replace("{5b0c7e2a-", "{6b0c7e2a-"))
     with pytest.raises(FmuCallError) as e:
-        VehicleFMU(p, parameters=START)
+        open_fmu(p, parameters=START)
     assert "does not match this binary" in str(e.value)
 
 
@@ -226,8 +247,8 @@ def test_check_vehicle_without_running(tmp_path, fmu2, monkeypatch):
 
 
 def test_two_instances_are_independent_and_keep_their_own_logs(fmu2):
-    a = VehicleFMU(fmu2, parameters=START, instance_name="a")
-    b = VehicleFMU(fmu2, parameters={**START, "x0": 10.0}, instance_name="b")
+    a = open_fmu(fmu2, parameters=START, instance_name="a")
+    b = open_fmu(fmu2, parameters={**START, "x0": 10.0}, instance_name="b")
     try:
         for _ in range(10):
             sa = a.step(2.0, 0.0, 0.7, 0.1)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cosim.scenario import VehicleConfig
-from cosim.vehicle import VehicleFMU, ensure_fmu, open_vehicle
+from cosim.vehicle import ensure_fmu, open_fmu, open_vehicle
 from cosim.world.state import wrap_angle
 
 G = 9.81
@@ -22,14 +22,14 @@ def vehicle_fmus():
 
 
 def car(path, **parameters):
-    return VehicleFMU(path, parameters={"x0": 0.0, "y0": 0.0, "theta0": 0.0, **parameters})
+    return open_fmu(path, parameters={"x0": 0.0, "y0": 0.0, "theta0": 0.0, **parameters})
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
 def test_circle_radius_is_wheelbase_over_tan_phi(vehicle_fmus, fmi):
     phi = 0.3
-    with VehicleFMU(vehicle_fmus[fmi], parameters={"x0": 0.0, "y0": 0.0, "theta0": 0.0},
-                    fmu_parameters={"phi0": phi, "v0": 2.0}) as c:
+    with open_fmu(vehicle_fmus[fmi], parameters={"x0": 0.0, "y0": 0.0, "theta0": 0.0},
+                  fmu_parameters={"phi0": phi, "v0": 2.0}) as c:
         states = [c.step(2.0, 0.0, 0.7, 0.1) for _ in range(300)]
     xy = np.array([[s.x, s.y] for s in states])
     # centre of the circle: to the left of the start, at distance R
@@ -45,8 +45,8 @@ def test_circle_radius_is_wheelbase_over_tan_phi(vehicle_fmus, fmi):
 @pytest.mark.parametrize("mu", [0.7, 0.5])
 def test_braking_distance_is_v2_over_2_mu_g(vehicle_fmus, mu):
     v0 = 5.0
-    with VehicleFMU(vehicle_fmus[2], parameters={"x0": 0.0, "y0": 0.0, "theta0": 0.0},
-                    fmu_parameters={"v0": v0}) as c:
+    with open_fmu(vehicle_fmus[2], parameters={"x0": 0.0, "y0": 0.0, "theta0": 0.0},
+                  fmu_parameters={"v0": v0}) as c:
         for _ in range(50):
             s = c.step(0.0, 0.0, mu, 0.1)
     expected = v0 ** 2 / (2 * mu * G)
@@ -72,8 +72,8 @@ def test_zero_to_five_takes_five_over_a_max(vehicle_fmus):
 
 
 def test_energy_at_constant_speed_falls_by_p0_t(vehicle_fmus):
-    with VehicleFMU(vehicle_fmus[2], parameters={"x0": 0.0, "y0": 0.0, "theta0": 0.0, "energy0": 1e5},
-                    fmu_parameters={"v0": 3.0}) as c:
+    with open_fmu(vehicle_fmus[2], parameters={"x0": 0.0, "y0": 0.0, "theta0": 0.0, "energy0": 1e5},
+                  fmu_parameters={"v0": 3.0}) as c:
         for _ in range(100):
             s = c.step(3.0, 0.0, 0.7, 0.1)
     assert s.energy_J == pytest.approx(1e5 - 1000.0 * 10.0, abs=1e-6)

@@ -1,8 +1,10 @@
 """Vehicle: loading, checking and stepping an FMI Co-Simulation FMU with fmpy.
 
-    from cosim.vehicle import VehicleFMU, ensure_fmu, open_vehicle
+    from cosim.vehicle import ensure_fmu, open_fmu, open_vehicle
     with open_vehicle(scenario.vehicle, x0, y0, theta0, scenario_dir=dir) as car:
         state = car.step(v_cmd, steer_rate_cmd, mu, dt)
+    with open_fmu(ensure_fmu("vehicle", 3), parameters={"x0": 0.0, "y0": 0.0, "theta0": 0.0}) as car:
+        ...  # an Fmi3VehicleFMU: open_fmu picks the class for the FMU's FMI version
 """
 
 from __future__ import annotations
@@ -12,11 +14,12 @@ from pathlib import Path
 from cosim import paths
 from cosim.vehicle.build import MODELS, build_all, build_fmu, ensure_fmu, fmu_path, is_stale
 from cosim.vehicle.errors import FmuCallError, FmuFileError, FmuInterfaceError, VehicleFmuError
-from cosim.vehicle.fmu import VehicleFMU, inspect_fmu
+from cosim.vehicle.fmu import Fmi2VehicleFMU, Fmi3VehicleFMU, VehicleFMU, fmu_class, inspect_fmu, open_fmu
 from cosim.vehicle.interface import INTERFACE, ResolvedInterface, resolve_interface
 
 __all__ = [
-    "VehicleFMU", "ensure_fmu", "open_vehicle", "check_vehicle", "resolve_fmu_path", "vehicle_parameters",
+    "VehicleFMU", "Fmi2VehicleFMU", "Fmi3VehicleFMU", "open_fmu", "fmu_class", "ensure_fmu", "open_vehicle",
+    "check_vehicle", "resolve_fmu_path", "vehicle_parameters",
     "build_fmu", "build_all", "fmu_path", "MODELS", "inspect_fmu", "resolve_interface", "INTERFACE",
     "ResolvedInterface", "VehicleFmuError", "FmuFileError", "FmuInterfaceError", "FmuCallError",
 ]
@@ -77,8 +80,8 @@ def open_vehicle(vehicle, x0: float, y0: float, theta0: float, *, scenario_dir: 
                  instance_name: str = "ego", logging_on: bool = False) -> VehicleFMU:
     """Open, check and initialise the scenario's vehicle FMU at the start pose (rear axle, world frame)."""
     path = resolve_fmu_path(vehicle.fmu, vehicle.fmi_version, scenario_dir)
-    return VehicleFMU(path, variables=vehicle.variables, parameters=vehicle_parameters(vehicle, x0, y0, theta0),
-                      fmu_parameters=vehicle.parameters, instance_name=instance_name, logging_on=logging_on)
+    return open_fmu(path, variables=vehicle.variables, parameters=vehicle_parameters(vehicle, x0, y0, theta0),
+                    fmu_parameters=vehicle.parameters, instance_name=instance_name, logging_on=logging_on)
 
 
 def check_vehicle(vehicle, scenario_dir: Path | None = None, *, build: bool = False) -> str:

@@ -2,7 +2,11 @@
 
 The FMU is checked (file, archive, Co-Simulation, binary for this machine,
 variables through the scenario's map) before anything runs, extracted once and
-instantiated once. The hot path (`VehicleFMU.step`) calls the FMI functions
+instantiated once. As in fmpy (FMU2Slave / FMU3Slave), one class per FMI version:
+`VehicleFMU` holds what both share (loading, variable lookup, the pre-allocated
+ctypes arrays, errors, reset and close), `Fmi2VehicleFMU` and `Fmi3VehicleFMU`
+hold the version's calls, and `open_fmu` picks the class from the
+modelDescription. The hot path (`VehicleFMU.step`) calls the FMI functions
 through ctypes prototypes bound once, with pre-allocated value-reference and
 value arrays: set inputs, doStep, get outputs, about 10 us a tick.
 """
@@ -15,9 +19,11 @@ import os
 import shutil
 import tempfile
 import zipfile
+from abc import ABC, abstractmethod
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from ctypes import POINTER, byref, c_bool, c_double, c_int, c_size_t, c_uint, c_void_p
+from functools import partial
 from pathlib import Path
 
 from cosim.vehicle.errors import FmuCallError, FmuFileError, VehicleFmuError
@@ -37,9 +43,8 @@ def _library_suffix() -> str:
     return fmpy.sharedLibraryExtension
 
 
-def inspect_fmu(path: str | Path):
-    """Check that `path` is a Co-Simulation FMU with a binary for this machine; its fmpy ModelDescription."""
-    import fmpy
+def _inspect(path: str | Path) -> tuple[object, type[VehicleFMU]]:
+    """The checks of `inspect_fmu`; its ModelDescription and the adapter class for its FMI version."""
     from fmpy import read_model_description
 
     p = Path(path)
@@ -56,52 +61,46 @@ def inspect_fmu(path: str | Path):
         md = read_model_description(str(p), validate=False)
     except Exception as e:  # fmpy raises plain Exceptions / lxml errors for broken XML
         raise FmuFileError(f"vehicle FMU {p}: invalid modelDescription.xml: {e}") from None
-    version = str(md.fmiVersion)
-    if not (version.startswith("2.") or version.startswith("3.")):
-        raise FmuFileError(f"vehicle FMU {p}: FMI {version} is not supported; export it as FMI 2.0 or 3.0")
+    cls = fmu_class(md, where=f"vehicle FMU {p}")
     if md.coSimulation is None:
         kind = "Model Exchange only" if md.modelExchange is not None else "neither Co-Simulation nor Model Exchange"
         raise FmuFileError(f"vehicle FMU {p}: {kind}; we need an FMI Co-Simulation FMU: "
                            "export it with Co-Simulation enabled in the tool that made it")
-    folder = fmpy.platform if version.startswith("2.") else fmpy.platform_tuple
+    folder = cls.binary_folder()
     binary = f"binaries/{folder}/{md.coSimulation.modelIdentifier}{_library_suffix()}"
     if binary not in names:
         have = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
         raise FmuFileError(
             f"vehicle FMU {p}: no binary for this platform ({folder}): expected {binary}, the FMU has "
             f"{', '.join(have) if have else 'no binaries'}; export or compile it for {folder}")
-    return md
+    return md, cls
 
 
-class _Fmi2Logs:
-    """fmpy's native logger proxy (which formats the variadic FMI 2 message) keeps one Python logger for
-    the whole process; this dispatcher routes each message to its instance by componentEnvironment."""
+def inspect_fmu(path: str | Path):
+    """Check that `path` is a Co-Simulation FMU with a binary for this machine; its fmpy ModelDescription."""
+    return _inspect(path)[0]
 
-    sinks: dict[int, deque] = {}
-    _next_key = 1
-    _callback = None
 
-    @classmethod
-    def register(cls, sink: deque) -> int:
-        key = cls._next_key
-        cls._next_key += 1
-        cls.sinks[key] = sink
-        return key
+def fmu_class(model_description, where: str = "vehicle FMU") -> type[VehicleFMU]:
+    """The adapter class for a modelDescription's FMI version (2.x or 3.x)."""
+    version = str(model_description.fmiVersion)
+    for cls in (Fmi2VehicleFMU, Fmi3VehicleFMU):
+        if version.startswith(f"{cls.fmi_version}."):
+            return cls
+    raise FmuFileError(f"{where}: FMI {version} is not supported; export it as FMI 2.0 or 3.0")
 
-    @classmethod
-    def callback(cls):
-        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
 
-        if cls._callback is None:
-            def dispatch(env, instance_name, status, category, message):
-                sink = cls.sinks.get(int(env or 0))
-                text = _format_log(status, category, message)
-                if sink is None:
-                    log.info("FMU %s: %s", (instance_name or b"").decode("utf-8", "replace"), text)
-                else:
-                    sink.append(text)
-            cls._callback = fmi2CallbackLoggerTYPE(dispatch)
-        return cls._callback
+def open_fmu(path: str | Path, *, variables: Mapping[str, str] | None = None,
+             parameters: Mapping[str, float] | None = None, fmu_parameters: Mapping[str, float] | None = None,
+             instance_name: str = "ego", logging_on: bool = False, log_size: int = 200) -> VehicleFMU:
+    """Check, load, instantiate and initialise the FMU at `path` with the class for its FMI version.
+
+    ``parameters`` are by our names (DESIGN: x0, y0, theta0, energy0, L, mass, ...),
+    ``fmu_parameters`` by the FMU's own names; ``variables`` maps our names to the FMU's.
+    """
+    md, cls = _inspect(path)
+    return cls(path, md, variables=variables, parameters=parameters, fmu_parameters=fmu_parameters,
+               instance_name=instance_name, logging_on=logging_on, log_size=log_size)
 
 
 def _format_log(status, category, message) -> str:
@@ -110,14 +109,22 @@ def _format_log(status, category, message) -> str:
     return f"[{_STATUS_NAMES.get(int(status), status)}] {cat}: {msg}"
 
 
-class VehicleFMU:
-    """One vehicle FMU instance, stepped in lock step by the master.
+class VehicleFMU(ABC):
+    """One vehicle FMU instance, stepped in lock step by the master; made by `open_fmu`.
 
-    ``parameters`` are by our names (DESIGN: x0, y0, theta0, energy0, L, mass, ...),
-    ``fmu_parameters`` by the FMU's own names; ``variables`` maps our names to the FMU's.
+    What both FMI versions share; a subclass per version supplies the fmpy slave, the
+    instantiation, the initialisation calls and the ctypes prototypes of the hot path.
     """
 
-    def __init__(self, path: str | Path, *, variables: Mapping[str, str] | None = None,
+    #: FMI major version of the subclass
+    fmi_version: int
+    #: the FMI function that sets the inputs (named in its error)
+    set_inputs_call: str
+    #: bound by `_bind_calls` over the pre-allocated arrays: set the inputs, get the outputs; the FMI status
+    _set_inputs: Callable[[], int]
+    _get_outputs: Callable[[], int]
+
+    def __init__(self, path: str | Path, model_description, *, variables: Mapping[str, str] | None = None,
                  parameters: Mapping[str, float] | None = None,
                  fmu_parameters: Mapping[str, float] | None = None,
                  instance_name: str = "ego", logging_on: bool = False, log_size: int = 200) -> None:
@@ -128,10 +135,9 @@ class VehicleFMU:
         self._unzip_dir: str | None = None
         self._fmu = None
         where = f"vehicle FMU {self.path}"
-        md = inspect_fmu(self.path)
+        md = model_description
         self.model_description = md
         self.interface: ResolvedInterface = resolve_interface(md, variables, fmu_parameters, where=where)
-        self.fmi_version = self.interface.fmi_version
         parameters = dict(parameters or {})
         unknown = sorted(set(parameters) - {p.name for p in PARAMETERS})
         if unknown:
@@ -149,6 +155,8 @@ class VehicleFMU:
             self._load(md)
             self._closed = False
             self._instantiate()
+            if not self._fmu.component:
+                raise self._error("instantiate", None)
             self._bind_hot_path()
             self._initialize(self._parameter_pairs())
         except BaseException:
@@ -156,47 +164,43 @@ class VehicleFMU:
             self.close()
             raise
 
+    # ------------------------------------------------------------------ the version's calls
+    @staticmethod
+    @abstractmethod
+    def binary_folder() -> str:
+        """The folder under binaries/ that holds this machine's binary."""
+
+    @abstractmethod
+    def _new_slave(self, md):
+        """The fmpy slave object (loads the binary)."""
+
+    @abstractmethod
+    def _instantiate(self) -> None:
+        """Instantiate the Co-Simulation instance, with its log going to ``self.messages``."""
+
+    @abstractmethod
+    def _enter_initialization(self, vrs: list[int], values: list[float]) -> None:
+        """Set the start values and go through initialisation mode at time 0."""
+
+    @abstractmethod
+    def _bind_calls(self, dll) -> None:
+        """``self._set_inputs()`` and ``self._get_outputs()`` (status, no arguments: they read and write
+        the pre-allocated arrays) and the doStep prototype ``_do_step`` uses."""
+
+    @abstractmethod
+    def _do_step(self, time_s: float, dt: float) -> int:
+        """doStep from ``time_s`` by ``dt``; the FMI status."""
+
     # ------------------------------------------------------------------ setup
     def _load(self, md) -> None:
-        from fmpy.fmi2 import FMU2Slave
-        from fmpy.fmi3 import FMU3Slave
-
-        cls = FMU2Slave if self.fmi_version == 2 else FMU3Slave
-        guid = md.guid if self.fmi_version == 2 else md.instantiationToken
         cwd = os.getcwd()  # fmpy changes into the binary's folder to load it and stays there if that fails
         try:
-            self._fmu = cls(guid=guid, unzipDirectory=self._unzip_dir,
-                            modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.instance_name)
+            self._fmu = self._new_slave(md)
         except Exception as e:
             raise FmuFileError(f"vehicle FMU {self.path}: cannot load its binary ({e}); "
                                "it may be built for another platform or miss FMI functions") from None
         finally:
             os.chdir(cwd)
-
-    def _instantiate(self) -> None:
-        fmu = self._fmu
-        if self.fmi_version == 2:
-            from fmpy.fmi2 import defaultCallbacks, fmi2CallbackFunctions
-            from fmpy.logging import addLoggerProxy
-
-            cb = fmi2CallbackFunctions()
-            cb.logger = _Fmi2Logs.callback()
-            cb.allocateMemory = defaultCallbacks.allocateMemory
-            cb.freeMemory = defaultCallbacks.freeMemory
-            self._log_key = _Fmi2Logs.register(self.messages)
-            cb.componentEnvironment = self._log_key
-            addLoggerProxy(byref(cb))
-            self._callbacks = cb
-            self._call("fmi2Instantiate", lambda: fmu.instantiate(callbacks=cb, loggingOn=self.logging_on))
-        else:
-            sink = self.messages
-
-            def on_log(env, status, category, message):
-                sink.append(_format_log(status, category, message))
-            self._call("fmi3InstantiateCoSimulation",
-                       lambda: fmu.instantiate(loggingOn=self.logging_on, logMessage=on_log))
-        if not fmu.component:
-            raise self._error("instantiate", None)
 
     def _parameter_pairs(self) -> list[tuple[int, float]]:
         pairs = {}
@@ -209,24 +213,14 @@ class VehicleFMU:
         return sorted(pairs.items())
 
     def _initialize(self, pairs: list[tuple[int, float]]) -> None:
-        fmu = self._fmu
         vrs = [vr for vr, _ in pairs] + list(self.interface.input_vrs)
         values = [v for _, v in pairs] + list(DEFAULT_INPUTS)
-        if self.fmi_version == 2:
-            self._call("fmi2SetupExperiment", lambda: fmu.setupExperiment(startTime=0.0))
-            self._call("fmi2SetReal (parameters)", lambda: fmu.setReal(vrs, values))
-            self._call("fmi2EnterInitializationMode", fmu.enterInitializationMode)
-            self._call("fmi2ExitInitializationMode", fmu.exitInitializationMode)
-        else:
-            self._call("fmi3SetFloat64 (parameters)", lambda: fmu.setFloat64(vrs, values))
-            self._call("fmi3EnterInitializationMode", lambda: fmu.enterInitializationMode(startTime=0.0))
-            self._call("fmi3ExitInitializationMode", fmu.exitInitializationMode)
+        self._enter_initialization(vrs, values)
         self._fmu_time = 0.0
         self._read_outputs()
 
     def _bind_hot_path(self) -> None:
-        """ctypes prototypes bound once, and the arrays they read and write."""
-        dll = self._fmu.dll
+        """The arrays the hot path reads and writes, then the version's ctypes prototypes over them."""
         self._c = c_void_p(self._fmu.component)
         self._in_vrs = (c_uint * 3)(*self.interface.input_vrs)
         self._in_values = (c_double * 3)(*DEFAULT_INPUTS)
@@ -236,23 +230,7 @@ class VehicleFMU:
         self._n_out = len(present)
         self._out_vrs = (c_uint * self._n_out)(*[vr for _, vr in present])
         self._out_values = (c_double * self._n_out)()
-        status = c_int
-        if self.fmi_version == 2:
-            rw = ctypes.CFUNCTYPE(status, c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double))
-            self._set = rw(("fmi2SetReal", dll))
-            self._get = rw(("fmi2GetReal", dll))
-            self._do_step_fn = ctypes.CFUNCTYPE(status, c_void_p, c_double, c_double, c_int)(("fmi2DoStep", dll))
-        else:
-            rw = ctypes.CFUNCTYPE(status, c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double), c_size_t)
-            self._set = rw(("fmi3SetFloat64", dll))
-            self._get = rw(("fmi3GetFloat64", dll))
-            self._do_step_fn = ctypes.CFUNCTYPE(
-                status, c_void_p, c_double, c_double, c_bool, POINTER(c_bool), POINTER(c_bool), POINTER(c_bool),
-                POINTER(c_double))(("fmi3DoStep", dll))
-            self._event, self._terminate, self._early = c_bool(), c_bool(), c_bool()
-            self._last_time = c_double()
-            self._step_refs = (byref(self._event), byref(self._terminate), byref(self._early),
-                               byref(self._last_time))
+        self._bind_calls(self._fmu.dll)
 
     # ------------------------------------------------------------------ errors
     def _error(self, what: str, status: int | None, detail: str = "") -> FmuCallError:
@@ -277,10 +255,7 @@ class VehicleFMU:
 
     # ------------------------------------------------------------------ stepping
     def _read_outputs(self) -> VehicleState:
-        if self.fmi_version == 2:
-            st = self._get(self._c, self._out_vrs, self._n_out, self._out_values)
-        else:
-            st = self._get(self._c, self._out_vrs, self._n_out, self._out_values, self._n_out)
+        st = self._get_outputs()
         if st > 1:
             raise self._error("getting the outputs", st)
         o = self._out_values
@@ -302,17 +277,10 @@ class VehicleFMU:
         values[0] = v_cmd
         values[1] = steer_rate_cmd
         values[2] = mu
-        c = self._c
-        if self.fmi_version == 2:
-            st = self._set(c, self._in_vrs, 3, values)
-            if st > 1:
-                raise self._error("setting the inputs (fmi2SetReal)", st)
-            st = self._do_step_fn(c, self._fmu_time, dt, 1)
-        else:
-            st = self._set(c, self._in_vrs, 3, values, 3)
-            if st > 1:
-                raise self._error("setting the inputs (fmi3SetFloat64)", st)
-            st = self._do_step_fn(c, self._fmu_time, dt, True, *self._step_refs)
+        st = self._set_inputs()
+        if st > 1:
+            raise self._error(f"setting the inputs ({self.set_inputs_call})", st)
+        st = self._do_step(self._fmu_time, dt)
         if st:
             if st > 1:
                 raise self._error(f"doStep(dt={dt:g} s)", st)
@@ -377,8 +345,6 @@ class VehicleFMU:
                     fmu.freeLibrary()
                 except Exception:
                     pass
-        if getattr(self, "_log_key", None) is not None:
-            _Fmi2Logs.sinks.pop(self._log_key, None)
         if self._unzip_dir:
             shutil.rmtree(self._unzip_dir, ignore_errors=True)
             self._unzip_dir = None
@@ -398,5 +364,145 @@ class VehicleFMU:
     time_s: float = 0.0
     _fmu_time: float = 0.0
     _state: VehicleState | None = None
-    _log_key: int | None = None
     _failed: bool = False
+
+
+# ----------------------------------------------------------------------------- FMI 2
+class _Fmi2Logs:
+    """fmpy's native logger proxy (which formats the variadic FMI 2 message) keeps one Python logger for
+    the whole process; this dispatcher routes each message to its instance by componentEnvironment."""
+
+    sinks: dict[int, deque] = {}
+    _next_key = 1
+    _callback = None
+
+    @classmethod
+    def register(cls, sink: deque) -> int:
+        key = cls._next_key
+        cls._next_key += 1
+        cls.sinks[key] = sink
+        return key
+
+    @classmethod
+    def callback(cls):
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+
+        if cls._callback is None:
+            def dispatch(env, instance_name, status, category, message):
+                sink = cls.sinks.get(int(env or 0))
+                text = _format_log(status, category, message)
+                if sink is None:
+                    log.info("FMU %s: %s", (instance_name or b"").decode("utf-8", "replace"), text)
+                else:
+                    sink.append(text)
+            cls._callback = fmi2CallbackLoggerTYPE(dispatch)
+        return cls._callback
+
+
+class Fmi2VehicleFMU(VehicleFMU):
+    """A vehicle FMU through the FMI 2.0 Co-Simulation calls (fmi2SetReal, fmi2DoStep, fmi2GetReal)."""
+
+    fmi_version = 2
+    set_inputs_call = "fmi2SetReal"
+    _log_key: int | None = None
+
+    @staticmethod
+    def binary_folder() -> str:
+        import fmpy
+
+        return fmpy.platform
+
+    def _new_slave(self, md):
+        from fmpy.fmi2 import FMU2Slave
+
+        return FMU2Slave(guid=md.guid, unzipDirectory=self._unzip_dir,
+                         modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.instance_name)
+
+    def _instantiate(self) -> None:
+        from fmpy.fmi2 import defaultCallbacks, fmi2CallbackFunctions
+        from fmpy.logging import addLoggerProxy
+
+        fmu = self._fmu
+        cb = fmi2CallbackFunctions()
+        cb.logger = _Fmi2Logs.callback()
+        cb.allocateMemory = defaultCallbacks.allocateMemory
+        cb.freeMemory = defaultCallbacks.freeMemory
+        self._log_key = _Fmi2Logs.register(self.messages)
+        cb.componentEnvironment = self._log_key
+        addLoggerProxy(byref(cb))
+        self._callbacks = cb
+        self._call("fmi2Instantiate", lambda: fmu.instantiate(callbacks=cb, loggingOn=self.logging_on))
+
+    def _enter_initialization(self, vrs: list[int], values: list[float]) -> None:
+        fmu = self._fmu
+        self._call("fmi2SetupExperiment", lambda: fmu.setupExperiment(startTime=0.0))
+        self._call("fmi2SetReal (parameters)", lambda: fmu.setReal(vrs, values))
+        self._call("fmi2EnterInitializationMode", fmu.enterInitializationMode)
+        self._call("fmi2ExitInitializationMode", fmu.exitInitializationMode)
+
+    def _bind_calls(self, dll) -> None:
+        rw = ctypes.CFUNCTYPE(c_int, c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double))
+        self._set_inputs = partial(rw(("fmi2SetReal", dll)), self._c, self._in_vrs, 3, self._in_values)
+        self._get_outputs = partial(rw(("fmi2GetReal", dll)), self._c, self._out_vrs, self._n_out,
+                                    self._out_values)
+        self._do_step_fn = ctypes.CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_int)(("fmi2DoStep", dll))
+
+    def _do_step(self, time_s: float, dt: float) -> int:
+        return self._do_step_fn(self._c, time_s, dt, 1)
+
+    def close(self) -> None:
+        """As VehicleFMU.close, and the instance's log sink leaves the dispatcher."""
+        super().close()
+        if self._log_key is not None:
+            _Fmi2Logs.sinks.pop(self._log_key, None)
+
+
+# ----------------------------------------------------------------------------- FMI 3
+class Fmi3VehicleFMU(VehicleFMU):
+    """A vehicle FMU through the FMI 3.0 Co-Simulation calls (fmi3SetFloat64, fmi3DoStep, fmi3GetFloat64)."""
+
+    fmi_version = 3
+    set_inputs_call = "fmi3SetFloat64"
+
+    @staticmethod
+    def binary_folder() -> str:
+        import fmpy
+
+        return fmpy.platform_tuple
+
+    def _new_slave(self, md):
+        from fmpy.fmi3 import FMU3Slave
+
+        return FMU3Slave(guid=md.instantiationToken, unzipDirectory=self._unzip_dir,
+                         modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.instance_name)
+
+    def _instantiate(self) -> None:
+        fmu = self._fmu
+        sink = self.messages
+
+        def on_log(env, status, category, message):
+            sink.append(_format_log(status, category, message))
+        self._call("fmi3InstantiateCoSimulation",
+                   lambda: fmu.instantiate(loggingOn=self.logging_on, logMessage=on_log))
+
+    def _enter_initialization(self, vrs: list[int], values: list[float]) -> None:
+        fmu = self._fmu
+        self._call("fmi3SetFloat64 (parameters)", lambda: fmu.setFloat64(vrs, values))
+        self._call("fmi3EnterInitializationMode", lambda: fmu.enterInitializationMode(startTime=0.0))
+        self._call("fmi3ExitInitializationMode", fmu.exitInitializationMode)
+
+    def _bind_calls(self, dll) -> None:
+        rw = ctypes.CFUNCTYPE(c_int, c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double), c_size_t)
+        self._set_inputs = partial(rw(("fmi3SetFloat64", dll)), self._c, self._in_vrs, 3, self._in_values, 3)
+        self._get_outputs = partial(rw(("fmi3GetFloat64", dll)), self._c, self._out_vrs, self._n_out,
+                                    self._out_values, self._n_out)
+        self._do_step_fn = ctypes.CFUNCTYPE(
+            c_int, c_void_p, c_double, c_double, c_bool, POINTER(c_bool), POINTER(c_bool), POINTER(c_bool),
+            POINTER(c_double))(("fmi3DoStep", dll))
+        self._event, self._terminate, self._early = c_bool(), c_bool(), c_bool()
+        self._last_time = c_double()
+        self._step_refs = (byref(self._event), byref(self._terminate), byref(self._early),
+                           byref(self._last_time))
+
+    def _do_step(self, time_s: float, dt: float) -> int:
+        return self._do_step_fn(self._c, time_s, dt, True, *self._step_refs)
