@@ -259,7 +259,7 @@ def node(
     """Serve one node over Zenoh for a run started elsewhere (a scenario's transport.external_nodes)."""
     import os
 
-    from cosim.bus.node import make_node
+    from cosim.bus.nodes import make_node
     from cosim.bus.zenoh_bus import serve_node
 
     make_node(name)  # an unknown name fails here, before connecting

@@ -35,11 +35,14 @@ from cosim.bus.messages import (ControlInput, GridMessage, NodeSetup, PathUpdate
                                 SensorsInput)
 from cosim.bus.node import RUN_NODES
 from cosim.bus.transport import InProcessTransport, Transport
+from cosim.control import tune_stp, tuning_key
 from cosim.errors import CosimError
-from cosim.navigation.energy import PathProgress
+from cosim.navigation import PathProgress, kidnap_pose, seed_light_colour
 from cosim.report.runlog import RunLog
 from cosim.scenario import (Scenario, ScenarioError, load_scenario, resolve_map_dir, resolve_net_file,
                             scenario_to_dict)
+from cosim.traffic import SumoBridge
+from cosim.vehicle import open_vehicle, resolve_fmu_path
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
 from cosim.world.state import VehicleState
@@ -196,10 +199,7 @@ def tuned_stp(path, sc: Scenario, cache: bool = True) -> tuple[float | None, dic
         return None, {"stp": None, "source": f"not used by {cfg.kind}"}
     if cfg.stp != "auto":
         return float(cfg.stp), {"stp": float(cfg.stp), "source": "scenario"}
-    from cosim.bus.nodes import import_part
-
-    ctl = import_part("control", "cosim.control")
-    key = ctl.tuning_key(path, sc)
+    key = tuning_key(path, sc)
     cache_file = paths.RUNS_DIR / ".cache" / "stp" / f"{key}.json"
     if cache and cache_file.is_file():
         try:
@@ -207,7 +207,7 @@ def tuned_stp(path, sc: Scenario, cache: bool = True) -> tuple[float | None, dic
             return float(d["stp"]), {**d, "source": "cache"}
         except (ValueError, KeyError):
             pass
-    res = ctl.tune_stp(path, sc)
+    res = tune_stp(path, sc)
     d = {"stp": float(res.stp), "tracking_error_m": float(res.tracking_error_m), "seconds": float(res.seconds)}
     if cache:  # written whole then renamed: parallel runs never read half a file
         import os
@@ -278,11 +278,7 @@ class Master:
         except (FileNotFoundError, ValueError) as e:
             raise ScenarioError(f"{sc.source_path or sc.name}: map {sc.map!r}: {e}") from None
         self.net_file = resolve_net_file(sc)
-        from cosim.bus.nodes import import_part
-
-        veh = import_part("vehicle", "cosim.vehicle")
-        self._veh_mod = veh
-        self.fmu_file = veh.resolve_fmu_path(sc.vehicle.fmu, sc.vehicle.fmi_version, self.scenario_dir)
+        self.fmu_file = resolve_fmu_path(sc.vehicle.fmu, sc.vehicle.fmi_version, self.scenario_dir)
         self.run_id = compute_run_id(sc, self.map_dir, self.net_file, self.fmu_file)
 
     def _node_setup(self, **extra) -> NodeSetup:
@@ -317,8 +313,6 @@ class Master:
         sc = self.sc
         self._load_world()
         self._grid_msg = GridMessage.from_grid(self.grid)
-        from cosim.bus.nodes import register_part_types
-        register_part_types()  # the nodes' replies carry the parts' own types
         self.out_dir.mkdir(parents=True, exist_ok=True)
         write_scenario_toml(sc, self.out_dir / "scenario.toml")
         # the bus tells runs apart by run id plus a random suffix: two runs of one scenario are still two runs
@@ -339,14 +333,11 @@ class Master:
         self.transport.setup("sensors", self._node_setup(path=path))
         self.transport.setup("navigation", self._node_setup(path=path, initial_pose=(x0, y0, th0)))
         self.transport.setup("control", self._node_setup(path=path, stp=stp))
-        self.vehicle = self._veh_mod.open_vehicle(sc.vehicle, x0, y0, th0, scenario_dir=self.scenario_dir)
+        self.vehicle = open_vehicle(sc.vehicle, x0, y0, th0, scenario_dir=self.scenario_dir)
         self.state = self.vehicle.state
         self.energy0 = float(self.state.energy_J)
         if self.net_file is not None:
-            from cosim.bus.nodes import import_part
-
-            traffic = import_part("traffic", "cosim.traffic")
-            self.bridge = traffic.SumoBridge(self.net_file, self.grid, sc, out_dir=self.out_dir / "sumo",
+            self.bridge = SumoBridge(self.net_file, self.grid, sc, out_dir=self.out_dir / "sumo",
                                              gui=self.opt.gui)
             self.bridge.start(path.xy, self.state)
         else:
@@ -374,7 +365,6 @@ class Master:
         if code == Code.TRAFFIC_LIGHT:
             light = (self.snapshot.light_states.get(zone) if self.snapshot is not None else None) or ""
             if not light:
-                from cosim.navigation import seed_light_colour
                 light = seed_light_colour(tick)
         return zone, code, light
 
@@ -407,7 +397,6 @@ class Master:
         pc = time.perf_counter
         t = k * dt
         event = ""
-        from cosim.navigation import kidnap_pose
 
         jump = kidnap_pose(sc, k)
         if jump is not None:

@@ -190,7 +190,7 @@ def test_an_endpoint_in_use_is_a_clear_error():
 
 
 def test_unknown_node_names_are_refused_with_the_choices():
-    from cosim.bus.node import make_node
+    from cosim.bus.nodes import make_node
     from cosim.errors import CosimError
 
     with pytest.raises(CosimError, match="unknown node 'navigaton'.*control.*guidance.*navigation.*sensors"):

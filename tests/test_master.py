@@ -161,11 +161,11 @@ def test_the_ego_in_sumo_follows_the_fmu_pose_every_tick(tmp_path):
     assert max(g[1] for g in gaps) < 1e-3
 
 
-def test_a_missing_part_is_named_and_nothing_runs(tmp_path, monkeypatch):
-    monkeypatch.setitem(sys.modules, "cosim.guidance", None)
+def test_a_missing_package_is_named_with_its_fix_and_nothing_runs(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "zenoh", None)  # `import zenoh` fails as if it were not installed
     sc = load_scenario("track_basic")
-    with pytest.raises(MissingPartError, match="guidance part is missing"):
-        run_scenario(sc, quick(transport="inprocess", out=tmp_path / "run"))
+    with pytest.raises(MissingPartError, match="eclipse-zenoh.*pip install eclipse-zenoh"):
+        run_scenario(sc, quick(transport="zenoh", out=tmp_path / "run"))
     assert not (tmp_path / "run" / "log.csv").exists()
 
 

@@ -1,6 +1,7 @@
 """Bus: nodes, typed messages, transports (in-process, Zenoh) and the lock-step protocol.
 
-    from cosim.bus.node import Node, make_node, RUN_NODES        # the node contract and registry
+    from cosim.bus.node import Node, RUN_NODES                   # the node contract
+    from cosim.bus.nodes import make_node, BUILTIN_NODES         # the built-in nodes by name (or module:Class)
     from cosim.bus.transport import InProcessTransport            # direct calls (fastest)
     from cosim.bus.zenoh_bus import ZenohTransport, serve_node    # master side / node side over Zenoh
     from cosim.bus.processes import NodeProcesses                 # child node processes and their supervision

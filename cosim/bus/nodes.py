@@ -1,9 +1,9 @@
 """The run's nodes: guidance, sensors, navigation and control, each a thin wrapper over its part.
 
-The parts are imported at set-up, so a part that is missing or broken fails
-the run with :class:`MissingPartError` naming it, never a fake run. Every
-node receives a :class:`NodeSetup` (scenario as plain data + grid by value),
-so it can run on another machine without the project's map files.
+Every node receives a :class:`NodeSetup` (scenario as plain data + grid by
+value), so it can run on another machine without the project's map files.
+:data:`BUILTIN_NODES` is the one table of the nodes by name; a
+``package.module:Class`` spec names a node of the user's own code instead.
 """
 
 from __future__ import annotations
@@ -13,26 +13,12 @@ from typing import Any
 
 import numpy as np
 
-from cosim.bus.codec import register_type
 from cosim.bus.messages import ControlInput, NodeSetup, PathUpdate, PlanReply, PlanRequest, PoseReset, SensorsInput
-from cosim.bus.node import Node, register_node
-from cosim.errors import CosimError, MissingPartError
-
-
-def import_part(part: str, module: str):
-    """Import a part's module; a clear MissingPartError when it is absent or broken."""
-    try:
-        return importlib.import_module(module)
-    except ImportError as e:
-        raise MissingPartError(f"the {part} part is missing or broken ({module}: {e}); "
-                               "the run needs guidance, navigation, control, vehicle and traffic") from None
-
-
-def register_part_types() -> None:
-    """Dataclasses of the parts that travel in node replies (sensor readings)."""
-    nav = import_part("navigation", "cosim.navigation")
-    for cls in (nav.SensorReadings, nav.CameraDetection, nav.LidarReturns):
-        register_type(cls)
+from cosim.bus.node import EchoNode, Node
+from cosim.control import make_controller
+from cosim.errors import CosimError
+from cosim.guidance import plan_route
+from cosim.navigation import SensorSuite, make_estimator
 
 
 def scenario_of(setup: NodeSetup):
@@ -51,13 +37,12 @@ class GuidanceNode(Node):
     name = "guidance"
 
     def setup(self, config: NodeSetup) -> Any:
-        self._guidance = import_part("guidance", "cosim.guidance")
         self.scenario = scenario_of(config)
         self.grid = config.grid.to_grid()
         return None
 
     def step(self, tick: int, inputs: PlanRequest) -> PlanReply:
-        res = self._guidance.plan_route(self.grid, np.asarray(inputs.checkpoints_xy, float),
+        res = plan_route(self.grid, np.asarray(inputs.checkpoints_xy, float),
                                         float(inputs.start_heading_rad), float(inputs.end_heading_rad),
                                         self.scenario.planner, self.scenario.vehicle)
         return PlanReply(path=res.path, metrics=res.metrics.to_json(), warnings=[str(w) for w in res.warnings],
@@ -70,9 +55,7 @@ class SensorsNode(Node):
     name = "sensors"
 
     def setup(self, config: NodeSetup) -> Any:
-        nav = import_part("navigation", "cosim.navigation")
-        register_part_types()
-        self.suite = nav.SensorSuite(config.grid.to_grid(), scenario_of(config), path=config.path)
+        self.suite = SensorSuite(config.grid.to_grid(), scenario_of(config), path=config.path)
         return None
 
     def step(self, tick: int, inputs: SensorsInput):
@@ -91,11 +74,9 @@ class NavigationNode(Node):
     name = "navigation"
 
     def setup(self, config: NodeSetup) -> Any:
-        nav = import_part("navigation", "cosim.navigation")
-        register_part_types()
         if config.initial_pose is None:
             raise CosimError("navigation node: setup needs initial_pose")
-        self.estimator = nav.make_estimator(scenario_of(config), initial_pose=tuple(config.initial_pose),
+        self.estimator = make_estimator(scenario_of(config), initial_pose=tuple(config.initial_pose),
                                             path=config.path)
         return None
 
@@ -118,10 +99,9 @@ class ControlNode(Node):
     name = "control"
 
     def setup(self, config: NodeSetup) -> Any:
-        ctl = import_part("control", "cosim.control")
         if config.path is None:
             raise CosimError("control node: setup needs the reference path")
-        self.controller = ctl.make_controller(scenario_of(config), config.path, config.stp)
+        self.controller = make_controller(scenario_of(config), config.path, config.stp)
         return None
 
     def step(self, tick: int, inputs: ControlInput):
@@ -137,5 +117,24 @@ class ControlNode(Node):
         return super().call(op, payload)
 
 
-for _cls in (GuidanceNode, SensorsNode, NavigationNode, ControlNode):
-    register_node(_cls.name, _cls)
+#: The built-in nodes by name.
+BUILTIN_NODES: dict[str, type[Node]] = {
+    cls.name: cls for cls in (EchoNode, GuidanceNode, SensorsNode, NavigationNode, ControlNode)}
+
+
+def make_node(name: str) -> Node:
+    """A fresh node by built-in name or ``module:Class`` spec (a node of the user's own code)."""
+    if name in BUILTIN_NODES:
+        return BUILTIN_NODES[name]()
+    if ":" in name:
+        module_name, _, attr = name.partition(":")
+        try:
+            factory = getattr(importlib.import_module(module_name), attr)
+        except (ImportError, AttributeError) as e:
+            raise CosimError(f"node {name!r}: cannot load {attr} from {module_name} ({e})") from None
+        node = factory()
+        if not isinstance(node, Node):
+            raise CosimError(f"node {name!r}: {attr} is not a cosim.bus.node.Node")
+        return node
+    known = ", ".join(sorted(BUILTIN_NODES))
+    raise CosimError(f"unknown node {name!r}: choose one of {known} (or give module:Class)")

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 from typing import Any, Iterable
 
 from cosim.bus import codec
-from cosim.bus.node import Node, make_node
+from cosim.bus.node import Node
+from cosim.bus.nodes import make_node
 from cosim.errors import CosimError, NodeError
 
 

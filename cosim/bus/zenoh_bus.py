@@ -28,7 +28,8 @@ from typing import Any, Callable, Iterable
 from cosim.bus import codec
 from cosim.bus.messages import (CALL, CLOSE, ERROR, PING, PONG, PROTOCOL_VERSION, REPLY, SETUP, STEP, Envelope,
                                 NodeFailure, Pong)
-from cosim.bus.node import Node, make_node
+from cosim.bus.node import Node
+from cosim.bus.nodes import make_node
 from cosim.bus.transport import Transport, tick_label
 from cosim.errors import CosimError, NodeError
 
