@@ -19,3 +19,9 @@ class NodeError(CosimError):
     """A node did not answer, died, or answered wrongly during a run."""
 
     exit_code = 4
+
+
+def missing_package(package: str, needed_for: str) -> MissingPartError:
+    """The one error for a third-party package that cannot be imported: it names the package and the fix."""
+    return MissingPartError(f"{needed_for} needs the Python package {package}, which is not installed (or broken): "
+                            f"pip install {package}  (or reinstall gnc-cosim: pip install -e .)")

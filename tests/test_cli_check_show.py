@@ -77,6 +77,14 @@ def test_shipped_scenarios_check_ok(monkeypatch, capsys, name):
     assert "map:" in out and "route:" in out and "ok:" in out
 
 
+def test_check_names_a_missing_package_and_its_fix(tmp_path, monkeypatch, capsys):
+    p = write_scenario(tmp_path, GOOD_ROUTE)
+    monkeypatch.setitem(sys.modules, "tqdm", None)  # as if tqdm were not installed
+    code, _, err = run_cli(monkeypatch, capsys, "check", str(p))
+    assert code == 2
+    assert "the progress bar needs the Python package tqdm" in err and "pip install tqdm" in err
+
+
 def test_show_writes_a_png_of_the_map_size(tmp_path, monkeypatch, capsys):
     out_png = tmp_path / "campus.png"
     code, out, _ = run_cli(monkeypatch, capsys, "show", "campus_lights_stops", "--out", str(out_png))

@@ -31,7 +31,7 @@ from cosim.bus.messages import (CALL, CLOSE, ERROR, PING, PONG, PROTOCOL_VERSION
 from cosim.bus.node import Node
 from cosim.bus.nodes import make_node
 from cosim.bus.transport import Transport, tick_label
-from cosim.errors import CosimError, NodeError
+from cosim.errors import CosimError, NodeError, missing_package
 
 #: liveliness tokens: a master per run, a node per process
 ALIVE_MASTER = "cosim/alive/master"
@@ -60,10 +60,8 @@ class RemoteNodeError(NodeError):
 def _zenoh():
     try:
         import zenoh
-    except ImportError as e:  # pragma: no cover - installed with the package
-        from cosim.errors import MissingPartError
-        raise MissingPartError(f"the Zenoh transport needs eclipse-zenoh ({e}); pip install eclipse-zenoh "
-                               "or run with --transport inprocess") from None
+    except ImportError:
+        raise missing_package("eclipse-zenoh", "the Zenoh transport (or run with --transport inprocess)") from None
     return zenoh
 
 

@@ -9,6 +9,7 @@ the field and the fix) instead of stopping at the first.
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,11 +19,23 @@ import cv2
 import numpy as np
 
 from cosim import paths
-from cosim.errors import CosimError, MissingPartError
+from cosim.errors import CosimError, MissingPartError, missing_package
 from cosim.scenario import (Scenario, ScenarioError, VehicleConfig, load_scenario, resolve_map_dir,
                             resolve_net_file)
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
+
+#: Third-party packages a run imports only when it gets to them (the others load with cosim itself):
+#: import name -> (package to install, what needs it).
+RUN_PACKAGES: dict[str, tuple[str, str]] = {
+    "fmpy": ("fmpy", "the vehicle FMU"),
+    "libsumo": ("libsumo", "SUMO traffic"),
+    "zenoh": ("eclipse-zenoh", "the Zenoh transport"),
+    "tomli_w": ("tomli-w", "the run folder's scenario.toml"),
+    "tqdm": ("tqdm", "the progress bar"),
+    "matplotlib": ("matplotlib", "the run's plots"),
+    "imageio": ("imageio", "the run's animation"),
+}
 
 #: Checks a scenario's vehicle (FMU file or sources, variable map); returns a one-line status or
 #: raises a CosimError naming the problem. The vehicle part provides it (cosim.vehicle.check_vehicle);
@@ -272,6 +285,19 @@ def _check_files(sc: Scenario, rep: CheckReport, vehicle_check: VehicleCheck | N
                        f"{sc.transport.kind}" + (f" at {sc.transport.endpoint}" if sc.transport.kind == "zenoh" else ""))
 
 
+def _check_packages(sc: Scenario, rep: CheckReport) -> None:
+    """Every third-party package the run will import is there (the Zenoh one only for a Zenoh run)."""
+    for module, (package, needed_for) in RUN_PACKAGES.items():
+        if module == "zenoh" and sc.transport.kind != "zenoh":
+            continue
+        try:
+            found = importlib.util.find_spec(module) is not None
+        except (ImportError, ValueError):  # ValueError: a module left half-imported (or blocked) in sys.modules
+            found = False
+        if not found:
+            rep.errors.append(f"{rep.where}: {missing_package(package, needed_for)}")
+
+
 def describe_grid(grid: OccupancyGrid, map_dir: Path | None = None) -> str:
     w_m, h_m = grid.extent_m
     kinds: dict[str, int] = {}
@@ -304,6 +330,7 @@ def check_scenario(path: str | Path, vehicle_check: VehicleCheck | None = None) 
             _check_plan(sc, rep.grid, rep)
         _check_events(sc, rep.grid, rep)
     _check_files(sc, rep, vehicle_check)
+    _check_packages(sc, rep)
     if sc.simulation.end_time_s < sc.simulation.dt_s:
         rep.errors.append(f"{rep.where}: simulation.end_time_s must be at least one step (dt_s)")
     return rep

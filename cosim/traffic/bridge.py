@@ -21,7 +21,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from cosim.errors import CosimError, MissingPartError
+from cosim.errors import CosimError, MissingPartError, missing_package
 from cosim.scenario import Scenario
 from cosim.traffic.demand import CrossingWalk, PoissonArrivals, ScriptedPedestrian, crossing_walks
 from cosim.world.codes import Code
@@ -202,9 +202,15 @@ class SumoBridge:
     def _open_api(self):
         if self.gui:
             require_display()
-            import traci
+            try:
+                import traci
+            except ImportError:
+                raise missing_package("traci", "the SUMO window (--gui)") from None
             return traci
-        import libsumo
+        try:
+            import libsumo
+        except ImportError:
+            raise missing_package("libsumo", "SUMO traffic") from None
         return libsumo
 
     def start(self, ego_path_xy: np.ndarray, ego_state: VehicleState) -> None:
