@@ -39,11 +39,11 @@ def campus_path():
     """The campus scenario's route from guidance, or a synthetic street-grid route."""
     try:
         from cosim.guidance import plan_route
-        from cosim.scenario import load_scenario, resolve_map_dir
+        from cosim.scenario import load_scenario, resolve_map_dir, scenario_folder
         from cosim.world.grid import OccupancyGrid
 
         sc = load_scenario("campus_lights_stops")
-        grid = OccupancyGrid.load(resolve_map_dir(sc))
+        grid = OccupancyGrid.load(resolve_map_dir(sc, scenario_folder("campus_lights_stops")))
         res = plan_route(grid, np.asarray(sc.route.checkpoints, dtype=float),
                          sc.route.start_heading_rad, sc.route.end_heading_rad,
                          sc.planner, sc.vehicle)

@@ -62,10 +62,10 @@ def ist_campus():
 
 def our_campus():
     try:
-        from cosim.scenario import load_scenario, resolve_map_dir
+        from cosim.scenario import load_scenario, resolve_map_dir, scenario_folder
 
         sc = load_scenario("campus_lights_stops")
-        grid = OccupancyGrid.load(resolve_map_dir(sc))
+        grid = OccupancyGrid.load(resolve_map_dir(sc, scenario_folder("campus_lights_stops")))
         grid.name = "campus (maps/campus)"
         return (grid, np.array(sc.route.checkpoints), sc.route.start_heading_rad,
                 sc.route.end_heading_rad, sc.planner, sc.vehicle)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from cosim.bus.zenoh_bus import free_loopback_endpoint
 from cosim.master import COMPONENTS, DEFAULT_SCENARIO, RunOptions, run_scenario
-from cosim.scenario import load_scenario
+from cosim.scenario import load_scenario, scenario_folder
 
 TARGETS = {("inprocess", False): 600.0, ("inprocess", True): 75.0, ("zenoh", False): 60.0, ("zenoh", True): None}
 
@@ -42,12 +42,12 @@ def keep_traffic(n_vehicles: int, n_persons: int):
     return observe
 
 
-def one_run(sc, transport: str, traffic: bool, ticks: int | None, out: Path) -> dict:
+def one_run(sc, scenario_dir, transport: str, traffic: bool, ticks: int | None, out: Path) -> dict:
     sc = dataclasses.replace(sc, traffic=dataclasses.replace(sc.traffic, vehicles_per_hour=0.0, persons_per_hour=0.0))
     opt = RunOptions(transport=transport, out=out, progress=False, plots=False, animation=False, max_ticks=ticks,
                      endpoint=free_loopback_endpoint() if transport == "zenoh" else None,
                      tick_observer=keep_traffic(50, 50) if traffic else None, stop_when_lost=False)
-    s = run_scenario(sc, opt).summary
+    s = run_scenario(sc, scenario_dir, opt).summary
     log = out / "log.csv"
     import numpy as np
     from cosim.report.runlog import read_log
@@ -64,15 +64,17 @@ def main() -> int:
     ap.add_argument("--skip-zenoh", action="store_true")
     args = ap.parse_args()
     sc = load_scenario(args.scenario)
+    scenario_dir = scenario_folder(args.scenario)
     configs = [("inprocess", False), ("inprocess", True)]
     if not args.skip_zenoh:
         configs += [("zenoh", False), ("zenoh", True)]
     results = {}
     with tempfile.TemporaryDirectory() as tmp:
         # a warm-up run: FMU build, numba caches, stp tuning cache
-        one_run(sc, "inprocess", False, 50, Path(tmp) / "warmup")
+        one_run(sc, scenario_dir, "inprocess", False, 50, Path(tmp) / "warmup")
         for i, (transport, traffic) in enumerate(configs):
-            results[(transport, traffic)] = one_run(sc, transport, traffic, args.ticks or None, Path(tmp) / f"run{i}")
+            results[(transport, traffic)] = one_run(sc, scenario_dir, transport, traffic, args.ticks or None,
+                                                    Path(tmp) / f"run{i}")
     base = results[("inprocess", False)]["real_time_factor"]
     print(f"scenario {sc.name}: real-time factor (ratio to in-process without traffic)")
     print(f"{'transport':10} {'traffic':>16} {'ticks':>6} {'tick_us':>8} {'RTF':>7} {'ratio':>6} {'target':>7}  end")

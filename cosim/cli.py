@@ -69,7 +69,7 @@ def run(
     """Run a scenario closed-loop and write the run's outputs (runs/<scenario>-<UTC time>/ unless --out)."""
     from cosim.master import DEFAULT_SCENARIO, run_command
     from cosim.report.scenario_check import require_net_file
-    from cosim.scenario import load_scenario
+    from cosim.scenario import load_scenario, resolve_scenario_path
 
     # what would fail at SUMO's start fails here, before planning, tuning and starting the nodes
     if out is not None and any((out / f).exists() for f in ("log.csv", "summary.json")):
@@ -78,10 +78,11 @@ def run(
     if gui:
         from cosim.traffic import require_display
         require_display()
-    sc = load_scenario(scenario or DEFAULT_SCENARIO)
-    require_net_file(sc)
+    scenario_file = resolve_scenario_path(scenario or DEFAULT_SCENARIO)
+    sc = load_scenario(scenario_file)
+    require_net_file(sc, scenario_file.parent, str(scenario_file))
     from cosim.vehicle import check_vehicle
-    check_vehicle(sc.vehicle, Path(sc.source_path).parent if sc.source_path else None)  # FMU and variable map
+    check_vehicle(sc.vehicle, scenario_file.parent)  # FMU and variable map
     # sumo-gui's own delay does not pace TraCI steps: unpaced, a GUI run is over before it can be watched
     run_command(scenario, transport=transport.value if transport else None, out=out, gui=gui,
                 real_time=real_time or gui, progress=progress, plots=plots, animation=animation)
@@ -100,19 +101,20 @@ def plan(
 
     from cosim.report.plan_plot import plan_scenario, plan_table, plot_plan, plot_target, write_plan_geojson
     from cosim.report.scenario_check import load_map_of
-    from cosim.scenario import load_scenario
+    from cosim.scenario import load_scenario, resolve_scenario_path
 
-    sc = load_scenario(scenario)
-    _, grid = load_map_of(sc)
+    scenario_file = resolve_scenario_path(scenario)
+    sc = load_scenario(scenario_file)
+    _, grid = load_map_of(sc, scenario_file.parent, str(scenario_file))
     if geojson is not None and not grid.georeference:  # say so before planning
         from cosim.world.georef import GeoreferenceError
-        raise GeoreferenceError(f"--geojson: map {grid.name!r} of {sc.source_path} has no georeference, so its "
+        raise GeoreferenceError(f"--geojson: map {grid.name!r} of {scenario_file} has no georeference, so its "
                                 "path has no lat/lon: drop --geojson, give the map's drawing a two_points scale "
                                 "or an anchor, or use an OSM import")
     try:
-        grid, result = plan_scenario(sc, grid=grid)
+        grid, result = plan_scenario(sc, scenario_file.parent, grid=grid)
     except CosimError as e:  # the planner's message names the checkpoint; this names the file too
-        named = CosimError(f"{sc.source_path}: {e}")
+        named = CosimError(f"{scenario_file}: {e}")
         named.exit_code = e.exit_code
         raise named from None
     for w in result.warnings:

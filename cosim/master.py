@@ -40,7 +40,7 @@ from cosim.errors import CosimError
 from cosim.navigation import PathProgress, kidnap_pose, seed_light_colour
 from cosim.report.runlog import RunLog
 from cosim.scenario import (Scenario, ScenarioError, load_scenario, resolve_map_dir, resolve_net_file,
-                            scenario_to_dict)
+                            scenario_folder, scenario_to_dict, write_scenario_toml)
 from cosim.traffic import SumoBridge
 from cosim.vehicle import open_vehicle, resolve_fmu_path
 from cosim.world.codes import Code
@@ -136,40 +136,6 @@ def compute_run_id(sc: Scenario, map_dir: Path, net_file: Path | None, fmu_file:
     return h.hexdigest()[:16]
 
 
-def scenario_for_toml(sc: Scenario) -> dict[str, Any]:
-    """The scenario as plain TOML-able data (None dropped; infinities kept as floats)."""
-    def clean(v):
-        if isinstance(v, dict):
-            return {k: clean(x) for k, x in v.items() if x is not None}
-        if isinstance(v, (list, tuple)):
-            return [clean(x) for x in v]
-        return v
-    d = dataclasses.asdict(sc)
-    d.pop("source_path", None)
-    if sc.source_path:  # paths relative to the original file become absolute, so the copy runs from anywhere
-        base = Path(sc.source_path).resolve().parent
-
-        def absolute(p: str | None, is_map: bool = False) -> str | None:
-            if not p or Path(p).is_absolute() or p.startswith("builtin"):
-                return p
-            cand = (base / p).resolve()
-            if is_map:  # a map may also be a name under maps/
-                return str(cand) if (cand / "grid.json").is_file() else p
-            return str(cand)  # files are relative to the scenario's folder
-
-        d["map"] = absolute(d["map"], is_map=True)
-        d["vehicle"]["fmu"] = absolute(d["vehicle"]["fmu"])
-        d["traffic"]["route_file"] = absolute(d["traffic"]["route_file"])
-        d["transport"]["zenoh_config"] = absolute(d["transport"]["zenoh_config"])
-    return clean(d)
-
-
-def write_scenario_toml(sc: Scenario, path: Path) -> None:
-    import tomli_w
-
-    path.write_text(tomli_w.dumps(scenario_for_toml(sc)))
-
-
 def default_out_dir(sc: Scenario) -> Path:
     stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
     paths.RUNS_DIR.mkdir(parents=True, exist_ok=True)
@@ -225,7 +191,7 @@ def tuned_stp(path, sc: Scenario, cache: bool = True) -> tuple[float | None, dic
 class Master:
     """One run: set up every part, loop the ticks, write the outputs. ``run()`` once."""
 
-    def __init__(self, scenario: Scenario, transport: Transport, out_dir: Path,
+    def __init__(self, scenario: Scenario, scenario_dir: Path | None, transport: Transport, out_dir: Path,
                  options: RunOptions | None = None) -> None:
         self.sc = scenario
         self.transport = transport
@@ -233,7 +199,8 @@ class Master:
         self.opt = options or RunOptions()
         self.dt = float(scenario.simulation.dt_s)
         self.real_time = self.opt.real_time if self.opt.real_time is not None else scenario.simulation.real_time
-        self.scenario_dir = Path(scenario.source_path).parent if scenario.source_path else Path.cwd()
+        #: the scenario file's folder (its relative paths start there); None: the working directory
+        self.scenario_dir = Path(scenario_dir) if scenario_dir is not None else None
         self.grid: OccupancyGrid | None = None
         self.bridge = None
         self.vehicle = None
@@ -270,19 +237,20 @@ class Master:
     def _load_world(self) -> None:
         sc = self.sc
         if len(sc.route.checkpoints) < 2:
-            raise ScenarioError(f"{sc.source_path or sc.name}: route.checkpoints: need a start and a goal "
+            raise ScenarioError(f"{sc.name}: route.checkpoints: need a start and a goal "
                                 f"(got {len(sc.route.checkpoints)} point(s))")
-        self.map_dir = resolve_map_dir(sc)
+        self.map_dir = resolve_map_dir(sc, self.scenario_dir)
         try:
             self.grid = OccupancyGrid.load(self.map_dir)
         except (FileNotFoundError, ValueError) as e:
-            raise ScenarioError(f"{sc.source_path or sc.name}: map {sc.map!r}: {e}") from None
-        self.net_file = resolve_net_file(sc)
+            raise ScenarioError(f"{sc.name}: map {sc.map!r}: {e}") from None
+        self.net_file = resolve_net_file(sc, self.scenario_dir)
         self.fmu_file = resolve_fmu_path(sc.vehicle.fmu, sc.vehicle.fmi_version, self.scenario_dir)
         self.run_id = compute_run_id(sc, self.map_dir, self.net_file, self.fmu_file)
 
     def _node_setup(self, **extra) -> NodeSetup:
-        return NodeSetup(scenario=scenario_to_dict(self.sc), grid=self._grid_msg, scenario_dir=str(self.scenario_dir),
+        return NodeSetup(scenario=scenario_to_dict(self.sc), grid=self._grid_msg,
+                         scenario_dir=str(self.scenario_dir or Path.cwd()),
                          **extra)
 
     def _set_path(self, tick: int, reply: PlanReply) -> None:
@@ -314,7 +282,7 @@ class Master:
         self._load_world()
         self._grid_msg = GridMessage.from_grid(self.grid)
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        write_scenario_toml(sc, self.out_dir / "scenario.toml")
+        write_scenario_toml(sc, self.scenario_dir, self.out_dir / "scenario.toml")
         # the bus tells runs apart by run id plus a random suffix: two runs of one scenario are still two runs
         import uuid
         self.bus_run_id = f"{self.run_id}.{uuid.uuid4().hex[:8]}"
@@ -337,7 +305,8 @@ class Master:
         self.state = self.vehicle.state
         self.energy0 = float(self.state.energy_J)
         if self.net_file is not None:
-            self.bridge = SumoBridge(self.net_file, self.grid, sc, out_dir=self.out_dir / "sumo",
+            self.bridge = SumoBridge(self.net_file, self.grid, sc, scenario_dir=self.scenario_dir,
+                                     out_dir=self.out_dir / "sumo",
                                              gui=self.opt.gui)
             self.bridge.start(path.xy, self.state)
         else:
@@ -575,7 +544,7 @@ class Master:
 
 
 # ----------------------------------------------------------------------------- entry points
-def make_transport(sc: Scenario, opt: RunOptions, out_dir: Path):
+def make_transport(sc: Scenario, scenario_dir: Path | None, opt: RunOptions, out_dir: Path):
     """The transport the scenario (or --transport) asks for, and its child processes (or None)."""
     kind = opt.transport or sc.transport.kind
     if kind == "inprocess":
@@ -588,8 +557,8 @@ def make_transport(sc: Scenario, opt: RunOptions, out_dir: Path):
     tc = sc.transport
     endpoint = opt.endpoint or tc.endpoint
     cfg_file = tc.zenoh_config
-    if cfg_file and not Path(cfg_file).is_absolute() and sc.source_path:
-        cfg_file = str(Path(sc.source_path).parent / cfg_file)
+    if cfg_file and not Path(cfg_file).is_absolute() and scenario_dir is not None:
+        cfg_file = str(Path(scenario_dir) / cfg_file)
     unknown = sorted(set(tc.external_nodes) - set(RUN_NODES))
     if unknown:
         raise ScenarioError(f"transport.external_nodes: unknown node(s) {unknown}; the nodes are "
@@ -629,8 +598,11 @@ def _usable_loopback_endpoint(endpoint: str) -> str:
             return free
 
 
-def run_scenario(sc: Scenario, options: RunOptions | None = None) -> RunResult:
-    """Run a loaded scenario end to end and write its outputs; raises CosimError subclasses on failure."""
+def run_scenario(sc: Scenario, scenario_dir: Path | None, options: RunOptions | None = None) -> RunResult:
+    """Run a loaded scenario end to end and write its outputs; raises CosimError subclasses on failure.
+
+    ``scenario_dir``: the scenario file's folder, where its relative paths start (None: the working directory).
+    """
     opt = options or RunOptions()
     out_dir = Path(opt.out) if opt.out else default_out_dir(sc)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -638,14 +610,14 @@ def run_scenario(sc: Scenario, options: RunOptions | None = None) -> RunResult:
         sc = dataclasses.replace(sc, transport=dataclasses.replace(sc.transport, kind=opt.transport))
     if opt.real_time is not None:
         sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, real_time=opt.real_time))
-    transport, procs = make_transport(sc, opt, out_dir)
+    transport, procs = make_transport(sc, scenario_dir, opt, out_dir)
     old_term = None
     try:
         if procs is not None:
             procs.start()
             # a SIGTERM to the master stops the children too (via the finally below)
             old_term = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
-        master = Master(sc, transport, out_dir, opt)
+        master = Master(sc, scenario_dir, transport, out_dir, opt)
         result = master.run()
     finally:
         if procs is not None:
@@ -666,13 +638,14 @@ def run_scenario(sc: Scenario, options: RunOptions | None = None) -> RunResult:
 def run_command(scenario, transport=None, out=None, gui=False, real_time=False, progress=True,
                 plots=True, animation=True) -> None:
     """`cosim run`: load, run, print where the outputs are and the key figures; non-zero exit on failure."""
-    sc = load_scenario(scenario or DEFAULT_SCENARIO)
+    scenario = scenario or DEFAULT_SCENARIO
+    sc = load_scenario(scenario)
     opt = RunOptions(transport=transport, out=out, gui=gui, real_time=True if real_time else None,
                      progress=progress, plots=plots, animation=animation)
     if opt.out is None:
         opt.out = default_out_dir(sc)
     try:
-        result = run_scenario(sc, opt)
+        result = run_scenario(sc, scenario_folder(scenario), opt)
     except KeyboardInterrupt:
         print(f"interrupted: the run stopped; its log so far is in {opt.out}", file=sys.stderr, flush=True)
         raise

@@ -8,7 +8,6 @@ file and the field. Units: SI, except where the field name says otherwise
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import math
 import tomllib
@@ -23,6 +22,11 @@ from cosim import paths
 from cosim.errors import CosimError
 
 _STRICT = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+#: field metadata of a path in the scenario file: relative paths are relative to the scenario's folder;
+#: a "map" may also be a name under maps/, and a value starting with "builtin" is not a path
+FILE_PATH = {"path": "file"}
+MAP_PATH = {"path": "map"}
 
 Point = tuple[float, float]
 
@@ -72,7 +76,7 @@ class VehicleConfig:
     """The ego car: which FMU, how its variables are named, car figures."""
 
     #: "builtin" = our vehicle FMU built from fmu/; else a path to any FMI 2/3 Co-Simulation FMU
-    fmu: str = "builtin"
+    fmu: str = field(default="builtin", metadata=FILE_PATH)
     fmi_version: Literal[2, 3] = 2
     #: our variable name -> the FMU's name, for FMUs that name things differently
     variables: dict[str, str] = field(default_factory=dict)
@@ -256,7 +260,7 @@ class TrafficConfig:
     vehicles_per_hour: float = Field(default=0.0, ge=0)
     persons_per_hour: float = Field(default=0.0, ge=0)
     #: a SUMO route file instead of (or on top of) the random demand; relative to the scenario
-    route_file: str | None = None
+    route_file: str | None = field(default=None, metadata=FILE_PATH)
     #: other traffic starts this many seconds before the ego (warm-up)
     warmup_s: float = Field(default=0.0, ge=0)
 
@@ -275,7 +279,7 @@ class TransportConfig:
     #: Zenoh endpoint the master listens on (loopback unless asked otherwise)
     endpoint: str = "tcp/127.0.0.1:7447"
     #: a Zenoh JSON5 config file (TLS, user/password) for runs across machines
-    zenoh_config: str | None = None
+    zenoh_config: str | None = field(default=None, metadata=FILE_PATH)
     node_timeout_s: float = Field(default=5.0, gt=0)
     #: how long the master waits for every node to join (and for set-up: map, plan) before failing
     startup_timeout_s: float = Field(default=60.0, gt=0)
@@ -288,7 +292,7 @@ class Scenario:
     name: str = "scenario"
     description: str = ""
     #: a map name under maps/ (and sumo_nets/), or a path to a map folder
-    map: str = "campus"
+    map: str = field(default="campus", metadata=MAP_PATH)
     route: RouteConfig = field(default_factory=RouteConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     vehicle: VehicleConfig = field(default_factory=VehicleConfig)
@@ -299,8 +303,6 @@ class Scenario:
     traffic: TrafficConfig = field(default_factory=TrafficConfig)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
     transport: TransportConfig = field(default_factory=TransportConfig)
-    #: the file it was read from (set by load_scenario; not a TOML field)
-    source_path: str | None = None
 
 
 _ADAPTER = TypeAdapter(Scenario)
@@ -320,8 +322,6 @@ def _format_errors(where: str, err: ValidationError) -> str:
 
 
 def scenario_from_dict(data: dict[str, Any], where: str = "<scenario>") -> Scenario:
-    if "source_path" in data:
-        raise ScenarioError(f"{where}: source_path: unknown field")
     try:
         return _ADAPTER.validate_python(data)
     except ValidationError as e:
@@ -329,14 +329,22 @@ def scenario_from_dict(data: dict[str, Any], where: str = "<scenario>") -> Scena
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario TOML file. A bare name looks in scenarios/."""
+    """Read and validate a scenario TOML file. A bare name looks in scenarios/.
+
+    Its relative paths are relative to its folder: pass :func:`scenario_folder` of the same ``path``
+    as ``scenario_dir`` to what resolves them.
+    """
     p = resolve_scenario_path(path)
     try:
         data = tomllib.loads(p.read_text())
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(f"{p}: not valid TOML: {e}") from None
-    sc = scenario_from_dict(data, where=str(p))
-    return dataclasses.replace(sc, source_path=str(p))
+    return scenario_from_dict(data, where=str(p))
+
+
+def scenario_folder(path: str | Path) -> Path:
+    """The folder of a scenario file (a bare name looks in scenarios/): the base of its relative paths."""
+    return resolve_scenario_path(path).parent
 
 
 def resolve_scenario_path(path: str | Path) -> Path:
@@ -349,40 +357,75 @@ def resolve_scenario_path(path: str | Path) -> Path:
     raise ScenarioError(f"scenario {path}: no such file (looked in . and {paths.SCENARIOS_DIR})")
 
 
+# --------------------------------------------------------------------------- serialising
 def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
-    """The scenario as plain data (what was run), without source_path, infinities as strings."""
+    """The scenario as plain data (what was run), infinities as strings."""
+    return json.loads(json.dumps(dataclasses.asdict(sc), default=str, allow_nan=True).replace("Infinity", '"inf"'))
+
+
+def scenario_for_toml(sc: Scenario, scenario_dir: Path | None) -> dict[str, Any]:
+    """The scenario as TOML-able data: None dropped, relative paths (fields marked FILE_PATH or MAP_PATH)
+    made absolute against ``scenario_dir``, so the copy runs from anywhere."""
     d = dataclasses.asdict(sc)
-    d.pop("source_path", None)
-    return json.loads(json.dumps(d, default=str, allow_nan=True).replace("Infinity", '"inf"'))
+    if scenario_dir is not None:
+        _absolute_paths(sc, d, Path(scenario_dir).resolve())
+    return _drop_none(d)
 
 
-def scenario_hash(sc: Scenario) -> str:
-    return hashlib.sha256(json.dumps(scenario_to_dict(sc), sort_keys=True).encode()).hexdigest()
+def write_scenario_toml(sc: Scenario, scenario_dir: Path | None, path: Path) -> None:
+    """Write the scenario as run (see :func:`scenario_for_toml`) to ``path``."""
+    import tomli_w
+
+    path.write_text(tomli_w.dumps(scenario_for_toml(sc, scenario_dir)))
 
 
-def resolve_map_dir(sc: Scenario) -> Path:
-    """The map folder a scenario names: a path (relative to the scenario file) or maps/NAME."""
+def _absolute_paths(section: Any, data: dict[str, Any], base: Path) -> None:
+    """Rewrite, in ``data`` (the dump of ``section``), the relative path fields as absolute ones."""
+    for f in dataclasses.fields(section):
+        value = getattr(section, f.name)
+        if dataclasses.is_dataclass(value):
+            _absolute_paths(value, data[f.name], base)
+            continue
+        kind = f.metadata.get("path")
+        if kind is None or not value or Path(value).is_absolute() or value.startswith("builtin"):
+            continue
+        cand = (base / value).resolve()
+        if kind == "file" or (cand / "grid.json").is_file():  # a map may also be a name under maps/
+            data[f.name] = str(cand)
+
+
+def _drop_none(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _drop_none(x) for k, x in value.items() if x is not None}
+    if isinstance(value, (list, tuple)):
+        return [_drop_none(x) for x in value]
+    return value
+
+
+# --------------------------------------------------------------------------- files a scenario points to
+def resolve_map_dir(sc: Scenario, scenario_dir: Path | None) -> Path:
+    """The map folder a scenario names: a path (relative to ``scenario_dir``, the scenario's folder) or maps/NAME."""
     cands = []
-    if sc.source_path:
-        cands.append(Path(sc.source_path).parent / sc.map)
+    if scenario_dir is not None:
+        cands.append(Path(scenario_dir) / sc.map)
     cands += [Path(sc.map), paths.MAPS_DIR / sc.map]
     for c in cands:
         if (c / "grid.json").is_file():
             return c
     raise ScenarioError(
-        f"{sc.source_path or '<scenario>'}: map: {sc.map!r} is not a map folder "
+        f"map: {sc.map!r} is not a map folder "
         f"(looked for grid.json in {', '.join(str(c) for c in cands)}); "
         "build it with `cosim import` or `python maps/make_maps.py`")
 
 
-def resolve_net_file(sc: Scenario) -> Path | None:
-    """The SUMO net of the scenario's map, or None if there is none.
+def resolve_net_file(sc: Scenario, scenario_dir: Path | None) -> Path | None:
+    """The SUMO net of the scenario's map (``scenario_dir``: the scenario's folder), or None if there is none.
 
     Looked for as sumo_nets/NAME/NAME.net.xml(.gz) beside the map folder's maps/ (a map imported
     with --out-root elsewhere), then in the project's sumo_nets/.
     """
     try:
-        map_dir = resolve_map_dir(sc)
+        map_dir = resolve_map_dir(sc, scenario_dir)
     except ScenarioError:
         map_dir = None
     name = map_dir.name if map_dir is not None else Path(sc.map).name

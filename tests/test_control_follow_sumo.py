@@ -8,7 +8,7 @@ import numpy as np
 
 from cosim.master import RunOptions, run_scenario
 from cosim.report.runlog import read_log
-from cosim.scenario import load_scenario
+from cosim.scenario import load_scenario, scenario_folder
 from cosim.traffic.bridge import EGO_ID
 
 LEADER = "leader"
@@ -52,8 +52,9 @@ def test_the_car_stops_behind_a_standing_sumo_car_and_follows_it_off(tmp_path):
         elif tick == RELEASE_TICK:
             api.vehicle.setSpeed(LEADER, -1.0)     # back to SUMO's own car following
 
-    res = run_scenario(sc, RunOptions(transport="inprocess", out=tmp_path / "run", progress=False, plots=False,
-                                      animation=False, max_ticks=300, tick_observer=observe))
+    res = run_scenario(sc, scenario_folder("track_basic"),
+                       RunOptions(transport="inprocess", out=tmp_path / "run", progress=False, plots=False,
+                                  animation=False, max_ticks=300, tick_observer=observe))
     log = read_log(tmp_path / "run" / "log.csv")
     ahead = log["vehicle_ahead"].astype(bool)
     d = log["vehicle_ahead_distance_m"]

@@ -21,11 +21,11 @@ from cosim.world.state import Estimate, TrafficSnapshot, VehicleState
 def campus():
     guidance = pytest.importorskip("cosim.guidance")
     navigation = pytest.importorskip("cosim.navigation")
-    from cosim.scenario import load_scenario, resolve_map_dir
+    from cosim.scenario import load_scenario, resolve_map_dir, scenario_folder
     from cosim.world.grid import OccupancyGrid
 
     sc = load_scenario("campus_lights_stops")
-    grid = OccupancyGrid.load(resolve_map_dir(sc))
+    grid = OccupancyGrid.load(resolve_map_dir(sc, scenario_folder("campus_lights_stops")))
     path = guidance.plan_route(grid, np.asarray(sc.route.checkpoints, float),
                                sc.route.start_heading_rad, sc.route.end_heading_rad,
                                sc.planner, sc.vehicle).path

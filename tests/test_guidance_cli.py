@@ -82,7 +82,7 @@ def test_plan_of_an_imported_seed_map_reproduces_the_seed_route(tmp_path, seed_m
         assert res.exit_code == 0, res.output
         data = json.loads(res.stdout)
         assert data["n_samples"] == n_samples and data["on_road"] is True
-        grid, result = plan_scenario(load_scenario(scen))
+        grid, result = plan_scenario(load_scenario(scen), scen.parent)
         ref = sio.loadmat(seed_maps_dir / name / "sampled_path_0.05_meters.mat")["sampled_path"]
         assert np.abs(result.extras["samples_px"] - ref).max() < 1e-9
         if name == "IST_campus":

@@ -13,7 +13,8 @@ import scipy.io as sio
 from scipy import ndimage
 
 from cosim.guidance import PlanningError, forbidden_distance_m, plan_route
-from cosim.scenario import PlannerConfig, ScenarioError, VehicleConfig, load_scenario, resolve_map_dir
+from cosim.scenario import (PlannerConfig, ScenarioError, VehicleConfig, load_scenario, resolve_map_dir,
+                            scenario_folder)
 from cosim.world.grid import OccupancyGrid
 
 RES = 0.2
@@ -262,7 +263,7 @@ def test_seed_mode_through_plan_route_reproduces_the_stored_path(seed_maps_dir, 
 def test_default_path_never_enters_forbidden_cells_on_our_maps(scenario):
     try:
         sc = load_scenario(scenario)
-        grid = OccupancyGrid.load(resolve_map_dir(sc))
+        grid = OccupancyGrid.load(resolve_map_dir(sc, scenario_folder(scenario)))
     except (ScenarioError, FileNotFoundError) as e:  # the map/scenario belongs to the world part
         pytest.skip(f"{scenario}: {e}")
     for headings in (8, 16):

@@ -16,7 +16,7 @@ from cosim.world.seed_import import import_seed
 def test_seed_path_starts_along_the_start_heading(tmp_path, seed_maps_dir, name):
     _, _, scen = import_seed(seed_maps_dir / name, name, tmp_path / "maps", tmp_path / "scenarios", build_net=False)
     sc = load_scenario(scen)
-    _, result = plan_scenario(sc)
+    _, result = plan_scenario(sc, scen.parent)
     path = result.path
     start = sc.route.start_heading_rad
     err = abs(math.remainder(path.heading[0] - start, 2 * math.pi))

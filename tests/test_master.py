@@ -18,7 +18,7 @@ from cosim import paths
 from cosim.errors import MissingPartError, NodeError
 from cosim.master import RunOptions, run_scenario
 from cosim.report.runlog import read_log
-from cosim.scenario import load_scenario
+from cosim.scenario import load_scenario, scenario_folder
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -45,8 +45,8 @@ def test_inprocess_and_zenoh_logs_are_identical(tmp_path):
     from cosim.bus.zenoh_bus import free_loopback_endpoint
 
     sc = load_scenario("track_basic")
-    a = run_scenario(sc, quick(transport="inprocess", out=tmp_path / "a", max_ticks=150))
-    b = run_scenario(sc, quick(transport="zenoh", out=tmp_path / "b", max_ticks=150,
+    a = run_scenario(sc, paths.SCENARIOS_DIR, quick(transport="inprocess", out=tmp_path / "a", max_ticks=150))
+    b = run_scenario(sc, paths.SCENARIOS_DIR, quick(transport="zenoh", out=tmp_path / "b", max_ticks=150,
                                endpoint=free_loopback_endpoint()))
     la, lb = (tmp_path / "a" / "log.csv").read_bytes(), (tmp_path / "b" / "log.csv").read_bytes()
     assert la == lb and la.count(b"\n") == 151
@@ -60,12 +60,12 @@ def test_inprocess_and_zenoh_logs_are_identical(tmp_path):
 
 def test_same_seed_same_log_other_seed_other_log(tmp_path):
     sc = load_scenario("track_basic")
-    run_scenario(sc, quick(transport="inprocess", out=tmp_path / "a", max_ticks=80))
-    run_scenario(sc, quick(transport="inprocess", out=tmp_path / "b", max_ticks=80))
+    run_scenario(sc, paths.SCENARIOS_DIR, quick(transport="inprocess", out=tmp_path / "a", max_ticks=80))
+    run_scenario(sc, paths.SCENARIOS_DIR, quick(transport="inprocess", out=tmp_path / "b", max_ticks=80))
     assert (tmp_path / "a" / "log.csv").read_bytes() == (tmp_path / "b" / "log.csv").read_bytes()
     import dataclasses
     sc2 = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, seed=2))
-    r = run_scenario(sc2, quick(transport="inprocess", out=tmp_path / "c", max_ticks=80))
+    r = run_scenario(sc2, paths.SCENARIOS_DIR, quick(transport="inprocess", out=tmp_path / "c", max_ticks=80))
     assert (tmp_path / "c" / "log.csv").read_bytes() != (tmp_path / "a" / "log.csv").read_bytes()
     assert r.summary["seed"] == 2
 
@@ -130,11 +130,13 @@ def test_a_node_started_by_hand_joins_the_run(tmp_path):
     hand = subprocess.Popen([sys.executable, "-m", "cosim.cli", "node", "navigation", "--connect", ep], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        res = run_scenario(load_scenario(scn), quick(transport="zenoh", out=tmp_path / "run", max_ticks=60))
+        res = run_scenario(load_scenario(scn), scenario_folder(scn),
+                           quick(transport="zenoh", out=tmp_path / "run", max_ticks=60))
         assert res.summary["ticks"] == 60
         assert "navigation" in res.summary["transport_detail"]["instances"]
         assert hand.poll() is None  # a hand-started node keeps serving after the run
-        ref = run_scenario(load_scenario(scn), quick(transport="inprocess", out=tmp_path / "ref", max_ticks=60))
+        ref = run_scenario(load_scenario(scn), scenario_folder(scn),
+                           quick(transport="inprocess", out=tmp_path / "ref", max_ticks=60))
         assert (tmp_path / "run" / "log.csv").read_bytes() == (tmp_path / "ref" / "log.csv").read_bytes()
         assert not list((tmp_path / "run" / "nodes").glob("node_navigation*"))  # not started by the master
     finally:
@@ -155,7 +157,8 @@ def test_the_ego_in_sumo_follows_the_fmu_pose_every_tick(tmp_path):
         gaps.append((math.hypot(x - st.x, y - st.y), abs(math.remainder(th - st.theta, 2 * math.pi))))
 
     sc = load_scenario("track_basic")
-    run_scenario(sc, quick(transport="inprocess", out=tmp_path / "run", max_ticks=300, tick_observer=observe))
+    run_scenario(sc, paths.SCENARIOS_DIR,
+                 quick(transport="inprocess", out=tmp_path / "run", max_ticks=300, tick_observer=observe))
     assert len(gaps) == 300
     assert max(g[0] for g in gaps) < 1e-3
     assert max(g[1] for g in gaps) < 1e-3
@@ -165,7 +168,7 @@ def test_a_missing_package_is_named_with_its_fix_and_nothing_runs(tmp_path, monk
     monkeypatch.setitem(sys.modules, "zenoh", None)  # `import zenoh` fails as if it were not installed
     sc = load_scenario("track_basic")
     with pytest.raises(MissingPartError, match="eclipse-zenoh.*pip install eclipse-zenoh"):
-        run_scenario(sc, quick(transport="zenoh", out=tmp_path / "run"))
+        run_scenario(sc, paths.SCENARIOS_DIR, quick(transport="zenoh", out=tmp_path / "run"))
     assert not (tmp_path / "run" / "log.csv").exists()
 
 
@@ -174,7 +177,7 @@ def test_kidnap_moves_the_car_and_guidance_replans(tmp_path):
                                                                      "heading_deg": 0.0}]})
     sc = load_scenario(scn)
     # the kidnap target: a point of the planned path well ahead of where the car is at 20 s
-    ref = run_scenario(sc, quick(transport="inprocess", out=tmp_path / "ref", max_ticks=1))
+    ref = run_scenario(sc, tmp_path, quick(transport="inprocess", out=tmp_path / "ref", max_ticks=1))
     import numpy as np
     from cosim.report.outputs import read_paths
     xy = read_paths(tmp_path / "ref")[0][1]
@@ -182,7 +185,7 @@ def test_kidnap_moves_the_car_and_guidance_replans(tmp_path):
     heading = math.degrees(math.atan2(xy[k + 20, 1] - xy[k, 1], xy[k + 20, 0] - xy[k, 0]))
     scn = scenario_copy(tmp_path, "track_basic", events={"kidnap": [{"time_s": 20.0, "to": [float(xy[k, 0]),
                                                                      float(xy[k, 1])], "heading_deg": heading}]})
-    res = run_scenario(load_scenario(scn), quick(transport="inprocess", out=tmp_path / "run"))
+    res = run_scenario(load_scenario(scn), scenario_folder(scn), quick(transport="inprocess", out=tmp_path / "run"))
     s = res.summary
     assert [e["event"] for e in s["events"]] == ["kidnap"]
     assert s["replans"] and s["replans"][0]["ok"] and s["replans"][0]["tick"] > 200
@@ -196,7 +199,7 @@ def test_kidnap_moves_the_car_and_guidance_replans(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["track_basic", "campus_gps_pedestrians", "campus_lights_stops"])
 def test_shipped_scenarios_reach_their_goals(tmp_path, name):
-    res = run_scenario(load_scenario(name), quick(transport="inprocess", out=tmp_path / "run"))
+    res = run_scenario(load_scenario(name), scenario_folder(name), quick(transport="inprocess", out=tmp_path / "run"))
     s = res.summary
     assert res.reached_goal, (s["end_reason"], s["warnings"])
     assert s["red_lights_run"] == 0 and s["stop_signs_run"] == 0
@@ -238,11 +241,12 @@ def test_ctrl_c_stops_every_child_and_keeps_the_log(tmp_path):
 def test_a_failure_before_tick_0_still_leaves_a_summary(tmp_path):
     from cosim.bus.zenoh_bus import free_loopback_endpoint
 
-    scn = scenario_copy(tmp_path, "track_basic", transport={"startup_timeout_s": 1.0,
+    # the child nodes import their parts before they join (about a second on a busy machine)
+    scn = scenario_copy(tmp_path, "track_basic", transport={"startup_timeout_s": 5.0,
                                                              "external_nodes": ["guidance"]})
-    with pytest.raises(NodeError, match="guidance did not join within 1 s"):
-        run_scenario(load_scenario(scn), quick(transport="zenoh", out=tmp_path / "run",
-                                               endpoint=free_loopback_endpoint()))
+    with pytest.raises(NodeError, match="guidance did not join within 5 s"):
+        run_scenario(load_scenario(scn), scenario_folder(scn),
+                     quick(transport="zenoh", out=tmp_path / "run", endpoint=free_loopback_endpoint()))
     import json
     s = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert s["end_reason"] == "error" and "guidance did not join" in s["error"] and s["ticks"] == 0
@@ -251,7 +255,8 @@ def test_a_failure_before_tick_0_still_leaves_a_summary(tmp_path):
 def test_wet_road_sets_mu_for_its_window(tmp_path):
     scn = scenario_copy(tmp_path, "track_basic", events={"wet_road": [{"start_time_s": 2.0, "end_time_s": 5.0,
                                                                        "mu": 0.5}]})
-    run_scenario(load_scenario(scn), quick(transport="inprocess", out=tmp_path / "run", max_ticks=80))
+    run_scenario(load_scenario(scn), scenario_folder(scn),
+                 quick(transport="inprocess", out=tmp_path / "run", max_ticks=80))
     log = read_log(tmp_path / "run" / "log.csv")
     wet = (log["time_s"] >= 2.0 - 1e-9) & (log["time_s"] < 5.0 - 1e-9)
     assert set(log["mu"][wet]) == {0.5} and set(log["mu"][~wet]) == {0.7} and wet.sum() == 30
@@ -259,22 +264,21 @@ def test_wet_road_sets_mu_for_its_window(tmp_path):
 
 def test_an_empty_battery_ends_the_run(tmp_path):
     scn = scenario_copy(tmp_path, "track_basic", vehicle={"energy_J": 20000.0})
-    res = run_scenario(load_scenario(scn), quick(transport="inprocess", out=tmp_path / "run"))
+    res = run_scenario(load_scenario(scn), scenario_folder(scn), quick(transport="inprocess", out=tmp_path / "run"))
     assert res.end_reason == "energy" and not res.reached_goal
     assert res.summary["energy_left_J"] <= 0.0 and res.summary["sim_time_s"] < 60.0
 
 
 def test_scenario_copy_keeps_working_away_from_its_folder(tmp_path):
     """The run folder's scenario.toml resolves the same map and FMU as the original file."""
-    from cosim.master import write_scenario_toml
-    from cosim.scenario import load_scenario, resolve_map_dir
+    from cosim.scenario import load_scenario, resolve_map_dir, write_scenario_toml
 
     root = Path(__file__).resolve().parent.parent
     sc = load_scenario(root / "scenarios" / "track_heavy_car.toml")
-    write_scenario_toml(sc, tmp_path / "scenario.toml")
+    write_scenario_toml(sc, root / "scenarios", tmp_path / "scenario.toml")
     copy = load_scenario(tmp_path / "scenario.toml")
     assert Path(copy.vehicle.fmu) == (root / "fmu" / "build" / "dynamic-bicycle-fmi2.fmu").resolve()
-    assert resolve_map_dir(copy).resolve() == resolve_map_dir(sc).resolve()
+    assert resolve_map_dir(copy, tmp_path).resolve() == resolve_map_dir(sc, root / "scenarios").resolve()
     assert copy.vehicle.variables == sc.vehicle.variables
 
 

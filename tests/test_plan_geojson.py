@@ -11,7 +11,7 @@ import pytest
 
 from cosim.cli import main
 from cosim.report.plan_plot import plan_scenario
-from cosim.scenario import load_scenario
+from cosim.scenario import load_scenario, scenario_folder
 from cosim.world.georef import latlon_to_world
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -39,7 +39,7 @@ def test_plan_writes_the_path_and_checkpoints_as_geojson(tmp_path, monkeypatch, 
     assert np.all((lonlat[:, 1] > 38.734) & (lonlat[:, 1] < 38.739))
 
     sc = load_scenario("campus_lights_stops")
-    grid, result = plan_scenario(sc)
+    grid, result = plan_scenario(sc, scenario_folder("campus_lights_stops"))
     back = latlon_to_world(grid.georeference, lonlat[:, ::-1])
     np.testing.assert_allclose(back, result.path.xy, atol=1e-6)   # the same path, exactly, in metres
     # GeoJSON length (great-circle) matches the planned distance in metres within 0.1 %

@@ -12,7 +12,7 @@ from cosim.master import RunOptions, run_scenario
 from cosim.report.outputs import write_figures
 from cosim.report.runlog import COLUMNS, FLOAT_COLUMNS, INT_COLUMNS, TEXT_COLUMNS, RunLog, read_log
 from cosim.report.summary import rule_violations
-from cosim.scenario import load_scenario
+from cosim.scenario import load_scenario, scenario_folder
 from cosim.world.codes import Code
 
 RUN_KEYS = ("reached_goal", "sim_time_s", "ticks", "wall_time_s", "real_time_factor", "distance_driven_m",
@@ -84,7 +84,7 @@ def test_stop_signs_counted_when_not_stopped_before_or_in_the_zone():
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("run")
-    res = run_scenario(load_scenario("track_basic"),
+    res = run_scenario(load_scenario("track_basic"), scenario_folder("track_basic"),
                        RunOptions(transport="inprocess", out=out, progress=False, plots=False, animation=False,
                                   max_ticks=120))
     return out, res
@@ -140,7 +140,7 @@ def test_plots_and_animation_are_written(short_run):
 def test_traffic_is_kept_for_the_animation(tmp_path):
     from cosim.report.outputs import read_traffic
 
-    res = run_scenario(load_scenario("campus_gps_pedestrians"),
+    res = run_scenario(load_scenario("campus_gps_pedestrians"), scenario_folder("campus_gps_pedestrians"),
                        RunOptions(transport="inprocess", out=tmp_path, progress=False, plots=False, animation=True,
                                   max_ticks=250))
     assert res.summary.get("report_problems") is None

@@ -109,9 +109,10 @@ def test_net_file_found_beside_a_map_imported_elsewhere(tmp_path):
     _grid("track").save(tmp_path / "maps" / "mine")
     net = tmp_path / "sumo_nets" / "mine" / "mine.net.xml"
     sc = scenario_from_dict({"map": str(tmp_path / "maps" / "mine")})
-    assert resolve_net_file(sc) is None
+    assert resolve_net_file(sc, None) is None
     net.parent.mkdir(parents=True)
     net.write_text("<net/>")
-    assert resolve_net_file(sc) == net.resolve()
+    assert resolve_net_file(sc, None) == net.resolve()
     # a project map still resolves to the project's net
-    assert resolve_net_file(scenario_from_dict({"map": "track"})) == ROOT / "sumo_nets" / "track" / "track.net.xml"
+    track_net = ROOT / "sumo_nets" / "track" / "track.net.xml"
+    assert resolve_net_file(scenario_from_dict({"map": "track"}), None) == track_net

@@ -13,8 +13,8 @@ from cosim.scenario import load_scenario
 
 def test_the_car_stops_for_each_scripted_pedestrian(tmp_path):
     sc = load_scenario(paths.SCENARIOS_DIR / "campus_gps_pedestrians.toml")
-    res = run_scenario(sc, RunOptions(progress=False, plots=False, animation=False, out=tmp_path / "run",
-                                      transport="inprocess"))
+    res = run_scenario(sc, paths.SCENARIOS_DIR, RunOptions(progress=False, plots=False, animation=False,
+                                                           out=tmp_path / "run", transport="inprocess"))
     assert res.reached_goal and res.summary["collisions"] == 0
     log = read_log(tmp_path / "run" / "log.csv")
     person = np.asarray(log["person"], float) > 0

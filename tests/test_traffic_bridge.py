@@ -333,15 +333,15 @@ def test_route_file_demand_is_loaded_relative_to_the_scenario(crossroads, tmp_pa
         '<route edges="100#0 100#1 100#2"/></vehicle></routes>')
     sc = scenario_from_dict({"traffic": {"route_file": "demand.rou.xml"}})
     from dataclasses import replace
-    sc = replace(sc, source_path=str(tmp_path / "s.toml"))
-    with SumoBridge(net_file, grid, sc) as b:
+    with SumoBridge(net_file, grid, sc, scenario_dir=tmp_path) as b:
         b.start(np.zeros((0, 2)), VehicleState(x=-100.0, y=-100.0, theta=0.0))
         snaps = [b.step() for _ in range(20)]
     assert "scheduled" in snaps[-1].vehicle_ids
     fp = snaps[-1].vehicle_footprints[snaps[-1].vehicle_ids.index("scheduled")]
     assert np.linalg.norm(fp[0] - fp[3]) == pytest.approx(10.0, abs=1e-6)  # its own length
     with pytest.raises(SumoError, match="route_file"):
-        SumoBridge(net_file, grid, replace(sc, traffic=replace(sc.traffic, route_file="missing.rou.xml"))).start(
+        SumoBridge(net_file, grid, replace(sc, traffic=replace(sc.traffic, route_file="missing.rou.xml")),
+                   scenario_dir=tmp_path).start(
             np.zeros((0, 2)), VehicleState(x=0.0, y=0.0, theta=0.0))
     assert SumoBridge._active is None
 

@@ -81,7 +81,7 @@ def test_checkpoints_and_headings_round_trip(seed_case):
     assert (sc.planner.safe_distance_m, sc.planner.forbidden_distance_m) == {
         "IST_campus": (0.5, 1.0), "car_track": (1.0, 1.5)}[name]
     # the scenario finds its map folder (written outside maps/, referred to by a relative path)
-    assert resolve_map_dir(sc).resolve() == map_dir.resolve()
+    assert resolve_map_dir(sc, scen_path.parent).resolve() == map_dir.resolve()
 
 
 def test_georeference_reproduces_the_reference_points(seed_case):

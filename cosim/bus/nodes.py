@@ -19,16 +19,12 @@ from cosim.control import make_controller
 from cosim.errors import CosimError
 from cosim.guidance import plan_route
 from cosim.navigation import SensorSuite, make_estimator
+from cosim.scenario import Scenario, scenario_from_dict
 
 
-def scenario_of(setup: NodeSetup):
-    from cosim.scenario import scenario_from_dict
-
-    sc = scenario_from_dict(setup.scenario, where="<scenario sent by the master>")
-    if setup.scenario_dir:
-        import dataclasses
-        sc = dataclasses.replace(sc, source_path=str(setup.scenario_dir) + "/scenario.toml")
-    return sc
+def scenario_of(setup: NodeSetup) -> Scenario:
+    """The scenario the master sent (its folder, for paths relative to it, is ``setup.scenario_dir``)."""
+    return scenario_from_dict(setup.scenario, where="<scenario sent by the master>")
 
 
 class GuidanceNode(Node):

@@ -78,7 +78,7 @@ def _load(out_dir: Path):
     from cosim.world.grid import OccupancyGrid
 
     sc = load_scenario(out_dir / "scenario.toml")
-    grid = OccupancyGrid.load(resolve_map_dir(sc))
+    grid = OccupancyGrid.load(resolve_map_dir(sc, out_dir))  # the run's copy keeps its paths absolute
     return sc, grid, read_log(out_dir / "log.csv"), read_paths(out_dir)
 
 

@@ -139,10 +139,12 @@ def plan_table(metrics_json: dict, title: str = "") -> str:
     return "\n".join(lines)
 
 
-def plan_scenario(scenario, grid: OccupancyGrid | None = None) -> tuple[OccupancyGrid, PlanResult]:
+def plan_scenario(scenario, scenario_dir: Path | None,
+                  grid: OccupancyGrid | None = None) -> tuple[OccupancyGrid, PlanResult]:
     """Plan the scenario's route on its map (what `cosim plan` and the master do before tick 0).
 
-    ``grid``: the scenario's map, when the caller has loaded it already.
+    ``scenario_dir``: the scenario's folder (where a relative map path starts); ``grid``: the scenario's
+    map, when the caller has loaded it already.
     """
     import math
 
@@ -150,7 +152,7 @@ def plan_scenario(scenario, grid: OccupancyGrid | None = None) -> tuple[Occupanc
     from cosim.scenario import resolve_map_dir
 
     if grid is None:
-        grid = OccupancyGrid.load(resolve_map_dir(scenario))
+        grid = OccupancyGrid.load(resolve_map_dir(scenario, scenario_dir))
     route = scenario.route
     result = plan_route(grid, np.asarray(route.checkpoints, dtype=float).reshape(-1, 2),
                         route.start_heading_rad, route.end_heading_rad,

@@ -21,7 +21,7 @@ import numpy as np
 from cosim import paths
 from cosim.errors import CosimError, MissingPartError, missing_package
 from cosim.scenario import (Scenario, ScenarioError, VehicleConfig, load_scenario, resolve_map_dir,
-                            resolve_net_file)
+                            resolve_net_file, resolve_scenario_path)
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
 
@@ -61,10 +61,13 @@ class CheckReport:
         return not self.errors
 
 
-def load_map_of(sc: Scenario) -> tuple[Path, OccupancyGrid]:
-    """The scenario's map folder and grid; a broken folder is a ScenarioError naming both."""
-    where = sc.source_path or "<scenario>"
-    map_dir = resolve_map_dir(sc)
+def load_map_of(sc: Scenario, scenario_dir: Path | None, where: str) -> tuple[Path, OccupancyGrid]:
+    """The scenario's map folder and grid; a missing or broken folder is a ScenarioError naming ``where``
+    (the scenario file) and the folder. ``scenario_dir``: the scenario's folder."""
+    try:
+        map_dir = resolve_map_dir(sc, scenario_dir)
+    except ScenarioError as e:
+        raise ScenarioError(f"{where}: {e}") from None
     try:
         return map_dir, OccupancyGrid.load(map_dir)
     except (OSError, ValueError, KeyError) as e:
@@ -206,19 +209,19 @@ def missing_net_message(sc: Scenario, map_dir: Path | None) -> str:
             f"build it with {how}")
 
 
-def require_net_file(sc: Scenario) -> Path:
+def require_net_file(sc: Scenario, scenario_dir: Path | None, where: str) -> Path:
     """The scenario's SUMO net; a map without one is a MissingPartError saying how to build it.
 
     `cosim run` calls it before any work: SUMO is the world (lights, traffic, persons), and a run
     without it would quietly drive an empty map.
     """
-    net = resolve_net_file(sc)
+    net = resolve_net_file(sc, scenario_dir)
     if net is None:
         try:
-            map_dir = resolve_map_dir(sc)
+            map_dir = resolve_map_dir(sc, scenario_dir)
         except ScenarioError:
             map_dir = None
-        raise MissingPartError(f"{sc.source_path or sc.name}: {missing_net_message(sc, map_dir)}")
+        raise MissingPartError(f"{where}: {missing_net_message(sc, map_dir)}")
     return net
 
 
@@ -227,7 +230,7 @@ def _check_plan(sc: Scenario, grid: OccupancyGrid, rep: CheckReport) -> None:
     from cosim.report.plan_plot import plan_scenario
 
     try:
-        _, result = plan_scenario(sc, grid=grid)
+        _, result = plan_scenario(sc, None, grid=grid)
     except CosimError as e:  # PlanningError, or planner settings it refuses
         rep.errors.append(f"{rep.where}: route.checkpoints: {e}")
         return
@@ -239,10 +242,10 @@ def _check_plan(sc: Scenario, grid: OccupancyGrid, rep: CheckReport) -> None:
                        + (f", checkpoints skipped: {list(m.checkpoints_skipped)}" if m.checkpoints_skipped else ""))
 
 
-def _check_files(sc: Scenario, rep: CheckReport, vehicle_check: VehicleCheck | None) -> None:
+def _check_files(sc: Scenario, scenario_dir: Path, rep: CheckReport, vehicle_check: VehicleCheck | None) -> None:
     where = rep.where
-    base = Path(sc.source_path).parent if sc.source_path else Path(".")
-    net = resolve_net_file(sc)
+    base = scenario_dir
+    net = resolve_net_file(sc, scenario_dir)
     rep.net_file = net
     map_name = Path(sc.map).name
     if net is None:
@@ -315,11 +318,13 @@ def check_scenario(path: str | Path, vehicle_check: VehicleCheck | None = None) 
 
     ``vehicle_check`` checks the FMU (see :data:`VehicleCheck`); without it the FMU is not checked.
     """
-    sc = load_scenario(path)
-    rep = CheckReport(scenario=sc, where=sc.source_path or str(path))
+    scenario_file = resolve_scenario_path(path)
+    sc = load_scenario(scenario_file)
+    scenario_dir = scenario_file.parent
+    rep = CheckReport(scenario=sc, where=str(scenario_file))
     rep.summary.append(f"scenario:  {sc.name} ({rep.where})" + (f": {sc.description}" if sc.description else ""))
     try:
-        rep.map_dir, rep.grid = load_map_of(sc)
+        rep.map_dir, rep.grid = load_map_of(sc, scenario_dir, rep.where)
     except ScenarioError as e:
         rep.errors.append(str(e))
     if rep.grid is not None:
@@ -329,7 +334,7 @@ def check_scenario(path: str | Path, vehicle_check: VehicleCheck | None = None) 
         if len(rep.errors) == n_errors:  # checkpoints on the road: can the planner join them?
             _check_plan(sc, rep.grid, rep)
         _check_events(sc, rep.grid, rep)
-    _check_files(sc, rep, vehicle_check)
+    _check_files(sc, scenario_dir, rep, vehicle_check)
     _check_packages(sc, rep)
     if sc.simulation.end_time_s < sc.simulation.dt_s:
         rep.errors.append(f"{rep.where}: simulation.end_time_s must be at least one step (dt_s)")
@@ -348,8 +353,9 @@ def resolve_show_target(target: str) -> tuple[OccupancyGrid, Scenario | None, Pa
                 raise ScenarioError(f"map {cand}: does not load: {e}") from None
     if p.suffix == ".toml" or p.is_file() or (paths.SCENARIOS_DIR / f"{target}.toml").is_file() \
             or (paths.SCENARIOS_DIR / target).is_file():
-        sc = load_scenario(target)
-        map_dir, grid = load_map_of(sc)
+        scenario_file = resolve_scenario_path(target)
+        sc = load_scenario(scenario_file)
+        map_dir, grid = load_map_of(sc, scenario_file.parent, str(scenario_file))
         return grid, sc, map_dir
     raise ScenarioError(f"{target}: neither a map (a folder with grid.json, or a name under {paths.MAPS_DIR}) "
                         f"nor a scenario file (looked in . and {paths.SCENARIOS_DIR})")

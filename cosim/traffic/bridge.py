@@ -134,13 +134,15 @@ class SumoBridge:
     _active: ClassVar["SumoBridge | None"] = None
 
     def __init__(self, net_file: str | Path, grid: OccupancyGrid, scenario: Scenario, *,
-                 out_dir: Path | None = None, gui: bool = False, use_subscriptions: bool = True,
-                 extra_sumo_args: tuple[str, ...] = ()):
+                 scenario_dir: Path | None = None, out_dir: Path | None = None, gui: bool = False,
+                 use_subscriptions: bool = True, extra_sumo_args: tuple[str, ...] = ()):
         self.net_file = Path(net_file)
         if not self.net_file.is_file():
             raise SumoError(f"SUMO net {self.net_file} not found: build it with `cosim import osm|drawing`")
         self.grid = grid
         self.scenario = scenario
+        #: the scenario file's folder: a relative traffic.route_file starts there (None: the working directory)
+        self.scenario_dir = Path(scenario_dir) if scenario_dir is not None else None
         self.out_dir = Path(out_dir) if out_dir is not None else None
         self.gui = gui
         self.use_subscriptions = use_subscriptions
@@ -186,8 +188,8 @@ class SumoBridge:
         rf = self.scenario.traffic.route_file
         if rf:
             p = Path(rf)
-            if not p.is_absolute() and self.scenario.source_path:
-                p = Path(self.scenario.source_path).parent / p
+            if not p.is_absolute() and self.scenario_dir is not None:
+                p = self.scenario_dir / p
             if not p.is_file():
                 raise SumoError(f"traffic.route_file {rf}: {p} not found (paths are relative to the scenario file)")
             cmd += ["-r", str(p)]
