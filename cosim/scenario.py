@@ -8,7 +8,6 @@ file and the field. Units: SI, except where the field name says otherwise
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import tomllib
 from dataclasses import field
@@ -359,14 +358,19 @@ def resolve_scenario_path(path: str | Path) -> Path:
 
 # --------------------------------------------------------------------------- serialising
 def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
-    """The scenario as plain data (what was run), infinities as strings."""
-    return json.loads(json.dumps(dataclasses.asdict(sc), default=str, allow_nan=True).replace("Infinity", '"inf"'))
+    """The scenario as plain data (dicts, lists, strings, numbers): what was run. The model's own dump.
+
+    The one serialiser: nodes get it over the bus (msgpack), the run id hashes it (JSON), and the run
+    folder's scenario.toml is written from it (:func:`scenario_for_toml`). Infinities (a wet road that
+    never dries) stay floats in all three: msgpack and TOML carry them, Python's json writes Infinity.
+    """
+    return _ADAPTER.dump_python(sc, mode="json")
 
 
 def scenario_for_toml(sc: Scenario, scenario_dir: Path | None) -> dict[str, Any]:
     """The scenario as TOML-able data: None dropped, relative paths (fields marked FILE_PATH or MAP_PATH)
     made absolute against ``scenario_dir``, so the copy runs from anywhere."""
-    d = dataclasses.asdict(sc)
+    d = scenario_to_dict(sc)
     if scenario_dir is not None:
         _absolute_paths(sc, d, Path(scenario_dir).resolve())
     return _drop_none(d)
@@ -397,7 +401,7 @@ def _absolute_paths(section: Any, data: dict[str, Any], base: Path) -> None:
 def _drop_none(value: Any) -> Any:
     if isinstance(value, dict):
         return {k: _drop_none(x) for k, x in value.items() if x is not None}
-    if isinstance(value, (list, tuple)):
+    if isinstance(value, list):
         return [_drop_none(x) for x in value]
     return value
 
