@@ -323,9 +323,7 @@ class Master:
         v = self.sc.vehicle
         d = v.front_offset_m
         fx, fy = st.x + d * math.cos(st.theta), st.y + d * math.sin(st.theta)
-        g = self.grid  # the grid's transform (cell centres at integers), without numpy for one point
-        c = math.floor((fx - g.origin_xy_m[0]) / g.resolution_m + 0.5)
-        r = math.floor((g.origin_xy_m[1] - fy) / g.resolution_m + 0.5)
+        r, c = self.grid.world_to_cell(np.array([fx, fy])).tolist()
         if not (0 <= r < self.grid.height and 0 <= c < self.grid.width):
             return 0, int(Code.OFF_ROAD), ""
         code = int(self.grid.codes[r, c])

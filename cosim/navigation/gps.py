@@ -51,8 +51,7 @@ class BreakupZones:
 
     def contains(self, x: float, y: float) -> bool:
         g = self.grid
-        col = math.floor((x - g.origin_xy_m[0]) / g.resolution_m + 0.5)
-        row = math.floor((g.origin_xy_m[1] - y) / g.resolution_m + 0.5)
+        row, col = g.world_to_cell(np.array([x, y])).tolist()
         if 0 <= row < g.height and 0 <= col < g.width:
             if g.codes[row, col] == _BREAKUP:
                 return True
