@@ -18,7 +18,7 @@ from pydantic import ConfigDict, Field, TypeAdapter, ValidationError
 from pydantic.dataclasses import dataclass
 
 from cosim import paths
-from cosim.errors import CosimError
+from cosim.errors import CosimError, missing_package
 
 _STRICT = ConfigDict(extra="forbid", frozen=True, validate_default=True)
 
@@ -378,7 +378,10 @@ def scenario_for_toml(sc: Scenario, scenario_dir: Path | None) -> dict[str, Any]
 
 def write_scenario_toml(sc: Scenario, scenario_dir: Path | None, path: Path) -> None:
     """Write the scenario as run (see :func:`scenario_for_toml`) to ``path``."""
-    import tomli_w
+    try:
+        import tomli_w
+    except ImportError:
+        raise missing_package("tomli-w", "the run folder's scenario.toml") from None
 
     path.write_text(tomli_w.dumps(scenario_for_toml(sc, scenario_dir)))
 
