@@ -65,6 +65,26 @@ def test_world_types_roundtrip():
     assert ci.flags.red_light and ci.estimate.covariance.tobytes() == est.covariance.tobytes()
 
 
+def test_the_parts_own_types_are_registered_by_the_message_module():
+    """Sensor readings (navigation) and the controller's state (control) travel with no registration by hand."""
+    import subprocess
+    import sys
+
+    from cosim.control import ControllerState
+    from cosim.navigation import CameraDetection, LidarReturns, SensorReadings
+
+    for cls in (SensorReadings, CameraDetection, LidarReturns, ControllerState):
+        assert codec.type_key(cls) in codec.registered_types()
+    state = ControllerState(kind="avatar", remaining_m=math.inf, reason="light")
+    assert codec.roundtrip(state) == state
+    # a fresh process that imports only the messages knows them too (what a node process does)
+    probe = ("import cosim.bus.messages; from cosim.bus import codec; "
+             "print(sorted(k.rsplit('.', 1)[1] for k in codec.registered_types()))")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    for name in ("SensorReadings", "CameraDetection", "LidarReturns", "ControllerState"):
+        assert name in out
+
+
 def test_grid_travels_by_value():
     codes = np.zeros((5, 7), np.uint8)
     codes[2, 1:6] = 1

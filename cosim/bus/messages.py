@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from cosim.bus.codec import register_type
+from cosim.control import ControllerState
 from cosim.navigation import CameraDetection, LidarReturns, SensorReadings
 from cosim.world.grid import OccupancyGrid, Zone
 from cosim.world.state import ControlCommand, Estimate, EventFlags, ReferencePath, TrafficSnapshot, VehicleState
@@ -32,7 +33,7 @@ ERROR = "error"      # node -> master: the call raised
 
 #: the parts' own types that travel in messages (navigation may not import the bus, so they are registered here)
 for _cls in (VehicleState, ReferencePath, TrafficSnapshot, EventFlags, Estimate, ControlCommand, Zone,
-             SensorReadings, CameraDetection, LidarReturns):
+             SensorReadings, CameraDetection, LidarReturns, ControllerState):
     register_type(_cls)
 
 
