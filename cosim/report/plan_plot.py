@@ -146,8 +146,6 @@ def plan_scenario(scenario, scenario_dir: Path | None,
     ``scenario_dir``: the scenario's folder (where a relative map path starts); ``grid``: the scenario's
     map, when the caller has loaded it already.
     """
-    import math
-
     from cosim.guidance import plan_route
     from cosim.scenario import resolve_map_dir
 
