@@ -31,8 +31,9 @@ from cosim.guidance import plan_route  # noqa: E402
 from cosim.guidance.core import (LOSS_VELOCITY, LatticeWorkspace, lattice_backtrack,  # noqa: E402
                                  run_lattice_search, seed_search)
 from cosim.guidance.lattice import build_lattice  # noqa: E402
-from cosim.guidance.planner import (WIDE_TURN_RAD, _lead_anchor, _snap_node, forbidden_distance_m,  # noqa: E402
-                                    grid_gap_cells)
+from cosim.guidance.default_mode import _lead_anchor, _snap_node  # noqa: E402
+from cosim.guidance.planner import forbidden_distance_m, grid_gap_cells  # noqa: E402
+from cosim.guidance.route_search import WIDE_TURN_RAD  # noqa: E402
 from cosim.guidance.safety import safety_layers, seed_safety_matrix  # noqa: E402
 from cosim.guidance.seed import grid_gap_px, orientation_to_move, road_mark_weights, snap_point  # noqa: E402
 from cosim.scenario import PlannerConfig, VehicleConfig  # noqa: E402

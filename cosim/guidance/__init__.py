@@ -4,7 +4,8 @@
 """
 
 from cosim.guidance.metrics import PlanMetrics
-from cosim.guidance.planner import PlanningError, PlanResult, forbidden_distance_m, plan_route
+from cosim.guidance.planner import forbidden_distance_m, plan_route
+from cosim.guidance.result import PlanningError, PlanResult
 from cosim.guidance.safety import SafetyLayers
 
 __all__ = ["plan_route", "PlanResult", "PlanningError", "PlanMetrics", "SafetyLayers", "forbidden_distance_m"]
