@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cosim.guidance.core import LOSS_DISTANCE, LOSS_VELOCITY, SEED_MOVES, seed_backtrack, seed_search
+from cosim.world.polyline import segment_lengths
 
 #: move names in the seed's order; index = move code
 MOVE_NAMES = ("N", "NE", "E", "SE", "S", "SW", "W", "NW")
@@ -225,7 +226,7 @@ def change_points(route: np.ndarray) -> np.ndarray:
 
 def seed_clusters(points: np.ndarray, aware_px: float) -> list[np.ndarray]:
     """Split change points (in order) where consecutive ones are more than ``aware_px`` apart."""
-    gaps = np.hypot(*np.diff(points, axis=0).T)
+    gaps = segment_lengths(points)
     cuts = np.nonzero(gaps > aware_px)[0] + 1
     return np.split(np.arange(len(points)), cuts)
 

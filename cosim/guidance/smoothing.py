@@ -21,6 +21,8 @@ import math
 import numpy as np
 from scipy.interpolate import BSpline
 
+from cosim.world.polyline import arc_length, polyline_length, segment_lengths
+
 
 #: leg lengths of the successively tighter fits of a cluster (m)
 TIGHTEN_STEPS_M = (12.0, 8.0, 6.0, 4.5, 3.0, 2.0, 1.5, 0.75, 0.35, 0.15)
@@ -55,13 +57,12 @@ def _clamped_spline_points(ctrl: np.ndarray, step_m: float) -> tuple[np.ndarray,
         return _dense_line(ctrl, step_m), 0.0
     k = min(3, m - 1)
     # chord-length-averaged interior knots keep the parameter speed even on long and short legs
-    legs = np.hypot(*np.diff(ctrl, axis=0).T)
-    u = np.concatenate([[0.0], np.cumsum(legs)])
+    u = arc_length(ctrl)
     u /= u[-1]
     inner = [np.mean(u[j:j + k]) for j in range(1, m - k)]
     knots = np.concatenate([np.zeros(k + 1), inner, np.ones(k + 1)])
     spl = BSpline(knots, ctrl, k)
-    n = max(8, int(math.ceil(legs.sum() / step_m)) + 1)
+    n = max(8, int(math.ceil(polyline_length(ctrl) / step_m)) + 1)
     tt = np.linspace(0.0, 1.0, n)
     d1 = spl.derivative(1)(tt)
     d2 = spl.derivative(2)(tt)
@@ -175,7 +176,7 @@ def smooth_polyline(poly_xy: np.ndarray, admissible_of, aware_distance_m: float,
     above ``max_curvature``).
     """
     poly = np.asarray(poly_xy, dtype=float)
-    keep = np.concatenate([[True], np.hypot(*np.diff(poly, axis=0).T) > 1e-9])
+    keep = np.concatenate([[True], segment_lengths(poly) > 1e-9])
     remap = np.cumsum(keep) - 1
     poly = poly[keep]
     fixed = sorted({0, len(poly) - 1, *[int(remap[i]) for i in fixed_indices]})
@@ -193,7 +194,7 @@ def _smooth_piece(piece: np.ndarray, admissible_of, aware_distance_m: float,
                   max_curvature: float) -> tuple[np.ndarray, int, int]:
     cidx = change_point_indices(piece)
     cpts = piece[cidx]
-    gaps = np.hypot(*np.diff(cpts, axis=0).T)
+    gaps = segment_lengths(cpts)
     cuts = np.nonzero(gaps > aware_distance_m)[0] + 1
     groups = np.split(np.arange(len(cpts)), cuts)
     bounds = [cpts[0]]
@@ -256,9 +257,10 @@ def simplify_polyline(poly: np.ndarray, protected: set[int], tolerance_m: float,
 
 def resample(dense_xy: np.ndarray, spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
     """Points every ``spacing_m`` of arc length along a dense polyline, the last point kept exactly."""
-    seg = np.hypot(*np.diff(dense_xy, axis=0).T)
+    seg = segment_lengths(dense_xy)
     keep = np.concatenate([[True], seg > 0])
     dense_xy = dense_xy[keep]
+    # arc_length(dense_xy) would give the same bits but measure the dense path a second time
     s = np.concatenate([[0.0], np.cumsum(seg[seg > 0])])
     total = s[-1]
     n = int(math.floor(total / spacing_m + 1e-9))
