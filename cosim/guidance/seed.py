@@ -2,7 +2,7 @@
 
 Everything here works in the seed's pixel frame: ``[col, row]``, 1-based, rows
 growing down, headings as map orientations (degrees CCW on screen). The
-conversion to and from our world frame happens in :mod:`cosim.guidance.planner`
+conversion to and from our world frame happens in :mod:`cosim.guidance.seed_mode`
 only. On the two seed maps this reproduces ``run_points.mat`` and
 ``sampled_path_0.05_meters.mat`` exactly.
 """
