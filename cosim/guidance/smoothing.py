@@ -21,7 +21,7 @@ import math
 import numpy as np
 from scipy.interpolate import BSpline
 
-from cosim.world.polyline import arc_length, polyline_length, segment_lengths
+from cosim.world.polyline import segment_lengths
 
 
 #: leg lengths of the successively tighter fits of a cluster (m)
@@ -57,12 +57,13 @@ def _clamped_spline_points(ctrl: np.ndarray, step_m: float) -> tuple[np.ndarray,
         return _dense_line(ctrl, step_m), 0.0
     k = min(3, m - 1)
     # chord-length-averaged interior knots keep the parameter speed even on long and short legs
-    u = arc_length(ctrl)
+    legs = segment_lengths(ctrl)
+    u = np.concatenate([[0.0], np.cumsum(legs)])   # arc_length(ctrl), without measuring the legs twice
     u /= u[-1]
     inner = [np.mean(u[j:j + k]) for j in range(1, m - k)]
     knots = np.concatenate([np.zeros(k + 1), inner, np.ones(k + 1)])
     spl = BSpline(knots, ctrl, k)
-    n = max(8, int(math.ceil(polyline_length(ctrl) / step_m)) + 1)
+    n = max(8, int(math.ceil(legs.sum() / step_m)) + 1)
     tt = np.linspace(0.0, 1.0, n)
     d1 = spl.derivative(1)(tt)
     d2 = spl.derivative(2)(tt)
@@ -260,7 +261,7 @@ def resample(dense_xy: np.ndarray, spacing_m: float) -> tuple[np.ndarray, np.nda
     seg = segment_lengths(dense_xy)
     keep = np.concatenate([[True], seg > 0])
     dense_xy = dense_xy[keep]
-    # arc_length(dense_xy) would give the same bits but measure the dense path a second time
+    # the bits of arc_length(dense_xy) (the kept points), without measuring the dense path a second time
     s = np.concatenate([[0.0], np.cumsum(seg[seg > 0])])
     total = s[-1]
     n = int(math.floor(total / spacing_m + 1e-9))
