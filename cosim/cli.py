@@ -67,7 +67,7 @@ def run(
     animation: Annotated[bool, typer.Option(help="render the animation after the run")] = True,
 ) -> None:
     """Run a scenario closed-loop and write the run's outputs (runs/<scenario>-<UTC time>/ unless --out)."""
-    from cosim.master import DEFAULT_SCENARIO, run_command
+    from cosim.master import DEFAULT_SCENARIO
     from cosim.report.scenario_check import require_net_file
     from cosim.scenario import load_scenario
 
@@ -85,6 +85,39 @@ def run(
     # sumo-gui's own delay does not pace TraCI steps: unpaced, a GUI run is over before it can be watched
     run_command(scenario, transport=transport.value if transport else None, out=out, gui=gui,
                 real_time=real_time or gui, progress=progress, plots=plots, animation=animation)
+
+
+def run_command(scenario, transport=None, out=None, gui=False, real_time=False, progress=True,
+                plots=True, animation=True) -> None:
+    """`cosim run` after its checks: load, run, print where the outputs are and the key figures.
+
+    A failed run raises (non-zero exit) after saying where its log so far is.
+    """
+    from cosim.master import DEFAULT_SCENARIO, RunOptions, default_out_dir, run_scenario
+    from cosim.scenario import load_scenario
+
+    sc = load_scenario(scenario or DEFAULT_SCENARIO)
+    opt = RunOptions(transport=transport, out=out, gui=gui, real_time=True if real_time else None,
+                     progress=progress, plots=plots, animation=animation)
+    if opt.out is None:
+        opt.out = default_out_dir(sc)
+    try:
+        result = run_scenario(sc, opt)
+    except KeyboardInterrupt:
+        print(f"interrupted: the run stopped; its log so far is in {opt.out}", file=sys.stderr, flush=True)
+        raise
+    except CosimError:
+        if (Path(opt.out) / "log.csv").is_file():
+            print(f"the run's log so far is in {opt.out}", file=sys.stderr, flush=True)
+        raise
+    s = result.summary
+    print(f"run {s['run_id']} ({s['transport']}): {result.end_reason}; "
+          f"{s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.1f} s ({s['real_time_factor']:.0f}x real time), "
+          f"{s['distance_driven_m']:.1f} m driven, cross-track error rms {s['cross_track_error_rms_m']:.2f} m, "
+          f"collisions {s['collisions']}, red lights run {s['red_lights_run']}")
+    if not result.reached_goal:
+        print(f"the car did NOT reach the goal ({result.end_reason})")
+    print(f"outputs: {result.out_dir}")
 
 
 @app.command()

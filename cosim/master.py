@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
-import hashlib
-import json
 import math
 import signal
 import sys
@@ -31,16 +29,17 @@ from typing import Any, Callable
 import numpy as np
 
 from cosim import paths
+from cosim.bus.launch import make_transport
 from cosim.bus.messages import (ControlInput, GridMessage, NodeSetup, PathUpdate, PlanReply, PlanRequest,
                                 SensorsInput)
 from cosim.bus.node import RUN_NODES
-from cosim.bus.transport import InProcessTransport, Transport
-from cosim.control import tune_stp, tuning_key
+from cosim.bus.transport import Transport
 from cosim.errors import CosimError
 from cosim.navigation import PathProgress, kidnap_pose, seed_light_colour
 from cosim.report.runlog import RunLog
-from cosim.scenario import (Scenario, ScenarioError, load_scenario, resolve_map_dir, resolve_net_file,
-                            scenario_to_dict)
+from cosim.run_identity import compute_run_id
+from cosim.scenario import Scenario, ScenarioError, resolve_map_dir, resolve_net_file, scenario_to_dict
+from cosim.stp_cache import tuned_stp
 from cosim.traffic import SumoBridge
 from cosim.vehicle import open_vehicle, resolve_fmu_path
 from cosim.world.codes import Code
@@ -52,9 +51,6 @@ DEFAULT_SCENARIO = "campus_lights_stops"
 CAR_LOST_CONTACT_TICKS = 41
 #: the goal counts as reached when control says done with the true pose this close to the path's end
 GOAL_TOLERANCE_M = 2.0
-#: a stop sign counts as obeyed when the car was this slow at some tick from STOP_LOOKBACK_S before the zone
-STOPPED_MPS = 0.1
-STOP_LOOKBACK_S = 10.0
 #: the master's own progress along the path (for replanning) is updated every this many ticks
 PROGRESS_EVERY = 10
 #: ... searched this far ahead of the last progress point (more than PROGRESS_EVERY ticks at top speed)
@@ -97,45 +93,6 @@ class RunResult:
 
 
 # ----------------------------------------------------------------------------- helpers
-def _file_digest(h, path: Path | None) -> None:
-    if path is None or not Path(path).is_file():
-        h.update(b"<none>")
-        return
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-
-
-def package_versions() -> dict[str, str]:
-    """Versions of what shapes a run's numbers (for the run id and the summary)."""
-    from importlib import metadata
-
-    out = {"python": sys.version.split()[0]}
-    for dist in ("gnc-cosim", "numpy", "scipy", "fmpy", "eclipse-sumo", "libsumo", "eclipse-zenoh", "msgpack",
-                 "numba", "filterpy"):
-        try:
-            out[dist] = metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            out[dist] = "-"
-    return out
-
-
-def compute_run_id(sc: Scenario, map_dir: Path, net_file: Path | None, fmu_file: Path | None) -> str:
-    """Hash of what determines the run's numbers: scenario (transport aside), map, net, FMU, seed, versions."""
-    h = hashlib.sha256()
-    d = scenario_to_dict(sc)
-    d.pop("transport", None)
-    d.get("simulation", {}).pop("real_time", None)
-    h.update(json.dumps(d, sort_keys=True).encode())
-    for name in ("grid.json", "grid.png", "zones.png"):
-        _file_digest(h, map_dir / name)
-    _file_digest(h, net_file)
-    _file_digest(h, fmu_file)
-    h.update(str(sc.simulation.seed).encode())
-    h.update(json.dumps(package_versions(), sort_keys=True).encode())
-    return h.hexdigest()[:16]
-
-
 def scenario_for_toml(sc: Scenario) -> dict[str, Any]:
     """The scenario as plain TOML-able data (None dropped; infinities kept as floats)."""
     def clean(v):
@@ -190,35 +147,6 @@ def mu_at(sc: Scenario, time_s: float) -> float:
         if ev.start_time_s <= time_s < ev.end_time_s:
             mu = ev.mu
     return mu
-
-
-def tuned_stp(path, sc: Scenario, cache: bool = True) -> tuple[float | None, dict[str, Any]]:
-    """stp for the avatar controller: the scenario's number, or tuned (cached by path and scenario) for "auto"."""
-    cfg = sc.controller
-    if cfg.kind != "avatar":
-        return None, {"stp": None, "source": f"not used by {cfg.kind}"}
-    if cfg.stp != "auto":
-        return float(cfg.stp), {"stp": float(cfg.stp), "source": "scenario"}
-    key = tuning_key(path, sc)
-    cache_file = paths.RUNS_DIR / ".cache" / "stp" / f"{key}.json"
-    if cache and cache_file.is_file():
-        try:
-            d = json.loads(cache_file.read_text())
-            return float(d["stp"]), {**d, "source": "cache"}
-        except (ValueError, KeyError):
-            pass
-    res = tune_stp(path, sc)
-    d = {"stp": float(res.stp), "tracking_error_m": float(res.tracking_error_m), "seconds": float(res.seconds)}
-    if cache:  # written whole then renamed: parallel runs never read half a file
-        import os
-        import tempfile
-
-        cache_file.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=cache_file.parent, suffix=".tmp")
-        with os.fdopen(fd, "w") as f:
-            f.write(json.dumps(d))
-        os.replace(tmp, cache_file)
-    return float(res.stp), {**d, "source": "tuned"}
 
 
 # ----------------------------------------------------------------------------- the loop
@@ -574,61 +502,7 @@ class Master:
         return RunResult(self.out_dir, summary, bool(summary["reached_goal"]), self.end_reason)
 
 
-# ----------------------------------------------------------------------------- entry points
-def make_transport(sc: Scenario, opt: RunOptions, out_dir: Path):
-    """The transport the scenario (or --transport) asks for, and its child processes (or None)."""
-    kind = opt.transport or sc.transport.kind
-    if kind == "inprocess":
-        return InProcessTransport(), None
-    if kind != "zenoh":
-        raise CosimError(f"unknown transport {kind!r}: use zenoh or inprocess")
-    from cosim.bus.processes import NodeProcesses
-    from cosim.bus.zenoh_bus import DEFAULT_PATTERN, ZenohTransport
-
-    tc = sc.transport
-    endpoint = opt.endpoint or tc.endpoint
-    cfg_file = tc.zenoh_config
-    if cfg_file and not Path(cfg_file).is_absolute() and sc.source_path:
-        cfg_file = str(Path(sc.source_path).parent / cfg_file)
-    unknown = sorted(set(tc.external_nodes) - set(RUN_NODES))
-    if unknown:
-        raise ScenarioError(f"transport.external_nodes: unknown node(s) {unknown}; the nodes are "
-                            f"{', '.join(RUN_NODES)}")
-    children = [n for n in RUN_NODES if n not in tc.external_nodes]
-    if not tc.external_nodes and opt.endpoint is None:
-        endpoint = _usable_loopback_endpoint(endpoint)
-    procs = NodeProcesses(children, endpoint, cfg_file, log_dir=out_dir / "nodes")
-    transport = ZenohTransport(endpoint, cfg_file, node_timeout_s=tc.node_timeout_s,
-                               startup_timeout_s=tc.startup_timeout_s,
-                               pattern=opt.pattern or DEFAULT_PATTERN, supervisor=procs.check,
-                               external_nodes=tc.external_nodes)
-    return transport, procs
-
-
-def _usable_loopback_endpoint(endpoint: str) -> str:
-    """The endpoint, or a free loopback port when it is a busy loopback port (another run holds it).
-
-    Only for runs whose nodes are all our own children: nobody else needs to know the port.
-    """
-    import socket
-
-    from cosim.bus.zenoh_bus import free_loopback_endpoint
-
-    proto, _, addr = endpoint.partition("/")
-    host, _, port = addr.rpartition(":")
-    if proto != "tcp" or host not in ("127.0.0.1", "localhost") or not port.isdigit():
-        return endpoint
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # a port left in TIME_WAIT is free to Zenoh too
-        try:
-            s.bind(("127.0.0.1", int(port)))
-            return endpoint
-        except OSError:
-            free = free_loopback_endpoint()
-            print(f"note: {endpoint} is in use (another run?); this run's nodes use {free}", file=sys.stderr)
-            return free
-
-
+# ----------------------------------------------------------------------------- entry point
 def run_scenario(sc: Scenario, options: RunOptions | None = None) -> RunResult:
     """Run a loaded scenario end to end and write its outputs; raises CosimError subclasses on failure."""
     opt = options or RunOptions()
@@ -638,7 +512,7 @@ def run_scenario(sc: Scenario, options: RunOptions | None = None) -> RunResult:
         sc = dataclasses.replace(sc, transport=dataclasses.replace(sc.transport, kind=opt.transport))
     if opt.real_time is not None:
         sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, real_time=opt.real_time))
-    transport, procs = make_transport(sc, opt, out_dir)
+    transport, procs = make_transport(sc, out_dir, endpoint=opt.endpoint, pattern=opt.pattern)
     old_term = None
     try:
         if procs is not None:
@@ -661,30 +535,3 @@ def run_scenario(sc: Scenario, options: RunOptions | None = None) -> RunResult:
             from cosim.report.summary import write_summary
             write_summary(out_dir, result.summary)
     return result
-
-
-def run_command(scenario, transport=None, out=None, gui=False, real_time=False, progress=True,
-                plots=True, animation=True) -> None:
-    """`cosim run`: load, run, print where the outputs are and the key figures; non-zero exit on failure."""
-    sc = load_scenario(scenario or DEFAULT_SCENARIO)
-    opt = RunOptions(transport=transport, out=out, gui=gui, real_time=True if real_time else None,
-                     progress=progress, plots=plots, animation=animation)
-    if opt.out is None:
-        opt.out = default_out_dir(sc)
-    try:
-        result = run_scenario(sc, opt)
-    except KeyboardInterrupt:
-        print(f"interrupted: the run stopped; its log so far is in {opt.out}", file=sys.stderr, flush=True)
-        raise
-    except CosimError:
-        if (Path(opt.out) / "log.csv").is_file():
-            print(f"the run's log so far is in {opt.out}", file=sys.stderr, flush=True)
-        raise
-    s = result.summary
-    print(f"run {s['run_id']} ({s['transport']}): {result.end_reason}; "
-          f"{s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.1f} s ({s['real_time_factor']:.0f}x real time), "
-          f"{s['distance_driven_m']:.1f} m driven, cross-track error rms {s['cross_track_error_rms_m']:.2f} m, "
-          f"collisions {s['collisions']}, red lights run {s['red_lights_run']}")
-    if not result.reached_goal:
-        print(f"the car did NOT reach the goal ({result.end_reason})")
-    print(f"outputs: {result.out_dir}")

@@ -23,12 +23,12 @@ def test_import_seed_takes_out_root_like_the_other_imports(tmp_path, monkeypatch
 
 def test_gui_paces_the_run_to_the_wall_clock(tmp_path, monkeypatch):
     """sumo-gui does not pace TraCI steps itself: `--gui` asks the master for real time."""
-    import cosim.master
+    import cosim.cli
     import cosim.traffic
 
     seen = {}
     monkeypatch.setattr(cosim.traffic, "require_display", lambda: None)
-    monkeypatch.setattr(cosim.master, "run_command", lambda scenario, **kw: seen.update(kw))
+    monkeypatch.setattr(cosim.cli, "run_command", lambda scenario, **kw: seen.update(kw))
     for args, paced in ((["--gui"], True), ([], False), (["--real-time"], True)):
         seen.clear()
         monkeypatch.setattr(sys, "argv", ["cosim", "run", "track_basic", "--out", str(tmp_path / "r"), *args])

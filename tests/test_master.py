@@ -281,14 +281,14 @@ def test_scenario_copy_keeps_working_away_from_its_folder(tmp_path):
 def test_a_busy_loopback_endpoint_is_replaced_for_a_run_of_our_own_nodes():
     import socket
 
-    from cosim.master import _usable_loopback_endpoint
+    from cosim.bus.launch import usable_loopback_endpoint
 
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
         s.listen()
         busy = f"tcp/127.0.0.1:{s.getsockname()[1]}"
-        other = _usable_loopback_endpoint(busy)
+        other = usable_loopback_endpoint(busy)
         assert other != busy and other.startswith("tcp/127.0.0.1:")
     free = other
-    assert _usable_loopback_endpoint(free) == free  # a free port is kept
-    assert _usable_loopback_endpoint("tcp/192.0.2.1:7447") == "tcp/192.0.2.1:7447"  # not ours to change
+    assert usable_loopback_endpoint(free) == free  # a free port is kept
+    assert usable_loopback_endpoint("tcp/192.0.2.1:7447") == "tcp/192.0.2.1:7447"  # not ours to change

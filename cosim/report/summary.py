@@ -22,6 +22,7 @@ import numpy as np
 
 from cosim.report.outputs import cross_track_errors
 from cosim.report.runlog import read_log
+from cosim.run_identity import package_versions
 from cosim.world.codes import Code
 from cosim.world.state import wrap_angle
 
@@ -68,8 +69,6 @@ def rule_violations(log: dict[str, np.ndarray], dt_s: float) -> tuple[int, int]:
 
 def build_summary(master) -> dict[str, Any]:
     """The run's figures from the master's state and its log.csv (works for partial runs too)."""
-    from cosim.master import package_versions
-
     sc = master.sc
     out: dict[str, Any] = {}
     plan = master.plan_reply.metrics if master.plan_reply is not None else {}

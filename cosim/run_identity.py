@@ -1,0 +1,61 @@
+"""A run's identity: the hash of everything that determines its numbers, and the versions that shape them.
+
+Two runs with the same id give the same log.csv (in any transport: the
+transport and real-time pacing are left out of the hash). Imports only the
+scenario model, so the loop and the report can both use it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+from importlib import metadata
+from pathlib import Path
+
+from cosim.scenario import Scenario, scenario_to_dict
+
+#: the distributions whose versions shape a run's numbers
+VERSIONED_DISTRIBUTIONS = ("gnc-cosim", "numpy", "scipy", "fmpy", "eclipse-sumo", "libsumo", "eclipse-zenoh",
+                           "msgpack", "numba", "filterpy")
+
+
+def _file_digest(h, path: Path | None) -> None:
+    """Feed a file's bytes to the hash ``h`` (a marker when there is no such file)."""
+    if path is None or not Path(path).is_file():
+        h.update(b"<none>")
+        return
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of what shapes a run's numbers (for the run id and the summary)."""
+    out = {"python": sys.version.split()[0]}
+    for dist in VERSIONED_DISTRIBUTIONS:
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = "-"
+    return out
+
+
+def compute_run_id(sc: Scenario, map_dir: Path, net_file: Path | None, fmu_file: Path | None,
+                   versions: dict[str, str] | None = None) -> str:
+    """Hash of what determines the run's numbers: scenario (transport aside), map, net, FMU, seed, versions.
+
+    ``versions``: :func:`package_versions`, when the caller has them already.
+    """
+    h = hashlib.sha256()
+    d = scenario_to_dict(sc)
+    d.pop("transport", None)
+    d.get("simulation", {}).pop("real_time", None)
+    h.update(json.dumps(d, sort_keys=True).encode())
+    for name in ("grid.json", "grid.png", "zones.png"):
+        _file_digest(h, map_dir / name)
+    _file_digest(h, net_file)
+    _file_digest(h, fmu_file)
+    h.update(str(sc.simulation.seed).encode())
+    h.update(json.dumps(package_versions() if versions is None else versions, sort_keys=True).encode())
+    return h.hexdigest()[:16]
