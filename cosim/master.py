@@ -22,6 +22,7 @@ import math
 import signal
 import sys
 import time
+import uuid
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -30,21 +31,23 @@ import numpy as np
 
 from cosim import paths
 from cosim.bus.launch import make_transport
-from cosim.bus.messages import (ControlInput, GridMessage, NodeSetup, PathUpdate, PlanReply, PlanRequest,
-                                SensorsInput)
+from cosim.bus.messages import ControlInput, GridMessage, NodeSetup, PathUpdate, PlanReply, PlanRequest, SensorsInput
 from cosim.bus.node import RUN_NODES
 from cosim.bus.transport import Transport
 from cosim.errors import CosimError
 from cosim.navigation import PathProgress, kidnap_pose, seed_light_colour
+from cosim.report.outputs import write_figures, write_paths, write_traffic
+from cosim.report.run_record import RunRecord
 from cosim.report.runlog import RunLog
-from cosim.run_identity import compute_run_id
+from cosim.report.summary import build_summary, write_summary
+from cosim.run_identity import compute_run_id, package_versions
 from cosim.scenario import Scenario, ScenarioError, resolve_map_dir, resolve_net_file, scenario_to_dict
 from cosim.stp_cache import tuned_stp
 from cosim.traffic import SumoBridge
 from cosim.vehicle import open_vehicle, resolve_fmu_path
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
-from cosim.world.state import VehicleState
+from cosim.world.state import ReferencePath, TrafficSnapshot, VehicleState
 
 DEFAULT_SCENARIO = "campus_lights_stops"
 #: the seed aborts a run after this many consecutive ticks of contact ("car lost")
@@ -151,7 +154,11 @@ def mu_at(sc: Scenario, time_s: float) -> float:
 
 # ----------------------------------------------------------------------------- the loop
 class Master:
-    """One run: set up every part, loop the ticks, write the outputs. ``run()`` once."""
+    """One run: set up every part, loop the ticks, write the outputs. ``run()`` once.
+
+    What the summary needs is kept in ``record`` (report.run_record.RunRecord);
+    the attributes here are the loop's own working state.
+    """
 
     def __init__(self, scenario: Scenario, transport: Transport, out_dir: Path,
                  options: RunOptions | None = None) -> None:
@@ -162,37 +169,33 @@ class Master:
         self.dt = float(scenario.simulation.dt_s)
         self.real_time = self.opt.real_time if self.opt.real_time is not None else scenario.simulation.real_time
         self.scenario_dir = Path(scenario.source_path).parent if scenario.source_path else Path.cwd()
+        self.record = RunRecord(scenario=scenario, out_dir=self.out_dir, dt_s=self.dt, versions=package_versions(),
+                                timings={c: [] for c in COMPONENTS})
+        # the world (set up by _load_world)
+        self.map_dir: Path | None = None
         self.grid: OccupancyGrid | None = None
-        self.bridge = None
+        self.net_file: Path | None = None
+        self.fmu_file: Path | None = None
+        self._grid_msg: GridMessage | None = None
+        # the parts in this process
+        self.bridge: SumoBridge | None = None
         self.vehicle = None
         self.log: RunLog | None = None
+        # what the loop carries from tick to tick
         self.state: VehicleState | None = None
+        self.snapshot: TrafficSnapshot | None = None
+        self.tick = -1
+        #: (tick, vehicle footprints, person positions) per tick, kept for the animation when one is wanted
+        self._traffic_frames: list | None = [] if self.opt.animation else None
+        # the path in force, and what a replan still has to visit
+        self._route_zones: frozenset[int] = frozenset()
+        self._remaining_checkpoints = np.zeros((0, 2))
+        self._checkpoint_index: list[int] = []
+        self._progress: PathProgress | None = None
+        self._last_est_xy: tuple[float, float] = (0.0, 0.0)
         self.estimate = None
         self.readings = None
         self.command = None
-        self.snapshot = None
-        self.tick = -1
-        self.paths: list[tuple[int, Any]] = []
-        self.plan_reply: PlanReply | None = None
-        self.replans: list[dict[str, Any]] = []
-        self.events: list[dict[str, Any]] = []
-        self.warnings: list[str] = []
-        self.timings = {c: [] for c in COMPONENTS}
-        self.end_reason = "running"
-        self.error: str | None = None
-        self.run_id = ""
-        self.stp_info: dict[str, Any] = {}
-        self.fmu_file: Path | None = None
-        self.energy0 = 0.0
-        #: (tick, vehicle footprints, person positions) per tick, kept for the animation when one is wanted
-        self._traffic_frames: list | None = [] if self.opt.animation else None
-        self.net_file: Path | None = None
-        self._route_zones: frozenset[int] = frozenset()
-        self._checkpoint_index: list[int] = []
-        self._progress: PathProgress | None = None
-        self.wall_start = 0.0
-        self.setup_wall_s = 0.0
-        self.wall_loop_s = 0.0
 
     # -- set-up ---------------------------------------------------------------
     def _load_world(self) -> None:
@@ -207,7 +210,7 @@ class Master:
             raise ScenarioError(f"{sc.source_path or sc.name}: map {sc.map!r}: {e}") from None
         self.net_file = resolve_net_file(sc)
         self.fmu_file = resolve_fmu_path(sc.vehicle.fmu, sc.vehicle.fmi_version, self.scenario_dir)
-        self.run_id = compute_run_id(sc, self.map_dir, self.net_file, self.fmu_file)
+        self.record.run_id = compute_run_id(sc, self.map_dir, self.net_file, self.fmu_file, self.record.versions)
 
     def _node_setup(self, **extra) -> NodeSetup:
         return NodeSetup(scenario=scenario_to_dict(self.sc), grid=self._grid_msg, scenario_dir=str(self.scenario_dir),
@@ -215,7 +218,7 @@ class Master:
 
     def _set_path(self, tick: int, reply: PlanReply) -> None:
         path = reply.path
-        self.paths.append((tick, path))
+        self.record.paths.append((tick, path))
         self._progress = PathProgress(path, window_m=PROGRESS_WINDOW_M)
         zi = self.grid.zone_at(np.asarray(path.xy, float))
         self._route_zones = frozenset(int(v) for v in np.unique(zi) if v)
@@ -227,10 +230,10 @@ class Master:
         reply = self.transport.step("guidance", tick, req, timeout_s=max(self.sc.transport.node_timeout_s,
                                                                           self.sc.transport.startup_timeout_s))
         for w in reply.warnings:
-            self.warnings.append(f"plan at tick {tick}: {w}")
+            self.record.warnings.append(f"plan at tick {tick}: {w}")
         return reply
 
-    def _checkpoint_indices(self, path, checkpoints: np.ndarray) -> list[int]:
+    def _checkpoint_indices(self, path: ReferencePath, checkpoints: np.ndarray) -> list[int]:
         out = []
         for cp in checkpoints:
             d = np.hypot(path.xy[:, 0] - cp[0], path.xy[:, 1] - cp[1])
@@ -238,24 +241,24 @@ class Master:
         return out
 
     def setup(self) -> None:
-        sc = self.sc
+        sc, rec = self.sc, self.record
         self._load_world()
         self._grid_msg = GridMessage.from_grid(self.grid)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         write_scenario_toml(sc, self.out_dir / "scenario.toml")
         # the bus tells runs apart by run id plus a random suffix: two runs of one scenario are still two runs
-        import uuid
-        self.bus_run_id = f"{self.run_id}.{uuid.uuid4().hex[:8]}"
-        self.transport.open(self.bus_run_id, RUN_NODES)
+        rec.bus_run_id = f"{rec.run_id}.{uuid.uuid4().hex[:8]}"
+        self.transport.open(rec.bus_run_id, RUN_NODES)
         self.transport.setup("guidance", self._node_setup())
         cps = np.asarray(sc.route.checkpoints, float)
-        self.plan_reply = self._plan(-1, cps, sc.route.start_heading_rad)
-        path = self.plan_reply.path
-        self._set_path(0, self.plan_reply)
+        plan = self._plan(-1, cps, sc.route.start_heading_rad)
+        rec.plan_metrics = plan.metrics
+        path = plan.path
+        self._set_path(0, plan)
         passed = path.checkpoints_xy if path.checkpoints_xy is not None and len(path.checkpoints_xy) >= 2 else cps
         self._remaining_checkpoints = np.asarray(passed, float)[1:]  # what a replan still has to visit
         self._checkpoint_index = self._checkpoint_indices(path, self._remaining_checkpoints)
-        stp, self.stp_info = tuned_stp(path, sc, cache=self.opt.stp_cache)
+        stp, rec.stp = tuned_stp(path, sc, cache=self.opt.stp_cache)
         x0, y0, th0 = float(path.xy[0, 0]), float(path.xy[0, 1]), float(path.heading[0])
         self._last_est_xy = (x0, y0)
         self.transport.setup("sensors", self._node_setup(path=path))
@@ -263,14 +266,13 @@ class Master:
         self.transport.setup("control", self._node_setup(path=path, stp=stp))
         self.vehicle = open_vehicle(sc.vehicle, x0, y0, th0, scenario_dir=self.scenario_dir)
         self.state = self.vehicle.state
-        self.energy0 = float(self.state.energy_J)
+        rec.initial_energy_J = float(self.state.energy_J)
         if self.net_file is not None:
-            self.bridge = SumoBridge(self.net_file, self.grid, sc, out_dir=self.out_dir / "sumo",
-                                             gui=self.opt.gui)
+            self.bridge = SumoBridge(self.net_file, self.grid, sc, out_dir=self.out_dir / "sumo", gui=self.opt.gui)
             self.bridge.start(path.xy, self.state)
         else:
-            self.warnings.append(f"map {sc.map!r} has no SUMO net (sumo_nets/{Path(sc.map).name}/): "
-                                 "no traffic, lights follow the seed's cycle")
+            rec.warnings.append(f"map {sc.map!r} has no SUMO net (sumo_nets/{Path(sc.map).name}/): "
+                                "no traffic, lights follow the seed's cycle")
         self.log = RunLog(self.out_dir / "log.csv", flush_every=self.opt.log_flush_every)
 
     # -- one tick -------------------------------------------------------------
@@ -306,8 +308,8 @@ class Master:
         try:
             reply = self._plan(tick, cps, est.theta)
         except CosimError as e:
-            self.warnings.append(f"replan at tick {tick} failed ({e}); keeping the old path")
-            self.replans.append({"tick": tick, "ok": False, "error": str(e)})
+            self.record.warnings.append(f"replan at tick {tick} failed ({e}); keeping the old path")
+            self.record.replans.append({"tick": tick, "ok": False, "error": str(e)})
             return
         self._set_path(tick, reply)
         self._last_est_xy = (est.x, est.y)
@@ -316,7 +318,7 @@ class Master:
         upd = PathUpdate(path=reply.path)
         for name in ("sensors", "navigation", "control"):
             self.transport.call(name, "replace_path", upd, tick)
-        self.replans.append({"tick": tick, "ok": True, "from_xy": [est.x, est.y], "checkpoints": len(remaining),
+        self.record.replans.append({"tick": tick, "ok": True, "from_xy": [est.x, est.y], "checkpoints": len(remaining),
                              "distance_m": reply.metrics.get("distance_m")})
 
     def _tick(self, k: int) -> bool:
@@ -332,7 +334,7 @@ class Master:
             if self.bridge is not None:
                 self.bridge.move_ego(self.state)
             event = "kidnap"
-            self.events.append({"tick": k, "time_s": t, "event": "kidnap", "to": list(jump)})
+            self.record.events.append({"tick": k, "time_s": t, "event": "kidnap", "to": list(jump)})
         t0 = pc()
         self.snapshot = self.bridge.step() if self.bridge is not None else self._empty_snapshot(t + dt)
         if self._traffic_frames is not None:  # references only (each snapshot is new): the animation draws them
@@ -389,7 +391,7 @@ class Master:
             len(self.snapshot.vehicle_ids), len(self.snapshot.person_ids), int(f.vehicle_ahead),
         ), (str(cmd.reason), light, event))
         t7 = pc()
-        tm = self.timings
+        tm = self.record.timings
         tm["traffic"].append(t1 - t0)
         tm["sensors"].append(t2 - t1)
         tm["navigation"].append(t3 - t2)
@@ -403,26 +405,27 @@ class Master:
         # end conditions
         st = self.state
         if cmd.done:
-            end = self.paths[-1][1].xy[-1]
+            end = self.record.paths[-1][1].xy[-1]
             if math.hypot(st.x - end[0], st.y - end[1]) <= GOAL_TOLERANCE_M:
-                self.end_reason = "goal"
+                self.record.end_reason = "goal"
             else:
-                self.end_reason = "stopped_short_of_goal"
+                self.record.end_reason = "stopped_short_of_goal"
             return False
         if st.energy_J <= 0.0 and abs(st.v) < 1e-6:
-            self.end_reason = "energy"
+            self.record.end_reason = "energy"
             return False
         if readings.contact_ticks >= CAR_LOST_CONTACT_TICKS and self.opt.stop_when_lost:
-            self.end_reason = "car_lost"
+            self.record.end_reason = "car_lost"
             return False
         if (k + 1) * dt >= sc.simulation.end_time_s - 1e-9:
-            self.end_reason = "end_time"
+            self.record.end_reason = "end_time"
             return False
         if self.opt.max_ticks is not None and k + 1 >= self.opt.max_ticks:
-            self.end_reason = "max_ticks"
+            self.record.end_reason = "max_ticks"
             return False
         return True
 
+    # -- the run --------------------------------------------------------------
     def loop(self) -> None:
         bar = None
         if self.opt.progress:  # how much of the path is behind the car, with sim time and speed-up
@@ -438,7 +441,7 @@ class Master:
                     el = time.perf_counter() - start
                     p = self._progress
                     share = 100.0 * p.index / max(1, len(p.xy) - 1) if p is not None else 0.0
-                    if not go and self.end_reason == "goal":
+                    if not go and self.record.end_reason == "goal":
                         share = 100.0
                     bar.set_postfix_str(f"t {(k + 1) * self.dt:.0f} s, {(k + 1) * self.dt / max(el, 1e-9):.0f}x "
                                         "real time", refresh=False)
@@ -451,18 +454,16 @@ class Master:
                     if lag > 0:
                         time.sleep(lag)
         finally:
-            self.wall_loop_s = time.perf_counter() - start
+            self.record.loop_wall_s = time.perf_counter() - start
             if bar is not None:
                 bar.close()
 
     def _write_paths(self) -> None:
-        if self.paths and self.out_dir.is_dir():
-            from cosim.report.outputs import write_paths
-            write_paths(self.out_dir, self.paths)
+        if self.record.paths and self.out_dir.is_dir():
+            write_paths(self.out_dir, self.record.paths)
 
     def _write_traffic(self) -> None:
         if self._traffic_frames and self.out_dir.is_dir():
-            from cosim.report.outputs import write_traffic
             write_traffic(self.out_dir, self._traffic_frames)
 
     def close(self) -> None:
@@ -476,30 +477,38 @@ class Master:
             try:
                 fn()
             except Exception as e:  # noqa: BLE001
-                self.warnings.append(f"closing: {e}")
+                self.record.warnings.append(f"closing: {e}")
+
+    def _finish_record(self) -> RunRecord:
+        """The record with what is known only at the end: the last true state, the transport's figures."""
+        rec = self.record
+        rec.final_state = self.state
+        rec.transport_kind = self.transport.kind
+        rec.transport_detail = self.transport.describe()
+        rec.bus_counters = self.transport.counters.to_json()
+        return rec
 
     def run(self) -> RunResult:
-        from cosim.report.summary import build_summary, write_summary
-
-        self.wall_start = time.perf_counter()
+        rec = self.record
+        wall_start = time.perf_counter()
         try:
             self.setup()
-            self.setup_wall_s = time.perf_counter() - self.wall_start
+            rec.setup_wall_s = time.perf_counter() - wall_start
             self.loop()
         except BaseException as e:
-            self.error = f"{type(e).__name__}: {e}" if not isinstance(e, KeyboardInterrupt) else "interrupted (Ctrl-C)"
-            self.end_reason = "interrupted" if isinstance(e, KeyboardInterrupt) else "error"
+            rec.error = f"{type(e).__name__}: {e}" if not isinstance(e, KeyboardInterrupt) else "interrupted (Ctrl-C)"
+            rec.end_reason = "interrupted" if isinstance(e, KeyboardInterrupt) else "error"
             self.close()
             try:
                 if self.out_dir.is_dir():
-                    write_summary(self.out_dir, build_summary(self))
+                    write_summary(self.out_dir, build_summary(self._finish_record()))
             except Exception as e2:  # noqa: BLE001 - the original error matters more
                 print(f"warning: could not write the partial summary: {e2}", file=sys.stderr)
             raise
         self.close()
-        summary = build_summary(self)
+        summary = build_summary(self._finish_record())
         write_summary(self.out_dir, summary)
-        return RunResult(self.out_dir, summary, bool(summary["reached_goal"]), self.end_reason)
+        return RunResult(self.out_dir, summary, bool(summary["reached_goal"]), rec.end_reason)
 
 
 # ----------------------------------------------------------------------------- entry point
@@ -527,11 +536,8 @@ def run_scenario(sc: Scenario, options: RunOptions | None = None) -> RunResult:
             if old_term is not None:
                 signal.signal(signal.SIGTERM, old_term)
     if opt.plots or opt.animation:
-        from cosim.report.outputs import write_figures
-
         problems = write_figures(out_dir, plots=opt.plots, animation=opt.animation)
         if problems:
             result.summary.setdefault("report_problems", []).extend(problems)
-            from cosim.report.summary import write_summary
             write_summary(out_dir, result.summary)
     return result

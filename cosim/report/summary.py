@@ -7,7 +7,8 @@ Definitions:
 - estimate error: distance between the estimated and the true position;
 - red light run: the car's front enters a light zone of its route while that
   light is red; stop sign run: it enters a stop zone of its route without
-  having been below 0.1 m/s within the 10 s before, or while in the zone;
+  having been below STOPPED_MPS (0.1 m/s) within STOP_LOOKBACK_S (10 s)
+  before, or while in the zone;
 - collisions: contact episodes counted by the proximity sensor.
 """
 
@@ -21,10 +22,16 @@ from typing import Any
 import numpy as np
 
 from cosim.report.outputs import cross_track_errors
+from cosim.report.run_record import RunRecord
 from cosim.report.runlog import read_log
-from cosim.run_identity import package_versions
 from cosim.world.codes import Code
+from cosim.world.polyline import segment_lengths
 from cosim.world.state import wrap_angle
+
+#: a stop sign counts as obeyed when the car was slower than this ...
+STOPPED_MPS = 0.1
+#: ... at some tick from this long before the stop zone, or in it
+STOP_LOOKBACK_S = 10.0
 
 
 def _stats(values) -> dict[str, float]:
@@ -59,49 +66,47 @@ def rule_violations(log: dict[str, np.ndarray], dt_s: float) -> tuple[int, int]:
     light = log["front_light"]
     red = sum(1 for _, i, _ in _zone_visits(log, Code.TRAFFIC_LIGHT) if str(light[i]) == "r")
     v = np.abs(log["v_mps"])
-    back = int(round(10.0 / dt_s)) if dt_s > 0 else 0
+    back = int(round(STOP_LOOKBACK_S / dt_s)) if dt_s > 0 else 0
     stops = 0
     for _, i, j in _zone_visits(log, Code.STOP_SIGN):
-        if not np.any(v[max(0, i - back):j + 1] < 0.1):
+        if not np.any(v[max(0, i - back):j + 1] < STOPPED_MPS):
             stops += 1
     return red, stops
 
 
-def build_summary(master) -> dict[str, Any]:
-    """The run's figures from the master's state and its log.csv (works for partial runs too)."""
-    sc = master.sc
+def build_summary(record: RunRecord) -> dict[str, Any]:
+    """The run's figures from its record and its log.csv (works for partial runs too)."""
+    sc = record.scenario
     out: dict[str, Any] = {}
-    plan = master.plan_reply.metrics if master.plan_reply is not None else {}
-    out["plan"] = dict(plan)
-    log_path = master.out_dir / "log.csv"
+    out["plan"] = dict(record.plan_metrics)
+    log_path = record.out_dir / "log.csv"
     log = read_log(log_path) if log_path.is_file() else {}
     n = len(log.get("tick", ()))
-    dt = master.dt
+    dt = record.dt_s
     sim_time = n * dt
-    wall = float(master.wall_loop_s)
-    out["reached_goal"] = master.end_reason == "goal"
-    out["end_reason"] = master.end_reason
+    wall = float(record.loop_wall_s)
+    out["reached_goal"] = record.end_reason == "goal"
+    out["end_reason"] = record.end_reason
     out["sim_time_s"] = sim_time
     out["ticks"] = n
     out["wall_time_s"] = wall  # the loop's; set-up (nodes, plan, stp, SUMO, FMU) is setup_wall_time_s
-    out["setup_wall_time_s"] = float(master.setup_wall_s)
+    out["setup_wall_time_s"] = float(record.setup_wall_s)
     out["real_time_factor"] = sim_time / wall if wall > 0 else 0.0
     if n:
         x, y = log["x_m"], log["y_m"]
-        x0, y0 = (master.paths[0][1].xy[0] if master.paths else (x[0], y[0]))
-        xs, ys = np.concatenate([[x0], x]), np.concatenate([[y0], y])
-        step = np.hypot(np.diff(xs), np.diff(ys))
+        x0, y0 = (record.paths[0][1].xy[0] if record.paths else (x[0], y[0]))
+        step = segment_lengths(np.stack([np.concatenate([[x0], x]), np.concatenate([[y0], y])], axis=-1))
         jumps = np.zeros(n, bool)
         ev = log["event"]
         jumps[:] = [("kidnap" in str(e)) for e in ev]
         dist = float(step[~jumps].sum())
-        cte = cross_track_errors(log, [(t0, np.asarray(p.xy, float)) for t0, p in master.paths])
+        cte = cross_track_errors(log, [(t0, np.asarray(p.xy, float)) for t0, p in record.paths])
         est_err = np.hypot(log["est_x_m"] - x, log["est_y_m"] - y)
         red, stops = rule_violations(log, dt)
         end_heading = sc.route.end_heading_rad
         start_heading = sc.route.start_heading_rad
         # the log holds the state each tick starts from; the run ends one FMU step later
-        final = master.state if master.state is not None and master.end_reason != "error" else None
+        final = record.final_state if record.end_reason != "error" else None
         energy_left = float(final.energy_J) if final is not None else float(log["energy_J"][-1])
         straight = math.hypot(x[-1] - x0, y[-1] - y0)
         out.update({
@@ -118,7 +123,7 @@ def build_summary(master) -> dict[str, Any]:
             "collisions": int(log["collisions"][-1]),
             "red_lights_run": int(red),
             "stop_signs_run": int(stops),
-            "energy_used_J": float(master.energy0 - energy_left),
+            "energy_used_J": float(record.initial_energy_J - energy_left),
             "energy_left_J": energy_left,
             "gps_fix_share": float(np.mean(log["gps_fix"])),
             "max_speed_mps": float(np.max(log["v_mps"])),
@@ -129,26 +134,26 @@ def build_summary(master) -> dict[str, Any]:
                                      "estimate_error_rms_m", "estimate_error_max_m", "initial_orientation_error_deg",
                                      "final_orientation_error_deg", "energy_used_J", "energy_left_J")})
         out.update({"collisions": 0, "red_lights_run": 0, "stop_signs_run": 0})
-    out["transport"] = master.transport.kind
-    out["transport_detail"] = master.transport.describe()
-    out["bus"] = master.transport.counters.to_json()
+    out["transport"] = record.transport_kind
+    out["transport_detail"] = record.transport_detail
+    out["bus"] = record.bus_counters
     out["seed"] = int(sc.simulation.seed)
-    out["run_id"] = master.run_id
-    out["bus_run_id"] = getattr(master, "bus_run_id", "")
+    out["run_id"] = record.run_id
+    out["bus_run_id"] = record.bus_run_id
     out["scenario"] = sc.name
-    out["stp"] = master.stp_info
-    out["node_step_time_s"] = {name: _stats(master.timings[name]) for name in ("sensors", "navigation", "control")}
-    comp = {name: _stats(v) for name, v in master.timings.items()}
+    out["stp"] = record.stp
+    out["node_step_time_s"] = {name: _stats(record.timings[name]) for name in ("sensors", "navigation", "control")}
+    comp = {name: _stats(v) for name, v in record.timings.items()}
     total = sum(c["total_s"] for c in comp.values())
     out["tick_breakdown"] = {name: {"mean_us": c["mean_s"] * 1e6, "p99_us": c["p99_s"] * 1e6,
                                     "share": (c["total_s"] / total if total > 0 else 0.0)}
                              for name, c in comp.items()}
     out["tick_mean_us"] = (total / n * 1e6) if n else 0.0
-    out["replans"] = master.replans
-    out["events"] = master.events
-    out["warnings"] = master.warnings
-    out["error"] = master.error
-    out["versions"] = package_versions()
+    out["replans"] = record.replans
+    out["events"] = record.events
+    out["warnings"] = record.warnings
+    out["error"] = record.error
+    out["versions"] = record.versions
     return out
 
 
