@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
-import math
 import signal
 import sys
 import time
@@ -35,7 +34,7 @@ from cosim.bus.messages import ControlInput, GridMessage, NodeSetup, PathUpdate,
 from cosim.bus.node import RUN_NODES
 from cosim.bus.transport import Transport
 from cosim.errors import CosimError
-from cosim.navigation import PathProgress, kidnap_pose, seed_light_colour
+from cosim.navigation import PathProgress, SensorReadings, kidnap_pose
 from cosim.report.outputs import write_figures, write_paths, write_traffic
 from cosim.report.run_record import RunRecord
 from cosim.report.runlog import RunLog
@@ -43,17 +42,13 @@ from cosim.report.summary import build_summary, write_summary
 from cosim.run_identity import compute_run_id, package_versions
 from cosim.scenario import Scenario, ScenarioError, resolve_map_dir, resolve_net_file, scenario_to_dict
 from cosim.stp_cache import tuned_stp
+from cosim.tick_rules import EndRules, TickRecord, front_zone, log_row, mu_at
 from cosim.traffic import SumoBridge
 from cosim.vehicle import open_vehicle, resolve_fmu_path
-from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
-from cosim.world.state import ReferencePath, TrafficSnapshot, VehicleState
+from cosim.world.state import ControlCommand, Estimate, ReferencePath, TrafficSnapshot, VehicleState
 
 DEFAULT_SCENARIO = "campus_lights_stops"
-#: the seed aborts a run after this many consecutive ticks of contact ("car lost")
-CAR_LOST_CONTACT_TICKS = 41
-#: the goal counts as reached when control says done with the true pose this close to the path's end
-GOAL_TOLERANCE_M = 2.0
 #: the master's own progress along the path (for replanning) is updated every this many ticks
 PROGRESS_EVERY = 10
 #: ... searched this far ahead of the last progress point (more than PROGRESS_EVERY ticks at top speed)
@@ -93,6 +88,28 @@ class RunResult:
     summary: dict[str, Any]
     reached_goal: bool
     end_reason: str
+
+
+class StageClock:
+    """Wall time of each stage of one tick, in COMPONENTS order (a lap per stage)."""
+
+    __slots__ = ("marks",)
+
+    def __init__(self) -> None:
+        self.marks = [time.perf_counter()]
+
+    def lap(self) -> None:
+        """The stage in progress ends now; the next one starts."""
+        self.marks.append(time.perf_counter())
+
+    def restart(self) -> None:
+        """The next stage starts now: the time since the last lap was nobody's (a tick observer's own work)."""
+        self.marks[-1] = time.perf_counter()
+
+    def add_to(self, timings: dict[str, list[float]]) -> None:
+        m = self.marks
+        for i, name in enumerate(COMPONENTS):
+            timings[name].append(m[i + 1] - m[i])
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -143,15 +160,6 @@ def default_out_dir(sc: Scenario) -> Path:
             n += 1
 
 
-def mu_at(sc: Scenario, time_s: float) -> float:
-    """Road friction at a time: the last wet-road event covering it, else the dry value."""
-    mu = sc.events.dry_mu
-    for ev in sc.events.wet_road:
-        if ev.start_time_s <= time_s < ev.end_time_s:
-            mu = ev.mu
-    return mu
-
-
 # ----------------------------------------------------------------------------- the loop
 class Master:
     """One run: set up every part, loop the ticks, write the outputs. ``run()`` once.
@@ -171,6 +179,8 @@ class Master:
         self.scenario_dir = Path(scenario.source_path).parent if scenario.source_path else Path.cwd()
         self.record = RunRecord(scenario=scenario, out_dir=self.out_dir, dt_s=self.dt, versions=package_versions(),
                                 timings={c: [] for c in COMPONENTS})
+        self.end_rules = EndRules(dt_s=self.dt, end_time_s=scenario.simulation.end_time_s,
+                                  stop_when_lost=self.opt.stop_when_lost, max_ticks=self.opt.max_ticks)
         # the world (set up by _load_world)
         self.map_dir: Path | None = None
         self.grid: OccupancyGrid | None = None
@@ -193,9 +203,6 @@ class Master:
         self._checkpoint_index: list[int] = []
         self._progress: PathProgress | None = None
         self._last_est_xy: tuple[float, float] = (0.0, 0.0)
-        self.estimate = None
-        self.readings = None
-        self.command = None
 
     # -- set-up ---------------------------------------------------------------
     def _load_world(self) -> None:
@@ -276,30 +283,83 @@ class Master:
         self.log = RunLog(self.out_dir / "log.csv", flush_every=self.opt.log_flush_every)
 
     # -- one tick -------------------------------------------------------------
-    def _empty_snapshot(self, t: float):
-        from cosim.world.state import TrafficSnapshot
-        return TrafficSnapshot(time_s=t)
+    def _tick(self, k: int) -> bool:
+        """Run tick k in DESIGN's order ("One tick"); False when the run is over (end_reason set)."""
+        t = k * self.dt
+        event = self._kidnap(k, t)
+        clock = StageClock()
+        self.snapshot = self._step_traffic(k, t)                                # 1. traffic
+        clock.lap()
+        if self.opt.tick_observer is not None:
+            self.opt.tick_observer(self, k, "traffic")  # SUMO has stepped; the FMU has not yet
+            clock.restart()
+        sensed = self.state  # the true state this tick starts from (what the sensors read); logged with the estimate
+        readings = self.transport.step("sensors", k, SensorsInput(true_state=sensed, snapshot=self.snapshot))  # 2.
+        clock.lap()
+        est = self.transport.step("navigation", k, readings)                    # 3. navigation
+        clock.lap()
+        mu = mu_at(self.sc, t)
+        cmd = self._control(k, t, est, readings, mu)                            # 4. control
+        clock.lap()
+        self.state = self.vehicle.step(cmd.v_cmd, cmd.steer_rate_cmd, mu, self.dt)  # 5. vehicle
+        clock.lap()
+        if self.bridge is not None:                                             # 6. the ego in SUMO
+            self.bridge.move_ego(self.state)
+        clock.lap()
+        if self._follow_path(k, est):  # the master's own work: progress along the path, a replan on a kidnap
+            event = (event + ";" if event else "") + "replan"
+        front = front_zone(self.grid, sensed, self.sc.vehicle.front_offset_m, self._route_zones,
+                           self.snapshot.light_states, k)
+        self.log.append(log_row(TickRecord(k, t, sensed, readings, est, cmd, mu, front,
+                                           len(self.snapshot.vehicle_ids), len(self.snapshot.person_ids), event)))
+        clock.lap()
+        clock.add_to(self.record.timings)
+        self.tick = k
+        if self.opt.tick_observer is not None:
+            self.opt.tick_observer(self, k, "end")
+        end = self.end_rules.end_reason(k, cmd.done, self.state, self.record.paths[-1][1].xy[-1],
+                                        readings.contact_ticks)
+        if end is not None:
+            self.record.end_reason = end
+            return False
+        return True
 
-    def _front_zone(self, st: VehicleState, tick: int) -> tuple[int, int, str]:
-        v = self.sc.vehicle
-        d = v.front_offset_m
-        fx, fy = st.x + d * math.cos(st.theta), st.y + d * math.sin(st.theta)
-        g = self.grid  # the grid's transform (cell centres at integers), without numpy for one point
-        c = math.floor((fx - g.origin_xy_m[0]) / g.resolution_m + 0.5)
-        r = math.floor((g.origin_xy_m[1] - fy) / g.resolution_m + 0.5)
-        if not (0 <= r < self.grid.height and 0 <= c < self.grid.width):
-            return 0, int(Code.OFF_ROAD), ""
-        code = int(self.grid.codes[r, c])
-        zone = int(self.grid.zone_index[r, c]) if self.grid.zone_index is not None else 0
-        light = ""
-        if code == Code.TRAFFIC_LIGHT:
-            light = (self.snapshot.light_states.get(zone) if self.snapshot is not None else None) or ""
-            if not light:
-                light = seed_light_colour(tick)
-        return zone, code, light
+    def _kidnap(self, k: int, t: float) -> str:
+        """Apply the scenario's kidnap at tick k, if any (the true pose jumps); the log's event text."""
+        jump = kidnap_pose(self.sc, k)
+        if jump is None:
+            return ""
+        self.state = self.vehicle.relocate(*jump)
+        if self.bridge is not None:
+            self.bridge.move_ego(self.state)
+        self.record.events.append({"tick": k, "time_s": t, "event": "kidnap", "to": list(jump)})
+        return "kidnap"
 
-    def _replan(self, tick: int) -> None:
-        est = self.estimate
+    def _step_traffic(self, k: int, t: float) -> TrafficSnapshot:
+        """SUMO steps to the end of the tick (an empty snapshot without a net); kept for the animation."""
+        snapshot = self.bridge.step() if self.bridge is not None else TrafficSnapshot(time_s=t + self.dt)
+        if self._traffic_frames is not None:  # references only (each snapshot is new): the animation draws them
+            self._traffic_frames.append((k, snapshot.vehicle_footprints, snapshot.persons_xy))
+        return snapshot
+
+    def _control(self, k: int, t: float, est: Estimate, readings: SensorReadings, mu: float) -> ControlCommand:
+        return self.transport.step("control", k, ControlInput(time_s=t, estimate=est, flags=readings.flags,
+                                                              v_mps=self.state.v, phi_rad=self.state.phi, mu=mu))
+
+    def _follow_path(self, k: int, est: Estimate) -> bool:
+        """Progress along the path from the estimate; replan when navigation detected a kidnap (True then)."""
+        if self._progress is not None and (k % PROGRESS_EVERY == 0 or est.kidnap_detected):
+            # the estimate before this tick's one: a kidnap detection has already moved the estimate
+            self._progress.update(self._last_est_xy[0], self._last_est_xy[1])
+        if not est.kidnap_detected:
+            self._last_est_xy = (est.x, est.y)
+            return False
+        self._replan(k, est)
+        return True
+
+    def _replan(self, tick: int, est: Estimate) -> None:
+        """A new path from the estimate through the checkpoints not yet passed, sent to the nodes that follow it."""
+        rec = self.record
         passed = self._progress.index if self._progress else 0
         remaining = [cp for cp, i in zip(self._remaining_checkpoints, self._checkpoint_index) if i > passed]
         if not remaining:
@@ -308,8 +368,8 @@ class Master:
         try:
             reply = self._plan(tick, cps, est.theta)
         except CosimError as e:
-            self.record.warnings.append(f"replan at tick {tick} failed ({e}); keeping the old path")
-            self.record.replans.append({"tick": tick, "ok": False, "error": str(e)})
+            rec.warnings.append(f"replan at tick {tick} failed ({e}); keeping the old path")
+            rec.replans.append({"tick": tick, "ok": False, "error": str(e)})
             return
         self._set_path(tick, reply)
         self._last_est_xy = (est.x, est.y)
@@ -318,112 +378,8 @@ class Master:
         upd = PathUpdate(path=reply.path)
         for name in ("sensors", "navigation", "control"):
             self.transport.call(name, "replace_path", upd, tick)
-        self.record.replans.append({"tick": tick, "ok": True, "from_xy": [est.x, est.y], "checkpoints": len(remaining),
-                             "distance_m": reply.metrics.get("distance_m")})
-
-    def _tick(self, k: int) -> bool:
-        """Run tick k; False when the run is over (end_reason set)."""
-        sc, tr, dt = self.sc, self.transport, self.dt
-        pc = time.perf_counter
-        t = k * dt
-        event = ""
-
-        jump = kidnap_pose(sc, k)
-        if jump is not None:
-            self.state = self.vehicle.relocate(*jump)
-            if self.bridge is not None:
-                self.bridge.move_ego(self.state)
-            event = "kidnap"
-            self.record.events.append({"tick": k, "time_s": t, "event": "kidnap", "to": list(jump)})
-        t0 = pc()
-        self.snapshot = self.bridge.step() if self.bridge is not None else self._empty_snapshot(t + dt)
-        if self._traffic_frames is not None:  # references only (each snapshot is new): the animation draws them
-            self._traffic_frames.append((k, self.snapshot.vehicle_footprints, self.snapshot.persons_xy))
-        t1 = pc()
-        if self.opt.tick_observer is not None:
-            self.opt.tick_observer(self, k, "traffic")  # SUMO has stepped; the FMU has not yet
-            t1 = pc()  # an observer's own work is no component's
-        sensed = self.state  # the true state this tick starts from (what the sensors read); logged with the estimate
-        readings = tr.step("sensors", k, SensorsInput(true_state=sensed, snapshot=self.snapshot))
-        t2 = pc()
-        est = tr.step("navigation", k, readings)
-        t3 = pc()
-        mu = mu_at(sc, t)
-        cmd = tr.step("control", k, ControlInput(time_s=t, estimate=est, flags=readings.flags, v_mps=self.state.v,
-                                                 phi_rad=self.state.phi, mu=mu))
-        t4 = pc()
-        self.state = self.vehicle.step(cmd.v_cmd, cmd.steer_rate_cmd, mu, dt)
-        t5 = pc()
-        if self.bridge is not None:
-            self.bridge.move_ego(self.state)
-        t6 = pc()
-        self.readings, self.estimate, self.command = readings, est, cmd
-        st = sensed
-        if self._progress is not None and (k % PROGRESS_EVERY == 0 or est.kidnap_detected):
-            # the estimate before this tick's one: a kidnap detection has already moved the estimate
-            self._progress.update(self._last_est_xy[0], self._last_est_xy[1])
-        self._last_est_xy = (est.x, est.y) if not est.kidnap_detected else self._last_est_xy
-        if est.kidnap_detected:
-            event = (event + ";" if event else "") + "replan"
-            self._replan(k)
-        zone, code, light = self._front_zone(st, k)
-        if zone not in self._route_zones:
-            zone, light = 0, ""  # a zone the path does not pass through (the road beside it) is not the car's
-        f = readings.flags
-        P = est.covariance
-        gps = readings.gps_xy
-        # floats as float, flags as 0/1 ints, text as str (RunLog writes floats with repr: lossless)
-        nan = math.nan
-        self.log.append_row(k, (
-            t,
-            float(st.x), float(st.y), float(st.theta), float(st.phi), float(st.v), float(st.a), float(st.energy_J),
-            float(st.power_W),
-            float(est.x), float(est.y), float(est.theta), float(P[0, 0]), float(P[1, 1]), float(P[2, 2]),
-            float(est.speed_cap_mps), float(cmd.v_cmd), float(cmd.steer_rate_cmd), float(mu),
-            float(gps[0]) if gps is not None else nan, float(gps[1]) if gps is not None else nan,
-            float(f.vehicle_ahead_distance_m),
-        ), (
-            int(bool(cmd.done)), int(gps is not None),
-            int(f.red_light), int(f.stop_sign), int(f.person), int(f.crosswalk), int(f.speed_limit),
-            int(f.inherent_collision), int(f.proximity_collision), int(f.gps_lost), int(f.energy_empty),
-            int(bool(est.kidnap_detected)),
-            int(readings.collisions), int(readings.contact_ticks), zone, code,
-            len(self.snapshot.vehicle_ids), len(self.snapshot.person_ids), int(f.vehicle_ahead),
-        ), (str(cmd.reason), light, event))
-        t7 = pc()
-        tm = self.record.timings
-        tm["traffic"].append(t1 - t0)
-        tm["sensors"].append(t2 - t1)
-        tm["navigation"].append(t3 - t2)
-        tm["control"].append(t4 - t3)
-        tm["vehicle"].append(t5 - t4)
-        tm["ego"].append(t6 - t5)
-        tm["master"].append(t7 - t6)
-        self.tick = k
-        if self.opt.tick_observer is not None:
-            self.opt.tick_observer(self, k, "end")
-        # end conditions
-        st = self.state
-        if cmd.done:
-            end = self.record.paths[-1][1].xy[-1]
-            if math.hypot(st.x - end[0], st.y - end[1]) <= GOAL_TOLERANCE_M:
-                self.record.end_reason = "goal"
-            else:
-                self.record.end_reason = "stopped_short_of_goal"
-            return False
-        if st.energy_J <= 0.0 and abs(st.v) < 1e-6:
-            self.record.end_reason = "energy"
-            return False
-        if readings.contact_ticks >= CAR_LOST_CONTACT_TICKS and self.opt.stop_when_lost:
-            self.record.end_reason = "car_lost"
-            return False
-        if (k + 1) * dt >= sc.simulation.end_time_s - 1e-9:
-            self.record.end_reason = "end_time"
-            return False
-        if self.opt.max_ticks is not None and k + 1 >= self.opt.max_ticks:
-            self.record.end_reason = "max_ticks"
-            return False
-        return True
+        rec.replans.append({"tick": tick, "ok": True, "from_xy": [est.x, est.y], "checkpoints": len(remaining),
+                            "distance_m": reply.metrics.get("distance_m")})
 
     # -- the run --------------------------------------------------------------
     def loop(self) -> None:

@@ -10,7 +10,7 @@ import pytest
 
 from cosim.master import RunOptions, run_scenario
 from cosim.report.outputs import write_figures
-from cosim.report.runlog import COLUMNS, FLOAT_COLUMNS, INT_COLUMNS, TEXT_COLUMNS, RunLog, read_log
+from cosim.report.runlog import COLUMNS, FLOAT_COLUMNS, INT_COLUMNS, TEXT_COLUMNS, LogRow, RunLog, read_log
 from cosim.report.summary import rule_violations
 from cosim.scenario import load_scenario
 from cosim.world.codes import Code
@@ -27,24 +27,24 @@ PLAN_KEYS = ("distance_m", "predicted_duration_s", "mean_velocity_kmh", "speed_k
 def _row(rng, tick):
     floats = tuple(float(v) for v in rng.normal(size=len(FLOAT_COLUMNS)) * 1e3)
     ints = tuple(int(v) for v in rng.integers(0, 3, size=len(INT_COLUMNS)))
-    return floats, ints, ("red_light, then go", "r", "")
+    return LogRow(tick, *floats, *ints, "red_light, then go", "r", "")
 
 
 def test_log_is_lossless_and_readable_before_close(tmp_path):
     rng = np.random.default_rng(0)
     log = RunLog(tmp_path / "log.csv", flush_every=10)
     rows = [_row(rng, k) for k in range(25)]
-    for k, (f, i, t) in enumerate(rows):
-        log.append_row(k, f, i, t)
+    for row in rows:
+        log.append(row)
     early = read_log(tmp_path / "log.csv")  # a crash now keeps the two flushed blocks
     assert len(early["tick"]) == 20
     log.close()
     back = read_log(tmp_path / "log.csv")
     assert list(back) == list(COLUMNS) and len(back["tick"]) == 25
-    for j, name in enumerate(FLOAT_COLUMNS):
-        assert [v.hex() for v in back[name]] == [r[0][j].hex() for r in rows]
+    for name in FLOAT_COLUMNS:
+        assert [v.hex() for v in back[name]] == [getattr(r, name).hex() for r in rows]
     assert back["reason"][3] == "red_light; then go"  # no separator inside a cell
-    assert list(back["done"]) == [float(r[1][0]) for r in rows]
+    assert list(back["done"]) == [float(r.done) for r in rows]
     assert set(TEXT_COLUMNS) <= set(back)
 
 

@@ -11,74 +11,105 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
-from typing import Sequence
+from typing import NamedTuple, get_type_hints
 
 import numpy as np
 
-#: Columns of log.csv, in order (SI units; headings rad; flags 0/1): the tick, then floats, integers, text.
-#: A row is one tick: time_s and the true state it starts from (what the sensors read), the estimate and
-#: the commands computed in it.
-FLOAT_COLUMNS: tuple[str, ...] = (
-    "time_s",
-    "x_m", "y_m", "theta_rad", "phi_rad", "v_mps", "a_mps2", "energy_J", "power_W",
-    "est_x_m", "est_y_m", "est_theta_rad", "cov_xx", "cov_yy", "cov_tt", "speed_cap_mps",
-    "v_cmd_mps", "steer_rate_cmd_radps", "mu", "gps_x_m", "gps_y_m", "vehicle_ahead_distance_m",
-)
-INT_COLUMNS: tuple[str, ...] = (
-    "done", "gps_fix", "red_light", "stop_sign", "person", "crosswalk", "speed_limit", "inherent_collision",
-    "proximity_collision", "gps_lost", "energy_empty", "kidnap_detected",
-    "collisions", "contact_ticks", "front_zone", "front_code", "n_vehicles", "n_persons", "vehicle_ahead",
-)
-TEXT_COLUMNS: tuple[str, ...] = ("reason", "front_light", "event")
-COLUMNS: tuple[str, ...] = ("tick",) + FLOAT_COLUMNS + INT_COLUMNS + TEXT_COLUMNS
+
+class LogRow(NamedTuple):
+    """One row of log.csv, one field per column, in column order (SI units; headings rad; flags 0/1).
+
+    A row is one tick: time_s and the true state it starts from (what the
+    sensors read), the estimate and the commands computed in it. The fields
+    come in four groups, in this order: the tick, floats, integers, text.
+    Floats must be Python floats and integers Python ints (the writer formats
+    them with ``repr`` and ``str``).
+    """
+
+    tick: int
+    # floats
+    time_s: float
+    x_m: float
+    y_m: float
+    theta_rad: float
+    phi_rad: float
+    v_mps: float
+    a_mps2: float
+    energy_J: float
+    power_W: float
+    est_x_m: float
+    est_y_m: float
+    est_theta_rad: float
+    cov_xx: float
+    cov_yy: float
+    cov_tt: float
+    speed_cap_mps: float
+    v_cmd_mps: float
+    steer_rate_cmd_radps: float
+    mu: float
+    gps_x_m: float
+    gps_y_m: float
+    vehicle_ahead_distance_m: float
+    # integers (flags 0/1, counts, zone and code)
+    done: int
+    gps_fix: int
+    red_light: int
+    stop_sign: int
+    person: int
+    crosswalk: int
+    speed_limit: int
+    inherent_collision: int
+    proximity_collision: int
+    gps_lost: int
+    energy_empty: int
+    kidnap_detected: int
+    collisions: int
+    contact_ticks: int
+    front_zone: int
+    front_code: int
+    n_vehicles: int
+    n_persons: int
+    vehicle_ahead: int
+    # text
+    reason: str
+    front_light: str
+    event: str
+
+
+_KIND = get_type_hints(LogRow)
+#: Columns of log.csv, in order: the fields of :class:`LogRow`.
+COLUMNS: tuple[str, ...] = LogRow._fields
+FLOAT_COLUMNS: tuple[str, ...] = tuple(n for n in COLUMNS if _KIND[n] is float)
+INT_COLUMNS: tuple[str, ...] = tuple(n for n in COLUMNS[1:] if _KIND[n] is int)
+TEXT_COLUMNS: tuple[str, ...] = tuple(n for n in COLUMNS if _KIND[n] is str)
+if COLUMNS != ("tick",) + FLOAT_COLUMNS + INT_COLUMNS + TEXT_COLUMNS:  # the writer's slices rely on the grouping
+    raise TypeError("LogRow: fields must be the tick, then floats, then integers, then text")
+_FLOATS = slice(1, 1 + len(FLOAT_COLUMNS))
+_INTS = slice(_FLOATS.stop, _FLOATS.stop + len(INT_COLUMNS))
+_TEXTS = slice(_INTS.stop, None)
 
 
 def _text(v: str) -> str:
     return v.replace(",", ";").replace("\n", " ").replace('"', "'")
 
 
-def _cell(v) -> str:
-    """One value as CSV text: floats by repr (exact), bools as 0/1, text without separators."""
-    t = type(v)
-    if t is float or t is int:
-        return repr(v)
-    if t is bool or t is np.bool_:
-        return "1" if v else "0"
-    if t is str:
-        return _text(v)
-    if isinstance(v, (float, np.floating)):
-        return repr(float(v))
-    if isinstance(v, (int, np.integer)):
-        return repr(int(v))
-    return _cell(str(v))
-
-
 class RunLog:
     """Append-only CSV log. Use as a context manager or call ``close()``; closing flushes."""
 
-    def __init__(self, path: str | Path, columns: Sequence[str] = COLUMNS, flush_every: int = 50) -> None:
+    def __init__(self, path: str | Path, flush_every: int = 50) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.columns = tuple(columns)
         self.flush_every = max(1, int(flush_every))
         self._file = open(self.path, "w", newline="")
-        self._file.write(",".join(self.columns) + "\n")
+        self._file.write(",".join(COLUMNS) + "\n")
         self._file.flush()
         self._buffer: list[str] = []
         self.rows = 0
 
-    def append_row(self, tick: int, floats: Sequence[float], ints: Sequence[int], texts: Sequence[str]) -> None:
-        """The fast path for rows in :data:`COLUMNS` order (floats by repr, C-level joins)."""
-        self._buffer.append(f"{tick},{','.join(map(repr, floats))},{','.join(map(str, ints))},"
-                            f"{','.join(map(_text, texts))}")
-        self.rows += 1
-        if len(self._buffer) >= self.flush_every:
-            self.flush()
-
-    def append(self, values: Sequence) -> None:
-        if len(values) != len(self.columns):
-            raise ValueError(f"log row has {len(values)} values for {len(self.columns)} columns")
-        self._buffer.append(",".join([_cell(v) for v in values]))
+    def append(self, row: LogRow) -> None:
+        """Add one tick's row (floats by repr: exact; C-level joins: this runs every tick)."""
+        self._buffer.append(f"{row[0]},{','.join(map(repr, row[_FLOATS]))},{','.join(map(str, row[_INTS]))},"
+                            f"{','.join(map(_text, row[_TEXTS]))}")
         self.rows += 1
         if len(self._buffer) >= self.flush_every:
             self.flush()
