@@ -40,7 +40,8 @@ from cosim.report.run_record import RunRecord
 from cosim.report.runlog import RunLog
 from cosim.report.summary import build_summary, write_summary
 from cosim.run_identity import compute_run_id, package_versions
-from cosim.scenario import Scenario, ScenarioError, resolve_map_dir, resolve_net_file, scenario_to_dict
+from cosim.scenario import (Scenario, ScenarioError, resolve_map_dir, resolve_net_file, scenario_to_dict,
+                            write_scenario_toml)
 from cosim.stp_cache import tuned_stp
 from cosim.tick_rules import EndRules, TickRecord, front_zone, log_row, mu_at
 from cosim.traffic import SumoBridge
@@ -113,40 +114,6 @@ class StageClock:
 
 
 # ----------------------------------------------------------------------------- helpers
-def scenario_for_toml(sc: Scenario) -> dict[str, Any]:
-    """The scenario as plain TOML-able data (None dropped; infinities kept as floats)."""
-    def clean(v):
-        if isinstance(v, dict):
-            return {k: clean(x) for k, x in v.items() if x is not None}
-        if isinstance(v, (list, tuple)):
-            return [clean(x) for x in v]
-        return v
-    d = dataclasses.asdict(sc)
-    d.pop("source_path", None)
-    if sc.source_path:  # paths relative to the original file become absolute, so the copy runs from anywhere
-        base = Path(sc.source_path).resolve().parent
-
-        def absolute(p: str | None, is_map: bool = False) -> str | None:
-            if not p or Path(p).is_absolute() or p.startswith("builtin"):
-                return p
-            cand = (base / p).resolve()
-            if is_map:  # a map may also be a name under maps/
-                return str(cand) if (cand / "grid.json").is_file() else p
-            return str(cand)  # files are relative to the scenario's folder
-
-        d["map"] = absolute(d["map"], is_map=True)
-        d["vehicle"]["fmu"] = absolute(d["vehicle"]["fmu"])
-        d["traffic"]["route_file"] = absolute(d["traffic"]["route_file"])
-        d["transport"]["zenoh_config"] = absolute(d["transport"]["zenoh_config"])
-    return clean(d)
-
-
-def write_scenario_toml(sc: Scenario, path: Path) -> None:
-    import tomli_w
-
-    path.write_text(tomli_w.dumps(scenario_for_toml(sc)))
-
-
 def default_out_dir(sc: Scenario) -> Path:
     stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
     paths.RUNS_DIR.mkdir(parents=True, exist_ok=True)
@@ -168,7 +135,7 @@ class Master:
     the attributes here are the loop's own working state.
     """
 
-    def __init__(self, scenario: Scenario, transport: Transport, out_dir: Path,
+    def __init__(self, scenario: Scenario, scenario_dir: Path | None, transport: Transport, out_dir: Path,
                  options: RunOptions | None = None) -> None:
         self.sc = scenario
         self.transport = transport
@@ -176,7 +143,8 @@ class Master:
         self.opt = options or RunOptions()
         self.dt = float(scenario.simulation.dt_s)
         self.real_time = self.opt.real_time if self.opt.real_time is not None else scenario.simulation.real_time
-        self.scenario_dir = Path(scenario.source_path).parent if scenario.source_path else Path.cwd()
+        #: the scenario file's folder (its relative paths start there); None: the working directory
+        self.scenario_dir = Path(scenario_dir) if scenario_dir is not None else None
         self.record = RunRecord(scenario=scenario, out_dir=self.out_dir, dt_s=self.dt, versions=package_versions(),
                                 timings={c: [] for c in COMPONENTS})
         self.end_rules = EndRules(dt_s=self.dt, end_time_s=scenario.simulation.end_time_s,
@@ -208,20 +176,20 @@ class Master:
     def _load_world(self) -> None:
         sc = self.sc
         if len(sc.route.checkpoints) < 2:
-            raise ScenarioError(f"{sc.source_path or sc.name}: route.checkpoints: need a start and a goal "
+            raise ScenarioError(f"{sc.name}: route.checkpoints: need a start and a goal "
                                 f"(got {len(sc.route.checkpoints)} point(s))")
-        self.map_dir = resolve_map_dir(sc)
+        self.map_dir = resolve_map_dir(sc, self.scenario_dir)
         try:
             self.grid = OccupancyGrid.load(self.map_dir)
         except (FileNotFoundError, ValueError) as e:
-            raise ScenarioError(f"{sc.source_path or sc.name}: map {sc.map!r}: {e}") from None
-        self.net_file = resolve_net_file(sc)
+            raise ScenarioError(f"{sc.name}: map {sc.map!r}: {e}") from None
+        self.net_file = resolve_net_file(sc, self.scenario_dir)
         self.fmu_file = resolve_fmu_path(sc.vehicle.fmu, sc.vehicle.fmi_version, self.scenario_dir)
         self.record.run_id = compute_run_id(sc, self.map_dir, self.net_file, self.fmu_file, self.record.versions)
 
     def _node_setup(self, **extra) -> NodeSetup:
-        return NodeSetup(scenario=scenario_to_dict(self.sc), grid=self._grid_msg, scenario_dir=str(self.scenario_dir),
-                         **extra)
+        return NodeSetup(scenario=scenario_to_dict(self.sc), grid=self._grid_msg,
+                         scenario_dir=str(self.scenario_dir or Path.cwd()), **extra)
 
     def _set_path(self, tick: int, reply: PlanReply) -> None:
         path = reply.path
@@ -252,7 +220,7 @@ class Master:
         self._load_world()
         self._grid_msg = GridMessage.from_grid(self.grid)
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        write_scenario_toml(sc, self.out_dir / "scenario.toml")
+        write_scenario_toml(sc, self.scenario_dir, self.out_dir / "scenario.toml")
         # the bus tells runs apart by run id plus a random suffix: two runs of one scenario are still two runs
         rec.bus_run_id = f"{rec.run_id}.{uuid.uuid4().hex[:8]}"
         self.transport.open(rec.bus_run_id, RUN_NODES)
@@ -275,7 +243,8 @@ class Master:
         self.state = self.vehicle.state
         rec.initial_energy_J = float(self.state.energy_J)
         if self.net_file is not None:
-            self.bridge = SumoBridge(self.net_file, self.grid, sc, out_dir=self.out_dir / "sumo", gui=self.opt.gui)
+            self.bridge = SumoBridge(self.net_file, self.grid, sc, scenario_dir=self.scenario_dir,
+                                     out_dir=self.out_dir / "sumo", gui=self.opt.gui)
             self.bridge.start(path.xy, self.state)
         else:
             rec.warnings.append(f"map {sc.map!r} has no SUMO net (sumo_nets/{Path(sc.map).name}/): "
@@ -468,8 +437,11 @@ class Master:
 
 
 # ----------------------------------------------------------------------------- entry point
-def run_scenario(sc: Scenario, options: RunOptions | None = None) -> RunResult:
-    """Run a loaded scenario end to end and write its outputs; raises CosimError subclasses on failure."""
+def run_scenario(sc: Scenario, scenario_dir: Path | None, options: RunOptions | None = None) -> RunResult:
+    """Run a loaded scenario end to end and write its outputs; raises CosimError subclasses on failure.
+
+    ``scenario_dir``: the scenario file's folder, where its relative paths start (None: the working directory).
+    """
     opt = options or RunOptions()
     out_dir = Path(opt.out) if opt.out else default_out_dir(sc)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -477,14 +449,14 @@ def run_scenario(sc: Scenario, options: RunOptions | None = None) -> RunResult:
         sc = dataclasses.replace(sc, transport=dataclasses.replace(sc.transport, kind=opt.transport))
     if opt.real_time is not None:
         sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, real_time=opt.real_time))
-    transport, procs = make_transport(sc, out_dir, endpoint=opt.endpoint, pattern=opt.pattern)
+    transport, procs = make_transport(sc, scenario_dir, out_dir, endpoint=opt.endpoint, pattern=opt.pattern)
     old_term = None
     try:
         if procs is not None:
             procs.start()
             # a SIGTERM to the master stops the children too (via the finally below)
             old_term = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
-        master = Master(sc, transport, out_dir, opt)
+        master = Master(sc, scenario_dir, transport, out_dir, opt)
         result = master.run()
     finally:
         if procs is not None:

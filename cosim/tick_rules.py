@@ -11,6 +11,8 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import numpy as np
+
 from cosim.navigation import SensorReadings, seed_light_colour
 from cosim.report.runlog import LogRow
 from cosim.scenario import Scenario
@@ -49,9 +51,7 @@ def front_zone(grid: OccupancyGrid, state: VehicleState, front_offset_m: float, 
     """The zone, code and light under the front point of a car at ``state`` (rear axle) at ``tick``."""
     fx = state.x + front_offset_m * math.cos(state.theta)
     fy = state.y + front_offset_m * math.sin(state.theta)
-    # the grid's transform (cell centres at integers), without numpy for one point
-    c = math.floor((fx - grid.origin_xy_m[0]) / grid.resolution_m + 0.5)
-    r = math.floor((grid.origin_xy_m[1] - fy) / grid.resolution_m + 0.5)
+    r, c = grid.world_to_cell(np.array([fx, fy])).tolist()
     if not (0 <= r < grid.height and 0 <= c < grid.width):
         return FrontZone(0, int(Code.OFF_ROAD), "")
     code = int(grid.codes[r, c])

@@ -18,11 +18,12 @@ from cosim.errors import CosimError
 from cosim.scenario import Scenario, ScenarioError
 
 
-def make_transport(sc: Scenario, out_dir: Path, endpoint: str | None = None,
+def make_transport(sc: Scenario, scenario_dir: Path | None, out_dir: Path, endpoint: str | None = None,
                    pattern: str | None = None) -> tuple[Transport, NodeProcesses | None]:
     """The transport ``sc.transport`` asks for, and its child node processes (None in process or none started).
 
-    ``endpoint`` and ``pattern`` override the scenario's (--endpoint, benchmarks); the
+    A relative ``transport.zenoh_config`` starts at ``scenario_dir`` (the scenario file's folder; None: the
+    working directory). ``endpoint`` and ``pattern`` override the scenario's (--endpoint, benchmarks); the
     children's logs go to ``out_dir/nodes``.
     """
     tc = sc.transport
@@ -32,8 +33,8 @@ def make_transport(sc: Scenario, out_dir: Path, endpoint: str | None = None,
         raise CosimError(f"unknown transport {tc.kind!r}: use zenoh or inprocess")
     chosen_endpoint = endpoint or tc.endpoint
     cfg_file = tc.zenoh_config
-    if cfg_file and not Path(cfg_file).is_absolute() and sc.source_path:
-        cfg_file = str(Path(sc.source_path).parent / cfg_file)
+    if cfg_file and not Path(cfg_file).is_absolute() and scenario_dir is not None:
+        cfg_file = str(Path(scenario_dir) / cfg_file)
     unknown = sorted(set(tc.external_nodes) - set(RUN_NODES))
     if unknown:
         raise ScenarioError(f"transport.external_nodes: unknown node(s) {unknown}; the nodes are "
