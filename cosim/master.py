@@ -108,6 +108,7 @@ class StageClock:
         self.marks[-1] = time.perf_counter()
 
     def add_to(self, timings: dict[str, list[float]]) -> None:
+        """Append each stage's seconds to its component's list."""
         m = self.marks
         for i, name in enumerate(COMPONENTS):
             timings[name].append(m[i + 1] - m[i])
@@ -115,6 +116,7 @@ class StageClock:
 
 # ----------------------------------------------------------------------------- helpers
 def default_out_dir(sc: Scenario) -> Path:
+    """A new, empty folder for a run's outputs: runs/<scenario>-<UTC time>[-n]."""
     stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
     paths.RUNS_DIR.mkdir(parents=True, exist_ok=True)
     n = 1

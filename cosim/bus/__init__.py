@@ -5,6 +5,7 @@
     from cosim.bus.transport import InProcessTransport            # direct calls (fastest)
     from cosim.bus.zenoh_bus import ZenohTransport, serve_node    # master side / node side over Zenoh
     from cosim.bus.processes import NodeProcesses                 # child node processes and their supervision
+    from cosim.bus.launch import make_transport                   # a run's transport and its node processes
     from cosim.bus import codec                                   # lossless msgpack wire format
 
 A transport is used the same way whatever carries it: ``open(run_id, names)``,
