@@ -16,7 +16,7 @@ from cosim.bus.transport import InProcessTransport
 from cosim.bus.zenoh_bus import NodeServer, ZenohTransport, free_loopback_endpoint, node_key, open_session
 from cosim.errors import NodeError
 
-COUNTER = "tests.test_bus_helpers:CounterNode"
+COUNTER = "tests.bus_helpers:CounterNode"
 
 
 def _reference_totals(n: int, seed: int = 5) -> list[float]:
@@ -93,7 +93,7 @@ def test_a_node_that_does_not_answer_in_time_is_named(served_counter):
     tr, _, _ = served_counter
     tr.node_timeout_s = 0.5
     t0 = time.monotonic()
-    with pytest.raises(NodeError, match=r"node tests.test_bus_helpers:CounterNode did not answer sleep within 0.5 s"):
+    with pytest.raises(NodeError, match=r"node tests.bus_helpers:CounterNode did not answer sleep within 0.5 s"):
         tr._request(COUNTER, CALL, 0, 2.0, op="sleep", timeout_s=0.5, what="sleep")
     assert time.monotonic() - t0 < 1.5
     time.sleep(1.8)  # the late reply arrives and is dropped as stale; the next call is answered normally
@@ -119,7 +119,7 @@ def test_dead_child_process_is_noticed_within_a_second(tmp_path):
         tr.setup(COUNTER, {"seed": 1})
         assert tr.step(COUNTER, 0, 1.0)["tick"] == 0
         t0 = time.monotonic()
-        with pytest.raises(NodeError, match=r"node tests.test_bus_helpers:CounterNode \(pid \d+\) exited with code 7"):
+        with pytest.raises(NodeError, match=r"node tests.bus_helpers:CounterNode \(pid \d+\) exited with code 7"):
             tr.call(COUNTER, "crash", None)
         assert time.monotonic() - t0 < 1.0
     finally:
@@ -196,7 +196,7 @@ def test_unknown_node_names_are_refused_with_the_choices():
     with pytest.raises(CosimError, match="unknown node 'navigaton'.*control.*guidance.*navigation.*sensors"):
         make_node("navigaton")
     with pytest.raises(CosimError, match="cannot load"):
-        make_node("tests.test_bus_helpers:NoSuchNode")
+        make_node("tests.bus_helpers:NoSuchNode")
 
 
 def test_an_external_node_that_dies_is_noticed_without_waiting_for_the_timeout():

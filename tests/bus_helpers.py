@@ -1,4 +1,4 @@
-"""Small nodes for the bus tests (importable by child processes as tests.test_bus_helpers:NAME)."""
+"""Small nodes for the bus tests (importable by child processes as tests.bus_helpers:NAME)."""
 
 from __future__ import annotations
 
