@@ -51,7 +51,7 @@ def front_zone(grid: OccupancyGrid, state: VehicleState, front_offset_m: float, 
     """The zone, code and light under the front point of a car at ``state`` (rear axle) at ``tick``."""
     fx = state.x + front_offset_m * math.cos(state.theta)
     fy = state.y + front_offset_m * math.sin(state.theta)
-    r, c = grid.world_to_cell(np.array([fx, fy])).tolist()
+    r, c = grid.world_to_cell_scalar(fx, fy)
     if not (0 <= r < grid.height and 0 <= c < grid.width):
         return FrontZone(0, int(Code.OFF_ROAD), "")
     code = int(grid.codes[r, c])

@@ -73,3 +73,14 @@ def test_dynamic_layer_paints_persons_and_vehicles():
     assert layer[12, 40] == Code.PERSON and layer[12, 41] == Code.PERSON  # 0.3 m radius > 1 cell
     assert layer[26, 13] == Code.OFF_ROAD and g.codes[26, 13] == Code.ROAD
     assert np.array_equal(paint_dynamic_layer(g, TrafficSnapshot()), g.codes)
+
+
+def test_scalar_world_to_cell_is_the_array_path_to_the_bit():
+    g = OccupancyGrid(np.ones((50, 80), np.uint8), resolution_m=0.2, origin_xy_m=(-3.1, 7.7))
+    rng = np.random.default_rng(4)
+    # random points, and points exactly on cell borders (where the rounding decides)
+    pts = np.concatenate([rng.uniform(-10, 20, (2000, 2)),
+                          np.stack([-3.1 + 0.1 * np.arange(-20, 200), 7.7 - 0.1 * np.arange(-20, 200)], axis=1)])
+    expected = g.world_to_cell(pts)
+    got = np.array([g.world_to_cell_scalar(float(x), float(y)) for x, y in pts])
+    assert np.array_equal(got, expected)

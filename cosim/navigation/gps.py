@@ -51,7 +51,7 @@ class BreakupZones:
 
     def contains(self, x: float, y: float) -> bool:
         g = self.grid
-        row, col = g.world_to_cell(np.array([x, y])).tolist()
+        row, col = g.world_to_cell_scalar(x, y)
         if 0 <= row < g.height and 0 <= col < g.width:
             if g.codes[row, col] == _BREAKUP:
                 return True

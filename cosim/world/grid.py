@@ -8,6 +8,7 @@ Every conversion between cells and world metres goes through this class.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -128,6 +129,12 @@ class OccupancyGrid:
     def world_to_cell(self, xy: np.ndarray) -> np.ndarray:
         """World points (..., 2) -> integer (row, col) of the containing cell (unclipped)."""
         return np.floor(self.world_to_cell_float(xy) + 0.5).astype(np.int64)
+
+    def world_to_cell_scalar(self, x_m: float, y_m: float) -> tuple[int, int]:
+        """One world point -> (row, col), as ``world_to_cell`` to the bit; plain floats, for the per-tick path."""
+        col = math.floor((x_m - self.origin_xy_m[0]) / self.resolution_m + 0.5)
+        row = math.floor((self.origin_xy_m[1] - y_m) / self.resolution_m + 0.5)
+        return row, col
 
     def cell_to_world(self, rc: np.ndarray) -> np.ndarray:
         """(row, col) (..., 2), integer or fractional -> world xy of that point (cell centres at integers)."""
