@@ -89,6 +89,7 @@ def test_foreign_and_stale_replies_are_dropped_and_counted(served_counter):
     assert tr.counters.stale_dropped >= 9
 
 
+@pytest.mark.slow
 def test_a_node_that_does_not_answer_in_time_is_named(served_counter):
     tr, _, _ = served_counter
     tr.node_timeout_s = 0.5

@@ -262,6 +262,7 @@ def test_an_import_never_replaces_an_existing_map_without_force(tmp_path, monkey
         assert code == 2 and "already exist" not in err and ("not found" in err or "not a folder" in err)
 
 
+@pytest.mark.slow
 def test_a_drawn_map_is_rebuilt_in_its_own_folder(tmp_path, monkeypatch, capsys):
     import shutil
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 from typer.testing import CliRunner
 
 from cosim.cli import app
@@ -46,6 +47,7 @@ def test_plan_json_prints_the_design_keys(tmp_path):
     assert not list(tmp_path.glob("*.png"))  # no plot unless asked
 
 
+@pytest.mark.slow
 def test_plan_table_and_plot(tmp_path):
     sc = _scenario(tmp_path, mode="seed")
     out = tmp_path / "plots"

@@ -41,6 +41,7 @@ def quick(**kw) -> RunOptions:
     return RunOptions(progress=False, plots=False, animation=False, **kw)
 
 
+@pytest.mark.slow
 def test_inprocess_and_zenoh_logs_are_identical(tmp_path):
     from cosim.bus.zenoh_bus import free_loopback_endpoint
 
@@ -85,6 +86,7 @@ def _children_of(pid: int) -> dict[int, str]:
     return out
 
 
+@pytest.mark.slow
 def test_killing_a_node_ends_the_run_naming_it(tmp_path):
     from cosim.bus.zenoh_bus import free_loopback_endpoint
 
@@ -122,6 +124,7 @@ def test_killing_a_node_ends_the_run_naming_it(tmp_path):
         pytest.fail(f"child {pid} survived the master")
 
 
+@pytest.mark.slow
 def test_a_node_started_by_hand_joins_the_run(tmp_path):
     from cosim.bus.zenoh_bus import free_loopback_endpoint
 
@@ -208,6 +211,7 @@ def test_shipped_scenarios_reach_their_goals(tmp_path, name):
     assert s["final_orientation_error_deg"] < 30.0
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_every_child_and_keeps_the_log(tmp_path):
     from cosim.bus.zenoh_bus import free_loopback_endpoint
 
@@ -238,6 +242,7 @@ def test_ctrl_c_stops_every_child_and_keeps_the_log(tmp_path):
     assert json.loads((out / "summary.json").read_text())["end_reason"] == "interrupted"
 
 
+@pytest.mark.slow
 def test_a_failure_before_tick_0_still_leaves_a_summary(tmp_path):
     from cosim.bus.zenoh_bus import free_loopback_endpoint
 

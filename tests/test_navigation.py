@@ -118,6 +118,7 @@ def test_breakup_covariance_grows_then_shrinks():
     assert all(not i[1] for i in info[a:b + 1])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("filt", ["ekf", "ukf"])
 def test_nees_inside_chi_square_band_monte_carlo(filt):
     """50 seeded runs from initial errors drawn from P0: the mean NEES per tick stays in the 95% band."""

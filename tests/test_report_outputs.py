@@ -115,6 +115,7 @@ def test_summary_has_the_design_keys_and_agrees_with_the_log(short_run):
     assert load_scenario(out / "scenario.toml").simulation.seed == s["seed"]
 
 
+@pytest.mark.slow
 def test_plots_and_animation_are_written(short_run):
     out, _ = short_run
     assert write_figures(out, plots=True, animation=True) == []

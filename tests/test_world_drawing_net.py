@@ -103,6 +103,7 @@ def test_plus_drawing_becomes_a_net_with_marks_where_drawn(tmp_path):
     assert (r.map_dir / "drawing.json").is_file()  # the map folder is self-contained
 
 
+@pytest.mark.slow
 def test_skeleton_graph_of_the_track_finds_its_four_junctions():
     d = load_drawing(MAPS / "track")
     grid = rasterise_drawing(d)
@@ -254,6 +255,7 @@ def test_a_roundabout_with_a_stray_blob_builds_a_connected_net(tmp_path):
     assert all(x.length_m() > 20.0 for x in g.segments.values())  # no speck, no spur
 
 
+@pytest.mark.slow
 def test_the_seed_ist_campus_drawing_becomes_a_drivable_net(seed_maps_dir, tmp_path):
     """A real, hand-drawn campus (28 overlapping road polygons): the skeleton net covers it and SUMO runs on it."""
     from cosim.world.seed_import import import_seed

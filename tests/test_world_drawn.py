@@ -188,6 +188,7 @@ def _make_maps_module():
     return mod
 
 
+@pytest.mark.slow
 def test_make_maps_is_deterministic_and_matches_the_committed_maps(tmp_path):
     mm = _make_maps_module()
     assert mm.main(["--out", str(tmp_path)]) == 0

@@ -103,6 +103,7 @@ def test_georeference_reproduces_the_reference_points(seed_case):
     assert world_to_latlon(g.georeference, xy) == pytest.approx([lat, lon], abs=1e-12)
 
 
+@pytest.mark.slow
 def test_drawing_of_the_seed_polygons_rasterises_back(seed_case):
     """The annotation written beside the grid re-rasterises to the seed matrix (IST: 5 edge pixels differ)."""
     name, folder, seed, map_dir, _ = seed_case
@@ -122,6 +123,7 @@ def test_a_folder_without_the_matrix_is_a_clear_error(tmp_path):
         import_seed(tmp_path, "../x", tmp_path, tmp_path)
 
 
+@pytest.mark.slow
 def test_import_with_the_net_keeps_the_seed_grid_and_links_the_light(tmp_path):
     folder = require_shared("seed_maps", "car_track")
     seed, map_dir, _ = import_seed(folder, "car_track", tmp_path / "maps", tmp_path / "scenarios", build_net=True)
