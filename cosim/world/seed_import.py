@@ -18,14 +18,19 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from cosim import paths
 from cosim.errors import CosimError
 from cosim.world.codes import Code
+from cosim.world.drawing_import import import_drawing
+from cosim.world.drawn import FORMAT_NAME, FORMAT_VERSION
+from cosim.world.georef import two_points_georeference
 from cosim.world.grid import OccupancyGrid, Zone
 from cosim.world.raster import polygon_mask
 
@@ -121,8 +126,6 @@ def _georeference_from_meta(meta: dict[str, Any] | None, height: int, s: float) 
     refs = meta["georeference"].get("reference_points") or []
     if len(refs) != 2:
         return None
-    from cosim.world.georef import two_points_georeference
-
     (a, b) = refs
     return two_points_georeference(tuple(seed_px_to_world(np.array(a["px"]), height, s)), (a["lat_deg"], a["lon_deg"]),
                                    tuple(seed_px_to_world(np.array(b["px"]), height, s)), (b["lat_deg"], b["lon_deg"]))
@@ -241,8 +244,6 @@ def seed_drawing_dict(seed: SeedMap) -> dict[str, Any]:
     out. Rasterising this annotation gives the seed matrix (car_track exactly; IST_campus to 5 edge
     pixels), but the imported grid is always the seed's own matrix.
     """
-    from cosim.world.drawn import FORMAT_NAME, FORMAT_VERSION
-
     g = seed.grid
     ann: dict[str, Any] = {
         "format": FORMAT_NAME, "format_version": FORMAT_VERSION, "name": seed.name,
@@ -278,8 +279,6 @@ def build_seed_net(seed: SeedMap, map_dir: Path) -> Any:
     it, keeping only the light links (by zone name) and the net's provenance, so the grid stays
     the seed's cell for cell. Returns the net builder's result.
     """
-    from cosim.world.drawing_import import import_drawing
-
     result = import_drawing(map_dir, seed.name, out_root=map_dir.parent.parent)
     links = {z.name: z for z in result.grid.zones if z.tls_id is not None}
     seed.grid.zones = [dataclasses.replace(z, tls_id=links[z.name].tls_id, link_index=links[z.name].link_index)
@@ -310,13 +309,9 @@ def import_seed(folder: str | Path, name: str, maps_dir: str | Path, scenarios_d
         build_seed_net(seed, map_dir)
     scen_path.parent.mkdir(parents=True, exist_ok=True)
     # a map outside maps/ is referred to by its path relative to the scenario
-    from cosim import paths
-
     if map_dir.resolve().parent == paths.MAPS_DIR.resolve():
         map_ref = name
     else:
-        import os
-
         map_ref = os.path.relpath(map_dir.resolve(), scen_path.parent.resolve())
     scen_path.write_text(f"# Imported from the seed map folder {seed.source_folder}\n"
                          + tomli_w.dumps(seed_scenario_dict(seed, map_ref)))
