@@ -35,7 +35,8 @@ from cosim.bus.node import RUN_NODES
 from cosim.bus.transport import Transport
 from cosim.errors import CosimError
 from cosim.navigation import PathProgress, SensorReadings, kidnap_pose
-from cosim.report.outputs import write_figures, write_paths, write_traffic
+from cosim.report.outputs import write_figures
+from cosim.report.run_files import write_paths, write_traffic
 from cosim.report.run_record import RunRecord
 from cosim.report.runlog import RunLog
 from cosim.report.summary import build_summary, write_summary

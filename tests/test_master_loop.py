@@ -182,7 +182,7 @@ def test_kidnap_moves_the_car_and_guidance_replans(tmp_path):
     # the kidnap target: a point of the planned path well ahead of where the car is at 20 s
     ref = run_scenario(sc, tmp_path, quick(transport="inprocess", out=tmp_path / "ref", max_ticks=1))
     import numpy as np
-    from cosim.report.outputs import read_paths
+    from cosim.report.run_files import read_paths
     xy = read_paths(tmp_path / "ref")[0][1]
     k = int(0.7 * len(xy))
     heading = math.degrees(math.atan2(xy[k + 20, 1] - xy[k, 1], xy[k + 20, 0] - xy[k, 0]))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cosim.report.outputs import MAX_FRAMES, _AnimationRun, _frame_labels, _frames, _view_bounds_m
+from cosim.report.animation import MAX_FRAMES, _AnimationRun, _frame_labels, _frames, _view_bounds_m
 
 
 def test_view_is_the_route_with_a_margin():

@@ -139,7 +139,7 @@ def test_plots_and_animation_are_written(short_run):
 
 
 def test_traffic_is_kept_for_the_animation(tmp_path):
-    from cosim.report.outputs import read_traffic
+    from cosim.report.run_files import read_traffic
 
     res = run_scenario(load_scenario("campus_gps_pedestrians"), scenario_folder("campus_gps_pedestrians"),
                        RunOptions(transport="inprocess", out=tmp_path, progress=False, plots=False, animation=True,

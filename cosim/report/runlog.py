@@ -79,6 +79,9 @@ class LogRow(NamedTuple):
 _KIND = get_type_hints(LogRow)
 #: Columns of log.csv, in order: the fields of :class:`LogRow`.
 COLUMNS: tuple[str, ...] = LogRow._fields
+#: the event flags among the columns (0/1 per tick), in the order the plots and the animation show them
+FLAG_COLUMNS = ("red_light", "stop_sign", "person", "crosswalk", "speed_limit", "inherent_collision",
+                "proximity_collision", "gps_lost", "kidnap_detected")
 FLOAT_COLUMNS: tuple[str, ...] = tuple(n for n in COLUMNS if _KIND[n] is float)
 INT_COLUMNS: tuple[str, ...] = tuple(n for n in COLUMNS[1:] if _KIND[n] is int)
 TEXT_COLUMNS: tuple[str, ...] = tuple(n for n in COLUMNS if _KIND[n] is str)

@@ -20,8 +20,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 
-from cosim.report.outputs import cross_track_errors
 from cosim.report.run_record import RunRecord
 from cosim.report.runlog import read_log
 from cosim.world.codes import Code
@@ -32,6 +32,19 @@ from cosim.world.state import wrap_angle
 STOPPED_MPS = 0.1
 #: ... at some tick from this long before the stop zone, or in it
 STOP_LOOKBACK_S = 10.0
+
+
+def cross_track_errors(log: dict[str, np.ndarray], paths: list[tuple[int, np.ndarray]]) -> np.ndarray:
+    """Per log row: distance from the true position to the path in force at that tick (nearest sample)."""
+    t = log["tick"].astype(int)
+    out = np.full(len(t), np.nan)
+    starts = [p[0] for p in paths] + [10 ** 12]
+    pts = np.stack([log["x_m"], log["y_m"]], -1)
+    for (t0, xy), t1 in zip(paths, starts[1:]):
+        sel = (t >= t0) & (t < t1)
+        if sel.any():
+            out[sel] = cKDTree(xy).query(pts[sel])[0]
+    return out
 
 
 def _stats(values) -> dict[str, float]:
