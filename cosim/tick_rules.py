@@ -11,8 +11,6 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import numpy as np
-
 from cosim.navigation import SensorReadings, seed_light_colour
 from cosim.report.runlog import LogRow
 from cosim.scenario import Scenario
