@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -70,3 +71,33 @@ def test_the_car_stops_behind_a_standing_sumo_car_and_follows_it_off(tmp_path):
     assert v[tick > RELEASE_TICK + 50].max() > 2.0         # and drove on when it left
     assert res.summary["ticks"] == 300
     assert np.isfinite(d[ahead]).all()
+
+
+def test_heavy_traffic_a_car_passing_alongside_does_not_release_the_car_into_a_standing_one(tmp_path):
+    """The default scenario with 3000 vehicles/h and 2000 persons/h (issue 13, item 8).
+
+    At 50 s the car stood 0.88 m behind a standing car while another passed alongside at 8 m/s; only the
+    nearest (the passing one, distance 0) was followed, so the car started and drove into the standing one.
+    """
+    src = load_scenario("campus_lights_stops")
+    sc = dataclasses.replace(src, traffic=dataclasses.replace(src.traffic, vehicles_per_hour=3000.0,
+                                                              persons_per_hour=2000.0))
+    gap_m = sc.controller.follow_standstill_gap_m
+    seen: list[tuple[int, float, float, tuple]] = []
+
+    def observe(master, tick, phase):
+        if phase == "end":
+            seen.append((tick, master.command.v_cmd, master.state.v, master.readings.flags.vehicles_ahead))
+
+    run_scenario(sc, scenario_folder("campus_lights_stops"),
+                 RunOptions(transport="inprocess", out=tmp_path / "run", progress=False, plots=False,
+                            animation=False, max_ticks=520, tick_observer=observe))
+    near = 0
+    for (_, v_prev, _, _), (tick, v_cmd, _, ahead) in zip(seen, seen[1:]):
+        standing = [d for d, v_lead in ahead if abs(v_lead) < 0.1]
+        near += any(d < gap_m + 0.5 for d in standing)
+        if any(d < gap_m for d in standing):
+            assert v_cmd <= v_prev, f"tick {tick}: sped up to {v_cmd} m/s with a standing car {ahead}"
+    assert near >= 100                            # it stood behind a car (with others passing) for 10 s and more
+    # from tick 440 on the car crept no faster than 0.2 m/s (before: 1.3 m/s, into the standing car at tick 500)
+    assert max(v for tick, _, v, _ in seen if 440 <= tick <= 505) <= 0.2 + 1e-9

@@ -69,6 +69,9 @@ def test_the_nearest_of_several_vehicles_ahead_counts():
     f = flags_of(STRAIGHT, snapshot((30.0, 0.0, 0.0, 1.0), (12.0, 0.3, 0.0, 2.0), (6.0, 3.3, 0.0, 0.0)))
     assert f.vehicle_ahead_distance_m == pytest.approx(12.0 - FRONT, abs=TOL)
     assert f.vehicle_ahead_speed_mps == pytest.approx(2.0)
+    # all of those in the corridor, nearest first (the one at y = 3.3 is beside it)
+    assert [d for d, _ in f.vehicles_ahead] == pytest.approx([12.0 - FRONT, 30.0 - FRONT], abs=TOL)
+    assert [v for _, v in f.vehicles_ahead] == pytest.approx([2.0, 1.0])
 
 
 def test_a_vehicle_beside_the_path_behind_the_car_or_beyond_the_range_is_not_ahead():
@@ -144,8 +147,35 @@ def test_the_vehicle_ahead_fields_cross_the_bus():
     from cosim.bus.codec import decode, encode, schema_version
     from cosim.world.state import EventFlags
 
-    f = EventFlags(vehicle_ahead=True, vehicle_ahead_distance_m=12.25, vehicle_ahead_speed_mps=-1.5)
+    f = EventFlags(vehicle_ahead=True, vehicle_ahead_distance_m=12.25, vehicle_ahead_speed_mps=-1.5,
+                   vehicles_ahead=((12.25, -1.5), (30.0, 4.0)))
     back = decode(encode(f))
     assert back == f and type(back) is EventFlags
     assert decode(encode(EventFlags())).vehicle_ahead_distance_m == math.inf
-    assert schema_version(EventFlags) == 2
+    assert schema_version(EventFlags) == 3
+
+
+def test_a_fast_vehicle_alongside_does_not_hide_a_standing_one_just_ahead():
+    """Heavy traffic (issue 13, item 8): a car standing 0.88 m ahead, another passing alongside at 8 m/s.
+
+    The passing one touches the corridor beside the car (distance 0, nearest); its speed alone would let
+    the car start (8.1^2 / (2 mu g) = 4.8 m of room beyond a 2.5 m gap). Every vehicle in the corridor
+    binds the car, so it must stay where it is.
+    """
+    from cosim.control import Controller
+    from cosim.world.state import Estimate
+
+    sc = scenario_from_dict({})
+    half_corridor = 0.5 * CAR.width_m + sc.sensors.vehicle_corridor_margin_m
+    standing = (FRONT + 0.88, 0.0, 0.0, 0.0)
+    # passing on the left, its right side 0.1 m inside the corridor, its rear beside the car's rear axle
+    passing = (-1.0, half_corridor - 0.1 + 0.5 * WIDTH, 0.0, 8.13)
+    car = (0.0, 0.0, 0.0)
+    suite = SensorSuite(GRID, sc, STRAIGHT)
+    flags = suite.measure(0, VehicleState(*car, v=0.0, energy_J=1e6), snapshot(standing, passing)).flags
+    assert flags.vehicle_ahead and flags.vehicle_ahead_distance_m == pytest.approx(0.0)   # the passing one
+    assert sorted(round(d, 1) for d, _ in flags.vehicles_ahead) == [0.0, 0.9]
+    ctrl = Controller("avatar", STRAIGHT, sc.vehicle, sc.controller, 0.1, stp=0.02)
+    for k in range(20):
+        cmd = ctrl.step(k * 0.1, Estimate(*car), flags, 0.0, 0.0, 0.7)
+        assert cmd.v_cmd == 0.0 and cmd.reason == "vehicle_ahead"

@@ -20,7 +20,8 @@ Departures from the seed (seed-algorithms.md C8, C9, W2, X), made knowingly:
 - car following (not in the seed): behind a vehicle on the path ahead the
   speed is bounded so that the car can stop the standstill gap behind the
   point where the vehicle would stop if it braked at full friction, keeping a
-  further time headway (gap = standstill gap + headway * v).
+  further time headway (gap = standstill gap + headway * v); every vehicle
+  on the path ahead binds, not only the nearest.
 """
 
 from __future__ import annotations
@@ -154,8 +155,10 @@ class TrafficRules:
             out.append(SpeedLimit(v, "crosswalk"))
 
         if flags.vehicle_ahead:
-            out.append(SpeedLimit(self.follow_speed(flags.vehicle_ahead_distance_m, flags.vehicle_ahead_speed_mps,
-                                                    v_mps, decel_plan_mps2, dt_s, brake_mps2), "vehicle_ahead"))
+            # every vehicle in the corridor binds (flags made without the list: the nearest one)
+            leaders = flags.vehicles_ahead or ((flags.vehicle_ahead_distance_m, flags.vehicle_ahead_speed_mps),)
+            out.append(SpeedLimit(min(self.follow_speed(d, v_lead, v_mps, decel_plan_mps2, dt_s, brake_mps2)
+                                      for d, v_lead in leaders), "vehicle_ahead"))
 
         if flags.inherent_collision:
             out.append(SpeedLimit(p.inherent_collision_speed_mps, "inherent_collision"))

@@ -22,9 +22,9 @@ Departures from the seed (N1-N8, W, X), on purpose:
   0.001, the first one 10 steps, the bounds test with swapped axes);
 - wheel odometry reads nothing while the car stands or is moved bodily
   (kidnap): the seed's drift is added only to real motion;
-- other vehicles (not in the seed): the nearest one whose footprint lies in
-  the corridor of the reference path ahead is reported with its distance
-  along the path and its speed along it, for car following (the lidar's
+- other vehicles (not in the seed): every one whose footprint lies in the
+  corridor of the reference path ahead is reported with its distance along
+  the path and its speed along it, nearest first, for car following (the lidar's
   nearest return also sees the road's edges in curves, so it cannot say
   whether a car is in the way).
 """
@@ -102,43 +102,60 @@ def objects_near(snapshot: TrafficSnapshot, window: OccupancyGrid, margin_cells:
     return TrafficSnapshot(persons_xy=persons, vehicle_footprints=feet)
 
 
-def vehicle_ahead(path_xy: np.ndarray, path_s_m: np.ndarray, path_heading: np.ndarray, k_car: int,
-                  front_offset_m: float, footprints: np.ndarray, speeds_mps: np.ndarray, range_m: float,
-                  half_width_m: float) -> tuple[float, float]:
-    """Nearest other vehicle in the corridor of the path ahead: (distance from the car's front, speed along the path).
+def vehicles_ahead(path_xy: np.ndarray, path_s_m: np.ndarray, path_heading: np.ndarray, k_car: int,
+                   front_offset_m: float, footprints: np.ndarray, speeds_mps: np.ndarray, range_m: float,
+                   half_width_m: float) -> tuple[tuple[float, float], ...]:
+    """Every other vehicle in the corridor of the path ahead: ((distance from the car's front, speed along the path), ...).
 
-    The path samples from VEHICLE_WINDOW_BACK_M behind sample ``k_car`` (the car's reference point) to
-    ``range_m`` beyond the front make the corridor's centre line; a footprint (corners (V, 4, 2)) is in
-    it when a point of its outline (edges sampled finer than ``half_width_m``) lies within
-    ``half_width_m`` of a sample at or ahead of the car. The distance is the arc length of the nearest
-    such point minus the front's (0 when it overlaps the front), accurate to a path sample; the speed
-    is the vehicle's speed projected on the path's heading there (< 0 when it comes towards the car).
-    (inf, 0.0) when none.
+    Nearest first (ties: the footprint listed first). The path samples from VEHICLE_WINDOW_BACK_M behind
+    sample ``k_car`` (the car's reference point) to ``range_m`` beyond the front make the corridor's centre
+    line; a footprint (corners (V, 4, 2)) is in it when a point of its outline (edges sampled finer than
+    ``half_width_m``) lies within ``half_width_m`` of a sample at or ahead of the car. A vehicle's distance
+    is the arc length of its nearest such point minus the front's (0 when it overlaps the front or passes
+    alongside), accurate to a path sample; its speed is projected on the path's heading there (< 0 when
+    it comes towards the car). Every one is reported, not only the nearest: a fast one passing alongside
+    (distance 0) must not hide a standing one just beyond it. () when none.
     """
     n = len(path_s_m)
     if not len(footprints) or n == 0:
-        return math.inf, 0.0
+        return ()
     s_car = float(path_s_m[k_car])
     lo = int(np.searchsorted(path_s_m, s_car - VEHICLE_WINDOW_BACK_M))
     hi = min(n, int(np.searchsorted(path_s_m, s_car + front_offset_m + range_m, side="right")) + 1)
     span_m = float(path_s_m[hi - 1] - path_s_m[lo])
     step = max(1, int((hi - lo) * COARSE_STEP_M / max(span_m, 1e-9)))
     feet = np.ascontiguousarray(footprints, dtype=np.float64)
-    v, j = _nearest_in_corridor(np.ascontiguousarray(path_xy[lo:hi], dtype=np.float64), lo == 0, hi == n,
-                                np.ascontiguousarray(path_s_m[lo:hi], dtype=np.float64), s_car, feet,
-                                float(half_width_m), step, COARSE_STEP_M)
-    if v < 0:
-        return math.inf, 0.0
-    distance = max(float(path_s_m[lo + j]) - s_car - front_offset_m, 0.0)
-    fwd = feet[v, 0] - feet[v, 3]                                    # rear-left -> front-left
-    speed = float(speeds_mps[v]) if len(speeds_mps) == len(footprints) else 0.0
-    heading = math.atan2(float(fwd[1]), float(fwd[0]))
-    return distance, speed * math.cos(heading - float(path_heading[lo + j]))
+    best_j = _nearest_in_corridor(np.ascontiguousarray(path_xy[lo:hi], dtype=np.float64), lo == 0, hi == n,
+                                  np.ascontiguousarray(path_s_m[lo:hi], dtype=np.float64), s_car, feet,
+                                  float(half_width_m), step, COARSE_STEP_M)
+    found = np.flatnonzero(best_j >= 0)
+    if not len(found):
+        return ()
+    order = found[np.argsort(path_s_m[lo + best_j[found]], kind="stable")]
+    with_speeds = len(speeds_mps) == len(footprints)
+    out = []
+    for v in order:
+        j = lo + int(best_j[v])
+        distance = max(float(path_s_m[j]) - s_car - front_offset_m, 0.0)
+        fwd = feet[v, 0] - feet[v, 3]                                    # rear-left -> front-left
+        speed = float(speeds_mps[v]) if with_speeds else 0.0
+        heading = math.atan2(float(fwd[1]), float(fwd[0]))
+        out.append((distance, speed * math.cos(heading - float(path_heading[j]))))
+    return tuple(out)
+
+
+def vehicle_ahead(path_xy: np.ndarray, path_s_m: np.ndarray, path_heading: np.ndarray, k_car: int,
+                  front_offset_m: float, footprints: np.ndarray, speeds_mps: np.ndarray, range_m: float,
+                  half_width_m: float) -> tuple[float, float]:
+    """The nearest of :func:`vehicles_ahead`: (distance from the car's front, speed along the path); (inf, 0.0) when none."""
+    found = vehicles_ahead(path_xy, path_s_m, path_heading, k_car, front_offset_m, footprints, speeds_mps,
+                           range_m, half_width_m)
+    return found[0] if found else (math.inf, 0.0)
 
 
 @njit(cache=True)
 def _nearest_in_corridor(win, first_is_start, last_is_end, win_s, s_car, feet, r, step, coarse_m):
-    """(vehicle, window sample) of the outline point nearest along the path within r of it; (-1, -1) if none.
+    """Per footprint, the window sample of its outline point nearest along the path within r of it (-1: none).
 
     Only footprints whose bounding box meets the window's and whose centre comes within reach of a
     coarse sample (every ``step``) are sampled; each outline point's nearest sample is searched among
@@ -151,8 +168,9 @@ def _nearest_in_corridor(win, first_is_start, last_is_end, win_s, s_car, feet, r
         x0, x1 = min(x0, win[k, 0]), max(x1, win[k, 0])
         y0, y1 = min(y0, win[k, 1]), max(y1, win[k, 1])
     r2 = r * r
-    best_v, best_j, best_s = -1, -1, math.inf
+    best = np.full(feet.shape[0], -1, np.int64)
     for v in range(feet.shape[0]):
+        best_s = math.inf
         fx0, fx1 = feet[v, :, 0].min(), feet[v, :, 0].max()
         fy0, fy1 = feet[v, :, 1].min(), feet[v, :, 1].max()
         if fx1 < x0 - r or fx0 > x1 + r or fy1 < y0 - r or fy0 > y1 + r:
@@ -186,8 +204,8 @@ def _nearest_in_corridor(win, first_is_start, last_is_end, win_s, s_car, feet, r
                     continue
                 if (j == 0 and not first_is_start) or (j == w - 1 and not last_is_end):
                     continue
-                best_v, best_j, best_s = v, j, win_s[j]
-    return best_v, best_j
+                best[v], best_s = j, win_s[j]
+    return best
 
 
 def kidnap_pose(scenario: Scenario, tick: int) -> tuple[float, float, float] | None:
@@ -363,12 +381,14 @@ class SensorSuite:
                                     or self._persons_collision(snap, x, y, th, float(true_state.v)))
         flags.gps_lost = self.gps.in_breakup
         if len(snap.vehicle_footprints) and self._path is not None:
-            d, v_lead = vehicle_ahead(self._path_xy, self._path_s, self._path_heading,
-                                      self._path_index(x, y, teleported), self.car.front_offset_m,
-                                      snap.vehicle_footprints, snap.vehicle_speed, self._vehicle_range_m,
-                                      self._vehicle_half_width_m)
-            if math.isfinite(d):
-                flags.vehicle_ahead, flags.vehicle_ahead_distance_m, flags.vehicle_ahead_speed_mps = True, d, v_lead
+            ahead = vehicles_ahead(self._path_xy, self._path_s, self._path_heading,
+                                   self._path_index(x, y, teleported), self.car.front_offset_m,
+                                   snap.vehicle_footprints, snap.vehicle_speed, self._vehicle_range_m,
+                                   self._vehicle_half_width_m)
+            if ahead:
+                flags.vehicle_ahead = True
+                flags.vehicle_ahead_distance_m, flags.vehicle_ahead_speed_mps = ahead[0]
+                flags.vehicles_ahead = ahead
         return SensorReadings(
             tick=tick, time_s=tick * self.dt_s,
             gps_xy=None if fix is None else fix.xy, gps_time_s=float("nan") if fix is None else fix.measured_time_s,

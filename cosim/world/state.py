@@ -90,8 +90,8 @@ class TrafficSnapshot:
 class EventFlags:
     """Flags and distances the sensors raise for control (distances in metres ahead, inf = none)."""
 
-    #: layout version on the bus (2: vehicle_ahead fields)
-    SCHEMA_VERSION = 2
+    #: layout version on the bus (2: vehicle_ahead fields; 3: vehicles_ahead)
+    SCHEMA_VERSION = 3
 
     red_light: bool = False
     red_light_distance_m: float = float("inf")
@@ -114,6 +114,9 @@ class EventFlags:
     vehicle_ahead: bool = False
     vehicle_ahead_distance_m: float = float("inf")
     vehicle_ahead_speed_mps: float = 0.0
+    #: every vehicle in that corridor, nearest first: ((distance m, speed along the path m/s), ...); the nearest
+    #: alone is not enough (a fast one passing alongside at distance 0 would hide a standing one just beyond)
+    vehicles_ahead: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass
