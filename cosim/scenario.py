@@ -20,7 +20,8 @@ from pydantic.dataclasses import dataclass
 from cosim import paths
 from cosim.errors import CosimError, missing_package
 
-_STRICT = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+#: every float must be finite (inf and nan in a file are errors), except where a field allows infinity
+_STRICT = ConfigDict(extra="forbid", frozen=True, validate_default=True, allow_inf_nan=False)
 
 #: field metadata of a path in the scenario file: relative paths are relative to the scenario's folder;
 #: a "map" may also be a name under maps/, and a value starting with "builtin" is not a path
@@ -28,6 +29,18 @@ FILE_PATH = {"path": "file"}
 MAP_PATH = {"path": "map"}
 
 Point = tuple[float, float]
+
+#: more checkpoints than this are refused: planning time grows with the legs (200 legs of 200 m: 5 s)
+MAX_CHECKPOINTS = 1000
+#: SUMO's --seed is a C int: 0 .. 2**31 - 1
+MAX_SEED = 2**31 - 1
+#: random demand beyond this is refused: SUMO cannot insert it on a campus-sized net, the backlog grows
+MAX_VEHICLES_PER_HOUR = 10000.0
+MAX_PERSONS_PER_HOUR = 10000.0
+#: a road car's top speed (the FMU's v_max); more is a typo
+MAX_SPEED_KMH = 250.0
+#: the body grown by more than this is no longer a contact test
+MAX_COLLISION_THRESHOLD_M = 5.0
 
 
 class ScenarioError(CosimError, ValueError):
@@ -39,7 +52,7 @@ class ScenarioError(CosimError, ValueError):
 class RouteConfig:
     """Checkpoints in world metres, start first, goal last."""
 
-    checkpoints: list[Point] = field(default_factory=list)
+    checkpoints: list[Point] = Field(default_factory=list, max_length=MAX_CHECKPOINTS)
     start_heading_deg: float = 0.0
     end_heading_deg: float = 0.0
 
@@ -82,8 +95,8 @@ class VehicleConfig:
     #: extra FMU parameters by (FMU) name, SI
     parameters: dict[str, float] = field(default_factory=dict)
     energy_J: float = Field(default=5e6, ge=0)
-    max_speed_kmh: float = Field(default=20.0, gt=0)
-    collision_threshold_m: float = Field(default=0.1, ge=0)
+    max_speed_kmh: float = Field(default=20.0, gt=0, le=MAX_SPEED_KMH)
+    collision_threshold_m: float = Field(default=0.1, ge=0, le=MAX_COLLISION_THRESHOLD_M)
     wheelbase_m: float = Field(default=2.2, gt=0)
     rear_overhang_m: float = Field(default=0.566, ge=0)
     front_overhang_m: float = Field(default=0.566, ge=0)
@@ -226,7 +239,8 @@ class PedestrianEvent:
 @dataclass(config=_STRICT)
 class WetRoadEvent:
     start_time_s: float = Field(default=0.0, ge=0)
-    end_time_s: float = float("inf")
+    #: inf = the road never dries
+    end_time_s: float = Field(default=float("inf"), ge=0, allow_inf_nan=True)
     mu: float = Field(default=0.5, gt=0, le=1.5)
 
 
@@ -256,8 +270,8 @@ class EventsConfig:
 
 @dataclass(config=_STRICT)
 class TrafficConfig:
-    vehicles_per_hour: float = Field(default=0.0, ge=0)
-    persons_per_hour: float = Field(default=0.0, ge=0)
+    vehicles_per_hour: float = Field(default=0.0, ge=0, le=MAX_VEHICLES_PER_HOUR)
+    persons_per_hour: float = Field(default=0.0, ge=0, le=MAX_PERSONS_PER_HOUR)
     #: a SUMO route file instead of (or on top of) the random demand; relative to the scenario
     route_file: str | None = field(default=None, metadata=FILE_PATH)
     #: other traffic starts this many seconds before the ego (warm-up)
@@ -267,7 +281,7 @@ class TrafficConfig:
 @dataclass(config=_STRICT)
 class SimulationConfig:
     dt_s: float = Field(default=0.1, gt=0)
-    seed: int = Field(default=1, ge=0)
+    seed: int = Field(default=1, ge=0, le=MAX_SEED)
     end_time_s: float = Field(default=600.0, gt=0)
     real_time: bool = False
 
@@ -307,6 +321,18 @@ class Scenario:
 _ADAPTER = TypeAdapter(Scenario)
 
 
+#: why a bound is what it is, added to the error of a value beyond it
+_BOUND_REASONS = {
+    "route.checkpoints": "planning time grows with every leg; split the route into several scenarios",
+    "simulation.seed": "SUMO takes seeds 0 .. 2**31 - 1",
+    "traffic.vehicles_per_hour": "SUMO cannot insert more on a campus-sized net: the backlog of waiting "
+                                 "vehicles only grows; use a route file for heavier demand",
+    "traffic.persons_per_hour": "SUMO cannot insert more on a campus-sized net: the backlog only grows",
+    "vehicle.max_speed_kmh": "a road car's top speed",
+    "vehicle.collision_threshold_m": "the car's body grown by this much is the contact test",
+}
+
+
 def _format_errors(where: str, err: ValidationError) -> str:
     lines = [f"{where}: invalid scenario"]
     for e in err.errors():
@@ -315,8 +341,14 @@ def _format_errors(where: str, err: ValidationError) -> str:
             lines.append(f"  {loc}: unknown field (check the spelling; see scenarios/*.toml for the fields)")
         else:
             got = e.get("input")
-            got_s = "" if isinstance(got, dict) else f" (got {got!r})"
-            lines.append(f"  {loc}: {e['msg']}{got_s}")
+            got_r = repr(got)
+            if isinstance(got, (list, tuple)) and len(got_r) > 80:
+                got_r = f"{len(got)} items"
+            elif len(got_r) > 80:
+                got_r = got_r[:60] + "..."
+            got_s = "" if isinstance(got, dict) else f" (got {got_r})"
+            reason = _BOUND_REASONS.get(loc) if e["type"] in ("less_than_equal", "too_long") else None
+            lines.append(f"  {loc}: {e['msg']}{got_s}" + (f": {reason}" if reason else ""))
     return "\n".join(lines)
 
 
