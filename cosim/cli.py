@@ -174,6 +174,8 @@ def import_osm(
     overpass_url: Annotated[str, typer.Option(help="Overpass API endpoint for --bbox")] = "https://overpass-api.de/api/interpreter",
     speed_zone_below: Annotated[float, typer.Option(help="lanes slower than this (km/h) become speed-limit zones")] = 20.0,
     force: Annotated[bool, typer.Option(help="replace an existing map (and net) of that name")] = False,
+    max_osm_mb: Annotated[float, typer.Option(help="refuse more OSM XML than this, MB after gunzip (a gzip bomb)",
+                                              min=0.001)] = 256.0,
 ) -> None:
     """OSM extract -> sumo_nets/NAME (netconvert) and maps/NAME (rasterised grid). With --bbox, FILE is where the download goes."""
     from cosim.world.osm import download_overpass, import_osm, parse_bbox
@@ -186,7 +188,7 @@ def import_osm(
     from cosim.world.net_raster import RasterOptions
 
     result = import_osm(file, name, resolution_m=resolution, out_root=out_root, crop_to_bounds=crop,
-                        raster=RasterOptions(speed_zone_below_kmh=speed_zone_below))
+                        raster=RasterOptions(speed_zone_below_kmh=speed_zone_below), max_xml_mb=max_osm_mb)
     for line in result.report_lines():
         typer.echo(line)
 

@@ -53,6 +53,10 @@ NETCONVERT_OSM_OPTIONS = (
     "--output.street-names",
 )
 
+#: The largest OSM XML read (after gunzip), MB: a campus extract is a few MB, and the XML tree takes about
+#: ten times its size in memory; a 2 MB gzip bomb once unpacked to 4.3 GB. `cosim import osm --max-osm-mb` raises it.
+MAX_OSM_XML_MB = 256.0
+
 #: A stop sign applies to the junction at most this far ahead of it.
 STOP_SIGN_REACH_M = 30.0
 
@@ -62,16 +66,32 @@ class OsmError(CosimError):
 
 
 # --------------------------------------------------------------------------- reading and cleaning
-def _open_osm_text(path: Path) -> bytes:
+def _open_osm_text(path: Path, max_xml_mb: float = MAX_OSM_XML_MB) -> bytes:
+    """The OSM XML of ``path`` (gunzipped), refused beyond ``max_xml_mb`` before more than that is held."""
+    cap = int(max_xml_mb * 1e6)
+
+    def too_big(what: str) -> OsmError:
+        return OsmError(f"{path}: {what} more than {max_xml_mb:g} MB of OSM XML, the import's cap (the XML "
+                        "tree needs about ten times that in memory); crop the extract, or raise the cap with "
+                        "`cosim import osm ... --max-osm-mb N` if the machine has the memory")
+
     try:
-        raw = path.read_bytes()
+        with path.open("rb") as f:
+            gzipped = f.read(2) == b"\x1f\x8b"
+            if not gzipped:
+                if path.stat().st_size > cap:
+                    raise too_big("the file holds")
+                f.seek(0)
+                return f.read()
     except OSError as e:
         raise OsmError(f"cannot read OSM file {path}: {e}") from e
-    if raw[:2] == b"\x1f\x8b":
-        try:
-            raw = gzip.decompress(raw)
-        except (OSError, EOFError) as e:  # EOFError: a truncated download
-            raise OsmError(f"{path}: a broken gzip file ({e}); download or compress it again") from e
+    try:
+        with gzip.open(path, "rb") as g:
+            raw = g.read(cap + 1)      # never more than the cap (+1 byte to tell) in memory
+    except (OSError, EOFError) as e:  # EOFError: a truncated download
+        raise OsmError(f"{path}: a broken gzip file ({e}); download or compress it again") from e
+    if len(raw) > cap:
+        raise too_big("it unpacks to")
     return raw
 
 
@@ -87,13 +107,13 @@ class OsmCleaning:
     bounds: tuple[float, float, float, float] | None = None  # minlat, minlon, maxlat, maxlon
 
 
-def clean_osm(src: Path, dst: Path) -> OsmCleaning:
+def clean_osm(src: Path, dst: Path, max_xml_mb: float = MAX_OSM_XML_MB) -> OsmCleaning:
     """Write a netconvert-safe copy of an OSM XML extract (.osm, .osm.xml, .osm.gz) to ``dst``.
 
     ``highway=crossing`` tags on nodes that lie on no highway way are removed (they crash netconvert
-    with ``--osm.crossings``); stop signs and bounds are collected.
+    with ``--osm.crossings``); stop signs and bounds are collected. XML beyond ``max_xml_mb`` is refused.
     """
-    raw = _open_osm_text(src)
+    raw = _open_osm_text(src, max_xml_mb)
     try:
         root = ET.fromstring(raw)
     except ET.ParseError as e:
@@ -251,11 +271,12 @@ def check_osm_path(path: Path) -> Path:
 
 
 def import_osm(osm_file: str | Path, name: str, *, resolution_m: float = 0.2, out_root: str | Path | None = None,
-               crop_to_bounds: bool = False, raster: RasterOptions | None = None) -> OsmImportResult:
+               crop_to_bounds: bool = False, raster: RasterOptions | None = None,
+               max_xml_mb: float = MAX_OSM_XML_MB) -> OsmImportResult:
     """OSM extract -> ``<root>/sumo_nets/NAME/NAME.net.xml`` and ``<root>/maps/NAME/`` (grid with linked zones).
 
     ``out_root`` defaults to the project root. Both folders are built aside and moved into place only
-    when everything succeeded.
+    when everything succeeded. An extract of more than ``max_xml_mb`` of XML (after gunzip) is refused.
     """
     t0 = time.perf_counter()
     targets = ImportTargets.under(name, out_root, error=OsmError)
@@ -264,7 +285,7 @@ def import_osm(osm_file: str | Path, name: str, *, resolution_m: float = 0.2, ou
     with staged_build(targets) as build:
         tmp = build.folder
         clean_src = tmp / "clean.osm.xml"
-        cleaning = clean_osm(src, clean_src)
+        cleaning = clean_osm(src, clean_src, max_xml_mb)
         types = tmp / "campus.typ.xml"
         types.write_text(CAMPUS_TYPES_XML)
         args = ["--osm-files", str(clean_src),
