@@ -40,7 +40,9 @@ def _refuse_overwrite(name: str, root: Optional[Path], force: bool, source: Opti
     """An import never replaces an existing map (or its net, or scenario) unless --force: `--name campus`
     would otherwise overwrite a shipped map. Re-importing a drawn map into its own folder is allowed."""
     from cosim import paths
+    from cosim.world.import_staging import check_import_name
 
+    check_import_name(name)        # before the folders: `--name ..` is a bad name, not an existing folder
     base = Path(root) if root is not None else paths.PROJECT_ROOT
     targets = [base / "maps" / name, base / "sumo_nets" / name]
     if scenario:

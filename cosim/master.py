@@ -645,7 +645,9 @@ def run_command(scenario, transport=None, out=None, gui=False, real_time=False, 
     try:
         result = run_scenario(sc, scenario_folder(scenario), opt)
     except KeyboardInterrupt:
-        print(f"interrupted: the run stopped; its log so far is in {opt.out}", file=sys.stderr, flush=True)
+        kept = (f"its log so far is in {opt.out}" if (Path(opt.out) / "log.csv").is_file()
+                else "it stopped before its first tick: no log was written")
+        print(f"interrupted: the run stopped; {kept}", file=sys.stderr, flush=True)
         raise
     except CosimError:
         if (Path(opt.out) / "log.csv").is_file():

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import tempfile
 from contextlib import contextmanager
@@ -24,9 +25,13 @@ from cosim.world.grid import OccupancyGrid
 from cosim.world.net_quality import NetLint, lint_net
 
 
+#: a map name: a folder name and a netconvert-safe file stem (``:`` breaks netconvert's option parsing)
+IMPORT_NAME = re.compile(r"[A-Za-z0-9_-]+")
+
+
 def check_import_name(name: str, error: type[CosimError] = CosimError) -> None:
-    """Refuse a map name that is not a plain folder name (raised as ``error``)."""
-    if not name or any(c in name for c in "/\\ ") or name.startswith("."):
+    """Refuse a map name that is not a plain folder name: ASCII letters, digits, - or _ only (raised as ``error``)."""
+    if not IMPORT_NAME.fullmatch(name):
         raise error(f"--name {name!r}: use a plain folder name (letters, digits, - or _)")
 
 

@@ -27,6 +27,7 @@ import numpy as np
 from cosim.errors import CosimError
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid, Zone
+from cosim.world.import_staging import check_import_name
 from cosim.world.raster import polygon_mask
 
 #: Mark files in the seed's paint order: (file stem, variable, our class, code).
@@ -297,8 +298,7 @@ def import_seed(folder: str | Path, name: str, maps_dir: str | Path, scenarios_d
     """
     import tomli_w
 
-    if not name or any(ch in name for ch in "/\\") or name.startswith("."):
-        raise SeedImportError(f"map name {name!r}: use a plain folder name such as IST_campus")
+    check_import_name(name, SeedImportError)
     seed = read_seed_map(folder, name)
     map_dir = Path(maps_dir) / name
     scen_path = Path(scenarios_dir) / f"{name}.toml"
