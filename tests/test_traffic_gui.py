@@ -1,6 +1,7 @@
 """`--gui` for real: sumo-gui over TraCI on a virtual display (Xvfb), the ego highlighted and followed.
 
-Runs only where Xvfb is installed (`apt-get install xvfb`); the suite never depends on it.
+Runs where Xvfb is installed (`apt-get install xvfb`; `.ci/run` installs it and sets COSIM_REQUIRE_XVFB=1,
+under which a missing Xvfb fails instead of skipping).
 """
 
 from __future__ import annotations
@@ -18,7 +19,10 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 
-pytestmark = pytest.mark.skipif(shutil.which("Xvfb") is None, reason="Xvfb is not installed (apt-get install xvfb)")
+if shutil.which("Xvfb") is None:
+    if os.environ.get("COSIM_REQUIRE_XVFB") == "1":   # .ci/run installs it: there, missing is a failure
+        pytest.fail("Xvfb is not installed but COSIM_REQUIRE_XVFB=1 (apt-get install xvfb)", pytrace=False)
+    pytest.skip("Xvfb is not installed (apt-get install xvfb)", allow_module_level=True)
 
 
 @pytest.fixture()
