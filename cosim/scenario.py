@@ -106,6 +106,11 @@ class VehicleConfig:
     max_accel_mps2: float = Field(default=3.3, gt=0)
     max_steer_rad: float = Field(default=0.7853981633974483, gt=0)
     max_steer_rate_radps: float = Field(default=1.5, gt=0)
+    #: where the FMU's pose (x, y, x0, y0) is: this far ahead of the rear axle along the body (a
+    #: centre-of-gravity pose: the CG's distance to the rear axle); 0 = the rear axle, as ours. The
+    #: car's geometry is wheelbase_m and the overhangs above, also when the FMU has no single wheelbase
+    #: variable (map L = "" and set its own, e.g. lf and lr, in [vehicle.parameters])
+    pose_offset_m: float = Field(default=0.0, ge=-20.0, le=20.0)
 
     @property
     def max_speed_mps(self) -> float:

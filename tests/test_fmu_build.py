@@ -92,9 +92,10 @@ def test_cli_build_fmu_builds(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "cosim.cli", "build-fmu", "--fmi", "3"], env=env,
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.count("built: ") == 2
+    assert proc.stdout.count("built: ") == 3
     assert (tmp_path / "fmu" / "build" / "vehicle-fmi3.fmu").is_file()
     assert (tmp_path / "fmu" / "build" / "dynamic-bicycle-fmi3.fmu").is_file()
+    assert (tmp_path / "fmu" / "build" / "vehicle-cg-fmi3.fmu").is_file()
 
 
 # ---------------------------------------------------------------------------- FMI behaviour, through fmpy

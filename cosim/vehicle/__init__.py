@@ -81,7 +81,8 @@ def open_vehicle(vehicle, x0: float, y0: float, theta0: float, *, scenario_dir: 
     """Open, check and initialise the scenario's vehicle FMU at the start pose (rear axle, world frame)."""
     path = resolve_fmu_path(vehicle.fmu, vehicle.fmi_version, scenario_dir)
     return open_fmu(path, variables=vehicle.variables, parameters=vehicle_parameters(vehicle, x0, y0, theta0),
-                    fmu_parameters=vehicle.parameters, instance_name=instance_name, logging_on=logging_on)
+                    fmu_parameters=vehicle.parameters, instance_name=instance_name, logging_on=logging_on,
+                    pose_offset_m=vehicle.pose_offset_m)
 
 
 def check_vehicle(vehicle, scenario_dir: Path | None = None, *, build: bool = False) -> str:

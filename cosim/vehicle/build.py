@@ -1,7 +1,8 @@
 """Build the vehicle FMUs from fmu/ with the system C compiler.
 
 Each model folder (fmu/<model>/: model.c, config.h, FMI2.xml, FMI3.xml) is
-compiled with the shared FMI wrappers (fmu/common/) into an FMI 2.0 and an
+compiled (a variant's folder has no model.c: it builds another model's with its
+own config.h, which switches the variant on; MODEL_SOURCE) with the shared FMI wrappers (fmu/common/) into an FMI 2.0 and an
 FMI 3.0 Co-Simulation FMU in fmu/build/. The FMI headers are the ones fmpy
 ships. The build is reproducible: fixed flags, source paths mapped away, no
 build id, zip entries sorted with fixed timestamps and permissions.
@@ -25,7 +26,9 @@ from cosim import paths
 from cosim.errors import CosimError, MissingPartError
 
 #: model folder under fmu/ -> file-name stem of its FMUs in fmu/build/
-MODELS: dict[str, str] = {"vehicle": "vehicle", "dynamic_bicycle": "dynamic-bicycle"}
+MODELS: dict[str, str] = {"vehicle": "vehicle", "dynamic_bicycle": "dynamic-bicycle", "vehicle_cg": "vehicle-cg"}
+#: a variant -> the model folder whose model.c it compiles (with the variant's config.h)
+MODEL_SOURCE: dict[str, str] = {"vehicle_cg": "vehicle"}
 FMI_VERSIONS = (2, 3)
 #: fixed zip timestamp (the earliest a zip can hold) so that rebuilding gives the same bytes
 ZIP_DATE_TIME = (1980, 1, 1, 0, 0, 0)
@@ -55,11 +58,16 @@ def _check_model(model: str, fmi_version: int) -> None:
         raise CosimError(f"FMI version {fmi_version!r} is not supported; use 2 or 3")
 
 
+def model_c(model: str) -> Path:
+    """The model.c a model compiles: its own, or for a variant the one of MODEL_SOURCE."""
+    return paths.FMU_DIR / MODEL_SOURCE.get(model, model) / "model.c"
+
+
 def source_files(model: str, fmi_version: int) -> list[Path]:
     """Every file the FMU is made from (a change in any of them makes it stale)."""
     model_dir = paths.FMU_DIR / model
     common = paths.FMU_DIR / "common"
-    files = [model_dir / "model.c", model_dir / "config.h", model_dir / f"FMI{fmi_version}.xml",
+    files = [model_c(model), model_dir / "config.h", model_dir / f"FMI{fmi_version}.xml",
              common / "model.h", common / "instance.h", common / "mathutil.h", common / f"fmi{fmi_version}.c", Path(__file__)]
     missing = [str(f) for f in files if not f.is_file()]
     if missing:
@@ -128,8 +136,8 @@ def compile_library(model: str, fmi_version: int, out: Path) -> None:
     cmd = [cc, *CFLAGS,
            f"-ffile-prefix-map={paths.FMU_DIR.resolve()}=fmu",
            f"-ffile-prefix-map={headers}=fmi-headers",
-           f"-I{common}", f"-I{model_dir}", f"-I{headers}",
-           str(model_dir / "model.c"), str(common / f"fmi{fmi_version}.c"),
+           f"-I{common}", f"-I{model_dir}", f"-I{headers}",   # config.h: the model folder's (model.h includes it)
+           str(model_c(model)), str(common / f"fmi{fmi_version}.c"),
            "-o", str(out), "-lm"]
     if sys.platform.startswith("linux"):
         cmd.insert(len(CFLAGS) + 1, "-Wl,--build-id=none")

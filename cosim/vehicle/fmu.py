@@ -27,7 +27,7 @@ from functools import partial
 from pathlib import Path
 
 from cosim.vehicle.errors import FmuCallError, FmuFileError, VehicleFmuError
-from cosim.vehicle.interface import OUTPUTS, PARAMETERS, ResolvedInterface, resolve_interface
+from cosim.vehicle.interface import OUTPUTS, PARAMETERS, ResolvedInterface, point_ahead, resolve_interface
 from cosim.world.state import VehicleState
 
 log = logging.getLogger(__name__)
@@ -92,15 +92,19 @@ def fmu_class(model_description, where: str = "vehicle FMU") -> type[VehicleFMU]
 
 def open_fmu(path: str | Path, *, variables: Mapping[str, str] | None = None,
              parameters: Mapping[str, float] | None = None, fmu_parameters: Mapping[str, float] | None = None,
-             instance_name: str = "ego", logging_on: bool = False, log_size: int = 200) -> VehicleFMU:
+             instance_name: str = "ego", logging_on: bool = False, log_size: int = 200,
+             pose_offset_m: float = 0.0) -> VehicleFMU:
     """Check, load, instantiate and initialise the FMU at `path` with the class for its FMI version.
 
     ``parameters`` are by our names (DESIGN: x0, y0, theta0, energy0, L, mass, ...),
     ``fmu_parameters`` by the FMU's own names; ``variables`` maps our names to the FMU's.
+    ``pose_offset_m``: the FMU's x, y are this far ahead of the rear axle (0: the rear axle, ours);
+    the adapter's x0, y0 and states are the rear axle's all the same.
     """
     md, cls = _inspect(path)
     return cls(path, md, variables=variables, parameters=parameters, fmu_parameters=fmu_parameters,
-               instance_name=instance_name, logging_on=logging_on, log_size=log_size)
+               instance_name=instance_name, logging_on=logging_on, log_size=log_size,
+               pose_offset_m=pose_offset_m)
 
 
 def _format_log(status, category, message) -> str:
@@ -127,7 +131,8 @@ class VehicleFMU(ABC):
     def __init__(self, path: str | Path, model_description, *, variables: Mapping[str, str] | None = None,
                  parameters: Mapping[str, float] | None = None,
                  fmu_parameters: Mapping[str, float] | None = None,
-                 instance_name: str = "ego", logging_on: bool = False, log_size: int = 200) -> None:
+                 instance_name: str = "ego", logging_on: bool = False, log_size: int = 200,
+                 pose_offset_m: float = 0.0) -> None:
         from fmpy import extract
 
         self.path = Path(path)
@@ -145,6 +150,8 @@ class VehicleFMU(ABC):
                                   f"{', '.join(p.name for p in PARAMETERS)}")
         self._parameters = parameters
         self._fmu_parameters = dict(fmu_parameters or {})
+        #: the FMU's pose point, this far ahead of the rear axle (see open_fmu)
+        self.pose_offset_m = float(pose_offset_m)
         self.instance_name = instance_name
         self.logging_on = logging_on
         self.messages: deque[str] = deque(maxlen=log_size)
@@ -202,9 +209,17 @@ class VehicleFMU(ABC):
         finally:
             os.chdir(cwd)
 
+    def _at_fmu_point(self, parameters: Mapping[str, float]) -> dict[str, float]:
+        """``parameters`` with the start pose (rear axle) x0, y0 moved to the FMU's pose point."""
+        out = dict(parameters)
+        if self.pose_offset_m and "x0" in out and "y0" in out:
+            theta0 = out.get("theta0", self._parameters.get("theta0", 0.0))
+            out["x0"], out["y0"] = point_ahead(out["x0"], out["y0"], theta0, self.pose_offset_m)
+        return out
+
     def _parameter_pairs(self) -> list[tuple[int, float]]:
         pairs = {}
-        for name, value in self._parameters.items():
+        for name, value in self._at_fmu_point(self._parameters).items():
             vr = self.interface.parameter_vrs.get(name)
             if vr is not None:
                 pairs[vr] = float(value)
@@ -266,6 +281,8 @@ class VehicleFMU(ABC):
             for k, pos in enumerate(self._out_positions):
                 full[pos] = o[k]
             state = VehicleState(*full)
+        if self.pose_offset_m:   # the FMU's pose point -> our rear axle
+            state.x, state.y = point_ahead(state.x, state.y, state.theta, -self.pose_offset_m)
         self._state = state
         return state
 
@@ -303,7 +320,7 @@ class VehicleFMU(ABC):
         self._call("reset", fmu.reset)
         self._failed = False
         pairs = dict(self._parameter_pairs())
-        for name, value in overrides.items():
+        for name, value in self._at_fmu_point(overrides).items():
             vr = self.interface.parameter_vrs.get(name)
             if vr is not None:
                 pairs[vr] = float(value)

@@ -9,6 +9,7 @@ not set). Everything is checked before tick 0.
 from __future__ import annotations
 
 import difflib
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Literal
@@ -31,6 +32,7 @@ INPUTS: tuple[InterfaceVariable, ...] = (
     InterfaceVariable("mu", "input", "1", "road friction (0.7 dry, 0.5 wet)"),
 )
 OUTPUTS: tuple[InterfaceVariable, ...] = (
+    # rear axle, or the point vehicle.pose_offset_m ahead of it (the adapter converts)
     InterfaceVariable("x", "output", "m", "rear-axle x, world frame"),
     InterfaceVariable("y", "output", "m", "rear-axle y, world frame"),
     InterfaceVariable("theta", "output", "rad", "heading"),
@@ -54,6 +56,16 @@ PARAMETERS: tuple[InterfaceVariable, ...] = (
     InterfaceVariable("steer_rate_max", "parameter", "rad/s", "steering-rate limit", optional=True),
 )
 INTERFACE: dict[str, InterfaceVariable] = {v.name: v for v in INPUTS + OUTPUTS + PARAMETERS}
+
+
+def point_ahead(x: float, y: float, theta: float, offset_m: float) -> tuple[float, float]:
+    """The point ``offset_m`` ahead of (x, y) along the heading theta (behind when negative).
+
+    A swapped FMU's pose may be another body point than our rear axle (its centre of gravity, say):
+    the scenario's ``vehicle.pose_offset_m`` says how far ahead of the rear axle it is, and the
+    adapter moves the start pose there and the FMU's pose back by it.
+    """
+    return x + offset_m * math.cos(theta), y + offset_m * math.sin(theta)
 
 #: FMI type names that hold a double
 _REAL_TYPES = {2: ("Real",), 3: ("Float64",)}

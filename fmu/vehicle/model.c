@@ -22,6 +22,12 @@
  *
  * Outputs a and power are averages over the last communication step, so that
  * energy(t) - energy(t + h) = power * h exactly.
+ *
+ * Built with COSIM_POSE_AT_CG (fmu/vehicle_cg/config.h) the same car reports
+ * the pose of its centre of gravity, lr ahead of the rear axle, takes its
+ * start pose there, and has parameters lf and lr (CG to front and rear axle,
+ * L = lf + lr) instead of L: a stand-in for third-party FMUs whose pose is not
+ * the rear axle's. The motion is the same; only the point reported moves.
  */
 #include <math.h>
 #include <stdio.h>
@@ -49,7 +55,12 @@ const VariableInfo MODEL_VARIABLES[N_VARIABLES + 1] = {
     [VR_Y0] = {"y0", CAUSALITY_PARAMETER, 0.0},
     [VR_THETA0] = {"theta0", CAUSALITY_PARAMETER, 0.0},
     [VR_ENERGY0] = {"energy0", CAUSALITY_PARAMETER, 5e6},
+#ifdef COSIM_POSE_AT_CG
+    [VR_LF] = {"lf", CAUSALITY_PARAMETER, 1.1},
+    [VR_LR] = {"lr", CAUSALITY_PARAMETER, 1.1},
+#else
     [VR_L] = {"L", CAUSALITY_PARAMETER, 2.2},
+#endif
     [VR_MASS] = {"mass", CAUSALITY_PARAMETER, 810.0},
     [VR_P0] = {"P0", CAUSALITY_PARAMETER, 1000.0},
     [VR_A_MAX] = {"a_max", CAUSALITY_PARAMETER, 3.3},
@@ -60,6 +71,17 @@ const VariableInfo MODEL_VARIABLES[N_VARIABLES + 1] = {
     [VR_V0] = {"v0", CAUSALITY_PARAMETER, 0.0},
     [VR_PHI0] = {"phi0", CAUSALITY_PARAMETER, 0.0},
 };
+
+#ifdef COSIM_POSE_AT_CG
+#define WHEELBASE(p) ((p)[VR_LF] + (p)[VR_LR])
+/* the reported point (the CG, lr ahead of the rear axle) from the rear axle */
+static void rear_to_cg(const double *p, double theta, double *x, double *y) {
+    *x += p[VR_LR] * cos(theta);
+    *y += p[VR_LR] * sin(theta);
+}
+#else
+#define WHEELBASE(p) ((p)[VR_L])
+#endif
 
 /* sin(u)/u, accurate near 0 */
 static double sinc(double u) {
@@ -79,7 +101,11 @@ static void advance_arc(double *x, double *y, double *theta, double ds, double d
 ModelStatus model_initialize(ModelData *m, char *msg, size_t n) {
     double *v = m->v;
     const char *bad = NULL;
+#ifdef COSIM_POSE_AT_CG
+    if (!(v[VR_LF] > 0 && v[VR_LR] > 0)) bad = "lf and lr (CG to the axles) must be > 0";
+#else
     if (!(v[VR_L] > 0)) bad = "L (wheelbase) must be > 0";
+#endif
     else if (!(v[VR_MASS] > 0)) bad = "mass must be > 0";
     else if (!(v[VR_P0] >= 0)) bad = "P0 (idle power) must be >= 0";
     else if (!(v[VR_A_MAX] > 0)) bad = "a_max must be > 0";
@@ -99,6 +125,11 @@ ModelStatus model_initialize(ModelData *m, char *msg, size_t n) {
     v[VR_X] = v[VR_X0];
     v[VR_Y] = v[VR_Y0];
     v[VR_THETA] = wrap_pi(v[VR_THETA0]);
+#ifdef COSIM_POSE_AT_CG
+    /* x0, y0 are the CG's: the rear axle is lr behind it */
+    m->internal[INTERNAL_REAR_X] = v[VR_X0] - v[VR_LR] * cos(v[VR_THETA0]);
+    m->internal[INTERNAL_REAR_Y] = v[VR_Y0] - v[VR_LR] * sin(v[VR_THETA0]);
+#endif
     v[VR_PHI] = v[VR_PHI0];
     v[VR_V] = v[VR_V0];
     v[VR_A] = 0.0;
@@ -111,7 +142,7 @@ ModelStatus model_initialize(ModelData *m, char *msg, size_t n) {
 ModelStatus model_do_step(ModelData *m, double h, char *msg, size_t n,
                           ModelEventLog event_log, void *event_ctx) {
     double *p = m->v;
-    const double L = p[VR_L], mass = p[VR_MASS], P0 = p[VR_P0];
+    const double L = WHEELBASE(p), mass = p[VR_MASS], P0 = p[VR_P0];
     const double phi_max = p[VR_PHI_MAX], mu = p[VR_MU];
     const double v_cmd_in = p[VR_V_CMD], rate_in = p[VR_STEER_RATE_CMD];
 
@@ -129,7 +160,11 @@ ModelStatus model_do_step(ModelData *m, double h, char *msg, size_t n,
     const double v_cmd = clamp(v_cmd_in, 0.0, p[VR_V_MAX]);
     const double rate_cmd = clamp(rate_in, -p[VR_STEER_RATE_MAX], p[VR_STEER_RATE_MAX]);
 
+#ifdef COSIM_POSE_AT_CG
+    double x = m->internal[INTERNAL_REAR_X], y = m->internal[INTERNAL_REAR_Y], theta = p[VR_THETA];
+#else
     double x = p[VR_X], y = p[VR_Y], theta = p[VR_THETA];
+#endif
     double phi = p[VR_PHI], v = p[VR_V], E = p[VR_ENERGY];
     int empty = m->internal[INTERNAL_EMPTY] != 0.0;
     const double v_start = v, E_start = E;
@@ -204,6 +239,11 @@ ModelStatus model_do_step(ModelData *m, double h, char *msg, size_t n,
         return MODEL_ERROR;
     }
 
+#ifdef COSIM_POSE_AT_CG
+    m->internal[INTERNAL_REAR_X] = x;
+    m->internal[INTERNAL_REAR_Y] = y;
+    rear_to_cg(p, theta, &x, &y);
+#endif
     p[VR_X] = x;
     p[VR_Y] = y;
     p[VR_THETA] = wrap_pi(theta);
