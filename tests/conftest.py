@@ -5,6 +5,7 @@ into the project; tests that need it skip on a clone without it, unless COSIM_RE
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 import pytest
@@ -37,3 +38,20 @@ def seed_maps_dir() -> Path:
 @pytest.fixture(scope="session")
 def osm_dir() -> Path:
     return require_shared("osm")
+
+
+def run_cli(monkeypatch, capsys, *args: str, env: dict[str, str | None] | None = None) -> tuple[int, str, str]:
+    """`cosim ARGS` through the console entry point in this process: (exit code, stdout, stderr)."""
+    from cosim.cli import main
+
+    for k, v in (env or {}).items():
+        if v is None:
+            monkeypatch.delenv(k, raising=False)
+        else:
+            monkeypatch.setenv(k, v)
+    monkeypatch.setattr(sys, "argv", ["cosim", *args])
+    with pytest.raises(SystemExit) as e:
+        main()
+    out = capsys.readouterr()
+    assert "Traceback" not in out.err
+    return int(e.value.code or 0), out.out, out.err

@@ -15,28 +15,12 @@ import numpy as np
 import pytest
 import tomli_w
 
-from conftest import require_shared
+from conftest import require_shared, run_cli
 from cosim import paths
-from cosim.cli import main
 from cosim.world.grid import OccupancyGrid
 
 ROOT = Path(__file__).resolve().parent.parent
 COSIM = Path(sys.executable).parent / "cosim"
-
-
-def run_cli(monkeypatch, capsys, *args: str, env: dict[str, str | None] | None = None) -> tuple[int, str, str]:
-    """`cosim ARGS` through the console entry point in this process: (exit code, stdout, stderr)."""
-    for k, v in (env or {}).items():
-        if v is None:
-            monkeypatch.delenv(k, raising=False)
-        else:
-            monkeypatch.setenv(k, v)
-    monkeypatch.setattr(sys, "argv", ["cosim", *args])
-    with pytest.raises(SystemExit) as e:
-        main()
-    out = capsys.readouterr()
-    assert "Traceback" not in out.err
-    return int(e.value.code or 0), out.out, out.err
 
 
 def scenario_copy(tmp_path: Path, name: str, **sections) -> Path:

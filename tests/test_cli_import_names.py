@@ -3,27 +3,18 @@ and the interrupted-run message that names a log only when there is one."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
 
+from conftest import run_cli
+
 from cosim import master
-from cosim.cli import main
 from cosim.world.import_staging import check_import_name
 from cosim.world.osm import OsmError
 
 ROOT = Path(__file__).resolve().parent.parent
 BAD_NAMES = ["", ".", "..", ".hidden", "a/b", "a\\b", "my map", "line\nbreak", "c:d", "tab\t", "é", "a*", "a;b"]
-
-
-def cli(monkeypatch, capsys, *args: str) -> tuple[int, str]:
-    monkeypatch.setattr(sys, "argv", ["cosim", *args])
-    with pytest.raises(SystemExit) as e:
-        main()
-    err = capsys.readouterr().err
-    assert "Traceback" not in err
-    return int(e.value.code or 0), err
 
 
 @pytest.mark.parametrize("name", BAD_NAMES, ids=repr)
@@ -44,7 +35,7 @@ def test_every_import_refuses_a_bad_name_before_looking_at_folders(tmp_path, mon
     (root / "maps").mkdir(parents=True)          # `--name ..` would be root itself: it exists
     src = {"osm": tmp_path / "new.osm", "drawing": ROOT / "maps" / "track", "seed": tmp_path / "seed"}[command]
     out_flag = "--out-dir" if command == "seed" else "--out-root"
-    code, err = cli(monkeypatch, capsys, "import", command, str(src), "--name", name, out_flag, str(root),
+    code, _, err = run_cli(monkeypatch, capsys, "import", command, str(src), "--name", name, out_flag, str(root),
                     "--force")
     assert code == 2 and "plain folder name (letters, digits, - or _)" in err and repr(name) in err
     assert "already exist" not in err
@@ -71,7 +62,7 @@ def _interrupt_at(monkeypatch, tick: int | None):
 def test_an_interrupted_run_names_its_log_only_when_it_has_one(tmp_path, monkeypatch, capsys, tick):
     _interrupt_at(monkeypatch, tick)
     out = tmp_path / "run"
-    code, err = cli(monkeypatch, capsys, "run", "track_basic", "--transport", "inprocess", "--out", str(out),
+    code, _, err = run_cli(monkeypatch, capsys, "run", "track_basic", "--transport", "inprocess", "--out", str(out),
                     "--no-plots", "--no-animation", "--no-progress")
     assert code == 130 and "interrupted" in err
     if tick is None:

@@ -6,15 +6,15 @@ Each is refused by both `cosim check` and `cosim run` with the field's name, exi
 from __future__ import annotations
 
 import copy
-import sys
 import tomllib
 from pathlib import Path
 
 import pytest
 import tomli_w
 
+from conftest import run_cli
+
 from cosim import paths
-from cosim.cli import main
 from cosim.scenario import MAX_CHECKPOINTS, ScenarioError, scenario_from_dict
 
 BASE = tomllib.loads((paths.SCENARIOS_DIR / "track_basic.toml").read_text())
@@ -44,15 +44,6 @@ def write_scenario(path: Path, section: str, key: str, value) -> Path:
     return path
 
 
-def cli(monkeypatch, capsys, *args: str) -> tuple[int, str]:
-    monkeypatch.setattr(sys, "argv", ["cosim", *args])
-    with pytest.raises(SystemExit) as e:
-        main()
-    err = capsys.readouterr().err
-    assert "Traceback" not in err
-    return int(e.value.code or 0), err
-
-
 @pytest.mark.parametrize("command", ["check", "run"])
 @pytest.mark.parametrize("section, key, value, words", CASES, ids=[f"{c[1]}={c[2]:.3g}" for c in CASES])
 def test_a_bad_value_is_refused_by_check_and_run(tmp_path, monkeypatch, capsys, command, section, key, value, words):
@@ -60,7 +51,7 @@ def test_a_bad_value_is_refused_by_check_and_run(tmp_path, monkeypatch, capsys, 
     name = f"{section}.{key}"
     out_dir = tmp_path / "run"
     extra = ["--out", str(out_dir), "--transport", "inprocess"] if command == "run" else []
-    code, err = cli(monkeypatch, capsys, command, str(p), *extra)
+    code, _, err = run_cli(monkeypatch, capsys, command, str(p), *extra)
     assert code == 2, err
     assert name in err and str(p) in err, err
     for w in words:
@@ -73,7 +64,7 @@ def test_too_many_checkpoints_are_refused_with_the_cap(tmp_path, monkeypatch, ca
     points = [[15.0, 60.0 + 0.01 * i] for i in range(MAX_CHECKPOINTS + 1)]
     p = write_scenario(tmp_path / "many.toml", "route", "checkpoints", points)
     extra = ["--out", str(tmp_path / "run")] if command == "run" else []
-    code, err = cli(monkeypatch, capsys, command, str(p), *extra)
+    code, _, err = run_cli(monkeypatch, capsys, command, str(p), *extra)
     assert code == 2 and "route.checkpoints" in err and f"at most {MAX_CHECKPOINTS} items" in err
     assert f"{MAX_CHECKPOINTS + 1} items" in err and len(err) < 1000   # the list itself is not echoed
 
