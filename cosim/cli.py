@@ -40,7 +40,9 @@ def _refuse_overwrite(name: str, root: Optional[Path], force: bool, source: Opti
     """An import never replaces an existing map (or its net, or scenario) unless --force: `--name campus`
     would otherwise overwrite a shipped map. Re-importing a drawn map into its own folder is allowed."""
     from cosim import paths
+    from cosim.world.import_staging import check_import_name
 
+    check_import_name(name)        # before the folders: `--name ..` is a bad name, not an existing folder
     base = Path(root) if root is not None else paths.PROJECT_ROOT
     targets = [base / "maps" / name, base / "sumo_nets" / name]
     if scenario:
@@ -106,7 +108,9 @@ def run_command(scenario, transport=None, out=None, gui=False, real_time=False, 
     try:
         result = run_scenario(sc, scenario_folder(scenario), opt)
     except KeyboardInterrupt:
-        print(f"interrupted: the run stopped; its log so far is in {opt.out}", file=sys.stderr, flush=True)
+        kept = (f"its log so far is in {opt.out}" if (Path(opt.out) / "log.csv").is_file()
+                else "it stopped before its first tick: no log was written")
+        print(f"interrupted: the run stopped; {kept}", file=sys.stderr, flush=True)
         raise
     except CosimError:
         if (Path(opt.out) / "log.csv").is_file():
@@ -208,6 +212,8 @@ def import_osm(
     overpass_url: Annotated[str, typer.Option(help="Overpass API endpoint for --bbox")] = "https://overpass-api.de/api/interpreter",
     speed_zone_below: Annotated[float, typer.Option(help="lanes slower than this (km/h) become speed-limit zones")] = 20.0,
     force: Annotated[bool, typer.Option(help="replace an existing map (and net) of that name")] = False,
+    max_osm_mb: Annotated[float, typer.Option(help="refuse more OSM XML than this, MB after gunzip (a gzip bomb)",
+                                              min=0.001)] = 256.0,
 ) -> None:
     """OSM extract -> sumo_nets/NAME (netconvert) and maps/NAME (rasterised grid). With --bbox, FILE is where the download goes."""
     from cosim.world.osm import download_overpass, import_osm, parse_bbox
@@ -220,7 +226,7 @@ def import_osm(
     from cosim.world.net_raster import RasterOptions
 
     result = import_osm(file, name, resolution_m=resolution, out_root=out_root, crop_to_bounds=crop,
-                        raster=RasterOptions(speed_zone_below_kmh=speed_zone_below))
+                        raster=RasterOptions(speed_zone_below_kmh=speed_zone_below), max_xml_mb=max_osm_mb)
     for line in result.report_lines():
         typer.echo(line)
 
