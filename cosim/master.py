@@ -166,6 +166,8 @@ class Master:
         self.state: VehicleState | None = None
         self.snapshot: TrafficSnapshot | None = None
         self.tick = -1
+        #: what the last tick saw and decided (tick observers read it)
+        self.last_tick: TickRecord | None = None
         #: (tick, vehicle footprints, person positions) per tick, kept for the animation when one is wanted
         self._traffic_frames: list | None = [] if self.opt.animation else None
         # the path in force, and what a replan still has to visit
@@ -282,8 +284,9 @@ class Master:
             event = (event + ";" if event else "") + "replan"
         front = front_zone(self.grid, sensed, self.sc.vehicle.front_offset_m, self._route_zones,
                            self.snapshot.light_states, k)
-        self.log.append(log_row(TickRecord(k, t, sensed, readings, est, cmd, mu, front,
-                                           len(self.snapshot.vehicle_ids), len(self.snapshot.person_ids), event)))
+        self.last_tick = TickRecord(k, t, sensed, readings, est, cmd, mu, front,
+                                    len(self.snapshot.vehicle_ids), len(self.snapshot.person_ids), event)
+        self.log.append(log_row(self.last_tick))
         clock.lap()
         clock.add_to(self.record.timings)
         self.tick = k

@@ -87,7 +87,8 @@ def test_heavy_traffic_a_car_passing_alongside_does_not_release_the_car_into_a_s
 
     def observe(master, tick, phase):
         if phase == "end":
-            seen.append((tick, master.command.v_cmd, master.state.v, master.readings.flags.vehicles_ahead))
+            rec = master.last_tick
+            seen.append((tick, rec.command.v_cmd, master.state.v, rec.readings.flags.vehicles_ahead))
 
     run_scenario(sc, scenario_folder("campus_lights_stops"),
                  RunOptions(transport="inprocess", out=tmp_path / "run", progress=False, plots=False,
