@@ -21,6 +21,7 @@ import time
 import numpy as np
 
 from cosim import paths
+from cosim.bus.auth import new_secret
 from cosim.bus.zenoh_bus import DEFAULT_PATTERN, PUBSUB, QUERY, ZenohTransport, free_loopback_endpoint
 
 PAYLOADS = {
@@ -31,10 +32,11 @@ PAYLOADS = {
 
 def measure(pattern: str, calls: int) -> dict[str, np.ndarray]:
     ep = free_loopback_endpoint()
-    env = dict(os.environ, COSIM_NODE_ONCE="1", COSIM_NODE_PARENT_PID=str(os.getpid()))
+    secret = new_secret()
+    env = dict(os.environ, COSIM_NODE_ONCE="1", COSIM_NODE_PARENT_PID=str(os.getpid()), COSIM_BUS_SECRET=secret.hex())
     proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "node", "echo", "--connect", ep], env=env,
                             cwd=paths.PROJECT_ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    tr = ZenohTransport(ep, pattern=pattern, startup_timeout_s=30.0)
+    tr = ZenohTransport(ep, pattern=pattern, startup_timeout_s=30.0, secret=secret)
     out = {}
     try:
         tr.open(f"bench-{pattern}", ["echo"])

@@ -9,12 +9,12 @@ from typing import Annotated, Optional
 
 import typer
 
-from cosim.errors import CosimError
+from cosim.errors import CosimError, Interrupted
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="gnc-cosim: closed-loop GNC co-simulation of an autonomous electric car.",
                   epilog="Exit codes: 0 done, 2 bad input (the message names the field and the fix), "
-                         "3 a part is missing, 4 a node failed, 130 interrupted. A tour: README.md.")
+                         "3 a part is missing, 4 a node failed, 130 interrupted (Ctrl-C), 143 stopped (SIGTERM). A tour: README.md.")
 import_app = typer.Typer(no_args_is_help=True, help="Import a map: OSM extract, drawn map, or a seed map folder.")
 app.add_typer(import_app, name="import")
 
@@ -105,8 +105,9 @@ def run_command(scenario, transport=None, out=None, gui=False, real_time=False, 
         opt.out = default_out_dir(sc)
     try:
         result = run_scenario(sc, scenario_folder(scenario), opt)
-    except KeyboardInterrupt:
-        print(f"interrupted: the run stopped; its log so far is in {opt.out}", file=sys.stderr, flush=True)
+    except KeyboardInterrupt as e:
+        why = e.describe() if isinstance(e, Interrupted) else "interrupted (Ctrl-C, SIGINT)"
+        print(f"{why}: the run stopped; its log so far is in {opt.out}", file=sys.stderr, flush=True)
         raise
     except CosimError:
         if (Path(opt.out) / "log.csv").is_file():
@@ -291,17 +292,31 @@ def node(
     name: Annotated[str, typer.Argument(help="guidance, sensors, navigation or control (or echo, to test a link)")],
     connect: Annotated[str, typer.Option(help="Zenoh endpoint of the master, e.g. tcp/127.0.0.1:7447")] = "tcp/127.0.0.1:7447",
     zenoh_config: Annotated[Optional[Path], typer.Option(help="Zenoh JSON5 config (TLS, auth)")] = None,
+    secret_file: Annotated[Optional[Path], typer.Option(
+        help="the run's bus.secret that the master prints (re-read for each run), or a folder of runs "
+             "(e.g. runs/): the bus.secret each master names in it; default: $COSIM_BUS_SECRET")] = None,
+    once: Annotated[bool, typer.Option("--once", help="serve one run, then exit (default: serve run after run "
+                                                      "until stopped)")] = False,
 ) -> None:
-    """Serve one node over Zenoh for a run started elsewhere (a scenario's transport.external_nodes)."""
+    """Serve one node over Zenoh for a run started elsewhere (a scenario's transport.external_nodes).
+
+    The node serves only runs whose secret it holds, one at a time, and keeps serving the next run until
+    stopped (Ctrl-C), unless --once.
+    """
     import os
 
+    from cosim.bus.auth import SECRET_ENV, SecretSource
     from cosim.bus.nodes import make_node
-    from cosim.bus.zenoh_bus import serve_node
+    from cosim.bus.processes import USRPWD_ENV
+    from cosim.bus.zenoh_node import serve_node
 
     make_node(name)  # an unknown name fails here, before connecting
+    secrets = SecretSource(secret_file, os.environ.get(SECRET_ENV))
     parent = os.environ.get("COSIM_NODE_PARENT_PID")
-    code = serve_node(name, connect, config_file=zenoh_config, once=os.environ.get("COSIM_NODE_ONCE") == "1",
-                      parent_pid=int(parent) if parent else None)
+    code = serve_node(name, connect, secrets, config_file=zenoh_config,
+                      once=once or os.environ.get("COSIM_NODE_ONCE") == "1",
+                      parent_pid=int(parent) if parent else None,
+                      zenoh_usrpwd=os.environ.get(USRPWD_ENV) == "1" and secret_file is None)
     raise typer.Exit(code)
 
 
@@ -321,9 +336,9 @@ def main() -> None:
         typer.secho(f"error: {what} (check the path and its permissions; COSIM_DEBUG=1 shows where it happened)",
                     err=True, fg=typer.colors.RED)
         sys.exit(2)
-    except KeyboardInterrupt:
-        typer.secho("interrupted", err=True)
-        sys.exit(130)
+    except KeyboardInterrupt as e:
+        typer.secho(e.describe() if isinstance(e, Interrupted) else "interrupted", err=True)
+        sys.exit(e.exit_code if isinstance(e, Interrupted) else 130)
 
 
 if __name__ == "__main__":

@@ -25,3 +25,15 @@ def missing_package(package: str, needed_for: str) -> MissingPartError:
     """The one error for a third-party package that cannot be imported: it names the package and the fix."""
     return MissingPartError(f"{needed_for} needs the Python package {package}, which is not installed (or broken): "
                             f"pip install {package}  (or reinstall gnc-cosim: pip install -e .)")
+
+
+class Interrupted(KeyboardInterrupt):
+    """A run stopped by a signal (SIGINT = Ctrl-C, SIGTERM); exits 128 + the signal's number (130, 143)."""
+
+    def __init__(self, signal_name: str = "SIGINT", signal_number: int = 2) -> None:
+        super().__init__(signal_name)
+        self.signal_name = signal_name
+        self.exit_code = 128 + signal_number
+
+    def describe(self) -> str:
+        return "interrupted (Ctrl-C, SIGINT)" if self.signal_name == "SIGINT" else f"interrupted ({self.signal_name})"

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
-import signal
 import sys
 import time
 import uuid
@@ -29,16 +28,17 @@ from typing import Any, Callable
 import numpy as np
 
 from cosim import paths
-from cosim.bus.launch import make_transport
+from cosim.bus.launch import make_transport, remove_run_secrets
 from cosim.bus.messages import ControlInput, GridMessage, NodeSetup, PathUpdate, PlanReply, PlanRequest, SensorsInput
 from cosim.bus.node import RUN_NODES
 from cosim.bus.transport import Transport
-from cosim.errors import CosimError
+from cosim.errors import CosimError, Interrupted
 from cosim.navigation import PathProgress, SensorReadings, kidnap_pose
 from cosim.report.outputs import write_figures, write_paths, write_traffic
 from cosim.report.run_record import RunRecord
 from cosim.report.runlog import RunLog
 from cosim.report.summary import build_summary, write_summary
+from cosim.run_guard import lock_run_folder, stop_on_signals
 from cosim.run_identity import compute_run_id, package_versions
 from cosim.scenario import (Scenario, ScenarioError, resolve_map_dir, resolve_net_file, scenario_to_dict,
                             write_scenario_toml)
@@ -46,6 +46,7 @@ from cosim.stp_cache import tuned_stp
 from cosim.tick_rules import EndRules, TickRecord, front_zone, log_row, mu_at
 from cosim.traffic import SumoBridge
 from cosim.vehicle import open_vehicle, resolve_fmu_path
+from cosim.vehicle.fmu import sweep_stale_unzip_dirs
 from cosim.world.grid import OccupancyGrid
 from cosim.world.state import ControlCommand, Estimate, ReferencePath, TrafficSnapshot, VehicleState
 
@@ -257,6 +258,7 @@ class Master:
     def _tick(self, k: int) -> bool:
         """Run tick k in DESIGN's order ("One tick"); False when the run is over (end_reason set)."""
         t = k * self.dt
+        self.transport.check_alive()  # every node, every tick: a dead one (even one rarely asked) ends the run
         event = self._kidnap(k, t)
         clock = StageClock()
         self.snapshot = self._step_traffic(k, t)                                # 1. traffic
@@ -339,6 +341,7 @@ class Master:
         try:
             reply = self._plan(tick, cps, est.theta)
         except CosimError as e:
+            self.transport.check_alive()  # a guidance node that died is the run's failure, not a failed replan
             rec.warnings.append(f"replan at tick {tick} failed ({e}); keeping the old path")
             rec.replans.append({"tick": tick, "ok": False, "error": str(e)})
             return
@@ -423,7 +426,10 @@ class Master:
             rec.setup_wall_s = time.perf_counter() - wall_start
             self.loop()
         except BaseException as e:
-            rec.error = f"{type(e).__name__}: {e}" if not isinstance(e, KeyboardInterrupt) else "interrupted (Ctrl-C)"
+            if isinstance(e, KeyboardInterrupt):
+                rec.error = e.describe() if isinstance(e, Interrupted) else "interrupted (Ctrl-C, SIGINT)"
+            else:
+                rec.error = f"{type(e).__name__}: {e}"
             rec.end_reason = "interrupted" if isinstance(e, KeyboardInterrupt) else "error"
             self.close()
             try:
@@ -446,25 +452,28 @@ def run_scenario(sc: Scenario, scenario_dir: Path | None, options: RunOptions | 
     """
     opt = options or RunOptions()
     out_dir = Path(opt.out) if opt.out else default_out_dir(sc)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    lock = lock_run_folder(out_dir)  # before anything is written there: a second run with this --out is refused
+    try:
+        sweep_stale_unzip_dirs()  # unpacked FMUs of masters that were killed (SIGKILL leaves them)
+        with stop_on_signals():  # SIGTERM like Ctrl-C: the parts close, the summary and paths are written
+            return _run_locked(sc, scenario_dir, opt, out_dir)
+    finally:
+        lock.close()
+
+
+def _run_locked(sc: Scenario, scenario_dir: Path | None, opt: RunOptions, out_dir: Path) -> RunResult:
     if opt.transport:
         sc = dataclasses.replace(sc, transport=dataclasses.replace(sc.transport, kind=opt.transport))
     if opt.real_time is not None:
         sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, real_time=opt.real_time))
     transport, procs = make_transport(sc, scenario_dir, out_dir, endpoint=opt.endpoint, pattern=opt.pattern)
-    old_term = None
-    try:
-        if procs is not None:
-            procs.start()
-            # a SIGTERM to the master stops the children too (via the finally below)
-            old_term = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    try:  # the transport starts the child nodes once it listens; they stop here, whatever happened
         master = Master(sc, scenario_dir, transport, out_dir, opt)
         result = master.run()
     finally:
         if procs is not None:
             procs.stop()
-            if old_term is not None:
-                signal.signal(signal.SIGTERM, old_term)
+            remove_run_secrets(out_dir)
     if opt.plots or opt.animation:
         problems = write_figures(out_dir, plots=opt.plots, animation=opt.animation)
         if problems:

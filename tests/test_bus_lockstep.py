@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from cosim.bus import codec
+from cosim.bus.auth import REPLIES, REQUESTS, Sealer, new_secret
 from cosim.bus.messages import CALL, REPLY, STEP, Envelope
 from cosim.bus.processes import NodeProcesses
 from cosim.bus.transport import InProcessTransport
@@ -17,6 +18,8 @@ from cosim.bus.zenoh_bus import NodeServer, ZenohTransport, free_loopback_endpoi
 from cosim.errors import NodeError
 
 COUNTER = "tests.bus_helpers:CounterNode"
+#: the bus secret of the tests' runs (a run of another secret is a stranger)
+SECRET = new_secret()
 
 
 def _reference_totals(n: int, seed: int = 5) -> list[float]:
@@ -30,10 +33,10 @@ def _reference_totals(n: int, seed: int = 5) -> list[float]:
 def served_counter():
     """A Zenoh master transport and a counter node served from a thread of this process."""
     ep = free_loopback_endpoint()
-    server = NodeServer(COUNTER, ep)
+    server = NodeServer(COUNTER, ep, SECRET)
     th = threading.Thread(target=server.serve, daemon=True)
     th.start()
-    tr = ZenohTransport(ep, node_timeout_s=2.0, startup_timeout_s=10.0)
+    tr = ZenohTransport(ep, node_timeout_s=2.0, startup_timeout_s=10.0, secret=SECRET)
     tr.open("run-A", [COUNTER])
     tr.setup(COUNTER, {"seed": 5})
     yield tr, server, ep
@@ -56,30 +59,38 @@ def test_foreign_run_messages_are_ignored_by_the_node(served_counter):
     ref = _reference_totals(20)
     for k in range(10):
         assert tr.step(COUNTER, k, float(k))["total"] == ref[k]
-    # another run talks to the same node name on the same network: the node must not step for it
+    # another run talks to the same node name on the same network: the node must not step for it, whether
+    # that run has another secret (unauthenticated) or, by a mistake of its user, the same one (foreign run id)
     instance = tr.describe()["instances"][COUNTER]
+    same_secret, other_secret = Sealer(SECRET, REQUESTS), Sealer(new_secret(), REQUESTS)
     for j in range(5):
-        tr._pubs[COUNTER].put(codec.encode(Envelope(kind=STEP, node=node_key(COUNTER), run_id="run-B", tick=10 + j,
-                                                    seq=10_000 + j, instance=instance, payload=1000.0)))
+        for sealer in (same_secret, other_secret):
+            tr._pubs[COUNTER].put(sealer.seal(codec.encode(Envelope(
+                kind=STEP, node=node_key(COUNTER), run_id="run-B", tick=10 + j, seq=10_000 + j, instance=instance,
+                payload=1000.0))))
     for k in range(10, 20):
         assert tr.step(COUNTER, k, float(k))["total"] == ref[k]
-    assert server.foreign_dropped == 5
+    assert server.foreign_dropped == 5 and server.unauthenticated_dropped == 5
 
 
 def test_foreign_and_stale_replies_are_dropped_and_counted(served_counter):
     tr, _, ep = served_counter
     ref = _reference_totals(10)
     rogue = open_session(connect=[ep])
+    sealer = Sealer(SECRET, REPLIES)
     try:
         time.sleep(0.3)
         key = f"cosim/node/{node_key(COUNTER)}/rep"
         instance = tr.describe()["instances"][COUNTER]
         for k in range(10):
             # a reply of another run, and a late duplicate of this run's previous call, both with plausible seqs
-            rogue.put(key, codec.encode(Envelope(kind=REPLY, node=node_key(COUNTER), run_id="run-B", tick=k,
-                                                 seq=tr._seq + 1, instance=instance, payload={"total": -1.0})))
-            rogue.put(key, codec.encode(Envelope(kind=REPLY, node=node_key(COUNTER), run_id="run-A", tick=k - 1,
-                                                 seq=tr._seq, instance=instance, payload={"total": -2.0})))
+            # and sealed with the run's secret (a node of the run that misbehaves)
+            rogue.put(key, sealer.seal(codec.encode(Envelope(kind=REPLY, node=node_key(COUNTER), run_id="run-B",
+                                                             tick=k, seq=tr._seq + 1, instance=instance,
+                                                             payload={"total": -1.0}))))
+            rogue.put(key, sealer.seal(codec.encode(Envelope(kind=REPLY, node=node_key(COUNTER), run_id="run-A",
+                                                             tick=k - 1, seq=tr._seq, instance=instance,
+                                                             payload={"total": -2.0}))))
             time.sleep(0.01)
             assert tr.step(COUNTER, k, float(k))["total"] == ref[k]
         time.sleep(0.2)
@@ -111,9 +122,9 @@ def test_node_errors_come_back_named(served_counter):
 
 def test_dead_child_process_is_noticed_within_a_second(tmp_path):
     ep = free_loopback_endpoint()
-    procs = NodeProcesses([COUNTER], ep, log_dir=tmp_path)
+    procs = NodeProcesses([COUNTER], ep, log_dir=tmp_path, secret=SECRET)
     procs.start()
-    tr = ZenohTransport(ep, node_timeout_s=30.0, startup_timeout_s=60.0, supervisor=procs.check)
+    tr = ZenohTransport(ep, node_timeout_s=30.0, startup_timeout_s=60.0, supervisor=procs.check, secret=SECRET)
     try:
         tr.open("run-C", [COUNTER])
         tr.setup(COUNTER, {"seed": 1})
@@ -130,21 +141,22 @@ def test_dead_child_process_is_noticed_within_a_second(tmp_path):
 def test_missing_node_times_out_with_the_command_to_start_it():
     ep = free_loopback_endpoint()
     messages = []
-    tr = ZenohTransport(ep, startup_timeout_s=1.5, external_nodes=["navigation"], announce=messages.append)
+    tr = ZenohTransport(ep, startup_timeout_s=1.5, external_nodes=["navigation"], announce=messages.append,
+                        secret_file="/runs/x/bus.secret")
     try:
         with pytest.raises(NodeError, match=r"navigation did not join within 1.5 s.*cosim node NAME --connect"):
             tr.open("run-D", ["navigation"])
     finally:
         tr.close()
-    assert messages and f"cosim node navigation --connect {ep}" in messages[0]
+    assert messages and f"cosim node navigation --connect {ep} --secret-file /runs/x/bus.secret" in messages[0]
 
 
 def test_query_pattern_gives_the_same_answers(tmp_path):
     ep = free_loopback_endpoint()
-    server = NodeServer(COUNTER, ep)
+    server = NodeServer(COUNTER, ep, SECRET)
     th = threading.Thread(target=server.serve, daemon=True)
     th.start()
-    tr = ZenohTransport(ep, node_timeout_s=2.0, startup_timeout_s=10.0, pattern="query")
+    tr = ZenohTransport(ep, node_timeout_s=2.0, startup_timeout_s=10.0, pattern="query", secret=SECRET)
     try:
         tr.open("run-Q", [COUNTER])
         tr.setup(COUNTER, {"seed": 5})
@@ -182,8 +194,9 @@ def test_an_endpoint_in_use_is_a_clear_error():
     first = open_session(listen=[ep])
     try:
         tr = ZenohTransport(ep, startup_timeout_s=1.0)
-        with pytest.raises(CosimError, match=r"cannot listen on .*port in use"):
+        with pytest.raises(CosimError, match=r"cannot listen on .*the port is in use") as e:
             tr.open("run-P", [COUNTER])
+        assert e.value.exit_code == 3 and ".rs" not in str(e.value) and "os error" not in str(e.value)
         tr.close()
     finally:
         first.close()
@@ -206,9 +219,11 @@ def test_an_external_node_that_dies_is_noticed_without_waiting_for_the_timeout()
 
     ep = free_loopback_endpoint()
     root = Path(__file__).resolve().parent.parent
+    import os
     proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "node", COUNTER, "--connect", ep], cwd=root,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    tr = ZenohTransport(ep, node_timeout_s=30.0, startup_timeout_s=60.0)  # no supervisor: not our child
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env=dict(os.environ, COSIM_BUS_SECRET=SECRET.hex()))
+    tr = ZenohTransport(ep, node_timeout_s=30.0, startup_timeout_s=60.0, secret=SECRET)  # no supervisor
     try:
         tr.open("run-X", [COUNTER])
         tr.setup(COUNTER, {"seed": 1})

@@ -2,20 +2,30 @@
 
 The master calls :func:`make_transport` once per run; the Zenoh package itself
 is imported only when a Zenoh transport opens (cosim.bus.zenoh_bus).
+
+Each Zenoh run gets a fresh bus secret, written to ``bus.secret`` (mode 0600)
+in the run folder for hand-started nodes and handed to the child nodes in
+their environment; a run whose nodes are all children also requires Zenoh's
+user/password login, derived from the secret (``zenoh_users``, 0600, holds the
+master's dictionary). :func:`remove_run_secrets` deletes both at the end.
 """
 
 from __future__ import annotations
 
-import socket
-import sys
 from pathlib import Path
 
+from cosim.bus.auth import SECRET_FILE_NAME, new_secret, write_secret_file
 from cosim.bus.node import RUN_NODES
 from cosim.bus.processes import NodeProcesses
 from cosim.bus.transport import InProcessTransport, Transport
-from cosim.bus.zenoh_bus import DEFAULT_PATTERN, ZenohTransport, free_loopback_endpoint
+from cosim.bus.zenoh_bus import DEFAULT_PATTERN, ZenohTransport
+from cosim.bus.zenoh_session import is_own_loopback
 from cosim.errors import CosimError
 from cosim.scenario import Scenario, ScenarioError
+
+
+#: the master's Zenoh user/password dictionary in the run folder (runs whose nodes are all its children)
+USRPWD_FILE_NAME = "zenoh_users"
 
 
 def make_transport(sc: Scenario, scenario_dir: Path | None, out_dir: Path, endpoint: str | None = None,
@@ -24,7 +34,7 @@ def make_transport(sc: Scenario, scenario_dir: Path | None, out_dir: Path, endpo
 
     A relative ``transport.zenoh_config`` starts at ``scenario_dir`` (the scenario file's folder; None: the
     working directory). ``endpoint`` and ``pattern`` override the scenario's (--endpoint, benchmarks); the
-    children's logs go to ``out_dir/nodes``.
+    children's logs go to ``out_dir/nodes``. The children start when the transport listens (its ``open``).
     """
     tc = sc.transport
     if tc.kind == "inprocess":
@@ -40,31 +50,27 @@ def make_transport(sc: Scenario, scenario_dir: Path | None, out_dir: Path, endpo
         raise ScenarioError(f"transport.external_nodes: unknown node(s) {unknown}; the nodes are "
                             f"{', '.join(RUN_NODES)}")
     children = [n for n in RUN_NODES if n not in tc.external_nodes]
-    if not tc.external_nodes and endpoint is None:
-        chosen_endpoint = usable_loopback_endpoint(chosen_endpoint)
-    procs = NodeProcesses(children, chosen_endpoint, cfg_file, log_dir=out_dir / "nodes")
+    # a port nobody else needs to know is ours to choose again when another run took it first
+    own_port = not tc.external_nodes and endpoint is None and is_own_loopback(chosen_endpoint)
+    usrpwd = not tc.external_nodes  # every node knows the secret at its start: it can log in to Zenoh with it
+    secret = new_secret()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    secret_file = write_secret_file(out_dir, secret).resolve()
+    procs = NodeProcesses(children, chosen_endpoint, cfg_file, log_dir=out_dir / "nodes", secret=secret,
+                          zenoh_usrpwd=usrpwd)
     transport = ZenohTransport(chosen_endpoint, cfg_file, node_timeout_s=tc.node_timeout_s,
                                startup_timeout_s=tc.startup_timeout_s,
                                pattern=pattern or DEFAULT_PATTERN, supervisor=procs.check,
-                               external_nodes=tc.external_nodes)
+                               external_nodes=tc.external_nodes, secret=secret, secret_file=secret_file,
+                               choose_port=own_port, on_listening=procs.start,
+                               usrpwd_file=out_dir / USRPWD_FILE_NAME if usrpwd else None)
     return transport, procs
 
 
-def usable_loopback_endpoint(endpoint: str) -> str:
-    """The endpoint, or a free loopback port when it is a busy loopback port (another run holds it).
-
-    Only for runs whose nodes are all our own children: nobody else needs to know the port.
-    """
-    proto, _, addr = endpoint.partition("/")
-    host, _, port = addr.rpartition(":")
-    if proto != "tcp" or host not in ("127.0.0.1", "localhost") or not port.isdigit():
-        return endpoint
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # a port left in TIME_WAIT is free to Zenoh too
+def remove_run_secrets(out_dir: Path) -> None:
+    """Delete a finished run's secret files (its secret is worthless after the run; no need to keep it)."""
+    for name in (SECRET_FILE_NAME, USRPWD_FILE_NAME):
         try:
-            s.bind(("127.0.0.1", int(port)))
-            return endpoint
-        except OSError:
-            free = free_loopback_endpoint()
-            print(f"note: {endpoint} is in use (another run?); this run's nodes use {free}", file=sys.stderr)
-            return free
+            (Path(out_dir) / name).unlink()
+        except FileNotFoundError:
+            pass

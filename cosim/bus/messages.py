@@ -57,6 +57,17 @@ class Envelope:
 
 @register_type
 @dataclass
+class Ping:
+    """The master's discovery call. ``secret_file``: where the run's bus secret is (a hint for hand-started
+    nodes that follow a folder of runs; the ping itself is sealed with that secret)."""
+
+    SCHEMA_VERSION = 1
+
+    secret_file: str = ""
+
+
+@register_type
+@dataclass
 class Pong:
     """A node's answer to a ping."""
 

@@ -1,7 +1,10 @@
 """Node processes started by the master, and their supervision.
 
 Each node runs as ``python -m cosim.cli node NAME --connect ENDPOINT`` in its
-own session (so a Ctrl-C in the terminal reaches only the master, which then
+own session; it gets the run's bus secret in its own environment
+(``COSIM_BUS_SECRET``), never on its command line where ``ps`` would show it. The
+children start once the master listens (``start(endpoint)``: the port may
+have been chosen again), in their own session (so a Ctrl-C in the terminal reaches only the master, which then
 stops the children itself). ``check()`` raises :class:`NodeError` naming a
 child that exited; the transport calls it between 0.1 s wait slices, so a
 dead node is noticed well within a second.
@@ -16,16 +19,23 @@ import sys
 from pathlib import Path
 
 from cosim import paths
+from cosim.bus.auth import SECRET_ENV
 from cosim.errors import NodeError
+
+
+#: set (to 1) for a child that logs in to Zenoh with the user/password derived from the run's secret
+USRPWD_ENV = "COSIM_ZENOH_USRPWD"
 
 
 class NodeProcesses:
     """The master's child node processes: start, supervise, stop."""
 
     def __init__(self, names: list[str], endpoint: str, config_file: str | None = None,
-                 log_dir: Path | None = None) -> None:
+                 log_dir: Path | None = None, secret: bytes | None = None, zenoh_usrpwd: bool = False) -> None:
         self.names = list(names)
         self.endpoint = endpoint
+        self.secret = secret
+        self.zenoh_usrpwd = zenoh_usrpwd
         self.config_file = config_file
         self.log_dir = Path(log_dir) if log_dir else None
         self.procs: dict[str, subprocess.Popen] = {}
@@ -34,9 +44,20 @@ class NodeProcesses:
     def log_path(self, name: str) -> Path | None:
         return self.log_dir / f"node_{name.replace(':', '.')}.log" if self.log_dir else None
 
-    def start(self) -> None:
+    def start(self, endpoint: str | None = None) -> None:
+        """Start every child node, connecting to ``endpoint`` (default: the one given at construction)."""
+        if endpoint:
+            self.endpoint = endpoint
+        if self.procs:
+            return
         env = dict(os.environ, COSIM_NODE_PARENT_PID=str(os.getpid()), COSIM_NODE_ONCE="1",
                    PYTHONUNBUFFERED="1")
+        env.pop(SECRET_ENV, None)
+        env.pop(USRPWD_ENV, None)
+        if self.secret is not None:
+            env[SECRET_ENV] = self.secret.hex()
+            if self.zenoh_usrpwd:
+                env[USRPWD_ENV] = "1"
         cwd = paths.PROJECT_ROOT if paths.PROJECT_ROOT.is_dir() else None
         if self.log_dir:
             self.log_dir.mkdir(parents=True, exist_ok=True)

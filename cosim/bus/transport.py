@@ -26,10 +26,17 @@ class BusCounters:
     stale_dropped: int = 0     # this run's, but an earlier call's (late or duplicate replies)
     messages_sent: int = 0
     messages_received: int = 0
+    unauthenticated_dropped: int = 0  # not sealed with this run's secret (a stranger, another run, corrupt)
+    replayed_dropped: int = 0         # sealed, but a copy of a message already received
+    #: the transport seals its messages (Zenoh); the two counters above are reported only then
+    authenticated: bool = False
 
     def to_json(self) -> dict[str, int]:
-        return {"foreign_dropped": self.foreign_dropped, "stale_dropped": self.stale_dropped,
-                "messages_sent": self.messages_sent, "messages_received": self.messages_received}
+        out = {"foreign_dropped": self.foreign_dropped, "stale_dropped": self.stale_dropped,
+               "messages_sent": self.messages_sent, "messages_received": self.messages_received}
+        if self.authenticated:
+            out.update(unauthenticated_dropped=self.unauthenticated_dropped, replayed_dropped=self.replayed_dropped)
+        return out
 
 
 class Transport(ABC):
@@ -63,6 +70,9 @@ class Transport(ABC):
 
     def close(self) -> None:
         """Tell the nodes the run is over and release the transport (idempotent, never raises)."""
+
+    def check_alive(self) -> None:
+        """Raise NodeError naming a node of this run that died or left (the master calls it every tick)."""
 
     def describe(self) -> dict[str, Any]:
         return {"kind": self.kind}

@@ -10,32 +10,31 @@ connects to it. Key expressions, per node name N:
 
 Every envelope carries the run id, tick and a sequence number; a node binds
 to one run at setup and drops other runs' messages, the master drops replies
-of other runs or earlier calls, and both count what they dropped.
+of other runs or earlier calls, and both count what they dropped. Every frame
+is sealed with the run's secret (cosim.bus.auth): the master binds only nodes
+whose pong proves the secret, and drops (and counts) anything unsealed,
+forged or replayed. The node side is cosim.bus.zenoh_node.
 """
 
 from __future__ import annotations
 
 import os
 import queue
-import socket
 import sys
 import threading
 import time
-import uuid
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from cosim.bus import codec
-from cosim.bus.messages import (CALL, CLOSE, ERROR, PING, PONG, PROTOCOL_VERSION, REPLY, SETUP, STEP, Envelope,
-                                NodeFailure, Pong)
-from cosim.bus.node import Node
-from cosim.bus.nodes import make_node
+from cosim.bus.auth import (REPLIES, REQUESTS, SECRET_ENV, Opener, Replayed, Sealer, Unauthenticated, new_secret,
+                            zenoh_credentials)
+from cosim.bus.messages import CALL, CLOSE, ERROR, PING, PONG, SETUP, STEP, Envelope, NodeFailure, Ping, Pong
 from cosim.bus.transport import Transport, tick_label
-from cosim.errors import CosimError, NodeError, missing_package
-
-#: liveliness tokens: a master per run, a node per process
-ALIVE_MASTER = "cosim/alive/master"
-ALIVE_NODE = "cosim/alive/node"
+from cosim.bus.zenoh_node import ALIVE_MASTER, ALIVE_NODE, NodeServer, serve_node  # noqa: F401 - the node side
+from cosim.bus.zenoh_session import (EndpointInUseError, connect_endpoints, free_loopback_endpoint,  # noqa: F401
+                                     make_zenoh_config, node_key, open_session, zenoh_module)
+from cosim.errors import CosimError, NodeError
 
 PUBSUB = "pubsub"
 QUERY = "query"
@@ -57,60 +56,8 @@ class RemoteNodeError(NodeError):
             self.exit_code = exit_code
 
 
-def _zenoh():
-    try:
-        import zenoh
-    except ImportError:
-        raise missing_package("eclipse-zenoh", "the Zenoh transport (or run with --transport inprocess)") from None
-    return zenoh
-
-
-def node_key(name: str) -> str:
-    """The key-expression segment of a node name (module:Class specs lose their ':')."""
-    return name.replace(":", ".").replace("/", ".")
-
-
-def make_zenoh_config(listen: Iterable[str] = (), connect: Iterable[str] = (), config_file: str | Path | None = None):
-    """Peer mode, no multicast scouting, explicit endpoints; a config file adds TLS/auth settings."""
-    import json
-
-    zenoh = _zenoh()
-    if config_file:
-        path = Path(config_file)
-        if not path.is_file():
-            raise CosimError(f"Zenoh config file {path} not found (transport.zenoh_config / --zenoh-config)")
-        try:
-            cfg = zenoh.Config.from_file(str(path))
-        except Exception as e:
-            raise CosimError(f"Zenoh config file {path}: {e}") from None
-    else:
-        cfg = zenoh.Config()
-    cfg.insert_json5("mode", '"peer"')
-    cfg.insert_json5("scouting/multicast/enabled", "false")
-    cfg.insert_json5("scouting/gossip/enabled", "false")
-    cfg.insert_json5("listen/endpoints", json.dumps(list(listen)))
-    cfg.insert_json5("connect/endpoints", json.dumps(list(connect)))
-    return cfg
-
-
-def open_session(listen: Iterable[str] = (), connect: Iterable[str] = (), config_file: str | Path | None = None):
-    zenoh = _zenoh()
-    listen, connect = list(listen), list(connect)
-    try:
-        return zenoh.open(make_zenoh_config(listen, connect, config_file))
-    except CosimError:
-        raise  # already says what is wrong (a config file not found or not valid)
-    except Exception as e:
-        where = f"listen on {', '.join(listen)}" if listen else f"connect to {', '.join(connect)}"
-        raise CosimError(f"Zenoh: cannot {where}: {e} (endpoints read like tcp/127.0.0.1:7447; is the port in use? choose another transport.endpoint)") \
-            from None
-
-
-def free_loopback_endpoint() -> str:
-    """A tcp endpoint on 127.0.0.1 with a port that is free right now (for tests and child runs)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+#: how many other loopback ports the master tries when the one it picked is taken meanwhile
+PORT_RETRIES = 8
 
 
 def _failure_error(name: str, what: str, f: NodeFailure) -> RemoteNodeError:
@@ -118,15 +65,33 @@ def _failure_error(name: str, what: str, f: NodeFailure) -> RemoteNodeError:
 
 
 class ZenohTransport(Transport):
-    """Master side over Zenoh. ``supervisor()`` is called between wait slices and raises if a child died."""
+    """Master side over Zenoh. ``supervisor()`` is called between wait slices and every tick, and raises if a
+    child died.
+
+    ``secret``: the run's bus secret (None: a fresh one); ``secret_file``: where hand-started nodes read it
+    (named in the start-up hint and in the discovery call). ``choose_port``: the endpoint is a loopback port of
+    our own choosing: when it is taken, another is tried (the nodes learn it from ``on_listening``).
+    ``usrpwd_file``: also require Zenoh's user/password (derived from the secret), checked against this
+    dictionary file (only for runs whose nodes are all our children: they know the secret at start).
+    """
 
     kind = "zenoh"
 
     def __init__(self, endpoint: str, config_file: str | None = None, node_timeout_s: float = 5.0,
                  startup_timeout_s: float = 60.0, pattern: str = DEFAULT_PATTERN,
                  supervisor: Callable[[], None] | None = None, external_nodes: Iterable[str] = (),
-                 announce: Callable[[str], None] | None = None) -> None:
+                 announce: Callable[[str], None] | None = None, secret: bytes | None = None,
+                 secret_file: Path | None = None, choose_port: bool = False,
+                 on_listening: Callable[[str], None] | None = None, usrpwd_file: Path | None = None) -> None:
         super().__init__()
+        self.secret = secret if secret is not None else new_secret()
+        self.secret_file = Path(secret_file) if secret_file else None
+        self._sealer = Sealer(self.secret, REQUESTS)
+        self._opener = Opener(self.secret, REPLIES)
+        self.counters.authenticated = True
+        self.choose_port = choose_port
+        self.on_listening = on_listening or (lambda endpoint: None)
+        self.usrpwd_file = Path(usrpwd_file) if usrpwd_file else None
         if pattern not in (PUBSUB, QUERY):
             raise CosimError(f"unknown bus pattern {pattern!r}: use {PUBSUB!r} or {QUERY!r}")
         self.endpoint = endpoint
@@ -153,14 +118,24 @@ class ZenohTransport(Transport):
     # -- receiving ----------------------------------------------------------
     def _on_sample(self, sample) -> None:
         try:
-            env = codec.decode(sample.payload.to_bytes())
+            body = self._opener.open(sample.payload.to_bytes())
+        except Unauthenticated:
+            with self._lock:
+                self.counters.unauthenticated_dropped += 1
+            return
+        except Replayed:
+            with self._lock:
+                self.counters.replayed_dropped += 1
+            return
+        try:
+            env = codec.decode(body)
         except codec.CodecError as e:
             self._undecodable(e)
             return
         self._accept(env)
 
     def _on_liveliness(self, sample) -> None:
-        zenoh = _zenoh()
+        zenoh = zenoh_module()
         if sample.kind != zenoh.SampleKind.DELETE:
             return
         parts = str(sample.key_expr).split("/")
@@ -181,6 +156,10 @@ class ZenohTransport(Transport):
             name, instance = next(iter(self._gone.items()))
             raise NodeError(f"node {name} (instance {instance}) left the run: its process ended or its network "
                             f"link to {self.endpoint} dropped")
+
+    def check_alive(self) -> None:
+        if self.session is not None and not self._closed:
+            self._check_nodes()
 
     def _undecodable(self, e: Exception) -> None:
         with self._lock:
@@ -210,10 +189,11 @@ class ZenohTransport(Transport):
 
     # -- lifecycle ----------------------------------------------------------
     def open(self, run_id: str, names: Iterable[str]) -> None:
-        zenoh = _zenoh()
+        zenoh = zenoh_module()
         self.run_id = run_id
         names = list(names)
-        self.session = open_session(listen=[self.endpoint], config_file=self.config_file)
+        self.session = self._listen()
+        self.on_listening(self.endpoint)
         self._sub = self.session.declare_subscriber("cosim/node/*/rep", self._on_sample)
         # liveliness: nodes see this run's master go, the master sees a node's process or link go
         self._token = self.session.liveliness().declare_token(f"{ALIVE_MASTER}/{self.run_id}")
@@ -222,6 +202,38 @@ class ZenohTransport(Transport):
             self._pubs[name] = self.session.declare_publisher(
                 f"cosim/node/{node_key(name)}/req", congestion_control=zenoh.CongestionControl.BLOCK, express=True)
         self._discover(names)
+
+    def _listen(self):
+        """The master's session, listening on the endpoint (or, when ours to choose, another free loopback port:
+        two runs started together may pick the same one, and only the bind tells)."""
+        usrpwd = None
+        if self.usrpwd_file is not None:
+            user, password = zenoh_credentials(self.secret)
+            self.usrpwd_file.parent.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self.usrpwd_file, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+            with os.fdopen(fd, "w") as f:
+                f.write(f"{user}:{password}\n")
+            usrpwd = (user, password, str(self.usrpwd_file))
+        for attempt in range(PORT_RETRIES + 1):
+            try:
+                return open_session(listen=[self.endpoint], config_file=self.config_file, usrpwd=usrpwd)
+            except EndpointInUseError:
+                if not self.choose_port or attempt == PORT_RETRIES:
+                    raise
+                taken, self.endpoint = self.endpoint, free_loopback_endpoint()
+                if attempt == 0:
+                    print(f"note: {taken} is in use (another run?); this run's nodes use {self.endpoint}",
+                          file=sys.stderr, flush=True)
+
+    def _start_hint(self, names: list[str]) -> str:
+        """How to start the missing nodes by hand: addresses that work from another terminal or machine."""
+        where = connect_endpoints(self.endpoint)
+        secret = (f" --secret-file {self.secret_file}" if self.secret_file else "")
+        cmds = "; ".join(f"`cosim node {n} --connect {where[0]}{secret}`" for n in names)
+        also = f" (or --connect {' / '.join(where[1:])})" if len(where) > 1 else ""
+        env = (f". Another machine needs a copy of {self.secret_file} (keep it private: mode 600), or "
+               f"{SECRET_ENV} set to its content" if self.secret_file else "")
+        return f"start them with {cmds}{also}{env}"
 
     def _discover(self, names: list[str]) -> None:
         deadline = time.monotonic() + self.startup_timeout_s
@@ -242,23 +254,25 @@ class ZenohTransport(Transport):
                 return
             ext = [n for n in missing if n in self.external_nodes]
             if ext and not announced and time.monotonic() >= external_announce_at:
-                cmds = "; ".join(f"`cosim node {n} --connect {self.endpoint}`" for n in ext)
-                self.announce(f"waiting for nodes {', '.join(ext)}: start them with {cmds}")
+                self.announce(f"waiting for nodes {', '.join(ext)}: {self._start_hint(ext)}")
                 announced = True
             if time.monotonic() > deadline:
                 busy = [n for n in missing if self._pongs.get(node_key(n))]
                 hint = (f"; {', '.join(busy)} answered but are busy with another run" if busy else "")
                 raise NodeError(
                     f"node(s) {', '.join(missing)} did not join within {self.startup_timeout_s:g} s on "
-                    f"{self.endpoint}{hint}. Start a missing node with `cosim node NAME --connect {self.endpoint}` "
+                    f"{self.endpoint}{hint}. Start a missing node with `cosim node NAME --connect "
+                    f"{connect_endpoints(self.endpoint)[0]}"
+                    f"{f' --secret-file {self.secret_file}' if self.secret_file else ''}` "
                     "or check the endpoint and firewall")
             self._check_nodes()
             for name in missing:
-                self._send(name, Envelope(kind=PING, node=node_key(name), run_id=self.run_id))
+                self._send(name, Envelope(kind=PING, node=node_key(name), run_id=self.run_id,
+                                          payload=Ping(secret_file=str(self.secret_file or ""))))
             time.sleep(PING_PERIOD_S)
 
     def _send(self, name: str, env: Envelope) -> None:
-        self._pubs[name].put(codec.encode(env))
+        self._pubs[name].put(self._sealer.seal(codec.encode(env)))
         with self._lock:
             self.counters.messages_sent += 1
 
@@ -273,7 +287,7 @@ class ZenohTransport(Transport):
             self._expect = (node_key(name), instance, seq)
         env = Envelope(kind=kind, node=node_key(name), run_id=self.run_id, tick=tick, seq=seq, instance=instance,
                        op=op, payload=payload)
-        data = codec.encode(env)
+        data = self._sealer.seal(codec.encode(env))
         if self.pattern == PUBSUB:
             self._pubs[name].put(data)
         else:
@@ -335,230 +349,7 @@ class ZenohTransport(Transport):
 
     def describe(self) -> dict[str, Any]:
         return {"kind": self.kind, "endpoint": self.endpoint, "pattern": self.pattern,
-                "instances": dict(self._instances)}
+                "instances": dict(self._instances), "authenticated": True,
+                "zenoh_usrpwd": self.usrpwd_file is not None}
 
 
-# ----------------------------------------------------------------------------- node side
-class NodeServer:
-    """Serves one node over Zenoh: binds to one run at a time, answers its calls in order.
-
-    ``once``: exit after the first run closes (child processes of a master).
-    ``parent_pid``: exit when that process is gone (a master that crashed).
-    """
-
-    def __init__(self, name: str, endpoint: str, config_file: str | Path | None = None, once: bool = False,
-                 parent_pid: int | None = None, log: Callable[[str], None] | None = None,
-                 idle_unbind_s: float = 60.0, node_factory: Callable[[], Node] | None = None) -> None:
-        self.name = name
-        self.key = node_key(name)
-        self.endpoint = endpoint
-        self.config_file = config_file
-        self.once = once
-        self.parent_pid = parent_pid
-        self.log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
-        self.idle_unbind_s = idle_unbind_s
-        self.node_factory = node_factory or (lambda: make_node(name))
-        self.instance = uuid.uuid4().hex[:12]
-        self.bound_run = ""
-        self.node: Node | None = None
-        self._setup_reply: Envelope | None = None
-        self._last_reply: Envelope | None = None
-        self.foreign_dropped = 0
-        self.runs_served = 0
-        self._handle_lock = threading.Lock()
-        self._handled = 0
-        self._handling_s = 0.0
-        self._last_message = time.monotonic()
-        self._stop = threading.Event()
-        self._wake = threading.Event()
-        self._master_gone = False
-        self._master_watch = None
-        self.session = None
-
-    def stop(self) -> None:
-        self._stop.set()
-        self._wake.set()
-
-    def _parent_gone(self) -> bool:
-        if self.parent_pid is None:
-            return False
-        if os.getppid() != self.parent_pid:
-            return True
-        try:
-            os.kill(self.parent_pid, 0)
-        except OSError:
-            return True
-        return False
-
-    def serve(self) -> int:
-        """Run until stopped (or, with ``once``, until the run closes). Returns an exit code."""
-        zenoh = _zenoh()
-        self.session = open_session(connect=[self.endpoint], config_file=self.config_file)
-        try:
-            # requests are handled in Zenoh's callback thread (no hand-over to another thread: the fastest
-            # round trip); the lock keeps them in order between the subscriber and the queryable
-            self.session.declare_subscriber(f"cosim/node/{self.key}/req",
-                                            lambda s: self._on_message(s.payload.to_bytes(), None))
-            self.session.declare_queryable(f"cosim/node/{self.key}/q",
-                                           lambda q: self._on_message(q.payload.to_bytes() if q.payload else b"", q))
-            self._pub = self.session.declare_publisher(f"cosim/node/{self.key}/rep",
-                                                       congestion_control=zenoh.CongestionControl.BLOCK, express=True)
-            self._token = self.session.liveliness().declare_token(f"{ALIVE_NODE}/{self.key}/{self.instance}")
-            self.log(f"node {self.name}: connecting to {self.endpoint}; waiting for a run")
-            while not self._stop.is_set():
-                self._wake.wait(0.25)
-                self._wake.clear()
-                if self._stop.is_set():
-                    break
-                if self._parent_gone():
-                    self.log(f"node {self.name}: the master process is gone; exiting")
-                    return 1
-                with self._handle_lock:
-                    if self.bound_run and self._master_gone:
-                        self.log(f"node {self.name}: the master of run {self.bound_run} is gone; released")
-                        self._unbind()
-                    if self.bound_run and time.monotonic() - self._last_message > self.idle_unbind_s:
-                        self.log(f"node {self.name}: run {self.bound_run} silent for {self.idle_unbind_s:g} s; "
-                                 "released")
-                        self._unbind()
-            return 0
-        finally:
-            self._unbind()
-            try:
-                self.session.close()
-            except Exception:
-                pass
-
-    def _on_message(self, data: bytes, query) -> None:
-        with self._handle_lock:
-            t0 = time.perf_counter()
-            self._last_message = time.monotonic()
-            try:
-                finished = self._handle(data, query)
-            except Exception as e:  # a reply that could not be sent; the master's timeout names this node
-                self.log(f"node {self.name}: could not answer: {type(e).__name__}: {e}")
-                return
-            self._handled += 1
-            self._handling_s += time.perf_counter() - t0
-            if finished and self.once:
-                self._stop.set()
-
-    def _watch_master(self, run_id: str) -> None:
-        zenoh = _zenoh()
-
-        def on_change(sample) -> None:
-            if sample.kind == zenoh.SampleKind.DELETE:
-                self._master_gone = True
-                if self.once:
-                    self._stop.set()
-                else:
-                    self._wake.set()
-
-        self._master_gone = False
-        self._master_watch = self.session.liveliness().declare_subscriber(f"{ALIVE_MASTER}/{run_id}", on_change)
-
-    def _unbind(self) -> None:
-        watch, self._master_watch = getattr(self, "_master_watch", None), None
-        if watch is not None:
-            try:
-                watch.undeclare()
-            except Exception:
-                pass
-        self._master_gone = False
-        if self.node is not None:
-            try:
-                self.node.close()
-            except Exception:
-                pass
-        self.node = None
-        self.bound_run = ""
-        self._setup_reply = None
-        self._last_reply = None
-
-    def _reply(self, env: Envelope, query) -> None:
-        data = codec.encode(env)
-        if query is not None:
-            query.reply(query.key_expr, data)
-            query.drop()
-        else:
-            self._pub.put(data)
-
-    def _handle(self, data: bytes, query) -> bool:
-        """Handle one message; True when a run was closed."""
-        try:
-            env = codec.decode(data)
-        except codec.CodecError:
-            self.foreign_dropped += 1
-            return False
-        if not isinstance(env, Envelope) or env.protocol != PROTOCOL_VERSION:
-            self.foreign_dropped += 1
-            return False
-        if env.kind == PING:
-            self._reply(Envelope(kind=PONG, node=self.key, run_id=env.run_id, instance=self.instance,
-                                 payload=Pong(instance=self.instance, busy_with_run=(
-                                     self.bound_run if self.bound_run not in ("", env.run_id) else ""),
-                                     pid=os.getpid(), host=socket.gethostname())), query)
-            return False
-        if env.instance != self.instance:
-            return False  # addressed to another process serving the same node name
-        if self.bound_run and env.run_id != self.bound_run:
-            self.foreign_dropped += 1
-            return False
-        base = dict(node=self.key, run_id=env.run_id, tick=env.tick, seq=env.seq, instance=self.instance)
-        if env.kind == CLOSE:
-            if self.bound_run:
-                mean_us = 1e6 * self._handling_s / max(1, self._handled)
-                self.log(f"node {self.name}: run {self.bound_run} closed ({self._handled} messages, "
-                         f"{mean_us:.0f} us each to decode, compute, encode and send)")
-                self._handled, self._handling_s = 0, 0.0
-                self.runs_served += 1
-            self._unbind()
-            return True
-        if env.kind == SETUP and self.bound_run == env.run_id and self._setup_reply is not None:
-            self._setup_reply.seq = env.seq
-            self._reply(self._setup_reply, query)  # a repeated set-up of the same run
-            return False
-        if self._last_reply is not None and env.seq == self._last_reply.seq:
-            self._reply(self._last_reply, query)  # a repeated request: answer it again, do not step twice
-            return False
-        try:
-            if env.kind == SETUP:
-                self._unbind()
-                self.node = self.node_factory()
-                self.bound_run = env.run_id
-                self._watch_master(env.run_id)
-                self.log(f"node {self.name}: serving run {env.run_id}")
-                out = self.node.setup(env.payload)
-            elif self.node is None:
-                raise NodeError(f"node {self.name}: {env.kind} before setup")
-            elif env.kind == STEP:
-                out = self.node.step(env.tick, env.payload)
-            elif env.kind == CALL:
-                out = self.node.call(env.op, env.payload)
-            else:
-                self.foreign_dropped += 1
-                return False
-            reply = Envelope(kind=REPLY, payload=out, **base)
-        except Exception as e:  # any failure goes back to the master, which names this node
-            code = e.exit_code if isinstance(e, CosimError) else 0
-            reply = Envelope(kind=ERROR, payload=NodeFailure(type(e).__name__, str(e), code), **base)
-            if env.kind == SETUP:
-                self._unbind()
-        try:
-            self._reply(reply, query)
-        except codec.CodecError as e:
-            self._reply(Envelope(kind=ERROR, payload=NodeFailure("CodecError", str(e), 0), **base), query)
-        if env.kind == SETUP and reply.kind == REPLY:
-            self._setup_reply = reply
-        self._last_reply = reply
-        return False
-
-
-def serve_node(name: str, endpoint: str, config_file: str | Path | None = None, once: bool = False,
-               parent_pid: int | None = None) -> int:
-    """Serve a node until interrupted (``cosim node NAME --connect ENDPOINT``)."""
-    server = NodeServer(name, endpoint, config_file=config_file, once=once, parent_pid=parent_pid)
-    try:
-        return server.serve()
-    except KeyboardInterrupt:
-        return 130

@@ -109,6 +109,48 @@ def _format_log(status, category, message) -> str:
     return f"[{_STATUS_NAMES.get(int(status), status)}] {cat}: {msg}"
 
 
+#: temporary folders an FMU is unpacked into: cosim-fmu-<pid>-<random>, removed when the FMU closes
+UNZIP_PREFIX = "cosim-fmu-"
+
+
+def sweep_stale_unzip_dirs(tmp_dir: str | None = None) -> list[str]:
+    """Remove the unpacked-FMU folders of processes that are gone (a master killed with SIGKILL); their paths.
+
+    Only this user's folders whose pid no longer runs; a folder of the older unnamed kind goes after a day.
+    """
+    import time
+
+    root = tmp_dir or tempfile.gettempdir()
+    removed = []
+    try:
+        entries = list(os.scandir(root))
+    except OSError:
+        return removed
+    for entry in entries:
+        if not entry.name.startswith(UNZIP_PREFIX) or not entry.is_dir(follow_symlinks=False):
+            continue
+        try:
+            st = entry.stat(follow_symlinks=False)
+        except OSError:
+            continue
+        if st.st_uid != os.getuid():
+            continue
+        pid_text = entry.name[len(UNZIP_PREFIX):].split("-", 1)[0]
+        if pid_text.isdigit() and "-" in entry.name[len(UNZIP_PREFIX):]:
+            try:
+                os.kill(int(pid_text), 0)
+                continue  # its process still runs
+            except ProcessLookupError:
+                pass
+            except PermissionError:
+                continue
+        elif time.time() - st.st_mtime < 86400:
+            continue
+        shutil.rmtree(entry.path, ignore_errors=True)
+        removed.append(entry.path)
+    return removed
+
+
 class VehicleFMU(ABC):
     """One vehicle FMU instance, stepped in lock step by the master; made by `open_fmu`.
 
@@ -149,7 +191,7 @@ class VehicleFMU(ABC):
         self.logging_on = logging_on
         self.messages: deque[str] = deque(maxlen=log_size)
 
-        self._unzip_dir = tempfile.mkdtemp(prefix="cosim-fmu-")
+        self._unzip_dir = tempfile.mkdtemp(prefix=f"{UNZIP_PREFIX}{os.getpid()}-")
         try:
             extract(str(self.path), unzipdir=self._unzip_dir)
             self._load(md)

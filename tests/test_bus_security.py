@@ -1,0 +1,205 @@
+"""Bus authentication: sealed frames, replays, secret files, and strangers on a real run's bus."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from cosim.bus.auth import (REPLIES, REQUESTS, SECRET_FILE_NAME, Opener, Replayed, Sealer, SecretError,
+                            SecretSource, Unauthenticated, new_secret, read_secret_file, write_secret_file)
+from cosim.bus.zenoh_session import connect_endpoints, free_loopback_endpoint
+from cosim.master import run_scenario
+from cosim.scenario import load_scenario, scenario_folder
+from tests.test_master_loop import ROOT, quick, scenario_copy
+
+
+def test_a_sealed_frame_opens_once_and_a_changed_one_never():
+    secret = new_secret()
+    sealer, opener = Sealer(secret, REQUESTS), Opener(secret, REQUESTS)
+    frames = [sealer.seal(f"body {i}".encode()) for i in range(5)]
+    assert opener.open(frames[0]) == b"body 0"
+    with pytest.raises(Replayed):
+        opener.open(frames[0])  # the same frame again
+    assert opener.open(frames[3]) == b"body 3" and opener.open(frames[1]) == b"body 1"  # reordered: fine
+    with pytest.raises(Replayed):
+        opener.open(frames[3])
+    tampered = frames[4][:-1] + bytes([frames[4][-1] ^ 1])
+    with pytest.raises(Unauthenticated):
+        opener.open(tampered)
+    with pytest.raises(Unauthenticated):
+        Opener(new_secret(), REQUESTS).open(frames[4])  # another run's secret
+    with pytest.raises(Unauthenticated):
+        Opener(secret, REPLIES).open(frames[4])  # a request reflected back as a reply
+    with pytest.raises(Unauthenticated):
+        opener.open(b"body 4")  # not sealed at all
+    assert opener.open(frames[4]) == b"body 4"  # none of that used up the genuine frame
+    # a frame older than the replay window is refused even if never seen
+    late = [sealer.seal(b"x") for _ in range(70)]
+    for f in late[1:]:
+        opener.open(f)
+    with pytest.raises(Replayed):
+        opener.open(late[0])
+
+
+def test_secret_files_are_private_and_checked(tmp_path):
+    secret = new_secret()
+    path = write_secret_file(tmp_path, secret)
+    assert path.name == SECRET_FILE_NAME and (path.stat().st_mode & 0o777) == 0o600
+    assert read_secret_file(path) == secret
+    os.chmod(path, 0o644)
+    with pytest.raises(SecretError, match=r"can be read by others \(mode 644\).*chmod 600"):
+        read_secret_file(path)
+    (tmp_path / "bad").write_text("not hex")
+    os.chmod(tmp_path / "bad", 0o600)
+    with pytest.raises(SecretError, match="not a bus secret"):
+        read_secret_file(tmp_path / "bad")
+    with pytest.raises(SecretError, match="no bus secret: give --secret-file"):
+        SecretSource(None, None)
+
+
+def test_a_folder_source_takes_only_private_secret_files_inside_it(tmp_path):
+    runs = tmp_path / "runs"
+    (runs / "a").mkdir(parents=True)
+    source = SecretSource(runs)
+    assert source.initial() is None
+    s1 = new_secret()
+    f1 = write_secret_file(runs / "a", s1)
+    assert source.refreshed(str(f1)) == s1
+    assert source.refreshed(str(f1)) is None  # unchanged: nothing new to try
+    outside = write_secret_file(tmp_path, new_secret())
+    assert source.refreshed(str(outside)) is None  # a file a master names outside the folder
+    (runs / "b").mkdir()
+    other = runs / "b" / "notes.txt"
+    other.write_text(new_secret().hex())
+    os.chmod(other, 0o600)
+    assert source.refreshed(str(other)) is None  # not a bus.secret
+    f2 = write_secret_file(runs / "b", new_secret())
+    os.chmod(f2, 0o640)
+    assert source.refreshed(str(f2)) is None  # readable by its group: refused
+
+
+def test_the_hint_names_addresses_a_node_can_connect_to():
+    assert connect_endpoints("tcp/127.0.0.1:7447") == ["tcp/127.0.0.1:7447"]
+    where = connect_endpoints("tcp/0.0.0.0:7447")
+    assert where[0].endswith(":7447") and not any("0.0.0.0" in w for w in where)
+    assert where[-1] == "tcp/127.0.0.1:7447"
+
+
+def _start(args: list[str], env: dict | None = None) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, *args], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, env=dict(os.environ, **(env or {})))
+
+
+def test_an_impostor_a_forger_and_a_replayer_do_not_change_the_log(tmp_path):
+    """Three strangers that read every frame (but not the secret) attack the control node of a real run."""
+    ep = free_loopback_endpoint()
+    scn = scenario_copy(tmp_path, "track_basic", transport={"endpoint": ep, "external_nodes": ["control"]})
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    ticks = 150
+    attackers = {mode: _start(["-m", "tests.bus_attackers", mode, ep, "control", "80"])
+                 for mode in ("impostor", "forger", "replayer")}
+    # the real control node, started by hand, follows the secrets the masters name under runs/
+    hand = _start(["-m", "cosim.cli", "node", "control", "--connect", ep, "--secret-file", str(runs)])
+    # a control node given another run's secret: it must refuse this run
+    wrong = _start(["-m", "cosim.cli", "node", "control", "--connect", ep, "--once"],
+                   env={"COSIM_BUS_SECRET": new_secret().hex()})
+    try:
+        time.sleep(2.0)  # the strangers are there first
+        res = run_scenario(load_scenario(scn), scenario_folder(scn),
+                           quick(transport="zenoh", out=runs / "attacked", max_ticks=ticks))
+        ref = run_scenario(load_scenario(scn), scenario_folder(scn),
+                           quick(transport="inprocess", out=tmp_path / "ref", max_ticks=ticks))
+    finally:
+        for p in (*attackers.values(), hand, wrong):
+            p.terminate()
+        outputs = {name: p.communicate(timeout=20)[0] for name, p in (*attackers.items(), ("hand", hand),
+                                                                        ("wrong", wrong))}
+    assert (runs / "attacked" / "log.csv").read_bytes() == (tmp_path / "ref" / "log.csv").read_bytes()
+    s = res.summary
+    assert s["ticks"] == ticks
+    hand_instance = s["transport_detail"]["instances"]["control"]
+    assert hand_instance != "000000000000"
+    assert f"node control: serving run {s['bus_run_id']}" in outputs["hand"]
+    assert f"refusing run {s['bus_run_id']}" in outputs["wrong"]
+    assert "serving run" not in outputs["wrong"]
+    sent = {mode: int(outputs[mode].rsplit("sent ", 1)[1].split()[0]) for mode in attackers}
+    assert sent["impostor"] >= 2 and sent["forger"] > 3 * ticks and sent["replayer"] > ticks, outputs
+    # every forged frame was dropped and counted (the replayed requests reach no node over this link)
+    assert s["bus"]["unauthenticated_dropped"] > 2 * ticks
+    assert s["bus"]["foreign_dropped"] == 0 and s["bus"]["stale_dropped"] == 0
+    assert not (runs / "attacked" / SECRET_FILE_NAME).exists()  # removed with the run
+
+
+def test_a_run_of_child_nodes_also_requires_zenohs_login(tmp_path):
+    """With every node a child, a stranger without the run's Zenoh password does not even get on the link."""
+    ep = free_loopback_endpoint()
+    scn = scenario_copy(tmp_path, "track_basic", transport={"endpoint": ep})
+    attacker = _start(["-m", "tests.bus_attackers", "impostor", ep, "control", "40"])
+    try:
+        time.sleep(1.5)
+        res = run_scenario(load_scenario(scn), scenario_folder(scn),
+                           quick(transport="zenoh", out=tmp_path / "run", max_ticks=30))
+    finally:
+        attacker.terminate()
+        out = attacker.communicate(timeout=20)[0]
+    assert res.summary["transport_detail"]["zenoh_usrpwd"] is True
+    assert res.summary["transport_detail"]["endpoint"] == ep
+    assert "sent 0" in out  # it never saw a single ping
+    assert res.summary["bus"]["unauthenticated_dropped"] == 0
+    log = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert log["ticks"] == 30
+
+
+def test_replayed_frames_are_dropped_by_the_master_and_by_the_node():
+    """Genuine frames of a run, captured on the wire and sent again, change nothing on either side."""
+    import threading
+
+    from cosim.bus.zenoh_bus import NodeServer, ZenohTransport, open_session
+    from tests.test_bus_lockstep import COUNTER, _reference_totals
+
+    secret = new_secret()
+    ep = free_loopback_endpoint()
+    server = NodeServer(COUNTER, ep, secret)
+    replies: list[bytes] = []
+    real_reply = server._reply
+
+    def tap(env, query):  # what an eavesdropper on the node's link sees: the sealed frames it sends
+        real_reply(env, query)
+        replies.append(server._sealer._last_frame)
+    th = threading.Thread(target=server.serve, daemon=True)
+    th.start()
+    tr = ZenohTransport(ep, node_timeout_s=2.0, startup_timeout_s=10.0, secret=secret)
+    requests: list[bytes] = []
+    rogue = open_session(connect=[ep])
+    try:
+        tr.open("run-R", [COUNTER])
+        tr.setup(COUNTER, {"seed": 5})
+        rogue.declare_subscriber("cosim/node/**/req", lambda sample: requests.append(sample.payload.to_bytes()))
+        time.sleep(0.3)
+        ref = _reference_totals(20)
+        server._reply = tap
+        for k in range(10):
+            assert tr.step(COUNTER, k, float(k))["total"] == ref[k]
+        for frame in replies:  # the node's old replies, again, to the master, just before each call
+            rogue.put("cosim/node/tests.bus_helpers.CounterNode/rep", frame)
+        time.sleep(0.3)
+        old_requests = list(requests)
+        for frame in old_requests:  # the master's old requests, again, to the node: it must not step twice
+            server._on_message(frame, None)
+        for k in range(10, 20):
+            assert tr.step(COUNTER, k, float(k))["total"] == ref[k]
+    finally:
+        rogue.close()
+        tr.close()
+        server.stop()
+        th.join(5)
+    assert len(replies) == 20 and len(requests) >= 10  # the tap stays on for the last ten calls
+    assert tr.counters.replayed_dropped == 10 and tr.counters.stale_dropped == 0
+    assert server.replayed_dropped == len(old_requests)
