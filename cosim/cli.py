@@ -72,9 +72,9 @@ def run(
     from cosim.scenario import load_scenario, resolve_scenario_path
 
     # what would fail at SUMO's start fails here, before planning, tuning and starting the nodes
-    if out is not None and any((out / f).exists() for f in ("log.csv", "summary.json")):
-        raise CosimError(f"--out {out}: holds another run's outputs (log.csv, summary.json); a new run there "
-                         "would mix its files with the old ones: give a new or empty folder, or delete that one")
+    if out is not None:  # checked again under the folder's lock when the run starts
+        from cosim.run_guard import check_run_folder
+        check_run_folder(out)
     if gui:
         from cosim.traffic import require_display
         require_display()
@@ -108,7 +108,7 @@ def run_command(scenario, transport=None, out=None, gui=False, real_time=False, 
     except KeyboardInterrupt as e:
         why = e.describe() if isinstance(e, Interrupted) else "interrupted (Ctrl-C, SIGINT)"
         print(f"{why}: the run stopped; its log so far is in {opt.out}", file=sys.stderr, flush=True)
-        raise
+        raise typer.Exit(e.exit_code if isinstance(e, Interrupted) else 130) from None  # 143 for SIGTERM
     except CosimError:
         if (Path(opt.out) / "log.csv").is_file():
             print(f"the run's log so far is in {opt.out}", file=sys.stderr, flush=True)

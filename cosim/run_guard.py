@@ -31,6 +31,19 @@ class RunFolderBusy(CosimError):
     """Another run is writing to the folder (exit 2)."""
 
 
+def _busy(out_dir: Path, holder: str) -> RunFolderBusy:
+    return RunFolderBusy(f"--out {out_dir}: another run{f' (pid {holder})' if holder else ''} is writing there "
+                         "now; give another folder, or wait for that run to end")
+
+
+def _refuse_outputs(out_dir: Path) -> None:
+    existing = [name for name in RUN_OUTPUTS if (out_dir / name).exists()]
+    if existing:
+        raise RunFolderBusy(f"--out {out_dir}: holds another run's outputs ({', '.join(existing)}); a new run "
+                            "there would mix its files with the old ones: give a new or empty folder, or delete "
+                            "that one")
+
+
 def lock_run_folder(out_dir: Path) -> IO:
     """Lock ``out_dir`` for this run (created if needed); keep the returned file open for the run's length.
 
@@ -45,19 +58,31 @@ def lock_run_folder(out_dir: Path) -> IO:
         f.seek(0)
         holder = f.read().strip()
         f.close()
-        raise RunFolderBusy(f"--out {out_dir}: another run{f' (pid {holder})' if holder else ''} is writing "
-                            "there now; give another folder, or wait for that run to end") from None
-    existing = [name for name in RUN_OUTPUTS if (out_dir / name).exists()]
-    if existing:
+        raise _busy(out_dir, holder) from None
+    try:
+        _refuse_outputs(out_dir)
+    except RunFolderBusy:
         f.close()
-        raise RunFolderBusy(f"--out {out_dir}: holds another run's outputs ({', '.join(existing)}); a new run "
-                            "there would mix its files with the old ones: give a new or empty folder, or delete "
-                            "that one")
+        raise
     f.seek(0)
     f.truncate()
     f.write(f"{os.getpid()}\n")
     f.flush()
     return f
+
+
+def check_run_folder(out_dir: Path) -> None:
+    """Refuse early (before planning) a folder another run is writing to or that holds a run; creates nothing."""
+    out_dir = Path(out_dir)
+    if not out_dir.is_dir():
+        return
+    if (out_dir / LOCK_FILE_NAME).is_file():
+        with open(out_dir / LOCK_FILE_NAME) as f:
+            try:
+                fcntl.flock(f.fileno(), fcntl.LOCK_SH | fcntl.LOCK_NB)
+            except BlockingIOError:
+                raise _busy(out_dir, f.read().strip()) from None
+    _refuse_outputs(out_dir)
 
 
 def _raise_interrupted(signum: int, _frame) -> None:

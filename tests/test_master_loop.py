@@ -15,6 +15,7 @@ import pytest
 import tomli_w
 
 from cosim import paths
+from cosim.bus.zenoh_session import free_loopback_endpoint
 from cosim.errors import MissingPartError, NodeError
 from cosim.master import RunOptions, run_scenario
 from cosim.report.runlog import read_log
@@ -123,26 +124,39 @@ def test_killing_a_node_ends_the_run_naming_it(tmp_path):
 
 
 def test_a_node_started_by_hand_joins_the_run(tmp_path):
-    from cosim.bus.zenoh_bus import free_loopback_endpoint
-
     ep = free_loopback_endpoint()
-    scn = scenario_copy(tmp_path, "track_basic", transport={"endpoint": ep, "external_nodes": ["navigation"]})
-    hand = subprocess.Popen([sys.executable, "-m", "cosim.cli", "node", "navigation", "--connect", ep], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    scn = scenario_copy(tmp_path, "track_basic", transport={"endpoint": ep, "external_nodes": ["navigation", "control"]})
+
+    def start(name: str, *extra: str) -> subprocess.Popen:
+        # a node started by hand follows the secrets its masters name under tmp_path (run after run)
+        return subprocess.Popen([sys.executable, "-m", "cosim.cli", "node", name, "--connect", ep,
+                                 "--secret-file", str(tmp_path), *extra], cwd=ROOT,
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+    hand, once = start("navigation"), start("control", "--once")
     try:
         res = run_scenario(load_scenario(scn), scenario_folder(scn),
                            quick(transport="zenoh", out=tmp_path / "run", max_ticks=60))
         assert res.summary["ticks"] == 60
         assert "navigation" in res.summary["transport_detail"]["instances"]
-        assert hand.poll() is None  # a hand-started node keeps serving after the run
+        assert once.wait(10) == 0  # --once: one run, then exit
+        assert hand.poll() is None  # by default a hand-started node keeps serving after the run
+        once = start("control", "--once")
+        res2 = run_scenario(load_scenario(scn), scenario_folder(scn),
+                            quick(transport="zenoh", out=tmp_path / "run2", max_ticks=20))
+        assert res2.summary["ticks"] == 20 and once.wait(10) == 0
         ref = run_scenario(load_scenario(scn), scenario_folder(scn),
                            quick(transport="inprocess", out=tmp_path / "ref", max_ticks=60))
         assert (tmp_path / "run" / "log.csv").read_bytes() == (tmp_path / "ref" / "log.csv").read_bytes()
         assert not list((tmp_path / "run" / "nodes").glob("node_navigation*"))  # not started by the master
     finally:
-        hand.terminate()
+        for p in (hand, once):
+            p.terminate()
         out, _ = hand.communicate(timeout=10)
-    assert "serving run" in out and "closed" in out
+    assert "until stopped" in out and "--once" in out  # the node says what it will do
+    for r in (res, res2):  # a new secret for each run, read from the file its master named
+        assert f"serving run {r.summary['bus_run_id']}" in out and f"run {r.summary['bus_run_id']} closed" in out
+    assert "waiting for the next run" in out
 
 
 def test_the_ego_in_sumo_follows_the_fmu_pose_every_tick(tmp_path):
@@ -282,17 +296,25 @@ def test_scenario_copy_keeps_working_away_from_its_folder(tmp_path):
     assert copy.vehicle.variables == sc.vehicle.variables
 
 
-def test_a_busy_loopback_endpoint_is_replaced_for_a_run_of_our_own_nodes():
+def test_a_busy_loopback_port_of_our_own_is_chosen_again_and_a_named_one_is_refused(tmp_path):
     import socket
 
-    from cosim.bus.launch import usable_loopback_endpoint
+    from cosim.bus.zenoh_session import open_session
 
+    scn = scenario_copy(tmp_path, "track_basic")
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
         s.listen()
         busy = f"tcp/127.0.0.1:{s.getsockname()[1]}"
-        other = usable_loopback_endpoint(busy)
-        assert other != busy and other.startswith("tcp/127.0.0.1:")
-    free = other
-    assert usable_loopback_endpoint(free) == free  # a free port is kept
-    assert usable_loopback_endpoint("tcp/192.0.2.1:7447") == "tcp/192.0.2.1:7447"  # not ours to change
+        holder = open_session(listen=[free_loopback_endpoint()])  # a second, Zenoh-held port for the named case
+        try:
+            scn = scenario_copy(tmp_path, "track_basic", transport={"endpoint": busy})
+            res = run_scenario(load_scenario(scn), scenario_folder(scn),
+                               quick(transport="zenoh", out=tmp_path / "run", max_ticks=5))
+            assert res.summary["transport_detail"]["endpoint"] != busy  # only our children needed to know it
+            with pytest.raises(MissingPartError, match=r"cannot listen on .*: the port is in use") as e:
+                run_scenario(load_scenario(scn), scenario_folder(scn),
+                             quick(transport="zenoh", out=tmp_path / "named", max_ticks=5, endpoint=busy))
+            assert ".rs" not in str(e.value) and e.value.exit_code == 3
+        finally:
+            holder.close()
