@@ -10,6 +10,11 @@ vehicle = FMU doStep, ego = moving the ego in SUMO, master = the loop's own
 work: progress, zones, the CSV row). With traffic, the top-up of vehicles and
 persons (every second) is outside the components but inside the wall time. Targets: >= 600x in-process without traffic, 75x with traffic,
 60x over Zenoh.
+
+Over Zenoh it also prints what bus authentication costs a tick: every frame
+of the run from tick 0 on is recorded, then sealed and opened again on its own
+(each frame is sealed once by its sender and opened once by its receiver, and
+the lock step waits for both). Target: at most 5 % of the tick.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ import argparse
 import dataclasses
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 from cosim.bus.zenoh_bus import free_loopback_endpoint
@@ -42,12 +48,62 @@ def keep_traffic(n_vehicles: int, n_persons: int):
     return observe
 
 
+class AuthClock:
+    """What bus authentication adds to a tick: the frames of the run, recorded from the first tick, sealed and
+    opened again afterwards (each frame is sealed once by its sender and opened once by its receiver), timed
+    on their own so the figure is the work itself, not the machine's scheduling of Zenoh's threads."""
+
+    def __init__(self) -> None:
+        self.bodies: list[bytes] = []
+        self.wrapped = False
+
+    def observer(self, inner=None):
+        def observe(master, tick, phase):
+            if not self.wrapped and hasattr(master.transport, "_sealer"):
+                sealer, opener = master.transport._sealer, master.transport._opener
+                seal, open_ = sealer.seal, opener.open
+
+                def recorded_seal(body):
+                    self.bodies.append(bytes(body))
+                    return seal(body)
+
+                def recorded_open(frame):
+                    body = open_(frame)
+                    self.bodies.append(bytes(body))
+                    return body
+                sealer.seal, opener.open = recorded_seal, recorded_open
+                self.wrapped = True
+            if inner is not None:
+                inner(master, tick, phase)
+        return observe
+
+    def seconds(self, repeats: int = 5) -> float:
+        """The least time, over ``repeats``, to seal and open every recorded frame once."""
+        from cosim.bus.auth import REQUESTS, Opener, Sealer, new_secret
+        best = float("inf")
+        for _ in range(repeats):
+            secret = new_secret()
+            sealer, opener = Sealer(secret, REQUESTS), Opener(secret, REQUESTS)
+            t0 = time.perf_counter()
+            for body in self.bodies:
+                opener.open(sealer.seal(body))
+            best = min(best, time.perf_counter() - t0)
+        return best
+
+
 def one_run(sc, scenario_dir, transport: str, traffic: bool, ticks: int | None, out: Path) -> dict:
     sc = dataclasses.replace(sc, traffic=dataclasses.replace(sc.traffic, vehicles_per_hour=0.0, persons_per_hour=0.0))
+    auth = AuthClock()
+    observer = keep_traffic(50, 50) if traffic else None
     opt = RunOptions(transport=transport, out=out, progress=False, plots=False, animation=False, max_ticks=ticks,
                      endpoint=free_loopback_endpoint() if transport == "zenoh" else None,
-                     tick_observer=keep_traffic(50, 50) if traffic else None, stop_when_lost=False)
+                     tick_observer=auth.observer(observer) if transport == "zenoh" else observer,
+                     stop_when_lost=False)
     s = run_scenario(sc, scenario_dir, opt).summary
+    if auth.wrapped:
+        s["auth_us_per_tick"] = 1e6 * auth.seconds() / max(1, s["ticks"])
+        s["auth_frames_per_tick"] = len(auth.bodies) / max(1, s["ticks"])
+        s["auth_bytes_per_tick"] = sum(map(len, auth.bodies)) / max(1, s["ticks"])
     log = out / "log.csv"
     import numpy as np
     from cosim.report.runlog import read_log
@@ -83,6 +139,12 @@ def main() -> int:
         label = f"{s['mean_vehicles']:.0f} veh {s['mean_persons']:.0f} per" if traffic else "none"
         print(f"{transport:10} {label:>16} {s['ticks']:6d} {s['tick_mean_us']:8.0f} {s['real_time_factor']:7.0f} "
               f"{s['real_time_factor'] / base:6.2f} {('%.0fx' % tgt) if tgt else '-':>7}  {s['end_reason']}")
+    for (transport, traffic), s in results.items():
+        if "auth_us_per_tick" in s:
+            print(f"bus authentication over {transport}{' + traffic' if traffic else ''}: "
+                  f"{s['auth_us_per_tick']:.1f} us per tick to seal and open {s['auth_frames_per_tick']:.1f} frames "
+                  f"({s['auth_bytes_per_tick']:.0f} B) = {100 * s['auth_us_per_tick'] / s['tick_mean_us']:.2f} % "
+                  "of the tick (target <= 5 %)")
     print()
     print("share of a tick per component (mean us / share):")
     print(f"{'config':26}" + "".join(f"{c:>17}" for c in COMPONENTS))

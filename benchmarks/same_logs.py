@@ -32,11 +32,22 @@ VOLATILE_KEYS = {"wall_time_s", "setup_wall_time_s", "real_time_factor", "bus_ru
 VOLATILE_NESTED = {"plan": {"plan_time_s"}, "stp": {"seconds", "source"}}
 
 
+#: over Zenoh, also what depends on how the nodes started (instance ids, port, discovery pings sent)
+VOLATILE_ZENOH = {"transport_detail"}
+#: bus counters that a newer commit adds; compared only when both runs have them
+ADDED_BUS_COUNTERS = {"unauthenticated_dropped", "replayed_dropped"}
+
+
 def comparable_summary(path: Path) -> dict:
     """summary.json without the figures that change from run to run (timings, the bus's random id)."""
     d = json.loads(path.read_text())
     for k in VOLATILE_KEYS:
         d.pop(k, None)
+    if d.get("transport") == "zenoh":
+        for k in VOLATILE_ZENOH:
+            d.pop(k, None)
+        if isinstance(d.get("bus"), dict):
+            d["bus"].pop("messages_sent", None)
     for k, sub in VOLATILE_NESTED.items():
         if isinstance(d.get(k), dict):
             for s in sub:
@@ -108,6 +119,9 @@ def main() -> int:
         la, lb = (a / "log.csv").read_bytes(), (b / "log.csv").read_bytes()
         same_log = la == lb
         sa, sb = comparable_summary(a / "summary.json"), comparable_summary(b / "summary.json")
+        for k in ADDED_BUS_COUNTERS:  # new counters (zero in a clean run) are no difference from an old commit
+            if isinstance(sa.get("bus"), dict) and isinstance(sb.get("bus"), dict) and k not in sa["bus"]:
+                sb["bus"].pop(k, None)
         ids = (sa.pop("run_id", None), sb.pop("run_id", None))
         same_summary = sa == sb
         log_txt = f"identical ({len(la)} B)" if same_log else "DIFFERS"

@@ -203,3 +203,12 @@ def test_replayed_frames_are_dropped_by_the_master_and_by_the_node():
     assert len(replies) == 20 and len(requests) >= 10  # the tap stays on for the last ten calls
     assert tr.counters.replayed_dropped == 10 and tr.counters.stale_dropped == 0
     assert server.replayed_dropped == len(old_requests)
+
+
+def test_a_node_without_a_secret_refuses_to_start_and_says_how_to_get_one():
+    env = {k: v for k, v in os.environ.items() if k != "COSIM_BUS_SECRET"}
+    r = subprocess.run([sys.executable, "-m", "cosim.cli", "node", "control", "--connect", free_loopback_endpoint()],
+                       cwd=ROOT, capture_output=True, text=True, env=env, timeout=60)
+    assert r.returncode == 2
+    assert "no bus secret: give --secret-file" in r.stderr and "COSIM_BUS_SECRET" in r.stderr
+    assert "Traceback" not in r.stderr
