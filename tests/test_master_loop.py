@@ -42,6 +42,7 @@ def quick(**kw) -> RunOptions:
     return RunOptions(progress=False, plots=False, animation=False, **kw)
 
 
+@pytest.mark.slow
 def test_inprocess_and_zenoh_logs_are_identical(tmp_path):
     from cosim.bus.zenoh_bus import free_loopback_endpoint
 
@@ -86,6 +87,7 @@ def _children_of(pid: int) -> dict[int, str]:
     return out
 
 
+@pytest.mark.slow
 def test_killing_a_node_ends_the_run_naming_it(tmp_path):
     from cosim.bus.zenoh_bus import free_loopback_endpoint
 
@@ -123,6 +125,7 @@ def test_killing_a_node_ends_the_run_naming_it(tmp_path):
         pytest.fail(f"child {pid} survived the master")
 
 
+@pytest.mark.slow
 def test_a_node_started_by_hand_joins_the_run(tmp_path):
     ep = free_loopback_endpoint()
     scn = scenario_copy(tmp_path, "track_basic", transport={"endpoint": ep, "external_nodes": ["navigation", "control"]})
@@ -193,7 +196,7 @@ def test_kidnap_moves_the_car_and_guidance_replans(tmp_path):
     # the kidnap target: a point of the planned path well ahead of where the car is at 20 s
     ref = run_scenario(sc, tmp_path, quick(transport="inprocess", out=tmp_path / "ref", max_ticks=1))
     import numpy as np
-    from cosim.report.outputs import read_paths
+    from cosim.report.run_files import read_paths
     xy = read_paths(tmp_path / "ref")[0][1]
     k = int(0.7 * len(xy))
     heading = math.degrees(math.atan2(xy[k + 20, 1] - xy[k, 1], xy[k + 20, 0] - xy[k, 0]))
@@ -222,6 +225,7 @@ def test_shipped_scenarios_reach_their_goals(tmp_path, name):
     assert s["final_orientation_error_deg"] < 30.0
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_every_child_and_keeps_the_log(tmp_path):
     from cosim.bus.zenoh_bus import free_loopback_endpoint
 
@@ -252,6 +256,7 @@ def test_ctrl_c_stops_every_child_and_keeps_the_log(tmp_path):
     assert json.loads((out / "summary.json").read_text())["end_reason"] == "interrupted"
 
 
+@pytest.mark.slow
 def test_a_failure_before_tick_0_still_leaves_a_summary(tmp_path):
     from cosim.bus.zenoh_bus import free_loopback_endpoint
 
