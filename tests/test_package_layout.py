@@ -19,13 +19,14 @@ PACKAGE = Path(__file__).resolve().parent.parent / "cosim"
 BASE = {"errors", "paths", "cosim"}
 ALGORITHMS = BASE | {"world", "scenario"}
 ADAPTERS = ALGORITHMS | {"guidance", "navigation", "control"}
-LOOP = ADAPTERS | {"bus", "traffic", "vehicle", "report", "master", "tick_rules", "run_identity", "stp_cache"}
+LOOP = ADAPTERS | {"bus", "traffic", "vehicle", "report", "master", "tick_rules", "run_identity", "stp_cache",
+                   "run_guard"}
 ALLOWED = {
     "errors": set(), "paths": set(), "cosim": BASE,
     "world": BASE, "scenario": BASE,
     "guidance": ALGORITHMS, "navigation": ALGORITHMS, "control": ALGORITHMS,
     "bus": ADAPTERS, "traffic": ADAPTERS, "vehicle": ADAPTERS, "report": ADAPTERS,
-    "master": LOOP, "tick_rules": LOOP, "run_identity": LOOP, "stp_cache": LOOP,
+    "master": LOOP, "tick_rules": LOOP, "run_identity": LOOP, "stp_cache": LOOP, "run_guard": BASE,
     "sweep": LOOP, "studio": LOOP | {"sweep"},
     "cli": LOOP | {"sweep", "studio"},
 }
