@@ -26,7 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from cosim.bus.zenoh_bus import free_loopback_endpoint
+from cosim.bus.zenoh_session import free_loopback_endpoint
 from cosim.master import COMPONENTS, DEFAULT_SCENARIO, RunOptions, run_scenario
 from cosim.scenario import load_scenario, scenario_folder
 

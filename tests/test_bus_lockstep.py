@@ -14,7 +14,9 @@ from cosim.bus.auth import REPLIES, REQUESTS, Sealer, new_secret
 from cosim.bus.messages import CALL, REPLY, STEP, Envelope
 from cosim.bus.processes import NodeProcesses
 from cosim.bus.transport import InProcessTransport
-from cosim.bus.zenoh_bus import NodeServer, ZenohTransport, free_loopback_endpoint, node_key, open_session
+from cosim.bus.zenoh_bus import ZenohTransport
+from cosim.bus.zenoh_node import NodeServer
+from cosim.bus.zenoh_session import free_loopback_endpoint, node_key, open_session
 from cosim.errors import NodeError
 
 COUNTER = "tests.bus_helpers:CounterNode"
@@ -170,7 +172,7 @@ def test_query_pattern_gives_the_same_answers(tmp_path):
 
 
 def test_a_zenoh_config_file_is_used_and_bad_ones_are_named(tmp_path):
-    from cosim.bus.zenoh_bus import make_zenoh_config
+    from cosim.bus.zenoh_session import make_zenoh_config
     from cosim.errors import CosimError
 
     cfg_file = tmp_path / "zenoh.json5"

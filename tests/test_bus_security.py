@@ -161,7 +161,9 @@ def test_replayed_frames_are_dropped_by_the_master_and_by_the_node():
     """Genuine frames of a run, captured on the wire and sent again, change nothing on either side."""
     import threading
 
-    from cosim.bus.zenoh_bus import NodeServer, ZenohTransport, open_session
+    from cosim.bus.zenoh_bus import ZenohTransport
+    from cosim.bus.zenoh_node import NodeServer
+    from cosim.bus.zenoh_session import open_session
     from tests.test_bus_lockstep import COUNTER, _reference_totals
 
     secret = new_secret()

@@ -44,7 +44,7 @@ def quick(**kw) -> RunOptions:
 
 @pytest.mark.slow
 def test_inprocess_and_zenoh_logs_are_identical(tmp_path):
-    from cosim.bus.zenoh_bus import free_loopback_endpoint
+    from cosim.bus.zenoh_session import free_loopback_endpoint
 
     sc = load_scenario("track_basic")
     a = run_scenario(sc, paths.SCENARIOS_DIR, quick(transport="inprocess", out=tmp_path / "a", max_ticks=150))
@@ -89,7 +89,7 @@ def _children_of(pid: int) -> dict[int, str]:
 
 @pytest.mark.slow
 def test_killing_a_node_ends_the_run_naming_it(tmp_path):
-    from cosim.bus.zenoh_bus import free_loopback_endpoint
+    from cosim.bus.zenoh_session import free_loopback_endpoint
 
     scn = scenario_copy(tmp_path, "track_basic", transport={"endpoint": free_loopback_endpoint()})
     out = tmp_path / "run"
@@ -227,7 +227,7 @@ def test_shipped_scenarios_reach_their_goals(tmp_path, name):
 
 @pytest.mark.slow
 def test_ctrl_c_stops_every_child_and_keeps_the_log(tmp_path):
-    from cosim.bus.zenoh_bus import free_loopback_endpoint
+    from cosim.bus.zenoh_session import free_loopback_endpoint
 
     scn = scenario_copy(tmp_path, "track_basic", transport={"endpoint": free_loopback_endpoint()})
     out = tmp_path / "run"
@@ -258,7 +258,7 @@ def test_ctrl_c_stops_every_child_and_keeps_the_log(tmp_path):
 
 @pytest.mark.slow
 def test_a_failure_before_tick_0_still_leaves_a_summary(tmp_path):
-    from cosim.bus.zenoh_bus import free_loopback_endpoint
+    from cosim.bus.zenoh_session import free_loopback_endpoint
 
     # the child nodes import their parts before they join (about a second on a busy machine)
     scn = scenario_copy(tmp_path, "track_basic", transport={"startup_timeout_s": 5.0,

@@ -31,9 +31,9 @@ from cosim.bus.auth import (REPLIES, REQUESTS, SECRET_ENV, Opener, Replayed, Sea
                             zenoh_credentials)
 from cosim.bus.messages import CALL, CLOSE, ERROR, PING, PONG, SETUP, STEP, Envelope, NodeFailure, Ping, Pong
 from cosim.bus.transport import Transport, tick_label
-from cosim.bus.zenoh_node import ALIVE_MASTER, ALIVE_NODE, NodeServer, serve_node  # noqa: F401 - the node side
-from cosim.bus.zenoh_session import (EndpointInUseError, connect_endpoints, free_loopback_endpoint,  # noqa: F401
-                                     make_zenoh_config, node_key, open_session, zenoh_module)
+from cosim.bus.zenoh_node import ALIVE_MASTER, ALIVE_NODE
+from cosim.bus.zenoh_session import (EndpointInUseError, connect_endpoints, free_loopback_endpoint, node_key,
+                                     open_session, zenoh_module)
 from cosim.errors import CosimError, NodeError
 
 PUBSUB = "pubsub"
