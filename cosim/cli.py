@@ -271,6 +271,35 @@ def node(
     raise typer.Exit(code)
 
 
+@app.command()
+def sweep(
+    spec: Annotated[Path, typer.Argument(help="sweep file (TOML): base scenario, [axes], seeds (README: Sweeps)")],
+    out: Annotated[Optional[Path], typer.Option(
+        help="sweep folder (default runs/sweep-<spec>-<time>); an earlier sweep's folder resumes it")] = None,
+    address: Annotated[Optional[str], typer.Option(
+        help="Dask scheduler to join, e.g. tcp://10.0.0.5:8786 (default: DASK_SCHEDULER_ADDRESS, else a local "
+             "cluster on 127.0.0.1)")] = None,
+    workers: Annotated[Optional[int], typer.Option(help="local cluster: worker processes (at most the cores)")] = None,
+    progress: Annotated[bool, typer.Option(help="show a progress bar over the runs")] = True,
+) -> None:
+    """Run many variations of a scenario (axes over its fields, seeds) on a Dask cluster; write sweep.csv."""
+    from cosim.sweep.runner import sweep_command
+
+    sweep_command(spec, out, address=address, workers=workers, progress=progress)
+
+
+@app.command()
+def compare(
+    run_dirs: Annotated[list[Path], typer.Argument(help="run folders, or a sweep folder (all its runs)")],
+    out: Annotated[Optional[Path], typer.Option(help="where compare.csv and compare.png go "
+                                                     "(default runs/compare-<time>)")] = None,
+) -> None:
+    """Key figures of runs side by side, time per control reason, and their paths and speeds overlaid."""
+    from cosim.report.compare import compare_command
+
+    compare_command(run_dirs, out)
+
+
 def main() -> None:
     """Console entry point: user errors print one clear message and exit non-zero."""
     try:

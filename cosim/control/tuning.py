@@ -119,6 +119,10 @@ def _run_chunk(args) -> list[tuple[float, float, float, float, float, bool]]:
 
 
 _POOLS: dict[int, ProcessPoolExecutor] = {}
+#: processes tune_stp uses when its caller does not say (None: decided by a probe, up to every core).
+#: A sweep worker sets 1 (cosim.sweep.worker): the engine already gives each core a run, so tuning
+#: stays in the worker's own process and no worker starts processes of its own.
+DEFAULT_WORKERS: int | None = None
 
 
 def _pool(n_workers: int) -> ProcessPoolExecutor:
@@ -148,8 +152,9 @@ def tune_stp(path: ReferencePath, scenario: Scenario, *, workers: int | None = N
              heading_sigma_rad: float = ESTIMATE_SIGMA_RAD, noise_runs: int = NOISE_RUNS) -> StpTuning:
     """Simulate the whole path for each candidate stp and keep the one with the least tracking error.
 
-    workers: processes (1 = in this process; None = every core, unless a probe candidate shows
-    the whole search takes under POOL_MIN_SECONDS here, where starting workers would cost more).
+    workers: processes (1 = in this process; None = DEFAULT_WORKERS, or when that is None every core,
+    unless a probe candidate shows the whole search takes under POOL_MIN_SECONDS here, where starting
+    workers would cost more).
     Workers start by forkserver (safe beside SUMO and Zenoh threads), so a script calling this
     needs the usual ``if __name__ == "__main__":`` guard; without it tuning falls back to one core.
     candidates: stp values (default the seed's 0.001..0.1 step 0.001).
@@ -181,6 +186,8 @@ def tune_stp(path: ReferencePath, scenario: Scenario, *, workers: int | None = N
         return (_core.KIND_AVATAR, xy, heading, s_m, base, spacing, np.asarray(cands, dtype=float), mu,
                 max_ticks_for(path, dt), ABORT_ERROR_M, float(position_sigma_m), float(heading_sigma_rad), seeds)
 
+    if workers is None:
+        workers = DEFAULT_WORKERS
     rows: list = []
     todo = stps
     n_workers = 1 if workers is None else int(workers)

@@ -1,10 +1,11 @@
-"""The run's time-series log: CSV written as the run goes.
+"""The run's time-series log: CSV written as the run goes, and log.parquet beside it when it closes.
 
-CSV rather than Parquet: pyarrow cannot live next to libsumo in one process
-(their Arrow builds conflict), and CSV is readable after a crash up to the
-last flush. Floats are written with ``repr`` (shortest exact round trip), so
-the log is lossless and the same run gives the same bytes in every transport.
-Rows are buffered and flushed every ``flush_every`` ticks and on close.
+CSV as the run goes: it is readable after a crash up to the last flush.
+Floats are written with ``repr`` (shortest exact round trip), so the log is
+lossless and the same run gives the same bytes in every transport. Rows are
+buffered and flushed every ``flush_every`` ticks and on close. Closing also
+writes the same rows as log.parquet (report/parquet.py; pyarrow is pinned to
+the Arrow release libsumo is built against, so both live in one process).
 """
 
 from __future__ import annotations
@@ -56,8 +57,11 @@ def _cell(v) -> str:
 class RunLog:
     """Append-only CSV log. Use as a context manager or call ``close()``; closing flushes."""
 
-    def __init__(self, path: str | Path, columns: Sequence[str] = COLUMNS, flush_every: int = 50) -> None:
+    def __init__(self, path: str | Path, columns: Sequence[str] = COLUMNS, flush_every: int = 50,
+                 parquet: bool = True) -> None:
         self.path = Path(path)
+        #: write log.parquet (the same rows) next to the CSV on close
+        self.parquet = parquet
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.columns = tuple(columns)
         self.flush_every = max(1, int(flush_every))
@@ -95,6 +99,9 @@ class RunLog:
         if not self._file.closed:
             self.flush()
             self._file.close()
+            if self.parquet:
+                from cosim.report.parquet import write_log_parquet
+                write_log_parquet(self.path)
 
     def __enter__(self) -> "RunLog":
         return self
