@@ -140,6 +140,9 @@ def test_sweep_on_the_cluster_equals_runs_made_one_by_one(cluster, tmp_path):
     table = pq.read_table(tmp_path / "sw" / "sweep.parquet")
     assert table.num_rows == 2 and table.schema.field("distance_driven_m").type == "double"
     assert (tmp_path / "sw" / "plots" / "seeds.png").stat().st_size > 10_000
+    cmp = _cosim("compare", str(tmp_path / "sw"), "--out", str(tmp_path / "cmp"))
+    assert cmp.returncode == 0, cmp.stderr
+    assert len(list(csv.reader(open(tmp_path / "cmp" / "compare.csv")))) == 3  # header + the 2 runs
 
     # a rerun skips both (same run ids), with no engine at all
     before = {p: p.stat().st_mtime_ns for p in (tmp_path / "sw" / "runs").glob("*/log.csv")}

@@ -142,23 +142,24 @@ def format_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
 
 
 def plot_overlay(runs: Sequence[RunView], path: Path) -> Path:
-    """Driven paths (x, y) overlaid on the left, speed over distance on the right; one colour per run."""
+    """Driven paths (x, y) overlaid on the left, speed over distance on the right; one colour per run,
+    labelled #1, #2, ... as in the printed table (the legend, outside the axes, names the folders)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax_xy, ax_v) = plt.subplots(1, 2, figsize=(13, 5.5), gridspec_kw={"width_ratios": [1, 1.4]})
+    fig, (ax_xy, ax_v) = plt.subplots(1, 2, figsize=(13, 5.5 + 0.2 * math.ceil(len(runs) / 3)), gridspec_kw={"width_ratios": [1, 1.4]})
     cmap = plt.get_cmap("tab10" if len(runs) <= 10 else "viridis")
     for i, r in enumerate(runs):
         if not r.log or "x_m" not in r.log or len(r.log["x_m"]) == 0:
             continue
         c = cmap(i % 10) if len(runs) <= 10 else cmap(i / max(1, len(runs) - 1))
         x, y = r.log["x_m"], r.log["y_m"]
-        ax_xy.plot(x, y, "-", color=c, lw=1.4, alpha=0.85, label=r.label)
+        ax_xy.plot(x, y, "-", color=c, lw=1.4, alpha=0.85, label=f"#{i + 1} {r.label}")
         ax_xy.plot(x[0], y[0], "o", color=c, ms=5)
         ax_xy.plot(x[-1], y[-1], "s", color=c, ms=5)
         ax_v.plot(distance_along(r.log), 3.6 * np.asarray(r.log["v_mps"], float), "-", color=c, lw=1.2,
-                  alpha=0.85, label=r.label)
+                  alpha=0.85)
     ax_xy.set_aspect("equal", adjustable="datalim")
     ax_xy.set_xlabel("x (m, east)")
     ax_xy.set_ylabel("y (m, north)")
@@ -168,8 +169,10 @@ def plot_overlay(runs: Sequence[RunView], path: Path) -> Path:
     ax_v.set_ylabel("speed (km/h)")
     ax_v.set_title("speed over distance")
     ax_v.grid(alpha=0.3)
-    ax_v.legend(fontsize=7, loc="best", ncol=1 if len(runs) <= 8 else 2)
-    fig.tight_layout()
+    fig.legend(*ax_xy.get_legend_handles_labels(), loc="lower center", fontsize=7,
+               ncol=min(3, max(1, len(runs))), frameon=False)
+    rows = math.ceil(len(runs) / 3)
+    fig.tight_layout(rect=(0, min(0.45, 0.035 * rows + 0.02), 1, 1))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
