@@ -148,7 +148,8 @@ def plot_overlay(runs: Sequence[RunView], path: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax_xy, ax_v) = plt.subplots(1, 2, figsize=(13, 5.5 + 0.2 * math.ceil(len(runs) / 3)), gridspec_kw={"width_ratios": [1, 1.4]})
+    fig, (ax_xy, ax_v) = plt.subplots(1, 2, figsize=(13, 5.5 + 0.2 * math.ceil(len(runs) / 3)),
+                                      gridspec_kw={"width_ratios": [1, 1.4]})
     cmap = plt.get_cmap("tab10" if len(runs) <= 10 else "viridis")
     for i, r in enumerate(runs):
         if not r.log or "x_m" not in r.log or len(r.log["x_m"]) == 0:
