@@ -5,7 +5,8 @@ Floats are written with ``repr`` (shortest exact round trip), so the log is
 lossless and the same run gives the same bytes in every transport. Rows are
 buffered and flushed every ``flush_every`` ticks and on close. Closing also
 writes the same rows as log.parquet (report/parquet.py; pyarrow is pinned to
-the Arrow release libsumo is built against, so both live in one process).
+the Arrow release libsumo is built against, so both live in one process);
+the master skips it for a run that failed, whose exit should not wait.
 """
 
 from __future__ import annotations
@@ -95,11 +96,12 @@ class RunLog:
             self._buffer.clear()
         self._file.flush()
 
-    def close(self) -> None:
+    def close(self, parquet: bool | None = None) -> None:
+        """Flush and close; then write log.parquet unless ``parquet`` (default: the constructor's) is false."""
         if not self._file.closed:
             self.flush()
             self._file.close()
-            if self.parquet:
+            if self.parquet if parquet is None else parquet:
                 from cosim.report.parquet import write_log_parquet
                 write_log_parquet(self.path)
 
