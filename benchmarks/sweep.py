@@ -71,8 +71,10 @@ def main() -> int:
         loop_s = time.perf_counter() - t0
 
         t0 = time.perf_counter()
+        start_unix = time.time()
         _cosim("sweep", str(spec), "--out", str(tmp / "sweep"), "--workers", str(a.workers), "--no-progress")
         sweep_s = time.perf_counter() - t0
+        end_unix = time.time()
         records = [json.loads(p.read_text()) for p in (tmp / "sweep" / "runs").glob("*/sweep_run.json")]
         done = sum(1 for r in records if r["status"] == "done")
         in_worker_s = sum(r["task_wall_s"] for r in records)
@@ -82,6 +84,10 @@ def main() -> int:
         print(f"shell loop of `cosim run`: {loop_s:7.1f} s  ({loop_s / a.runs:.2f} s per run)")
         print(f"cosim sweep, {a.workers} workers: {sweep_s:7.1f} s  ({done}/{a.runs} done; "
               f"a run takes {in_worker_s / max(1, len(records)):.2f} s inside a worker)")
+        first = min(r["started_unix_s"] for r in records)
+        last = max(r["ended_unix_s"] for r in records)
+        print(f"  of which: {first - start_unix:.1f} s before the first run starts (command, cluster, workers' "
+              f"imports), {end_unix - last:.1f} s after the last run (tables, plots, cluster stop)")
         print(f"speedup {speedup:.2f}x (goal >= {SPEEDUP_GOAL}x): {'met' if speedup >= SPEEDUP_GOAL else 'NOT met'}")
         print(f"sweep overhead per run {overhead:.2f} s (goal <= {OVERHEAD_GOAL_S} s): "
               f"{'met' if overhead <= OVERHEAD_GOAL_S else 'NOT met'}")

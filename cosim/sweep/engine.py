@@ -52,7 +52,10 @@ def local_worker_count(requested: int | None, n_runs: int) -> int:
 class Engine:
     """A Dask client (and the local cluster it started, if it did). Use as a context manager."""
 
-    def __init__(self, address: str | None = None, workers: int | None = None, n_runs: int = 1) -> None:
+    def __init__(self, address: str | None = None, workers: int | None = None, n_runs: int = 1,
+                 preload: tuple[str, ...] = ()) -> None:
+        """preload: modules a local cluster's workers import as they start (an existing cluster's
+        workers are started by their owner: `dask worker --preload MODULE`)."""
         dask, distributed = _dask()
         self.cluster = None
         address = address or dask.config.get("scheduler-address", None)
@@ -68,7 +71,8 @@ class Engine:
             n = local_worker_count(workers, n_runs)
             self.cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                                     host="127.0.0.1", dashboard_address=None,
-                                                    worker_dashboard_address=None, silence_logs=40)
+                                                    worker_dashboard_address=None, silence_logs=40,
+                                                    preload=list(preload))
             self.client = distributed.Client(self.cluster)
             self.local = True
 
@@ -78,12 +82,13 @@ class Engine:
 
     def run_all(self, fn: Callable[..., dict], jobs: list[tuple[str, tuple]]) -> Iterator[tuple[str, dict | None,
                                                                                                    str | None]]:
-        """Submit fn(*args) for each (key, args); yield (key, result, None) or (key, None, error) as each ends."""
+        """Submit fn(*args) for each (key, args) now; the iterator yields (key, result, None) or
+        (key, None, error) as each ends."""
+        futures = {self.client.submit(fn, *args, key=key, pure=False): key for key, args in jobs}
+        return self._as_completed(futures)
+
+    def _as_completed(self, futures: dict) -> Iterator[tuple[str, dict | None, str | None]]:
         _, distributed = _dask()
-        futures = {}
-        for key, args in jobs:
-            fut = self.client.submit(fn, *args, key=key, pure=False)
-            futures[fut] = key
         for fut in distributed.as_completed(list(futures)):
             key = futures[fut]
             try:

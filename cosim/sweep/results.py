@@ -15,6 +15,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+#: written into a run's folder when the sweep's task ends: what a rerun reads to skip it
+RECORD_FILE = "sweep_run.json"
 #: summary keys that are not figures of the run (kept out of the table: long, or per tick)
 SKIPPED_SUMMARY_KEYS = ("replans", "events", "warnings", "versions", "transport_detail", "report_problems")
 #: the columns every row starts with

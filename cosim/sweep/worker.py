@@ -19,14 +19,14 @@ import time
 from pathlib import Path
 from typing import Any
 
-from cosim.control import tuning
-from cosim.master import RunOptions, run_scenario
 from cosim.scenario import scenario_from_dict
+from cosim.sweep.results import RECORD_FILE
 
 #: one run at a time in a process (libsumo is process-wide)
 _RUN_LOCK = threading.Lock()
-#: written into a run's folder when the sweep's task ends: what a rerun reads to skip it
-RECORD_FILE = "sweep_run.json"
+#: what a worker process imports when it starts (engine.py preloads it): a run's first task then
+#: does not pay for importing SUMO, the FMU stack and the compiled kernels
+RUN_MODULES = ("cosim.master",)
 
 
 def move_aside(folder: Path) -> Path | None:
@@ -46,7 +46,13 @@ def earlier_attempts(folder: Path) -> list[str]:
 
 def run_point(name: str, key: str, scenario_data: dict[str, Any], scenario_dir: str, sweep_dir: str,
               transport: str, run_plots: bool) -> dict[str, Any]:
-    """Run one point into SWEEP_DIR/runs/NAME; return its record (status, run id, summary or error)."""
+    """Run one point into SWEEP_DIR/runs/NAME; return its record (status, run id, summary or error).
+
+    The run's modules are imported here, not at this module's import: the sweep's own process
+    submits this function without loading SUMO and the FMU stack itself."""
+    from cosim.control import tuning
+    from cosim.master import RunOptions, run_scenario
+
     with _RUN_LOCK:
         tuning.DEFAULT_WORKERS = 1
         folder = Path(sweep_dir) / "runs" / name
@@ -58,6 +64,7 @@ def run_point(name: str, key: str, scenario_data: dict[str, Any], scenario_dir: 
         if moved is not None:
             record["moved_aside"] = str(moved)
         t0 = time.perf_counter()
+        record["started_unix_s"] = time.time()
         try:
             sc = scenario_from_dict(scenario_data, where=f"sweep run {name}")
             opt = RunOptions(transport=transport, out=folder, progress=False, plots=run_plots, animation=False)
@@ -73,6 +80,7 @@ def run_point(name: str, key: str, scenario_data: dict[str, Any], scenario_dir: 
                     summary = None
             record.update(status="failed", error=f"{type(e).__name__}: {e}", summary=summary)
         record["task_wall_s"] = time.perf_counter() - t0
+        record["ended_unix_s"] = time.time()
         record["run_id"] = (record.get("summary") or {}).get("run_id")
         (folder / RECORD_FILE).write_text(json.dumps(record, indent=1, default=str, allow_nan=True))
         return record
