@@ -23,6 +23,7 @@ import json
 import math
 import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -613,8 +614,10 @@ def run_scenario(sc: Scenario, scenario_dir: Path | None, options: RunOptions | 
     try:
         if procs is not None:
             procs.start()
-            # a SIGTERM to the master stops the children too (via the finally below)
-            old_term = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+            # a SIGTERM to the master stops the children too (via the finally below); only the main thread
+            # may set it (a sweep's engine runs a run in a worker thread, and stops its processes itself)
+            if threading.current_thread() is threading.main_thread():
+                old_term = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
         master = Master(sc, scenario_dir, transport, out_dir, opt)
         result = master.run()
     finally:

@@ -171,6 +171,25 @@ def test_a_failing_run_is_recorded_and_the_others_go_on(cluster, tmp_path):
     assert info["counts"] == {"runs": 2, "done": 1, "failed": 1, "skipped": 0, "pending": 0}
 
 
+def test_runs_over_zenoh_inside_the_workers(cluster, tmp_path):
+    address, _, _ = cluster
+    spec = _spec(tmp_path, 'base = "track_basic"\nseeds = [1, 2]\ntransport = "zenoh"\n[set]\n'
+                           '"simulation.end_time_s" = 8.0\n"controller.stp" = 0.05\n'
+                           '"events.wet_road" = [{start_time_s = 0.0, mu = 0.5}]\n')
+    r = _cosim("sweep", str(spec), "--address", address, "--out", str(tmp_path / "sw"), "--no-progress")
+    assert r.returncode == 0, (r.stdout, r.stderr)
+    swept = _summaries(tmp_path / "sw")
+    assert sorted(s["transport"] for s in swept.values()) == ["zenoh", "zenoh"]
+    # each run its own loopback port: two workers starting runs at once never collide
+    endpoints = {s["transport_detail"]["endpoint"] for s in swept.values()}
+    assert len(endpoints) == 2 and all(e.startswith("tcp/127.0.0.1:") for e in endpoints)
+    for name, s in swept.items():
+        assert s["error"] is None and s["distance_driven_m"] > 5
+        assert (tmp_path / "sw" / "runs" / name / "nodes").is_dir()
+        ran = tomllib.loads((tmp_path / "sw" / "runs" / name / "scenario.toml").read_text())
+        assert ran["events"]["wet_road"][0]["mu"] == 0.5  # a whole list set by its dotted name
+
+
 def test_a_worker_killed_mid_sweep_loses_no_run(cluster, tmp_path):
     address, client, procs = cluster
     spec = _spec(tmp_path, 'base = "track_basic"\nseeds = [1, 2, 3]\n[set]\n"simulation.end_time_s" = 60.0\n'

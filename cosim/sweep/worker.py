@@ -44,6 +44,15 @@ def earlier_attempts(folder: Path) -> list[str]:
     return sorted(str(p) for p in folder.parent.glob(f"{folder.name}.attempt-*"))
 
 
+def _own_endpoint(sc, transport: str) -> str | None:
+    """Over Zenoh, a free loopback port of this run's own when all its nodes are its children: two
+    workers starting runs at once would otherwise both find the scenario's port free, then collide."""
+    if transport != "zenoh" or sc.transport.external_nodes:
+        return None
+    from cosim.bus.zenoh_bus import free_loopback_endpoint
+    return free_loopback_endpoint()
+
+
 def run_point(name: str, key: str, scenario_data: dict[str, Any], scenario_dir: str, sweep_dir: str,
               transport: str, run_plots: bool) -> dict[str, Any]:
     """Run one point into SWEEP_DIR/runs/NAME; return its record (status, run id, summary or error).
@@ -67,7 +76,8 @@ def run_point(name: str, key: str, scenario_data: dict[str, Any], scenario_dir: 
         record["started_unix_s"] = time.time()
         try:
             sc = scenario_from_dict(scenario_data, where=f"sweep run {name}")
-            opt = RunOptions(transport=transport, out=folder, progress=False, plots=run_plots, animation=False)
+            opt = RunOptions(transport=transport, out=folder, progress=False, plots=run_plots, animation=False,
+                             endpoint=_own_endpoint(sc, transport))
             result = run_scenario(sc, Path(scenario_dir), opt)
             record.update(status="done", error=None, summary=result.summary)
         except Exception as e:  # noqa: BLE001 - a failed run is recorded; the sweep goes on
