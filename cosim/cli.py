@@ -40,7 +40,9 @@ def _refuse_overwrite(name: str, root: Optional[Path], force: bool, source: Opti
     """An import never replaces an existing map (or its net, or scenario) unless --force: `--name campus`
     would otherwise overwrite a shipped map. Re-importing a drawn map into its own folder is allowed."""
     from cosim import paths
+    from cosim.world.import_staging import check_import_name
 
+    check_import_name(name)        # before the folders: `--name ..` is a bad name, not an existing folder
     base = Path(root) if root is not None else paths.PROJECT_ROOT
     targets = [base / "maps" / name, base / "sumo_nets" / name]
     if scenario:
@@ -67,7 +69,7 @@ def run(
     animation: Annotated[bool, typer.Option(help="render the animation after the run")] = True,
 ) -> None:
     """Run a scenario closed-loop and write the run's outputs (runs/<scenario>-<UTC time>/ unless --out)."""
-    from cosim.master import DEFAULT_SCENARIO, run_command
+    from cosim.master import DEFAULT_SCENARIO
     from cosim.report.scenario_check import require_net_file
     from cosim.scenario import load_scenario, resolve_scenario_path
 
@@ -86,6 +88,42 @@ def run(
     # sumo-gui's own delay does not pace TraCI steps: unpaced, a GUI run is over before it can be watched
     run_command(scenario, transport=transport.value if transport else None, out=out, gui=gui,
                 real_time=real_time or gui, progress=progress, plots=plots, animation=animation)
+
+
+def run_command(scenario, transport=None, out=None, gui=False, real_time=False, progress=True,
+                plots=True, animation=True) -> None:
+    """`cosim run` after its checks: load, run, print where the outputs are and the key figures.
+
+    A failed run raises (non-zero exit) after saying where its log so far is.
+    """
+    from cosim.master import DEFAULT_SCENARIO, RunOptions, default_out_dir, run_scenario
+    from cosim.scenario import load_scenario, scenario_folder
+
+    scenario = scenario or DEFAULT_SCENARIO
+    sc = load_scenario(scenario)
+    opt = RunOptions(transport=transport, out=out, gui=gui, real_time=True if real_time else None,
+                     progress=progress, plots=plots, animation=animation)
+    if opt.out is None:
+        opt.out = default_out_dir(sc)
+    try:
+        result = run_scenario(sc, scenario_folder(scenario), opt)
+    except KeyboardInterrupt:
+        kept = (f"its log so far is in {opt.out}" if (Path(opt.out) / "log.csv").is_file()
+                else "it stopped before its first tick: no log was written")
+        print(f"interrupted: the run stopped; {kept}", file=sys.stderr, flush=True)
+        raise
+    except CosimError:
+        if (Path(opt.out) / "log.csv").is_file():
+            print(f"the run's log so far is in {opt.out}", file=sys.stderr, flush=True)
+        raise
+    s = result.summary
+    print(f"run {s['run_id']} ({s['transport']}): {result.end_reason}; "
+          f"{s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.1f} s ({s['real_time_factor']:.0f}x real time), "
+          f"{s['distance_driven_m']:.1f} m driven, cross-track error rms {s['cross_track_error_rms_m']:.2f} m, "
+          f"collisions {s['collisions']}, red lights run {s['red_lights_run']}")
+    if not result.reached_goal:
+        print(f"the car did NOT reach the goal ({result.end_reason})")
+    print(f"outputs: {result.out_dir}")
 
 
 @app.command()
@@ -174,6 +212,8 @@ def import_osm(
     overpass_url: Annotated[str, typer.Option(help="Overpass API endpoint for --bbox")] = "https://overpass-api.de/api/interpreter",
     speed_zone_below: Annotated[float, typer.Option(help="lanes slower than this (km/h) become speed-limit zones")] = 20.0,
     force: Annotated[bool, typer.Option(help="replace an existing map (and net) of that name")] = False,
+    max_osm_mb: Annotated[float, typer.Option(help="refuse more OSM XML than this, MB after gunzip (a gzip bomb)",
+                                              min=0.001)] = 256.0,
 ) -> None:
     """OSM extract -> sumo_nets/NAME (netconvert) and maps/NAME (rasterised grid). With --bbox, FILE is where the download goes."""
     from cosim.world.osm import download_overpass, import_osm, parse_bbox
@@ -186,7 +226,7 @@ def import_osm(
     from cosim.world.net_raster import RasterOptions
 
     result = import_osm(file, name, resolution_m=resolution, out_root=out_root, crop_to_bounds=crop,
-                        raster=RasterOptions(speed_zone_below_kmh=speed_zone_below))
+                        raster=RasterOptions(speed_zone_below_kmh=speed_zone_below), max_xml_mb=max_osm_mb)
     for line in result.report_lines():
         typer.echo(line)
 

@@ -11,7 +11,7 @@ import numpy as np
 import pyarrow.parquet as pq
 
 from cosim.report.parquet import column_type, write_rows_parquet
-from cosim.report.runlog import FLOAT_COLUMNS, INT_COLUMNS, RunLog, read_log
+from cosim.report.runlog import FLOAT_COLUMNS, INT_COLUMNS, LogRow, RunLog, read_log
 
 ROOT = Path(__file__).resolve().parent.parent
 BESIDE_LIBSUMO = r"""
@@ -41,9 +41,9 @@ def test_closing_the_log_writes_the_same_rows_as_parquet(tmp_path):
     rng = np.random.default_rng(3)
     with RunLog(tmp_path / "log.csv", flush_every=7) as log:
         for k in range(30):
-            log.append_row(k, tuple(float(v) for v in rng.normal(size=len(FLOAT_COLUMNS)) * 1e3),
-                           tuple(int(v) for v in rng.integers(0, 3, size=len(INT_COLUMNS))),
-                           ("cruise" if k % 2 else "red_light", "r", ""))
+            log.append(LogRow(k, *(float(v) for v in rng.normal(size=len(FLOAT_COLUMNS)) * 1e3),
+                              *(int(v) for v in rng.integers(0, 3, size=len(INT_COLUMNS))),
+                              "cruise" if k % 2 else "red_light", "r", ""))
     csv_log = read_log(tmp_path / "log.csv")
     table = pq.read_table(tmp_path / "log.parquet")
     assert table.column_names == list(csv_log)

@@ -41,6 +41,7 @@ def quick(**kw) -> RunOptions:
     return RunOptions(progress=False, plots=False, animation=False, **kw)
 
 
+@pytest.mark.slow
 def test_inprocess_and_zenoh_logs_are_identical(tmp_path):
     from cosim.bus.zenoh_bus import free_loopback_endpoint
 
@@ -85,6 +86,7 @@ def _children_of(pid: int) -> dict[int, str]:
     return out
 
 
+@pytest.mark.slow
 def test_killing_a_node_ends_the_run_naming_it(tmp_path):
     from cosim.bus.zenoh_bus import free_loopback_endpoint
 
@@ -122,6 +124,7 @@ def test_killing_a_node_ends_the_run_naming_it(tmp_path):
         pytest.fail(f"child {pid} survived the master")
 
 
+@pytest.mark.slow
 def test_a_node_started_by_hand_joins_the_run(tmp_path):
     from cosim.bus.zenoh_bus import free_loopback_endpoint
 
@@ -179,7 +182,7 @@ def test_kidnap_moves_the_car_and_guidance_replans(tmp_path):
     # the kidnap target: a point of the planned path well ahead of where the car is at 20 s
     ref = run_scenario(sc, tmp_path, quick(transport="inprocess", out=tmp_path / "ref", max_ticks=1))
     import numpy as np
-    from cosim.report.outputs import read_paths
+    from cosim.report.run_files import read_paths
     xy = read_paths(tmp_path / "ref")[0][1]
     k = int(0.7 * len(xy))
     heading = math.degrees(math.atan2(xy[k + 20, 1] - xy[k, 1], xy[k + 20, 0] - xy[k, 0]))
@@ -208,6 +211,7 @@ def test_shipped_scenarios_reach_their_goals(tmp_path, name):
     assert s["final_orientation_error_deg"] < 30.0
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_every_child_and_keeps_the_log(tmp_path):
     from cosim.bus.zenoh_bus import free_loopback_endpoint
 
@@ -238,6 +242,7 @@ def test_ctrl_c_stops_every_child_and_keeps_the_log(tmp_path):
     assert json.loads((out / "summary.json").read_text())["end_reason"] == "interrupted"
 
 
+@pytest.mark.slow
 def test_a_failure_before_tick_0_still_leaves_a_summary(tmp_path):
     from cosim.bus.zenoh_bus import free_loopback_endpoint
 
@@ -285,14 +290,14 @@ def test_scenario_copy_keeps_working_away_from_its_folder(tmp_path):
 def test_a_busy_loopback_endpoint_is_replaced_for_a_run_of_our_own_nodes():
     import socket
 
-    from cosim.master import _usable_loopback_endpoint
+    from cosim.bus.launch import usable_loopback_endpoint
 
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
         s.listen()
         busy = f"tcp/127.0.0.1:{s.getsockname()[1]}"
-        other = _usable_loopback_endpoint(busy)
+        other = usable_loopback_endpoint(busy)
         assert other != busy and other.startswith("tcp/127.0.0.1:")
     free = other
-    assert _usable_loopback_endpoint(free) == free  # a free port is kept
-    assert _usable_loopback_endpoint("tcp/192.0.2.1:7447") == "tcp/192.0.2.1:7447"  # not ours to change
+    assert usable_loopback_endpoint(free) == free  # a free port is kept
+    assert usable_loopback_endpoint("tcp/192.0.2.1:7447") == "tcp/192.0.2.1:7447"  # not ours to change
