@@ -397,7 +397,7 @@ class Master:
 
     def close(self) -> None:
         """Release everything (each step guarded: closing must not hide the run's outcome)."""
-        for fn in (lambda: self.log and self.log.close(parquet=self.error is None),  # a failed run exits fast
+        for fn in (lambda: self.log and self.log.close(parquet=self.record.error is None),  # a failed run exits fast
                    self._write_paths,
                    self._write_traffic,
                    lambda: self.transport.close(),
