@@ -111,3 +111,17 @@ def test_table_rows_hold_axis_values_status_and_every_scalar_key():
     cols = columns_of([row], ["traffic.vehicles_per_hour"])
     assert cols[:6] == ["index", "name", "scenario", "seed", "traffic.vehicles_per_hour", "status"]
     assert flatten_scalars({"a": {"b": {"c": 1}}, "l": [1]}) == {"a.b.c": 1}
+
+
+def test_a_bad_field_fails_the_sweep_before_anything_runs(tmp_path):
+    from cosim.sweep.runner import run_sweep
+
+    spec = tmp_path / "bad.toml"
+    spec.write_text('base = "track_basic"\nseeds = 2\n[axes]\n"traffic.vehicles_per_hr" = [0, 60]\n')
+    with pytest.raises(SweepError, match="'traffic.vehicles_per_hr'"):
+        run_sweep(spec, tmp_path / "out", progress=False)
+    assert not (tmp_path / "out").exists()  # no folder, no engine, no run
+    spec.write_text('base = "track_basic"\n[axes]\n"traffic.vehicles_per_hour" = [0, -1]\n')
+    with pytest.raises(SweepError, match="vehicles_per_hour"):
+        run_sweep(spec, tmp_path / "out", progress=False)
+    assert not (tmp_path / "out").exists()
