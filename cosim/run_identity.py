@@ -13,7 +13,8 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-from cosim.scenario import Scenario, scenario_to_dict
+from cosim.scenario import Scenario, resolve_map_dir, resolve_net_file, scenario_to_dict
+from cosim.vehicle import resolve_fmu_path
 
 #: the distributions whose versions shape a run's numbers
 VERSIONED_DISTRIBUTIONS = ("gnc-cosim", "numpy", "scipy", "fmpy", "eclipse-sumo", "libsumo", "eclipse-zenoh",
@@ -59,3 +60,9 @@ def compute_run_id(sc: Scenario, map_dir: Path, net_file: Path | None, fmu_file:
     h.update(str(sc.simulation.seed).encode())
     h.update(json.dumps(package_versions() if versions is None else versions, sort_keys=True).encode())
     return h.hexdigest()[:16]
+
+
+def run_id_for(sc: Scenario, scenario_dir: Path | None, versions: dict[str, str] | None = None) -> str:
+    """The id a run of ``sc`` will get, before it runs (its map, net and FMU resolved as the master does)."""
+    return compute_run_id(sc, resolve_map_dir(sc, scenario_dir), resolve_net_file(sc, scenario_dir),
+                          resolve_fmu_path(sc.vehicle.fmu, sc.vehicle.fmi_version, scenario_dir), versions)

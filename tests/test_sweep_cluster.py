@@ -154,6 +154,14 @@ def test_sweep_on_the_cluster_equals_runs_made_one_by_one(cluster, tmp_path):
     assert [s["run_id"] for s in info2["runs"]] == [s["run_id"] for s in info["runs"]]
     assert all(s["skipped"] for s in info2["runs"])
 
+    # a finished run whose id is not the one this run would get (another FMU, map or version) is run again
+    rec_file = next((tmp_path / "sw" / "runs").glob("*seed1/sweep_run.json"))
+    rec = json.loads(rec_file.read_text())
+    rec_file.write_text(json.dumps({**rec, "run_id": "0000000000000000"}))
+    third = _cosim("sweep", str(spec), "--out", str(tmp_path / "sw"), "--address", address, "--no-progress")
+    assert third.returncode == 0, third.stderr
+    assert "1 run(s) done, 1 already done (skipped)" in third.stdout
+
 
 def test_a_failing_run_is_recorded_and_the_others_go_on(cluster, tmp_path):
     address, _, _ = cluster

@@ -5,8 +5,9 @@ fails the command with nothing run); the nets and FMUs are checked while a
 local cluster starts, and a missing one stops it before any run. The sweep folder holds runs/NAME/ (each a normal
 run folder, plus sweep_run.json), sweep.csv (rewritten as runs end),
 sweep.parquet, sweep.json and plots/. Rerunning the command on the same
-folder skips every run whose folder holds a finished run of the same
-scenario (its run id is kept) and retries the failed ones.
+folder skips every run whose folder holds a finished run with the run id
+this run would get (same scenario, map, net, FMU and versions) and retries
+the failed ones.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from typing import Any
 
 from cosim import paths
 from cosim.errors import NodeError
+from cosim.run_identity import package_versions, run_id_for
 from cosim.scenario import load_scenario, scenario_folder, scenario_from_dict, scenario_to_dict
 from cosim.sweep import results
 from cosim.sweep.spec import RunPoint, SweepError, SweepSpec, apply_overrides, expand, load_spec, point_key
@@ -109,8 +111,9 @@ def prepare_out_dir(out_dir: Path) -> None:
     (out_dir / "runs").mkdir(parents=True, exist_ok=True)
 
 
-def finished_record(out_dir: Path, run: PlannedRun) -> dict[str, Any] | None:
-    """The record of a finished run of this point already in the folder (same scenario), else None."""
+def finished_record(out_dir: Path, run: PlannedRun, versions: dict[str, str]) -> dict[str, Any] | None:
+    """The record of a finished run of this point already in the folder with the run id this run would get
+    (same scenario, map, net, FMU and versions), else None."""
     f = out_dir / "runs" / run.point.name / RECORD_FILE
     if not f.is_file():
         return None
@@ -118,9 +121,10 @@ def finished_record(out_dir: Path, run: PlannedRun) -> dict[str, Any] | None:
         rec = json.loads(f.read_text())
     except ValueError:
         return None
-    if rec.get("status") == "done" and rec.get("key") == run.key and rec.get("run_id"):
-        return rec
-    return None
+    if rec.get("status") != "done" or rec.get("key") != run.key or not rec.get("run_id"):
+        return None
+    expected = run_id_for(scenario_from_dict(run.scenario_data, where=run.point.name), run.scenario_dir, versions)
+    return rec if rec["run_id"] == expected else None
 
 
 class _SweepState:
@@ -222,8 +226,9 @@ def run_sweep(spec_path: str | Path, out_dir: str | Path | None = None, address:
     outcome = SweepOutcome(out_dir=out, rows=[])
     state = _SweepState(spec, planned, out, outcome)
     todo: list[PlannedRun] = []
+    versions = package_versions()
     for run in planned:
-        rec = finished_record(out, run)
+        rec = finished_record(out, run, versions)
         if rec is None:
             todo.append(run)
         else:
