@@ -34,6 +34,7 @@ from cosim.bus.messages import ControlInput, GridMessage, NodeSetup, PathUpdate,
 from cosim.bus.node import RUN_NODES
 from cosim.bus.transport import Transport
 from cosim.errors import CosimError
+from cosim.guidance.planner import wants_lanes
 from cosim.navigation import PathProgress, SensorReadings, kidnap_pose
 from cosim.report.outputs import write_figures, write_paths, write_traffic
 from cosim.report.run_record import RunRecord
@@ -47,6 +48,7 @@ from cosim.tick_rules import EndRules, TickRecord, front_zone, log_row, mu_at
 from cosim.traffic import SumoBridge
 from cosim.vehicle import open_vehicle, resolve_fmu_path
 from cosim.world.grid import OccupancyGrid
+from cosim.world.lane_network import load_lane_network
 from cosim.world.state import ControlCommand, Estimate, ReferencePath, TrafficSnapshot, VehicleState
 
 DEFAULT_SCENARIO = "campus_lights_stops"
@@ -226,7 +228,8 @@ class Master:
         # the bus tells runs apart by run id plus a random suffix: two runs of one scenario are still two runs
         rec.bus_run_id = f"{rec.run_id}.{uuid.uuid4().hex[:8]}"
         self.transport.open(rec.bus_run_id, RUN_NODES)
-        self.transport.setup("guidance", self._node_setup())
+        lanes = load_lane_network(self.net_file) if self.net_file is not None and wants_lanes(sc.planner) else None
+        self.transport.setup("guidance", self._node_setup(lanes=lanes))
         cps = np.asarray(sc.route.checkpoints, float)
         plan = self._plan(-1, cps, sc.route.start_heading_rad)
         rec.plan_metrics = plan.metrics

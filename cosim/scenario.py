@@ -56,7 +56,9 @@ class RouteConfig:
 class PlannerConfig:
     """Guidance: safety matrix, dynamical Dijkstra, smoothing."""
 
-    mode: Literal["default", "seed"] = "default"
+    #: lanes = along the SUMO net's lanes (needs a net); grid = the heading lattice on the occupancy grid
+    #: ("default" is its old name); seed = the seed's exact algorithm
+    mode: Literal["lanes", "grid", "default", "seed"] = "default"
     loss: Literal["velocity", "distance"] = "velocity"
     headings: Literal[8, 16] = 8
     #: planner grid spacing; None = the seed's floor(1 m / resolution) cells

@@ -16,6 +16,7 @@ from cosim.bus.codec import register_type
 from cosim.control import ControllerState
 from cosim.navigation import CameraDetection, LidarReturns, SensorReadings
 from cosim.world.grid import OccupancyGrid, Zone
+from cosim.world.lane_network import LaneNetwork
 from cosim.world.state import ControlCommand, Estimate, EventFlags, ReferencePath, TrafficSnapshot, VehicleState
 
 #: Version of the envelope protocol; a node of another version refuses to serve.
@@ -32,7 +33,7 @@ REPLY = "reply"      # node -> master: the answer to setup/step/call/close
 ERROR = "error"      # node -> master: the call raised
 
 #: the parts' own types that travel in messages (navigation may not import the bus, so they are registered here)
-for _cls in (VehicleState, ReferencePath, TrafficSnapshot, EventFlags, Estimate, ControlCommand, Zone,
+for _cls in (LaneNetwork, VehicleState, ReferencePath, TrafficSnapshot, EventFlags, Estimate, ControlCommand, Zone,
              SensorReadings, CameraDetection, LidarReturns, ControllerState):
     register_type(_cls)
 
@@ -117,7 +118,7 @@ class NodeSetup:
     (control) are filled in for the nodes that need them.
     """
 
-    SCHEMA_VERSION = 1
+    SCHEMA_VERSION = 2  # 2: lanes
 
     scenario: dict
     grid: GridMessage
@@ -125,6 +126,8 @@ class NodeSetup:
     path: ReferencePath | None = None
     initial_pose: tuple | None = None
     stp: float | None = None
+    #: the map's car lanes by value, for guidance in lanes mode (a node elsewhere needs no net file)
+    lanes: LaneNetwork | None = None
 
 
 @register_type

@@ -28,19 +28,20 @@ def scenario_of(setup: NodeSetup) -> Scenario:
 
 
 class GuidanceNode(Node):
-    """Plans (and replans) the reference path on the grid."""
+    """Plans (and replans) the reference path: on the net's lanes when the master sent them, else on the grid."""
 
     name = "guidance"
 
     def setup(self, config: NodeSetup) -> Any:
         self.scenario = scenario_of(config)
         self.grid = config.grid.to_grid()
+        self.lanes = config.lanes
         return None
 
     def step(self, tick: int, inputs: PlanRequest) -> PlanReply:
         res = plan_route(self.grid, np.asarray(inputs.checkpoints_xy, float),
                                         float(inputs.start_heading_rad), float(inputs.end_heading_rad),
-                                        self.scenario.planner, self.scenario.vehicle)
+                                        self.scenario.planner, self.scenario.vehicle, lanes=self.lanes)
         return PlanReply(path=res.path, metrics=res.metrics.to_json(), warnings=[str(w) for w in res.warnings],
                          checkpoints_skipped=[int(i) for i in res.checkpoints_skipped])
 

@@ -1,8 +1,12 @@
 """plan_route: checkpoints in, smoothed reference path and predicted figures out.
 
-Two modes (``planner.mode``):
+Three modes (``planner.mode``):
 
-* ``default`` — distance-transform safety layers, A* over (node, heading)
+* ``lanes`` — lane-level: checkpoints snapped to the SUMO net's car lanes,
+  sumolib's router, the path along lane centre lines and, through junctions,
+  the internal lanes of the connections taken; see :mod:`.lanes_mode`. Needs
+  the net's :class:`cosim.world.lane_network.LaneNetwork`.
+* ``grid`` (also called ``default``, its old name) — distance-transform safety layers, A* over (node, heading)
   with 8 or 16 headings and the seed's simulated velocities, per-edge
   collision checks, clamped cubic B-splines checked against the map, exact
   start/end headings through straight lead-in/lead-out pieces.
@@ -31,27 +35,55 @@ import time
 import numpy as np
 
 from cosim.guidance.default_mode import plan_default
+from cosim.guidance.lanes_mode import plan_lanes
 from cosim.guidance.result import PlanningError, PlanRequest, PlanResult
 from cosim.guidance.seed import grid_gap_px
 from cosim.guidance.seed_mode import plan_seed
 from cosim.scenario import PlannerConfig, VehicleConfig
 from cosim.world.grid import OccupancyGrid
+from cosim.world.lane_network import LaneNetwork
 
 #: the seed's forbidden distance, the seed-mode default (m)
 SEED_FORBIDDEN_DISTANCE_M = 1.0
 
 
 def plan_route(grid: OccupancyGrid, checkpoints_xy: np.ndarray, start_heading_rad: float, end_heading_rad: float,
-               planner: PlannerConfig, vehicle: VehicleConfig) -> PlanResult:
-    """Plan, smooth and measure a route through ``checkpoints_xy`` (world m, start first)."""
+               planner: PlannerConfig, vehicle: VehicleConfig, lanes: LaneNetwork | None = None) -> PlanResult:
+    """Plan, smooth and measure a route through ``checkpoints_xy`` (world m, start first).
+
+    ``lanes``: the map's car lanes, needed by lanes mode (see :func:`planner_mode`).
+    """
     t0 = time.perf_counter()
-    req = PlanRequest(grid=grid, checkpoints_xy=check_checkpoints(grid, checkpoints_xy),
+    mode = planner_mode(planner, lanes is not None)
+    if mode == "lanes":
+        if lanes is None:
+            raise PlanningError(f"planner.mode = 'lanes' needs the map {grid.name!r}'s SUMO net, and it has none: "
+                                "import the map with a net (`cosim import osm|drawing|net`), or set "
+                                "planner.mode = 'grid'")
+        cps = _checkpoint_array(checkpoints_xy)
+    else:
+        cps = check_checkpoints(grid, checkpoints_xy)
+    req = PlanRequest(grid=grid, checkpoints_xy=cps,
                       start_heading_rad=start_heading_rad, end_heading_rad=end_heading_rad, planner=planner,
                       vehicle=vehicle, forbidden_distance_m=forbidden_distance_m(planner, vehicle),
                       node_gap_cells=grid_gap_cells(grid, planner))
-    result = plan_seed(req) if planner.mode == "seed" else plan_default(req)
+    if mode == "lanes":
+        result = plan_lanes(req, lanes)
+    else:
+        result = plan_seed(req) if mode == "seed" else plan_default(req)
     result.metrics.plan_time_s = time.perf_counter() - t0
     return result
+
+
+def planner_mode(planner: PlannerConfig, has_lanes: bool) -> str:
+    """The mode a plan uses: ``lanes``, ``grid`` or ``seed`` (``default`` is ``grid``'s old name)."""
+    mode = planner.mode
+    return "grid" if mode == "default" else mode
+
+
+def wants_lanes(planner: PlannerConfig) -> bool:
+    """Whether the plan uses the net's lanes when the map has a net (the caller then loads them)."""
+    return planner_mode(planner, True) == "lanes"
 
 
 def forbidden_distance_m(planner: PlannerConfig, vehicle: VehicleConfig) -> float:
@@ -72,11 +104,7 @@ def grid_gap_cells(grid: OccupancyGrid, planner: PlannerConfig) -> int:
 
 def check_checkpoints(grid: OccupancyGrid, checkpoints_xy: np.ndarray) -> np.ndarray:
     """The checkpoints as a (K, 2) float array; a PlanningError naming the first off the map or the road."""
-    cps = np.asarray(checkpoints_xy, dtype=float)
-    if cps.ndim != 2 or cps.shape[1] != 2 or len(cps) < 2:
-        raise PlanningError(f"route.checkpoints: need at least two [x, y] points in metres, got shape {cps.shape}")
-    if not np.isfinite(cps).all():
-        raise PlanningError("route.checkpoints: every coordinate must be a finite number")
+    cps = _checkpoint_array(checkpoints_xy)
     inside = grid.contains(cps)
     codes = grid.lookup(cps)
     x0, y0, x1, y1 = grid.bounds_xy_m
@@ -92,3 +120,13 @@ def check_checkpoints(grid: OccupancyGrid, checkpoints_xy: np.ndarray) -> np.nda
     return cps
 
 
+
+
+def _checkpoint_array(checkpoints_xy: np.ndarray) -> np.ndarray:
+    """The checkpoints as a (K >= 2, 2) array of finite floats, else a PlanningError saying so."""
+    cps = np.asarray(checkpoints_xy, dtype=float)
+    if cps.ndim != 2 or cps.shape[1] != 2 or len(cps) < 2:
+        raise PlanningError(f"route.checkpoints: need at least two [x, y] points in metres, got shape {cps.shape}")
+    if not np.isfinite(cps).all():
+        raise PlanningError("route.checkpoints: every coordinate must be a finite number")
+    return cps

@@ -56,7 +56,7 @@ class PlanResult:
     route_xy: np.ndarray
     route_cost: np.ndarray
     route_v_hat: np.ndarray
-    safety: SafetyLayers
+    safety: SafetyLayers | None     # None in lanes mode (its layers exist near the route only)
     mode: str = "default"
     grid_spacing_m: float = 0.0
     extras: dict = field(default_factory=dict)
@@ -86,15 +86,18 @@ class RouteTrace:
     v_hat: np.ndarray
 
 
-def finish_plan(req: PlanRequest, mode: str, samples: PathSamples, layers: SafetyLayers, route: RouteTrace,
-                warnings: list[str], extras: dict) -> PlanResult:
-    """Both modes' last step: every sample checked on the admissible cells, the figures, the result.
+def finish_plan(req: PlanRequest, mode: str, samples: PathSamples, layers: SafetyLayers | None, route: RouteTrace,
+                warnings: list[str], extras: dict, on_road_of=None) -> PlanResult:
+    """Every mode's last step: every sample checked on the admissible cells, the figures, the result.
 
-    Appends the off-road warning to ``warnings`` when a sample lies on a forbidden or off-road cell.
+    ``on_road_of(xy) -> bool array`` replaces the check on ``layers.admissible`` (lanes mode keeps its
+    layers near the route only, and ``layers`` is None). Appends the off-road warning to ``warnings``
+    when a sample lies on a forbidden or off-road cell.
     """
     xy, s_m = samples.xy, samples.s_m
     # every sample is judged, the checkpoints included (default mode warned about one in the forbidden band)
-    on_samples = cells_admissible(layers.admissible, req.grid.world_to_cell_float(xy))
+    on_samples = (on_road_of(xy) if on_road_of is not None
+                  else cells_admissible(layers.admissible, req.grid.world_to_cell_float(xy)))
     on_road = bool(on_samples.all())
     if not on_road:
         warnings.append(_off_road_warning(mode, xy[~on_samples]))

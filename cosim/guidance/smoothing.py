@@ -135,7 +135,8 @@ def _merge_corners(ctrl: np.ndarray, merge_m: float) -> np.ndarray:
     return np.array(out)
 
 
-def _fit_cluster(ctrl: np.ndarray, admissible_of, max_curvature: float) -> tuple[np.ndarray, bool] | None:
+def _fit_cluster(ctrl: np.ndarray, admissible_of, max_curvature: float, dense_step_m: float = DENSE_STEP_M,
+                 trial_step_m: float = TRIAL_STEP_M) -> tuple[np.ndarray, bool] | None:
     """The loosest fit that stays admissible and within max_curvature: (points, too curved) or None.
 
     Candidates from loose to tight: the control polygon as it is, then at each
@@ -152,10 +153,10 @@ def _fit_cluster(ctrl: np.ndarray, admissible_of, max_curvature: float) -> tuple
                 candidates.append(c)
     first_admissible = None
     for c in candidates:
-        trial, kappa = _clamped_spline_points(c, TRIAL_STEP_M)
+        trial, kappa = _clamped_spline_points(c, trial_step_m)
         if not admissible_of(trial).all() or (first_admissible is not None and kappa > max_curvature):
             continue
-        dense, kappa = _clamped_spline_points(c, DENSE_STEP_M)
+        dense, kappa = _clamped_spline_points(c, dense_step_m)
         if not admissible_of(dense).all():
             continue
         if kappa <= max_curvature:
@@ -166,15 +167,18 @@ def _fit_cluster(ctrl: np.ndarray, admissible_of, max_curvature: float) -> tuple
 
 
 def smooth_polyline(poly_xy: np.ndarray, admissible_of, aware_distance_m: float,
-                    fixed_indices: tuple[int, ...] = (),
-                    max_curvature: float = math.inf) -> tuple[np.ndarray, int, int]:
+                    fixed_indices: tuple[int, ...] = (), max_curvature: float = math.inf,
+                    dense_step_m: float = DENSE_STEP_M, trial_step_m: float = TRIAL_STEP_M
+                    ) -> tuple[np.ndarray, int, int]:
     """Dense smoothed curve through ``poly_xy`` (world m).
 
-    ``admissible_of(xy) -> bool array`` says which points may be driven.
+    ``admissible_of(xy) -> bool array`` says which points may be driven; a list of them is tried in
+    order for each cluster, the next only where the fit within the previous is too curved.
     ``fixed_indices`` are vertices the curve must pass through (cluster
     boundaries with the straight piece's tangent); the polyline ends always are.
     Returns (points, clusters not fitted by the loosest spline, clusters left
-    above ``max_curvature``).
+    above ``max_curvature``). The curve is evaluated every ``dense_step_m``
+    (every ``trial_step_m`` while trying fits).
     """
     poly = np.asarray(poly_xy, dtype=float)
     keep = np.concatenate([[True], segment_lengths(poly) > 1e-9])
@@ -184,15 +188,16 @@ def smooth_polyline(poly_xy: np.ndarray, admissible_of, aware_distance_m: float,
     out = [poly[:1]]
     refits = too_curved = 0
     for a, b in zip(fixed[:-1], fixed[1:]):
-        dense, n, c = _smooth_piece(poly[a:b + 1], admissible_of, aware_distance_m, max_curvature)
+        dense, n, c = _smooth_piece(poly[a:b + 1], admissible_of, aware_distance_m, max_curvature,
+                                    dense_step_m, trial_step_m)
         refits += n
         too_curved += c
         out.append(dense[1:])
     return np.vstack(out), refits, too_curved
 
 
-def _smooth_piece(piece: np.ndarray, admissible_of, aware_distance_m: float,
-                  max_curvature: float) -> tuple[np.ndarray, int, int]:
+def _smooth_piece(piece: np.ndarray, admissible_of, aware_distance_m: float, max_curvature: float,
+                  dense_step_m: float, trial_step_m: float) -> tuple[np.ndarray, int, int]:
     cidx = change_point_indices(piece)
     cpts = piece[cidx]
     gaps = segment_lengths(cpts)
@@ -204,15 +209,22 @@ def _smooth_piece(piece: np.ndarray, admissible_of, aware_distance_m: float,
     bounds.append(cpts[-1])
     out = [piece[:1]]
     refits = too_curved = 0
+    checks = admissible_of if isinstance(admissible_of, (list, tuple)) else [admissible_of]
     for gi, g in enumerate(groups):
         ctrl = [bounds[gi]] + [p for p in cpts[g] if np.hypot(*(p - bounds[gi])) > 1e-9
                                and np.hypot(*(p - bounds[gi + 1])) > 1e-9] + [bounds[gi + 1]]
         ctrl = np.array(ctrl)
-        fit = _fit_cluster(ctrl, admissible_of, max_curvature)
+        fit = None
+        for check in checks:  # a wider check only for a cluster the narrower one leaves too curved
+            trial = _fit_cluster(ctrl, check, max_curvature, dense_step_m, trial_step_m)
+            if trial is not None and (fit is None or not trial[1]):
+                fit = trial
+            if fit is not None and not fit[1]:
+                break
         if fit is None:
             refits += 1
             too_curved += 1
-            dense = _dense_line(ctrl, DENSE_STEP_M)
+            dense = _dense_line(ctrl, dense_step_m)
         else:
             dense, curved = fit
             too_curved += int(curved)

@@ -44,9 +44,10 @@ def plot_plan(grid: OccupancyGrid, result: PlanResult, out_path: str | Path, max
     gs = fig.add_gridspec(2, 2, width_ratios=[1.35, 1.0], hspace=0.3, wspace=0.18)
     ax_map = fig.add_subplot(gs[:, 0])
     x0, y0, x1, y1 = grid.bounds_xy_m
-    ax_map.imshow(map_image(grid, result.safety.admissible), extent=(x0, x1, y0, y1), interpolation="nearest")
+    ax_map.imshow(map_image(grid, result.safety.admissible if result.safety is not None else None),
+                  extent=(x0, x1, y0, y1), interpolation="nearest")
     ax_map.plot(result.route_xy[:, 0], result.route_xy[:, 1], color="white", lw=0.6, alpha=0.6,
-                label="search route")
+                label="lane centre lines" if result.mode == "lanes" else "search route")
     if len(path) > 1:
         seg = np.stack([path.xy[:-1], path.xy[1:]], axis=1)
         v = path.v_hat[:-1] * max_speed_kmh if path.v_hat is not None else np.zeros(len(seg))
@@ -75,20 +76,22 @@ def plot_plan(grid: OccupancyGrid, result: PlanResult, out_path: str | Path, max
     s_route = arc_length(result.route_xy)
     ax_cost = fig.add_subplot(gs[0, 1])
     ax_cost.plot(s_route, result.route_cost, color="tab:red", lw=1.2)
-    ax_cost.set_ylabel("search cost (cumulative)")
-    ax_cost.set_xlabel("distance along the search route [m]")
+    lanes = result.mode == "lanes"
+    ax_cost.set_ylabel("distance along the lane route [m]" if lanes else "search cost (cumulative)")
+    ax_cost.set_xlabel("distance along the " + ("lane centre lines" if lanes else "search route") + " [m]")
     ax_cost.grid(alpha=0.3)
-    ax_w = ax_cost.twinx()
-    rc = grid.world_to_cell(result.route_xy)
-    rc[:, 0] = np.clip(rc[:, 0], 0, grid.height - 1)
-    rc[:, 1] = np.clip(rc[:, 1], 0, grid.width - 1)
-    ax_w.plot(s_route, 1.0 + result.safety.weight[rc[:, 0], rc[:, 1]], color="tab:gray", lw=0.8, alpha=0.8)
-    ax_w.set_ylabel("cost multiplier 1 + w", color="tab:gray")
-    ax_cost.set_title("cost along the path")
+    if result.safety is not None:
+        ax_w = ax_cost.twinx()
+        rc = grid.world_to_cell(result.route_xy)
+        rc[:, 0] = np.clip(rc[:, 0], 0, grid.height - 1)
+        rc[:, 1] = np.clip(rc[:, 1], 0, grid.width - 1)
+        ax_w.plot(s_route, 1.0 + result.safety.weight[rc[:, 0], rc[:, 1]], color="tab:gray", lw=0.8, alpha=0.8)
+        ax_w.set_ylabel("cost multiplier 1 + w", color="tab:gray")
+    ax_cost.set_title("cost along the path" if result.mode != "lanes" else "distance along the lane route")
 
     ax_v = fig.add_subplot(gs[1, 1])
     ax_v.plot(s_route, result.route_v_hat * max_speed_kmh, color="tab:orange", lw=1.0,
-              label="search: simulated v")
+              label="lanes: speed limit (capped at the car's)" if lanes else "search: simulated v")
     if path.v_hat is not None:
         ax_v.plot(path.s_m, path.v_hat * max_speed_kmh, color="tab:blue", lw=1.2, label="path: predicted speed")
     ax_v.set_xlabel("distance [m]")
@@ -144,14 +147,18 @@ def plan_scenario(scenario, scenario_dir: Path | None,
     map, when the caller has loaded it already.
     """
     from cosim.guidance import plan_route
-    from cosim.scenario import resolve_map_dir
+    from cosim.guidance.planner import wants_lanes
+    from cosim.scenario import resolve_map_dir, resolve_net_file
+    from cosim.world.lane_network import load_lane_network
 
     if grid is None:
         grid = OccupancyGrid.load(resolve_map_dir(scenario, scenario_dir))
     route = scenario.route
+    net_file = resolve_net_file(scenario, scenario_dir) if wants_lanes(scenario.planner) else None
     result = plan_route(grid, np.asarray(route.checkpoints, dtype=float).reshape(-1, 2),
                         route.start_heading_rad, route.end_heading_rad,
-                        scenario.planner, scenario.vehicle)
+                        scenario.planner, scenario.vehicle,
+                        lanes=load_lane_network(net_file) if net_file is not None else None)
     return grid, result
 
 

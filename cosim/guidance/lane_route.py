@@ -1,0 +1,280 @@
+"""Lanes mode, the route: checkpoints snapped to car lanes, SUMO's route between them, the lanes taken.
+
+Pure: a :class:`cosim.world.lane_network.LaneNetwork` (arrays) in, a
+:class:`LaneRoute` (a polyline along lane centre lines and, through
+junctions, the internal lanes of the connections taken) out. The router is
+sumolib's (:func:`cosim.world.lane_network.route_edges`).
+
+- Snapping: a checkpoint with a heading goes to the nearest car lane whose
+  direction is within :data:`SNAP_HEADING_TOLERANCE_RAD` of it; one without
+  (intermediate checkpoints) to the nearest car lane, taking its heading.
+  Farther than :data:`SNAP_MAX_DISTANCE_M` from every such lane is an error
+  naming the checkpoint, the distance and the nearest lane.
+- Turnarounds: a connection of direction ``t`` is used only when the lanes it
+  joins lie at least the car's turning diameter apart; else the route goes
+  around the block.
+- Lanes: on each edge the lane that has a connection to the next edge of the
+  route (and, where it can, one whose connection reaches a lane of the next
+  edge that needs no change there); a change of lane is a smooth blend of
+  :data:`LANE_CHANGE_M` between the two centre lines, where the net has the
+  lanes side by side.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from cosim.world.lane_network import LaneNetwork, route_edges, routing_net
+from cosim.world.polyline import arc_length, segment_lengths
+
+#: a checkpoint farther than this from the centre line of every fitting car lane is an error (m)
+SNAP_MAX_DISTANCE_M = 5.0
+#: a headed checkpoint fits lanes whose direction is within this of its heading
+SNAP_HEADING_TOLERANCE_RAD = math.radians(60.0)
+#: length of a planned lane change (m), shorter where the edge is
+LANE_CHANGE_M = 12.0
+#: point spacing along a lane change (m)
+LANE_CHANGE_STEP_M = 0.5
+
+
+class LaneRouteError(ValueError):
+    """No lane route: a checkpoint far from every car lane, or no route between two of them."""
+
+
+@dataclass(frozen=True)
+class LaneSnap:
+    """A checkpoint on a car lane: lane row, arc length along its centre line, the foot point and the lane's heading."""
+
+    lane: int
+    s_m: float
+    distance_m: float
+    xy: np.ndarray
+    heading_rad: float
+
+
+@dataclass(frozen=True)
+class LaneRoute:
+    """The route's polyline along lane centre lines, the lane row of each of its points, the edges taken."""
+
+    xy: np.ndarray                  # (N, 2) world m
+    lane_of_point: np.ndarray       # (N,) int, lane row of each point (internal lanes too)
+    edges: list[str]                # edge ids in driving order (checkpoints' edges repeated once)
+    lanes: list[str]                # lane ids in driving order, internal lanes included
+    snaps: list[LaneSnap]           # per kept checkpoint
+    kept: list[int]                 # rows of the request's checkpoints the route passes
+    skipped: list[int]
+    lane_changes: int
+    warnings: list[str]
+
+
+class LaneGraph:
+    """A :class:`LaneNetwork` made ready to plan on: segment arrays for snapping and sumolib's routing net.
+
+    ``min_turn_radius_m`` decides which turnarounds the car can take (built once per network and car).
+    """
+
+    def __init__(self, lanes: LaneNetwork, min_turn_radius_m: float):
+        self.lanes = lanes
+        self.min_turn_radius_m = float(min_turn_radius_m)
+        normal = np.nonzero(~lanes.lane_internal)[0]
+        a, b, owner, s0 = [], [], [], []
+        for row in normal:
+            shp = lanes.shape(row)
+            if len(shp) < 2:
+                continue
+            a.append(shp[:-1])
+            b.append(shp[1:])
+            owner.append(np.full(len(shp) - 1, row))
+            s0.append(arc_length(shp)[:-1])
+        self.seg_a = np.concatenate(a)
+        self.seg_b = np.concatenate(b)
+        self.seg_lane = np.concatenate(owner)
+        self.seg_s0 = np.concatenate(s0)
+        d = self.seg_b - self.seg_a
+        self.seg_len2 = np.maximum(np.sum(d * d, axis=1), 1e-12)
+        self.seg_heading = np.arctan2(d[:, 1], d[:, 0])
+        self.shape_length_m = np.array([float(segment_lengths(lanes.shape(k)).sum()) for k in range(len(lanes.lane_ids))])
+        self.connection_usable = self._usable_connections()
+        self.net = routing_net(lanes, self.connection_usable)
+        # connections by (from lane) for the lane choice
+        self.conns_from: dict[int, list[int]] = {}
+        for c in np.nonzero(self.connection_usable)[0]:
+            self.conns_from.setdefault(int(lanes.conn_from_lane[c]), []).append(int(c))
+
+    def _usable_connections(self) -> np.ndarray:
+        """Every connection but the turnarounds whose lanes lie closer than the car's turning diameter."""
+        ln = self.lanes
+        ok = np.ones(len(ln.conn_from_lane), bool)
+        for c, d in enumerate(ln.conn_dir):
+            if d != "t":
+                continue
+            gap = float(np.hypot(*(ln.shape(int(ln.conn_to_lane[c]))[0] - ln.shape(int(ln.conn_from_lane[c]))[-1])))
+            ok[c] = gap >= 2.0 * self.min_turn_radius_m
+        return ok
+
+    # -- snapping ----------------------------------------------------------
+    def snap(self, index: int, xy: np.ndarray, heading_rad: float | None) -> LaneSnap:
+        """Checkpoint ``index`` onto its car lane (see the module's rules); a LaneRouteError when none is near."""
+        x, y = float(xy[0]), float(xy[1])
+        d = self.seg_b - self.seg_a
+        t = np.clip(((x - self.seg_a[:, 0]) * d[:, 0] + (y - self.seg_a[:, 1]) * d[:, 1]) / self.seg_len2, 0.0, 1.0)
+        fx = self.seg_a[:, 0] + t * d[:, 0]
+        fy = self.seg_a[:, 1] + t * d[:, 1]
+        dist = np.hypot(fx - x, fy - y)
+        nearest = int(np.argmin(dist))
+        fits = np.ones(len(dist), bool) if heading_rad is None else (
+            np.cos(self.seg_heading - heading_rad) >= math.cos(SNAP_HEADING_TOLERANCE_RAD))
+        cand = np.where(fits, dist, np.inf)
+        i = int(np.argmin(cand))
+        if not np.isfinite(cand[i]) or cand[i] > SNAP_MAX_DISTANCE_M:
+            lane_id = self.lanes.lane_ids[self.seg_lane[nearest]]
+            what = "car lane" if heading_rad is None else (
+                f"car lane within {math.degrees(SNAP_HEADING_TOLERANCE_RAD):.0f} deg of its heading "
+                f"{math.degrees(heading_rad):.0f} deg")
+            far = "none on the map" if not np.isfinite(cand[i]) else f"the nearest is {cand[i]:.1f} m away"
+            raise LaneRouteError(
+                f"checkpoint {index} at ({x:.2f}, {y:.2f}) m is not near any {what} ({far}; the nearest car lane "
+                f"is {lane_id!r}, {dist[nearest]:.1f} m away, heading "
+                f"{math.degrees(self.seg_heading[nearest]):.0f} deg): move it within {SNAP_MAX_DISTANCE_M:.0f} m of "
+                "a lane's centre line (or fix its heading) in route.checkpoints")
+        lane = int(self.seg_lane[i])
+        s = float(self.seg_s0[i] + t[i] * math.sqrt(self.seg_len2[i]))
+        return LaneSnap(lane=lane, s_m=s, distance_m=float(dist[i]), xy=np.array([fx[i], fy[i]]),
+                        heading_rad=float(self.seg_heading[i]))
+
+    # -- routing -----------------------------------------------------------
+    def _sumo_pos(self, lane: int, s_m: float) -> float:
+        """A shape arc length as SUMO's lane position (lengths differ where SUMO keeps its own length)."""
+        geo = self.shape_length_m[lane]
+        return s_m * float(self.lanes.lane_length_m[lane]) / geo if geo > 0 else 0.0
+
+    def leg_edges(self, a: LaneSnap, b: LaneSnap) -> list[int] | None:
+        """Edge rows of SUMO's route from snap a to snap b, or None when b cannot be reached."""
+        ln = self.lanes
+        ea, eb = ln.edge_ids[ln.lane_edge[a.lane]], ln.edge_ids[ln.lane_edge[b.lane]]
+        edges = route_edges(self.net, ea, eb, self._sumo_pos(a.lane, a.s_m), self._sumo_pos(b.lane, b.s_m))
+        return None if edges is None else [ln.edge_row(e) for e in edges]
+
+    def leg_geometry(self, edges: list[int], a: LaneSnap, b: LaneSnap) -> tuple[list[np.ndarray], list[np.ndarray], list[int], int]:
+        """Pieces of polyline, the lane rows of their points, the lanes taken, and the number of lane changes."""
+        ln = self.lanes
+        n = len(edges) - 1
+        # exit lanes per edge: those with a connection to the next edge, refined backwards to those
+        # whose connection reaches an exit lane of the next edge (no change needed there)
+        exits: list[set[int]] = [set() for _ in edges]
+        exits[n] = {b.lane}
+        for i in range(n - 1, -1, -1):
+            nxt = edges[i + 1]
+            valid = {int(l) for l in ln.lanes_of_edge(edges[i])
+                     if any(ln.lane_edge[ln.conn_to_lane[c]] == nxt for c in self.conns_from.get(int(l), []))}
+            good = {l for l in valid if any(int(ln.conn_to_lane[c]) in exits[i + 1]
+                                            for c in self.conns_from.get(l, []))}
+            exits[i] = good or valid
+        pieces, owners, lanes_taken = [], [], []
+        changes = 0
+        entry = a.lane
+        for i, er in enumerate(edges):
+            exit_lane = entry if entry in exits[i] else min(
+                exits[i], key=lambda l: (abs(int(ln.lane_index[l]) - int(ln.lane_index[entry])), l))
+            s0 = a.s_m if i == 0 else 0.0
+            s1 = b.s_m if i == n else self.shape_length_m[exit_lane]
+            if exit_lane != entry:
+                changes += 1
+                xy, own = self._lane_change(entry, exit_lane, s0, s1)
+                lanes_taken += [entry, exit_lane]
+            else:
+                xy = _lane_piece(ln.shape(entry), s0, s1)
+                own = np.full(len(xy), entry)
+                lanes_taken.append(entry)
+            pieces.append(xy)
+            owners.append(own)
+            if i == n:
+                break
+            nxt = edges[i + 1]
+            conns = [c for c in self.conns_from.get(exit_lane, []) if ln.lane_edge[ln.conn_to_lane[c]] == nxt]
+            conns.sort(key=lambda c: (int(ln.conn_to_lane[c]) not in exits[i + 1], int(ln.conn_to_lane[c])))
+            c = conns[0]
+            for v in ln.via(c):
+                pieces.append(ln.shape(int(v)))
+                owners.append(np.full(len(ln.shape(int(v))), int(v)))
+                lanes_taken.append(int(v))
+            entry = int(ln.conn_to_lane[c])
+        return pieces, owners, lanes_taken, changes
+
+    def _lane_change(self, lane_a: int, lane_b: int, s0: float, s1: float) -> tuple[np.ndarray, np.ndarray]:
+        """From lane a to lane b between arc lengths s0 and s1 (of lane b): a smoothstep blend of LANE_CHANGE_M, centred."""
+        ln = self.lanes
+        span = max(s1 - s0, 1e-6)
+        lc = min(LANE_CHANGE_M, 0.8 * span)
+        c0 = s0 + 0.5 * (span - lc)
+        s = np.unique(np.concatenate([[s0, s1], np.arange(c0, c0 + lc, LANE_CHANGE_STEP_M), [c0 + lc]]))
+        fa = self.shape_length_m[lane_a] / max(self.shape_length_m[lane_b], 1e-9)
+        pa = _points_at(ln.shape(lane_a), s * fa)
+        pb = _points_at(ln.shape(lane_b), s)
+        u = np.clip((s - c0) / max(lc, 1e-9), 0.0, 1.0)
+        w = (u * u * (3.0 - 2.0 * u))[:, None]
+        xy = (1.0 - w) * pa + w * pb
+        return xy, np.where(w[:, 0] < 0.5, lane_a, lane_b)
+
+    def route(self, checkpoints_xy: np.ndarray, start_heading_rad: float, end_heading_rad: float) -> LaneRoute:
+        """The lane route through the checkpoints (skipping rules as the grid planner's)."""
+        cps = np.asarray(checkpoints_xy, float)
+        K = len(cps)
+        snaps = [self.snap(i, cps[i], start_heading_rad if i == 0 else end_heading_rad if i == K - 1 else None)
+                 for i in range(K)]
+        warnings: list[str] = []
+        kept, skipped = [0], []
+        pieces, owners, edges_taken, lanes_taken = [], [], [], []
+        changes = 0
+        for j in range(1, K):
+            a, b = snaps[kept[-1]], snaps[j]
+            edges = self.leg_edges(a, b)
+            if edges is None:
+                if j < K - 1:
+                    skipped.append(j)
+                    warnings.append(f"checkpoint {j} (lane {self.lanes.lane_ids[b.lane]!r}) cannot be reached "
+                                    f"from checkpoint {kept[-1]} on the net: skipped")
+                    continue
+                if len(kept) > 1:
+                    skipped.append(j)
+                    warnings.append(f"the goal (lane {self.lanes.lane_ids[b.lane]!r}) cannot be reached from "
+                                    f"checkpoint {kept[-1]} on the net: the route ends there")
+                    break
+                raise LaneRouteError(
+                    f"checkpoint {j} (lane {self.lanes.lane_ids[b.lane]!r}) cannot be reached from checkpoint 0 "
+                    f"(lane {self.lanes.lane_ids[a.lane]!r}) on the net for a passenger car: move it, or check "
+                    "the net's connections (`cosim show`)")
+            p, o, lt, ch = self.leg_geometry(edges, a, b)
+            pieces += p
+            owners += o
+            lanes_taken += lt
+            changes += ch
+            edges_taken += [self.lanes.edge_ids[e] for e in (edges if not edges_taken else edges[1:])]
+            kept.append(j)
+        if len(kept) < 2:
+            raise LaneRouteError("no checkpoint after the start can be reached on the net")
+        xy = np.concatenate(pieces)
+        own = np.concatenate(owners)
+        keep = np.concatenate([[True], segment_lengths(xy) > 1e-6])
+        lane_ids = []
+        for k in lanes_taken:
+            if not lane_ids or lane_ids[-1] != self.lanes.lane_ids[k]:
+                lane_ids.append(self.lanes.lane_ids[k])
+        return LaneRoute(xy=xy[keep], lane_of_point=own[keep], edges=edges_taken, lanes=lane_ids,
+                         snaps=[snaps[i] for i in kept], kept=kept, skipped=skipped, lane_changes=changes,
+                         warnings=warnings)
+
+
+def _points_at(shape: np.ndarray, s_m: np.ndarray) -> np.ndarray:
+    s = arc_length(shape)
+    return np.column_stack([np.interp(s_m, s, shape[:, 0]), np.interp(s_m, s, shape[:, 1])])
+
+
+def _lane_piece(shape: np.ndarray, s0: float, s1: float) -> np.ndarray:
+    """The centre line between arc lengths s0 and s1 (its vertices in between kept)."""
+    s = arc_length(shape)
+    inner = shape[(s > s0) & (s < s1)]
+    return np.vstack([_points_at(shape, np.array([s0])), inner, _points_at(shape, np.array([s1]))])

@@ -1,0 +1,127 @@
+"""Lanes mode: the reference path along the route's lane centre lines, smoothed within the lane.
+
+The stages, in order:
+
+1. the lane route (:mod:`.lane_route`): checkpoints snapped to car lanes,
+   sumolib's router between them, the lanes and junction connections taken;
+2. where the path may run (:mod:`.lane_corridor`): admissible road near the
+   route, within a corridor of the lane centre line;
+3. smoothing with the grid mode's clamped B-splines (:mod:`.smoothing`): a fit
+   admissible only within the lane corridor (half the lane width less half the
+   car's, at least :data:`LANE_CORRIDOR_M`) and within the car's minimum
+   turning radius; where a lane curve is tighter than the car can turn, the
+   fit may use the larger shares :data:`WIDE_CORRIDOR_SHARES` of the lane width;
+4. the predicted speed profile, with the lanes' speed limits from the net;
+
+and then :func:`.result.finish_plan` as in the other modes (every sample
+checked on admissible road).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from cosim.guidance.default_mode import zone_speed_limits_mps
+from cosim.guidance.lane_corridor import lane_corridor
+from cosim.guidance.lane_route import LaneGraph, LaneRouteError
+from cosim.guidance.metrics import duration_s, speed_profile
+from cosim.guidance.result import PathSamples, PlanningError, PlanRequest, PlanResult, RouteTrace, finish_plan
+from cosim.guidance.smoothing import heading_and_curvature, resample, simplify_polyline, smooth_polyline
+from cosim.world.lane_network import LaneNetwork
+from cosim.world.polyline import arc_length
+
+#: the smoothed path stays within this of the lane centre line at least (m)
+LANE_CORRIDOR_M = 0.35
+#: where the lane curves tighter than the car turns, the fit may stray these shares of the lane width,
+#: tried in order (a sharp drawn corner needs most of the lane for the car's radius)
+WIDE_CORRIDOR_SHARES = (0.45, 0.75)
+#: change points farther apart than this are fitted apart (m): lane polylines bend gently between
+#: their vertices, so clusters stay short and a tight corner does not refit a whole curvy street
+LANE_AWARE_DISTANCE_M = 4.0
+#: spline evaluation step while trying fits (m): the grid's cell, the accepted fit is checked at the sample spacing
+TRIAL_STEP_M = 0.2
+#: the lane polyline's vertices closer than this to a straight line are dropped before smoothing (m)
+SIMPLIFY_TOLERANCE_M = 0.02
+
+_GRAPHS: dict[tuple[int, float], tuple[LaneNetwork, LaneGraph]] = {}
+
+
+def lane_graph(lanes: LaneNetwork, min_turn_radius_m: float) -> LaneGraph:
+    """The planning graph of a lane network for a car, built once and kept (one network at a time)."""
+    key = (id(lanes), round(float(min_turn_radius_m), 6))
+    hit = _GRAPHS.get(key)
+    if hit is None or hit[0] is not lanes:
+        _GRAPHS.clear()
+        hit = _GRAPHS[key] = (lanes, LaneGraph(lanes, min_turn_radius_m))
+    return hit[1]
+
+
+def min_turn_radius_m(vehicle) -> float:
+    """The car's minimum turning radius of the rear axle: L / tan(max steer)."""
+    return vehicle.wheelbase_m / math.tan(vehicle.max_steer_rad)
+
+
+def plan_lanes(req: PlanRequest, lanes: LaneNetwork) -> PlanResult:
+    """The lanes mode's plan through the request's checkpoints."""
+    t0 = time.perf_counter()
+    radius = min_turn_radius_m(req.vehicle)
+    graph = lane_graph(lanes, radius)
+    try:
+        route = graph.route(req.checkpoints_xy, req.start_heading_rad, req.end_heading_rad)
+    except LaneRouteError as e:
+        raise PlanningError(str(e)) from None
+    warnings = list(route.warnings)
+    t1 = time.perf_counter()
+    grid, vehicle = req.grid, req.vehicle
+    raw = route.xy
+    s_raw = arc_length(raw)
+    step = 0.5 * grid.resolution_m
+    dense_s = np.unique(np.concatenate([np.arange(0.0, s_raw[-1], step), s_raw]))
+    dense = np.column_stack([np.interp(dense_s, s_raw, raw[:, 0]), np.interp(dense_s, s_raw, raw[:, 1])])
+    dense_lane = route.lane_of_point[np.clip(np.searchsorted(s_raw, dense_s, side="right") - 1, 0, len(raw) - 1)]
+    widths = lanes.lane_width_m[dense_lane]
+    tight = np.maximum(LANE_CORRIDOR_M, 0.5 * (widths - vehicle.width_m))
+    corridors = [tight] + [np.maximum(tight, share * widths) for share in WIDE_CORRIDOR_SHARES]
+    corridor = lane_corridor(grid, dense, corridors, req.forbidden_distance_m)
+    t2 = time.perf_counter()
+    poly, _ = simplify_polyline(raw, set(), SIMPLIFY_TOLERANCE_M, lambda p, q: True)
+    # in the lane first; the wider corridor only for a curve too tight for the car
+    smoothed, _, too_curved = smooth_polyline(poly, [corridor.admissible_of(k) for k in range(len(corridors))],
+                                              min(req.planner.aware_distance_m, LANE_AWARE_DISTANCE_M), (),
+                                              1.0 / radius,
+                                              dense_step_m=req.planner.sample_spacing_m,
+                                              trial_step_m=TRIAL_STEP_M)
+    xy, s_m = resample(smoothed, req.planner.sample_spacing_m)
+    heading, curvature = heading_and_curvature(xy, s_m)
+    if too_curved:
+        warnings.append(f"smoothing: {too_curved} curve(s) tighter than the car's minimum turning radius "
+                        f"{radius:.2f} m where the lanes leave no room for a wider one; max curvature "
+                        f"{np.abs(curvature).max():.2f} 1/m")
+    _, nearest = cKDTree(dense).query(xy)
+    lane_of_sample = dense_lane[nearest]
+    v_max = vehicle.max_speed_mps
+    lane_speed = lanes.lane_speed_mps[lane_of_sample]
+    zone = zone_speed_limits_mps(grid, xy)
+    limits = lane_speed if zone is None else np.minimum(lane_speed, zone)
+    v, n_stops = speed_profile(s_m, curvature, grid.lookup(xy), v_max, vehicle.max_accel_mps2, limits)
+    dur = duration_s(s_m, v, n_stops)
+    t3 = time.perf_counter()
+    snapped = req.checkpoints_xy.copy()
+    for k, snap in zip(route.kept, route.snaps):
+        snapped[k] = snap.xy
+    samples = PathSamples(xy=xy, heading=heading, curvature=curvature, s_m=s_m, v_hat=v / v_max,
+                          predicted_duration_s=dur, mean_velocity_kmh=3.6 * s_m[-1] / dur if dur > 0 else 0.0,
+                          checkpoints_kept=route.kept, checkpoints_skipped=route.skipped)
+    extras = {"edges": route.edges, "lanes": route.lanes, "lane_changes": route.lane_changes,
+              "snap_distance_m": [s.distance_m for s in route.snaps], "lane_speed_mps": lane_speed,
+              "lane_of_sample": lane_of_sample,
+              "max_curvature_per_m": float(np.abs(curvature).max()) if len(curvature) else 0.0,
+              "timing_s": {"route": t1 - t0, "corridor": t2 - t1, "smoothing": t3 - t2}}
+    trace = RouteTrace(raw, s_raw, np.minimum(lanes.lane_speed_mps[route.lane_of_point], v_max) / v_max)
+    return finish_plan(dataclasses.replace(req, checkpoints_xy=snapped), "lanes", samples, None, trace,
+                       warnings, extras, on_road_of=corridor.on_road)

@@ -1,0 +1,176 @@
+"""The car lanes of a SUMO net as plain arrays, and SUMO's router over them.
+
+:class:`LaneNetwork` is what lane-level guidance needs of a net and nothing
+more: every lane a passenger car may use (normal and internal), its centre
+line, width and speed, and every car connection with the internal lanes it
+passes through a junction. It is plain data (numpy arrays and lists), so the
+master sends it to a guidance node by value: a node on another machine needs
+no net file.
+
+Routing is sumolib's Dijkstra (``Net.getOptimalPath`` with the passenger
+class) on a sumolib net rebuilt from the arrays (:func:`routing_net`), not a
+router of our own. Reading the net file stays in :mod:`.net_lanes`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from cosim.world.net_lanes import CAR_VCLASS, is_car_lane, read_net
+
+
+@dataclass
+class LaneNetwork:
+    """Car lanes and connections of a SUMO net (world frame = the net's frame, metres)."""
+
+    SCHEMA_VERSION = 1
+
+    lane_ids: list[str]
+    lane_edge: np.ndarray           # (L,) int, row of edge_ids
+    lane_index: np.ndarray          # (L,) int, SUMO lane index on its edge (0 = rightmost)
+    lane_width_m: np.ndarray        # (L,) float
+    lane_speed_mps: np.ndarray      # (L,) float, the net's speed limit
+    lane_length_m: np.ndarray       # (L,) float, SUMO's length (may differ from the shape's)
+    lane_internal: np.ndarray       # (L,) bool, a junction's internal lane
+    lane_point_start: np.ndarray    # (L+1,) int, lane k's centre line is points[start[k]:start[k+1]]
+    points: np.ndarray              # (P, 2) float
+    edge_ids: list[str]
+    edge_internal: np.ndarray       # (E,) bool
+    conn_from_lane: np.ndarray      # (C,) int, a normal car lane
+    conn_to_lane: np.ndarray        # (C,) int, a normal car lane
+    conn_dir: list[str]             # SUMO's direction: s, l, r, L, R, t (turnaround)
+    conn_via_start: np.ndarray      # (C+1,) int, connection c's internal lanes are via_lanes[start[c]:start[c+1]]
+    via_lanes: np.ndarray           # (V,) int, rows of lane_ids
+    name: str = ""
+
+    def shape(self, lane: int) -> np.ndarray:
+        """The centre line of lane row ``lane`` ((n, 2) world m)."""
+        return self.points[self.lane_point_start[lane]:self.lane_point_start[lane + 1]]
+
+    def via(self, conn: int) -> np.ndarray:
+        """The internal lanes (rows) connection ``conn`` passes, in driving order."""
+        return self.via_lanes[self.conn_via_start[conn]:self.conn_via_start[conn + 1]]
+
+    @cached_property
+    def _edge_rows(self) -> dict[str, int]:
+        return {e: i for i, e in enumerate(self.edge_ids)}
+
+    def edge_row(self, edge_id: str) -> int:
+        """Row of edge ``edge_id`` in edge_ids."""
+        return self._edge_rows[edge_id]
+
+    def lanes_of_edge(self, edge: int) -> np.ndarray:
+        """Car lane rows of edge row ``edge``, by SUMO lane index."""
+        rows = np.nonzero(self.lane_edge == edge)[0]
+        return rows[np.argsort(self.lane_index[rows], kind="stable")]
+
+
+def load_lane_network(net_file) -> LaneNetwork:
+    """The car lanes of a SUMO net file (:func:`.net_lanes.read_net` errors for a missing or broken one)."""
+    from pathlib import Path
+
+    return lane_network_from_net(read_net(net_file), name=Path(net_file).name.split(".")[0])
+
+
+def lane_network_from_net(net, name: str = "") -> LaneNetwork:
+    """The car lanes and connections of a sumolib net read with internal lanes (:func:`.net_lanes.read_net`)."""
+    lane_rows: dict[str, int] = {}
+    lane_ids, lane_edge, lane_index, widths, speeds, lengths, internal, starts, pts = [], [], [], [], [], [], [], [0], []
+    edge_ids, edge_internal = [], []
+    for e in net.getEdges(withInternal=True):
+        fn = e.getFunction()
+        if fn not in ("", "internal"):
+            continue
+        lanes = [l for l in e.getLanes() if is_car_lane(l)]
+        if not lanes:
+            continue
+        er = len(edge_ids)
+        edge_ids.append(e.getID())
+        edge_internal.append(fn == "internal")
+        for l in lanes:
+            shp = np.asarray(l.getShape(), dtype=float)[:, :2]
+            lane_rows[l.getID()] = len(lane_ids)
+            lane_ids.append(l.getID())
+            lane_edge.append(er)
+            lane_index.append(l.getIndex())
+            widths.append(l.getWidth())
+            speeds.append(l.getSpeed())
+            lengths.append(l.getLength())
+            internal.append(fn == "internal")
+            pts.append(shp)
+            starts.append(starts[-1] + len(shp))
+    c_from, c_to, c_dir, via_start, via = [], [], [], [0], []
+    for lid, row in list(lane_rows.items()):
+        if internal[row]:
+            continue
+        lane = net.getLane(lid)
+        for c in lane.getOutgoing():
+            to_id = c.getToLane().getID()
+            if to_id not in lane_rows or not c.allows(CAR_VCLASS):
+                continue
+            chain = _via_chain(net, c.getViaLaneID(), lane_rows)
+            if chain is None:
+                continue
+            c_from.append(row)
+            c_to.append(lane_rows[to_id])
+            c_dir.append(c.getDirection())
+            via.extend(chain)
+            via_start.append(len(via))
+    return LaneNetwork(
+        lane_ids=lane_ids, lane_edge=np.asarray(lane_edge, int), lane_index=np.asarray(lane_index, int),
+        lane_width_m=np.asarray(widths, float), lane_speed_mps=np.asarray(speeds, float),
+        lane_length_m=np.asarray(lengths, float), lane_internal=np.asarray(internal, bool),
+        lane_point_start=np.asarray(starts, int),
+        points=np.concatenate(pts) if pts else np.zeros((0, 2)), edge_ids=edge_ids,
+        edge_internal=np.asarray(edge_internal, bool), conn_from_lane=np.asarray(c_from, int),
+        conn_to_lane=np.asarray(c_to, int), conn_dir=c_dir, conn_via_start=np.asarray(via_start, int),
+        via_lanes=np.asarray(via, int), name=name)
+
+
+def _via_chain(net, via_id: str, lane_rows: dict[str, int]) -> list[int] | None:
+    """Rows of the internal lanes from ``via_id`` on (a junction may split a connection in two); None if one is not a car lane."""
+    chain: list[int] = []
+    while via_id:
+        if via_id not in lane_rows:
+            return None
+        chain.append(lane_rows[via_id])
+        out = net.getLane(via_id).getOutgoing()
+        via_id = out[0].getViaLaneID() if out else ""
+    return chain
+
+
+def routing_net(lanes: LaneNetwork, connection_usable: np.ndarray | None = None):
+    """A sumolib net of the normal car edges and the usable connections, for sumolib's router.
+
+    ``connection_usable`` (C,) bool leaves connections out (turnarounds too tight for the car).
+    """
+    from sumolib.net import Net
+
+    net = Net()
+    usable = np.ones(len(lanes.conn_from_lane), bool) if connection_usable is None else connection_usable
+    lane_obj = {}
+    for er, eid in enumerate(lanes.edge_ids):
+        if lanes.edge_internal[er]:
+            continue
+        edge = net.addEdge(eid, f"from:{eid}", f"to:{eid}", 1, "", "")
+        for row in lanes.lanes_of_edge(er):
+            lane = net.addLane(edge, float(lanes.lane_speed_mps[row]), float(lanes.lane_length_m[row]),
+                               float(lanes.lane_width_m[row]), allow=CAR_VCLASS)
+            lane.setShape([tuple(p) + (0.0,) for p in lanes.shape(row)])
+            lane_obj[row] = lane
+    # junctions: an edge's end node is shared with the start node of every edge it connects to
+    for c in np.nonzero(usable)[0]:
+        fl, tl = int(lanes.conn_from_lane[c]), int(lanes.conn_to_lane[c])
+        a, b = lane_obj[fl], lane_obj[tl]
+        net.addConnection(a.getEdge(), b.getEdge(), a, b, lanes.conn_dir[c], "", -1, -1, None, None, "M")
+    return net
+
+
+def route_edges(net, from_edge: str, to_edge: str, from_pos_m: float, to_pos_m: float) -> list[str] | None:
+    """Edge ids of sumolib's shortest passenger route from a position on one edge to one on another; None if none."""
+    path, _ = net.getOptimalPath(net.getEdge(from_edge), net.getEdge(to_edge), vClass=CAR_VCLASS,
+                                 fromPos=from_pos_m, toPos=to_pos_m)
+    return None if path is None else [e.getID() for e in path]
