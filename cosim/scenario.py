@@ -56,9 +56,9 @@ class RouteConfig:
 class PlannerConfig:
     """Guidance: safety matrix, dynamical Dijkstra, smoothing."""
 
-    #: lanes = along the SUMO net's lanes (needs a net); grid = the heading lattice on the occupancy grid
-    #: ("default" is its old name); seed = the seed's exact algorithm
-    mode: Literal["lanes", "grid", "default", "seed"] = "default"
+    #: auto = lanes where the map has a SUMO net, else grid; lanes = along the net's car lanes (needs a net);
+    #: grid = the heading lattice on the occupancy grid ("default" is its old name); seed = the seed's algorithm
+    mode: Literal["auto", "lanes", "grid", "default", "seed"] = "auto"
     loss: Literal["velocity", "distance"] = "velocity"
     headings: Literal[8, 16] = 8
     #: planner grid spacing; None = the seed's floor(1 m / resolution) cells

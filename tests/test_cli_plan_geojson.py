@@ -52,7 +52,9 @@ def test_plan_writes_the_path_and_checkpoints_as_geojson(tmp_path, monkeypatch, 
     points = [f for f in gj["features"][1:] if f["geometry"]["type"] == "Point"]
     assert [p["properties"]["index"] for p in points] == list(range(len(sc.route.checkpoints)))
     cp_xy = latlon_to_world(grid.georeference, np.asarray([p["geometry"]["coordinates"][::-1] for p in points]))
-    np.testing.assert_allclose(cp_xy, np.asarray(sc.route.checkpoints), atol=0.5)
+    # the path's checkpoints: the scenario's, snapped onto their lanes' centre lines (lanes mode)
+    np.testing.assert_allclose(cp_xy, result.path.checkpoints_xy, atol=1e-6)
+    assert np.hypot(*(cp_xy - np.asarray(sc.route.checkpoints)).T).max() < 2.0
 
 
 def test_a_folder_gets_a_file_named_after_the_scenario(tmp_path, monkeypatch, capsys):

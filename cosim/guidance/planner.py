@@ -1,6 +1,7 @@
 """plan_route: checkpoints in, smoothed reference path and predicted figures out.
 
-Three modes (``planner.mode``):
+Three modes (``planner.mode``; ``auto``, the default, is ``lanes`` on a map with a SUMO net and
+``grid`` on one without, see :func:`planner_mode`):
 
 * ``lanes`` — lane-level: checkpoints snapped to the SUMO net's car lanes,
   sumolib's router, the path along lane centre lines and, through junctions,
@@ -76,8 +77,14 @@ def plan_route(grid: OccupancyGrid, checkpoints_xy: np.ndarray, start_heading_ra
 
 
 def planner_mode(planner: PlannerConfig, has_lanes: bool) -> str:
-    """The mode a plan uses: ``lanes``, ``grid`` or ``seed`` (``default`` is ``grid``'s old name)."""
+    """The mode a plan uses: ``lanes``, ``grid`` or ``seed``.
+
+    ``auto`` (the default) is ``lanes`` when the map's lanes are there (the map has a SUMO net) and
+    ``grid`` otherwise; ``default`` is ``grid``'s old name.
+    """
     mode = planner.mode
+    if mode == "auto":
+        return "lanes" if has_lanes else "grid"
     return "grid" if mode == "default" else mode
 
 
