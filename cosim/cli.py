@@ -116,10 +116,20 @@ def run_command(scenario, transport=None, out=None, gui=False, real_time=False, 
     print(f"run {s['run_id']} ({s['transport']}): {result.end_reason}; "
           f"{s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.1f} s ({s['real_time_factor']:.0f}x real time), "
           f"{s['distance_driven_m']:.1f} m driven, cross-track error rms {s['cross_track_error_rms_m']:.2f} m, "
-          f"collisions {s['collisions']}, red lights run {s['red_lights_run']}")
+          f"collisions {s['collisions']} ({contact_counts(s)}), red lights run {s['red_lights_run']}")
     if not result.reached_goal:
         print(f"the car did NOT reach the goal ({result.end_reason})")
     print(f"outputs: {result.out_dir}")
+
+
+def contact_counts(summary: dict) -> str:
+    """'road_edge 1, vehicle 0, person 0, SUMO ego collisions 0': the contacts by kind for the last line."""
+    kinds = summary.get("contacts_by_kind") or {}
+    text = ", ".join(f"{k} {n}" for k, n in kinds.items())
+    sumo = summary.get("sumo_ego_collisions")
+    if sumo is not None and sumo.get("count") is not None:
+        text += f", SUMO ego collisions {sumo['count']}"
+    return text
 
 
 @app.command()

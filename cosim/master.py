@@ -228,8 +228,9 @@ class Master:
         # the bus tells runs apart by run id plus a random suffix: two runs of one scenario are still two runs
         rec.bus_run_id = f"{rec.run_id}.{uuid.uuid4().hex[:8]}"
         self.transport.open(rec.bus_run_id, RUN_NODES)
-        lanes = load_lane_network(self.net_file) if self.net_file is not None and wants_lanes(sc.planner) else None
-        self.transport.setup("guidance", self._node_setup(lanes=lanes))
+        # the net's car lanes: guidance plans on them (lanes mode), the summary measures the lane offset
+        rec.lanes = load_lane_network(self.net_file) if self.net_file is not None else None
+        self.transport.setup("guidance", self._node_setup(lanes=rec.lanes if wants_lanes(sc.planner) else None))
         cps = np.asarray(sc.route.checkpoints, float)
         plan = self._plan(-1, cps, sc.route.start_heading_rad)
         rec.plan_metrics = plan.metrics
@@ -286,6 +287,10 @@ class Master:
                            self.snapshot.light_states, k)
         self.log.append(log_row(TickRecord(k, t, sensed, readings, est, cmd, mu, front,
                                            len(self.snapshot.vehicle_ids), len(self.snapshot.person_ids), event)))
+        if readings.contact_ticks == 1:  # a contact episode starts
+            self.record.contacts.append({"tick": k, "time_s": t, "kind": readings.contact_kind or "road_edge",
+                                         "other_id": readings.contact_other_id, "x_m": float(sensed.x),
+                                         "y_m": float(sensed.y), "speed_mps": float(sensed.v)})
         clock.lap()
         clock.add_to(self.record.timings)
         self.tick = k

@@ -206,6 +206,9 @@ def test_shipped_scenarios_reach_their_goals(tmp_path, name):
     assert s["cross_track_error_max_m"] < 1.0
     assert s["energy_used_J"] > 0 and s["distance_driven_m"] > 0.9 * s["plan"]["distance_m"]
     assert s["final_orientation_error_deg"] < 30.0
+    # every shipped map has a net: planned along its lanes (planner mode auto), and the car keeps them
+    assert s["collisions"] == 0 and s["cross_track_error_rms_m"] <= 0.05
+    assert s["lane_offset_rms_m"] is not None and s["lane_offset_rms_m"] < 0.3 and s["lane_offset_max_m"] < 1.6
 
 
 def test_ctrl_c_stops_every_child_and_keeps_the_log(tmp_path):

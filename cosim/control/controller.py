@@ -156,6 +156,7 @@ class Controller:
         self._done = False
         self._done_reason = "goal"
         self.rules.forget_signs()
+        self._lane_limits = _limit_drops(path)
         self._s_car = 0.0
         self._state = ControllerState(kind=self.kind)
 
@@ -166,6 +167,20 @@ class Controller:
         self._k_ref = int(np.argmin(d2))
         self._k_front = self._k_ref
         self._needs_locate = False
+
+    def _lane_speed(self, s_car: float, v: float, decel_plan_mps2: float, dt: float) -> float | None:
+        """The lanes' speed limit here, or the speed from which the car is down to a lower one ahead in time."""
+        if self._lane_limits is None:
+            return None
+        s_start, v_lim = self._lane_limits
+        i = int(np.searchsorted(s_start, s_car, side="right")) - 1
+        out = float(v_lim[max(i, 0)])
+        reach = s_car + v * v / (2.0 * decel_plan_mps2) + 2.0 * v * dt + 1.0
+        for j in range(i + 1, len(s_start)):
+            if s_start[j] > reach:
+                break
+            out = min(out, _core.approach_speed(float(s_start[j]) - s_car, float(v_lim[j]), decel_plan_mps2, dt))
+        return out if math.isfinite(out) else None
 
     @property
     def state(self) -> ControllerState:
@@ -204,6 +219,9 @@ class Controller:
             # lost (estimate far from the path, e.g. kidnapped): stop rather than chase it; replan
             limits.append(SpeedLimit(0.0, "off_path"))
         limits += self.rules.limits(time_s, flags, s_car, v, self._v_cmd, brake_plan, dt, brake)
+        lane = self._lane_speed(s_car, v, brake_plan, dt)
+        if lane is not None:
+            limits.append(SpeedLimit(lane, "speed_limit"))
         if self._done:
             limits.append(SpeedLimit(0.0, self._done_reason))
         binding = pick_limit(limits)
@@ -227,6 +245,16 @@ class Controller:
             stop_sign_timer_s=float(self.rules.stop_sign_timer_s), done=self._done)
         return ControlCommand(v_cmd=float(v_cmd), steer_rate_cmd=float(rate), reason=binding.reason,
                               done=self._done)
+
+
+def _limit_drops(path: ReferencePath) -> tuple[np.ndarray, np.ndarray] | None:
+    """(arc length where each stretch of one lane speed limit starts, its limit), or None without limits."""
+    lim = path.speed_limit_mps
+    if lim is None or len(lim) != len(path.s_m):
+        return None
+    lim = np.asarray(lim, float)
+    starts = np.concatenate([[0], np.nonzero(np.diff(lim) != 0)[0] + 1])
+    return np.asarray(path.s_m, float)[starts], lim[starts]
 
 
 def make_controller(scenario: Scenario, path: ReferencePath, stp: float | None = None) -> Controller:

@@ -116,7 +116,7 @@ def plan_lanes(req: PlanRequest, lanes: LaneNetwork) -> PlanResult:
         snapped[k] = snap.xy
     samples = PathSamples(xy=xy, heading=heading, curvature=curvature, s_m=s_m, v_hat=v / v_max,
                           predicted_duration_s=dur, mean_velocity_kmh=3.6 * s_m[-1] / dur if dur > 0 else 0.0,
-                          checkpoints_kept=route.kept, checkpoints_skipped=route.skipped)
+                          checkpoints_kept=route.kept, checkpoints_skipped=route.skipped, speed_limit_mps=lane_speed)
     extras = {"edges": route.edges, "lanes": route.lanes, "lane_changes": route.lane_changes,
               "snap_distance_m": [s.distance_m for s in route.snaps], "lane_speed_mps": lane_speed,
               "lane_of_sample": lane_of_sample,

@@ -75,6 +75,7 @@ class PathSamples:
     mean_velocity_kmh: float
     checkpoints_kept: list[int]     # rows of the request's checkpoints the path passes
     checkpoints_skipped: list[int]
+    speed_limit_mps: np.ndarray | None = None     # (N,) the lanes' speed limits (lanes mode)
 
 
 @dataclass(frozen=True)
@@ -111,7 +112,8 @@ def finish_plan(req: PlanRequest, mode: str, samples: PathSamples, layers: Safet
         initial_orientation_error_deg=e0, final_orientation_error_deg=e1, plan_time_s=0.0,
         n_samples=len(xy), sample_spacing_m=spacing_m, checkpoints_skipped=skipped, on_road=on_road)
     path = ReferencePath(xy=xy, heading=samples.heading, curvature=samples.curvature, s_m=s_m, v_hat=samples.v_hat,
-                         checkpoints_xy=req.checkpoints_xy[samples.checkpoints_kept], sample_spacing_m=spacing_m)
+                         checkpoints_xy=req.checkpoints_xy[samples.checkpoints_kept], sample_spacing_m=spacing_m,
+                         speed_limit_mps=samples.speed_limit_mps)
     return PlanResult(path=path, metrics=metrics, warnings=warnings, checkpoints_skipped=list(skipped),
                       route_xy=route.xy, route_cost=route.cost, route_v_hat=route.v_hat, safety=layers,
                       mode=mode, grid_spacing_m=req.node_spacing_m, extras=extras)

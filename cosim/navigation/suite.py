@@ -223,11 +223,40 @@ class SensorReadings:
     collisions: int = 0
     #: consecutive ticks of the current contact (0 when free; the seed aborts at 41)
     contact_ticks: int = 0
+    #: what the body touches this tick: "road_edge", "vehicle" or "person" ("" when free), and the SUMO id
+    #: of the vehicle or person ("" for the road edge)
+    contact_kind: str = ""
+    contact_other_id: str = ""
     #: the true pose jumped farther than the car can drive in a tick (a kidnap), so odometry counted nothing;
     #: from the truth, for the log: the estimator does not read it (it detects kidnaps from the GPS)
     teleported: bool = False
     #: cumulative odometry position (the seed's x_odo, y_odo)
     odometry_xy: tuple[float, float] = (0.0, 0.0)
+
+
+def contact_party(body_codes: np.ndarray, body_pts_car: np.ndarray, x: float, y: float, theta: float,
+                  snap: TrafficSnapshot) -> tuple[str, str]:
+    """(kind, SUMO id) of what the grown body touches: a vehicle first, then a person, else the road edge.
+
+    The other party is the vehicle (footprint centre) or person nearest the body samples on its code.
+    """
+    c, s = math.cos(theta), math.sin(theta)
+    for code, kind in ((VEHICLE_CODE, "vehicle"), (_PERSON, "person")):
+        hit = body_codes == code
+        if not hit.any():
+            continue
+        p = body_pts_car[hit]
+        world = np.stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]], axis=1)
+        if kind == "vehicle" and len(snap.vehicle_footprints):
+            centres, ids = snap.vehicle_footprints.mean(axis=1), snap.vehicle_ids
+        elif kind == "person" and len(snap.persons_xy):
+            centres, ids = snap.persons_xy, snap.person_ids
+        else:
+            return kind, ""
+        d = np.hypot(centres[:, None, 0] - world[None, :, 0], centres[:, None, 1] - world[None, :, 1]).min(axis=1)
+        i = int(np.argmin(d))
+        return kind, str(ids[i]) if i < len(ids) else ""
+    return "road_edge", ""
 
 
 class SensorSuite:
@@ -250,7 +279,7 @@ class SensorSuite:
         sl = self.sampler.slices
         self._cam, self._lid, self._body = sl["camera"], sl["lidar"], sl["body"]
         pts = self.sampler.points_car
-        self._cam_pts, self._lid_pts = pts[self._cam], pts[self._lid]
+        self._cam_pts, self._lid_pts, self._body_pts = pts[self._cam], pts[self._lid], pts[self._body]
         self._person_corridor_m = 0.5 * self.car.width_m + s.camera.person_corridor_m
         self._cam_in_corridor = np.abs(self._cam_pts[:, 1]) <= self._person_corridor_m
         streams = np.random.SeedSequence([sc.simulation.seed, NAVIGATION_STREAM]).spawn(len(STREAMS))
@@ -359,6 +388,7 @@ class SensorSuite:
             self.contact_ticks = 0
         flags = self._flags(detections, cam_codes, lidar, body_codes, zones[self._body], true_state)
         flags.proximity_collision = contact
+        kind, other = contact_party(body_codes, self._body_pts, x, y, th, snap) if contact else ("", "")
         flags.inherent_collision = (inherent_collision(lidar.points_car, float(true_state.v), self.dt_s)
                                     or self._persons_collision(snap, x, y, th, float(true_state.v)))
         flags.gps_lost = self.gps.in_breakup
@@ -374,7 +404,8 @@ class SensorSuite:
             gps_xy=None if fix is None else fix.xy, gps_time_s=float("nan") if fix is None else fix.measured_time_s,
             compass_rad=compass, odometry_increment_m=increment, visual_heading_increment_rad=vo,
             energy_J=float(true_state.energy_J), speed_mps=float(true_state.v), camera=detections, lidar=lidar,
-            flags=flags, collisions=self.collisions, contact_ticks=self.contact_ticks, teleported=teleported,
+            flags=flags, collisions=self.collisions, contact_ticks=self.contact_ticks, contact_kind=kind,
+            contact_other_id=other, teleported=teleported,
             odometry_xy=(self._odo_x, self._odo_y))
 
     def _path_index(self, x: float, y: float, teleported: bool) -> int:

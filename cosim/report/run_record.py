@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.scenario import Scenario
+from cosim.world.lane_network import LaneNetwork
 from cosim.world.state import ReferencePath, VehicleState
 
 
@@ -50,3 +51,8 @@ class RunRecord:
     transport_kind: str = ""
     transport_detail: dict[str, Any] = field(default_factory=dict)
     bus_counters: dict[str, Any] = field(default_factory=dict)
+    #: the map's car lanes (maps with a SUMO net), for the lane offset
+    lanes: LaneNetwork | None = None
+    #: one entry per contact episode: tick, time_s, kind (road_edge, vehicle, person), other_id (SUMO id),
+    #: x_m, y_m, speed_mps (the true pose and speed at the episode's first tick)
+    contacts: list[dict[str, Any]] = field(default_factory=list)

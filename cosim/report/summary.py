@@ -9,7 +9,15 @@ Definitions:
   light is red; stop sign run: it enters a stop zone of its route without
   having been below STOPPED_MPS (0.1 m/s) within STOP_LOOKBACK_S (10 s)
   before, or while in the zone;
-- collisions: contact episodes counted by the proximity sensor.
+- lane offset: distance from the true rear-axle position to the centre line of
+  the car lane it is in (the nearest lane of its direction, internal lanes
+  included; maps with a SUMO net);
+- collisions: contact episodes counted by the proximity sensor (the car's body
+  grown by the collision threshold on an off-road cell, another vehicle or a
+  person); ``contacts`` lists each episode with its kind (``road_edge``,
+  ``vehicle``, ``person``) and the other party's SUMO id, ``contacts_by_kind``
+  counts them, and ``sumo_ego_collisions`` is SUMO's own collision output for
+  the ego (a second judge).
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from cosim.report.outputs import cross_track_errors
+from cosim.world.lane_network import lane_offsets_m
 from cosim.report.run_record import RunRecord
 from cosim.report.runlog import read_log
 from cosim.world.codes import Code
@@ -74,6 +83,49 @@ def rule_violations(log: dict[str, np.ndarray], dt_s: float) -> tuple[int, int]:
     return red, stops
 
 
+def lane_offset_figures(record: RunRecord, log: dict[str, np.ndarray]) -> dict[str, float | None]:
+    """``lane_offset_rms_m``, ``lane_offset_max_m``: the pose (rear axle) to the centre line of the car lane it
+    is in, each tick (None without a net; ticks with no lane of the car's direction near are left out)."""
+    if record.lanes is None:
+        return {"lane_offset_rms_m": None, "lane_offset_max_m": None}
+    off = lane_offsets_m(record.lanes, np.stack([log["x_m"], log["y_m"]], axis=1), log["theta_rad"])
+    off = off[np.isfinite(off)]
+    if not len(off):
+        return {"lane_offset_rms_m": None, "lane_offset_max_m": None}
+    return {"lane_offset_rms_m": float(np.sqrt(np.mean(off ** 2))), "lane_offset_max_m": float(off.max())}
+
+
+CONTACT_KINDS = ("road_edge", "vehicle", "person")
+#: SUMO's id of the ego car (the traffic bridge adds it under this id)
+EGO_SUMO_ID = "ego"
+
+
+def contact_figures(record: RunRecord) -> dict[str, Any]:
+    """``contacts`` (the episodes), ``contacts_by_kind`` and ``sumo_ego_collisions`` (SUMO's own judge)."""
+    by_kind = {k: sum(1 for c in record.contacts if c["kind"] == k) for k in CONTACT_KINDS}
+    return {"contacts": list(record.contacts), "contacts_by_kind": by_kind,
+            "sumo_ego_collisions": sumo_ego_collisions(record.out_dir / "sumo" / "sumo_collisions.xml")}
+
+
+def sumo_ego_collisions(collision_file: Path) -> dict[str, Any] | None:
+    """SUMO's collisions that involve the ego (``--collision-output``): count, as collider, and each one.
+
+    None when the run had no SUMO (no net) or SUMO wrote no file.
+    """
+    import xml.etree.ElementTree as ET
+
+    if not collision_file.is_file():
+        return None
+    try:
+        root = ET.parse(collision_file).getroot()
+    except ET.ParseError:  # SUMO still writing (a crashed run): what is closed so far
+        return {"count": None, "as_collider": None, "events": [], "note": f"{collision_file.name} unreadable"}
+    events = [dict(c.attrib) for c in root.iter("collision")
+              if EGO_SUMO_ID in (c.get("collider"), c.get("victim"))]
+    return {"count": len(events), "as_collider": sum(1 for e in events if e.get("collider") == EGO_SUMO_ID),
+            "events": events}
+
+
 def build_summary(record: RunRecord) -> dict[str, Any]:
     """The run's figures from its record and its log.csv (works for partial runs too)."""
     sc = record.scenario
@@ -116,11 +168,13 @@ def build_summary(record: RunRecord) -> dict[str, Any]:
             "straight_line_speed_kmh": 3.6 * straight / sim_time if sim_time > 0 else 0.0,
             "cross_track_error_rms_m": float(np.sqrt(np.nanmean(cte ** 2))) if np.isfinite(cte).any() else 0.0,
             "cross_track_error_max_m": float(np.nanmax(cte)) if np.isfinite(cte).any() else 0.0,
+            **lane_offset_figures(record, log),
             "estimate_error_rms_m": float(np.sqrt(np.mean(est_err ** 2))),
             "estimate_error_max_m": float(est_err.max()),
             "initial_orientation_error_deg": abs(math.degrees(wrap_angle(log["theta_rad"][0] - start_heading))),
             "final_orientation_error_deg": abs(math.degrees(wrap_angle(log["theta_rad"][-1] - end_heading))),
             "collisions": int(log["collisions"][-1]),
+            **contact_figures(record),
             "red_lights_run": int(red),
             "stop_signs_run": int(stops),
             "energy_used_J": float(record.initial_energy_J - energy_left),
@@ -133,7 +187,7 @@ def build_summary(record: RunRecord) -> dict[str, Any]:
                                      "straight_line_speed_kmh", "cross_track_error_rms_m", "cross_track_error_max_m",
                                      "estimate_error_rms_m", "estimate_error_max_m", "initial_orientation_error_deg",
                                      "final_orientation_error_deg", "energy_used_J", "energy_left_J")})
-        out.update({"collisions": 0, "red_lights_run": 0, "stop_signs_run": 0})
+        out.update({"collisions": 0, "red_lights_run": 0, "stop_signs_run": 0, **contact_figures(record)})
     out["transport"] = record.transport_kind
     out["transport_detail"] = record.transport_detail
     out["bus"] = record.bus_counters

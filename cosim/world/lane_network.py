@@ -174,3 +174,38 @@ def route_edges(net, from_edge: str, to_edge: str, from_pos_m: float, to_pos_m: 
     path, _ = net.getOptimalPath(net.getEdge(from_edge), net.getEdge(to_edge), vClass=CAR_VCLASS,
                                  fromPos=from_pos_m, toPos=to_pos_m)
     return None if path is None else [e.getID() for e in path]
+
+
+#: a pose is in a lane whose direction is within this of its heading (rad)
+LANE_HEADING_TOLERANCE_RAD = 1.0
+#: poses are measured against the lanes in blocks of this many (bounds the work arrays)
+_BLOCK = 64
+
+
+def lane_offsets_m(lanes: LaneNetwork, xy: np.ndarray, heading_rad: np.ndarray) -> np.ndarray:
+    """Per pose, the distance to the centre line of the car lane it is in (internal lanes included).
+
+    The lane it is in: the nearest car lane whose direction is within
+    :data:`LANE_HEADING_TOLERANCE_RAD` of the heading (inf when no lane runs that way).
+    """
+    a_list, b_list = [], []
+    for k in range(len(lanes.lane_ids)):
+        shp = lanes.shape(k)
+        if len(shp) >= 2:
+            a_list.append(shp[:-1])
+            b_list.append(shp[1:])
+    a, b = np.concatenate(a_list), np.concatenate(b_list)
+    d = b - a
+    len2 = np.maximum(np.sum(d * d, axis=1), 1e-12)
+    seg_heading = np.arctan2(d[:, 1], d[:, 0])
+    xy = np.asarray(xy, float).reshape(-1, 2)
+    heading_rad = np.asarray(heading_rad, float).reshape(-1)
+    out = np.empty(len(xy))
+    cos_max = np.cos(LANE_HEADING_TOLERANCE_RAD)
+    for i0 in range(0, len(xy), _BLOCK):
+        p = xy[i0:i0 + _BLOCK, None, :]
+        t = np.clip(np.sum((p - a) * d, axis=2) / len2, 0.0, 1.0)
+        dist = np.hypot(*(a + t[..., None] * d - p).transpose(2, 0, 1))
+        fits = np.cos(seg_heading[None, :] - heading_rad[i0:i0 + _BLOCK, None]) >= cos_max
+        out[i0:i0 + _BLOCK] = np.where(fits, dist, np.inf).min(axis=1)
+    return out

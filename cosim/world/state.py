@@ -53,6 +53,8 @@ class VehicleState:
 class ReferencePath:
     """The smoothed reference path produced by guidance, one row per sample."""
 
+    SCHEMA_VERSION = 2  # 2: speed_limit_mps
+
     xy: np.ndarray                 # (N, 2) world metres
     heading: np.ndarray            # (N,) rad
     curvature: np.ndarray          # (N,) 1/m, signed (left positive)
@@ -60,6 +62,8 @@ class ReferencePath:
     v_hat: np.ndarray | None = None  # (N,) planner's simulated velocity, 1 = map maximum
     checkpoints_xy: np.ndarray | None = None  # (K, 2) checkpoints the path passes
     sample_spacing_m: float = 0.05
+    #: (N,) m/s, the speed limit of the lane each sample is on (lanes mode; None: no lane limits)
+    speed_limit_mps: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.xy.shape[0])
