@@ -127,9 +127,14 @@ def test_the_lane_network_travels_by_value_and_plans_the_same(campus):
     assert np.array_equal(plan_route(*args, lanes=lanes).path.xy, plan_route(*args, lanes=copy).path.xy)
 
 
-def test_a_wider_car_keeps_the_same_lanes_but_not_a_too_tight_turnaround(campus):
-    grid, lanes = campus
-    tight = dataclasses.replace(CAR, max_steer_rad=math.radians(60.0))   # radius 1.27 m: turnarounds of 3.2 m fit
-    res = plan_route(grid, np.array([[60.0, 148.7], [70.0, 151.3]]), 0.0, math.pi, LANES, tight, lanes=lanes)
-    wide = plan_route(grid, np.array([[60.0, 148.7], [70.0, 151.3]]), 0.0, math.pi, LANES, CAR, lanes=lanes)
-    assert res.metrics.distance_m <= wide.metrics.distance_m
+def test_turnarounds_are_routable_only_for_a_car_that_can_turn_in_them(campus):
+    from cosim.guidance.lanes_mode import lane_graph
+
+    _, lanes = campus
+    t = np.array([d == "t" for d in lanes.conn_dir])
+    gap = np.array([np.hypot(*(lanes.shape(int(lanes.conn_to_lane[c]))[0] - lanes.shape(int(lanes.conn_from_lane[c]))[-1]))
+                    for c in range(len(t))])
+    assert t.any() and gap[t].max() < 2 * min_turn_radius_m(CAR)           # the campus's are 3.1-3.3 m wide
+    assert not lane_graph(lanes, min_turn_radius_m(CAR)).connection_usable[t].any()
+    assert lane_graph(lanes, 0.5 * gap[t].min()).connection_usable[t].all()
+    assert lane_graph(lanes, min_turn_radius_m(CAR)).connection_usable[~t].all()

@@ -121,7 +121,8 @@ def lane_corridor(grid: OccupancyGrid, centre_xy: np.ndarray, corridors_m: list[
         inside = (rc_all[:, 0] >= r0) & (rc_all[:, 0] < r1) & (rc_all[:, 1] >= c0) & (rc_all[:, 1] < c1)
         line = np.ones((r1 - r0, c1 - c0), np.uint8)
         line[rc_all[inside, 0] - r0, rc_all[inside, 1] - c0] = 0
-        d_centre = cv2.distanceTransform(line, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * np.float32(res)
+        # a 5x5 mask is within 2 % of the exact distance: enough for a corridor of tenths of a metre
+        d_centre = cv2.distanceTransform(line, cv2.DIST_L2, cv2.DIST_MASK_5) * np.float32(res)
         road.or_window(r0, c0, adm)
         for writer, corridor in zip(within, corridors_m):
             writer.or_window(r0, c0, adm & (d_centre <= np.float32(corridor[i0:i1 + 1].max())))

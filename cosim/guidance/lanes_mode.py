@@ -46,7 +46,7 @@ LANE_AWARE_DISTANCE_M = 4.0
 #: spline evaluation step while trying fits (m): the grid's cell, the accepted fit is checked at the sample spacing
 TRIAL_STEP_M = 0.2
 #: the lane polyline's vertices closer than this to a straight line are dropped before smoothing (m)
-SIMPLIFY_TOLERANCE_M = 0.02
+SIMPLIFY_TOLERANCE_M = 0.05
 
 _GRAPHS: dict[tuple[int, float], tuple[LaneNetwork, LaneGraph]] = {}
 

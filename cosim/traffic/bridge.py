@@ -180,6 +180,9 @@ class SumoBridge:
         cmd = [str(binary), "-n", str(self.net_file), "--step-length", f"{self.dt_s:.6g}",
                "--seed", str(self.seed), "--no-step-log", "true", "--begin", "0",
                "--collision.action", "warn", "--collision.check-junctions", "true",
+               # a collision is an overlap, not a gap below minGap (SUMO's default factor 1 reports the ego
+               # stopped 2.4 m behind a scripted person's shadow as one)
+               "--collision.mingap-factor", "0",
                "--ignore-route-errors", "true", "--pedestrian.model", "striping",
                "--time-to-teleport", "300", "--default.speeddev", "0.1"]
         if not self.gui:
