@@ -43,6 +43,11 @@ LANE_CHANGE_STEP_M = 0.5
 class LaneRouteError(ValueError):
     """No lane route: a checkpoint far from every car lane, or no route between two of them."""
 
+    def __init__(self, message: str, checkpoint: int | None = None):
+        super().__init__(message)
+        #: the checkpoint the error is about (None: the route as a whole)
+        self.checkpoint = checkpoint
+
 
 @dataclass(frozen=True)
 class LaneSnap:
@@ -139,7 +144,7 @@ class LaneGraph:
                 f"checkpoint {index} at ({x:.2f}, {y:.2f}) m is not near any {what} ({far}; the nearest car lane "
                 f"is {lane_id!r}, {dist[nearest]:.1f} m away, heading "
                 f"{math.degrees(self.seg_heading[nearest]):.0f} deg): move it within {SNAP_MAX_DISTANCE_M:.0f} m of "
-                "a lane's centre line (or fix its heading) in route.checkpoints")
+                "a lane's centre line (or fix its heading) in route.checkpoints", checkpoint=index)
         lane = int(self.seg_lane[i])
         s = float(self.seg_s0[i] + t[i] * math.sqrt(self.seg_len2[i]))
         return LaneSnap(lane=lane, s_m=s, distance_m=float(dist[i]), xy=np.array([fx[i], fy[i]]),
@@ -244,9 +249,10 @@ class LaneGraph:
                                     f"checkpoint {kept[-1]} on the net: the route ends there")
                     break
                 raise LaneRouteError(
-                    f"checkpoint {j} (lane {self.lanes.lane_ids[b.lane]!r}) cannot be reached from checkpoint 0 "
-                    f"(lane {self.lanes.lane_ids[a.lane]!r}) on the net for a passenger car: move it, or check "
-                    "the net's connections (`cosim show`)")
+                    f"checkpoint {j} at ({cps[j][0]:.2f}, {cps[j][1]:.2f}) m cannot be reached from checkpoint 0 "
+                    f"on the net for a passenger car (lane {self.lanes.lane_ids[a.lane]!r} to lane "
+                    f"{self.lanes.lane_ids[b.lane]!r}): check that a road joins them and that their headings "
+                    "follow its lanes, or move it in route.checkpoints", checkpoint=j)
             p, o, lt, ch = self.leg_geometry(edges, a, b)
             pieces += p
             owners += o

@@ -61,6 +61,16 @@ def lane_graph(lanes: LaneNetwork, min_turn_radius_m: float) -> LaneGraph:
     return hit[1]
 
 
+def _off_road_note(req: PlanRequest, checkpoint: int | None) -> str:
+    """' (it is off the road on map X)' when the checkpoint the error names lies on an off-road cell."""
+    if checkpoint is None:
+        return ""
+    p = req.checkpoints_xy[checkpoint:checkpoint + 1]
+    if req.grid.contains(p)[0] and req.grid.lookup(p)[0] != 0:
+        return ""
+    return f" (it is off the road on map {req.grid.name!r}: `cosim show` draws the map)"
+
+
 def min_turn_radius_m(vehicle) -> float:
     """The car's minimum turning radius of the rear axle: L / tan(max steer)."""
     return vehicle.wheelbase_m / math.tan(vehicle.max_steer_rad)
@@ -74,7 +84,7 @@ def plan_lanes(req: PlanRequest, lanes: LaneNetwork) -> PlanResult:
     try:
         route = graph.route(req.checkpoints_xy, req.start_heading_rad, req.end_heading_rad)
     except LaneRouteError as e:
-        raise PlanningError(str(e)) from None
+        raise PlanningError(str(e) + _off_road_note(req, e.checkpoint)) from None
     warnings = list(route.warnings)
     t1 = time.perf_counter()
     grid, vehicle = req.grid, req.vehicle
