@@ -113,9 +113,13 @@ def staged_build(targets: ImportTargets) -> Iterator[StagedBuild]:
         yield build
 
 
-def record_lint(grid: OccupancyGrid, net) -> NetLint:
-    """Lint the net and keep its figures in the grid's ``source`` (key "lint")."""
+def record_lint(grid: OccupancyGrid, net, lanes_widened: int | None = None, widened_to_m: float = 0.0) -> NetLint:
+    """Lint the net and keep its figures in the grid's ``source`` (key "lint").
+
+    ``lanes_widened``: how many car lanes the import widened (to ``widened_to_m``), None when it does not widen.
+    """
     lint = lint_net(net)
+    lint.lanes_widened, lint.widened_to_m = lanes_widened, widened_to_m
     grid.source["lint"] = lint.to_json()
     return lint
 

@@ -28,6 +28,9 @@ class NetLint:
     #: vehicle edges a car cannot leave (no outgoing vehicle connection, not even a turnaround)
     dead_ends: int = 0
     dead_end_ids: list[str] = field(default_factory=list)
+    #: car lanes the import widened (narrower than the car needs), None when the import does not widen
+    lanes_widened: int | None = None
+    widened_to_m: float = 0.0
 
     def lines(self) -> list[str]:
         dead = f" ({', '.join(self.dead_end_ids[:8])}{', ...' if len(self.dead_end_ids) > 8 else ''})" \
@@ -38,12 +41,13 @@ class NetLint:
             f"traffic lights: {self.traffic_lights} ({self.signal_links} controlled links)",
             f"crossings: {self.crossings}",
             f"dead ends: {self.dead_ends}{dead}",
-        ]
+        ] + ([f"car lanes widened to {self.widened_to_m:.2f} m (car width + 2 x collision threshold + 0.6 m): "
+              f"{self.lanes_widened}"] if self.lanes_widened is not None else [])
 
     def to_json(self) -> dict[str, Any]:
         return {k: getattr(self, k) for k in ("car_edges", "car_length_m", "largest_component_share",
                                               "traffic_lights", "signal_links", "crossings", "dead_ends",
-                                              "dead_end_ids")}
+                                              "dead_end_ids", "lanes_widened", "widened_to_m")}
 
 
 def lint_net(net) -> NetLint:

@@ -3,7 +3,8 @@ the band of cells its car lanes cover (for the coverage checks of net_quality).
 
 Rules (what a car may occupy):
 
-- vehicle lanes (normal and internal) and the junction areas they cross -> road (1);
+- vehicle lanes (normal and internal) and the junction areas they cross -> road (1); an internal
+  lane at least as wide as the default car's body sweeps on it (:mod:`.lane_widening`);
 - pedestrian crossings -> crosswalk (2), only over road;
 - the last ``approach_m`` of each signal-controlled lane -> light zone (3), linked to its tls id and
   link index (the straight link when a lane has several);
@@ -25,6 +26,7 @@ from cosim.errors import CosimError
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid, Zone
 from cosim.world.net_lanes import GRID_MARGIN_M, car_edge_bounds, car_edges, is_car_lane, net_georeference, read_net
+from cosim.world.lane_widening import min_turn_radius_of, swept_width_m
 from cosim.world.polyline import polyline_outline, polyline_tail
 
 #: Default length of the light / stop zone painted before a stop line.
@@ -181,7 +183,12 @@ def rasterise_net(net, options: RasterOptions | None = None, *, name: str = "",
     # vehicle lanes, normal and internal
     car_lanes = [l for e in car_edges(net, internal=True) for l in e.getLanes() if is_car_lane(l)]
     for lane in car_lanes:
-        paint.polyline(np.asarray(lane.getShape()), lane.getWidth(), Code.ROAD)
+        shp = np.asarray(lane.getShape())
+        width = lane.getWidth()
+        if lane.getEdge().getFunction() == "internal":
+            # through a junction: the band a car's body sweeps with its rear axle on the lane's centre
+            width = max(width, swept_width_m(min_turn_radius_of(shp[:, :2])))
+        paint.polyline(shp, width, Code.ROAD)
     # crossings over road
     n_crossings = 0
     for e in net.getEdges(withInternal=True):

@@ -11,6 +11,7 @@ stand on. The grid keeps the net's projection (georeference kind ``sumo_proj``),
 from __future__ import annotations
 
 import gzip
+import math
 import time
 import urllib.error
 import urllib.parse
@@ -30,6 +31,7 @@ from cosim.world.import_staging import ImportTargets, record_lint, staged_build
 from cosim.world.net_lanes import is_car_lane, net_georeference, read_net
 from cosim.world.net_quality import NetLint
 from cosim.world.net_raster import RasterOptions, rasterise_net
+from cosim.world.lane_widening import min_car_lane_width_m, narrow_car_lanes, widening_patch_xml
 from cosim.world.sumo_tools import run_netconvert, sumo_home
 
 OVERPASS_URL = "https://overpass-api.de/api/interpreter"
@@ -291,6 +293,16 @@ def import_osm(osm_file: str | Path, name: str, *, resolution_m: float = 0.2, ou
                                   what=f"net of {src.name} with its stop signs",
                                   header_options=[*args, "then", "stop-sign patch (priority_stop)"])
             net = read_net(net_build)
+        min_width = math.ceil(min_car_lane_width_m() * 100.0 - 1e-9) / 100.0  # netconvert writes centimetres
+        narrow = narrow_car_lanes(net, min_width)
+        if narrow:  # third pass: OSM width tags narrower than the car needs, widened to exactly that
+            (tmp / "widen.edg.xml").write_text(widening_patch_xml(narrow, min_width))
+            before = tmp / "before_widening.net.xml"
+            net_build.replace(before)
+            log += run_netconvert(["-s", str(before), "--edge-files", str(tmp / "widen.edg.xml")], net_build,
+                                  what=f"net of {src.name} with its narrow car lanes widened",
+                                  header_options=[*args, "then", f"car lanes widened to {min_width:.3f} m"])
+            net = read_net(net_build)
         netconvert_s = time.perf_counter() - t_nc
         build.write_netconvert_log(log)
         t_r = time.perf_counter()
@@ -303,7 +315,7 @@ def import_osm(osm_file: str | Path, name: str, *, resolution_m: float = 0.2, ou
             "kind": "osm", "file": src.name, "net": f"sumo_nets/{name}/{name}.net.xml",
             "netconvert_options": list(NETCONVERT_OSM_OPTIONS) + (["--keep-edges.in-geo-boundary"] if crop_to_bounds else []),
             "attribution": "(c) OpenStreetMap contributors, ODbL"})
-        lint = record_lint(grid, net)
+        lint = record_lint(grid, net, lanes_widened=len(narrow), widened_to_m=min_width)
         grid.save(build.map_dir)
         raster_s = time.perf_counter() - t_r
         build.write_record({

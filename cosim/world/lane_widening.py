@@ -1,0 +1,90 @@
+"""Import sanity: car lanes too narrow for the car, and the road a car needs through a junction.
+
+OSM width tags give netconvert car lanes of 1.6 m on some campuses; a car of
+1.51 m on such a lane touches the road edge on every wobble. A car lane
+narrower than :func:`min_car_lane_width_m` (the car's width, twice the
+collision threshold and 0.6 m to steer in) is widened at import to exactly
+that width (a netconvert patch of the built net), and no more.
+
+Through a junction a car on an internal lane's centre sweeps wider than its
+width where the lane turns: the front corner on the outside of the turn runs
+on a circle of radius sqrt((r + w/2)^2 + F^2) around the turn centre
+(r = the lane's turning radius, F = rear axle to front bumper).
+:func:`swept_width_m` is the band the raster paints along internal lanes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cosim.world.net_lanes import car_edges, is_car_lane
+
+#: room to steer in on top of the car's width and the collision threshold on both sides (m)
+STEERING_ROOM_M = 0.6
+#: the car the import assumes (the scenario default: VehicleConfig's width, threshold, wheelbase + front overhang)
+DEFAULT_CAR_WIDTH_M = 1.508
+DEFAULT_COLLISION_THRESHOLD_M = 0.1
+DEFAULT_FRONT_OFFSET_M = 2.2 + 0.566
+DEFAULT_MIN_TURN_RADIUS_M = 2.2
+
+
+def min_car_lane_width_m(car_width_m: float = DEFAULT_CAR_WIDTH_M,
+                         collision_threshold_m: float = DEFAULT_COLLISION_THRESHOLD_M) -> float:
+    """The narrowest car lane the import keeps: car width + 2 x collision threshold + 0.6 m."""
+    return car_width_m + 2.0 * collision_threshold_m + STEERING_ROOM_M
+
+
+def narrow_car_lanes(net, min_width_m: float) -> list[tuple[str, int, float]]:
+    """(edge id, lane index, width) of every normal car lane narrower than ``min_width_m``."""
+    out = []
+    for e in car_edges(net):
+        for lane in e.getLanes():
+            if is_car_lane(lane) and lane.getWidth() < min_width_m - 1e-9:
+                out.append((e.getID(), lane.getIndex(), float(lane.getWidth())))
+    return out
+
+
+def widening_patch_xml(lanes: list[tuple[str, int, float]], width_m: float) -> str:
+    """A netconvert edge patch setting each of ``lanes`` to ``width_m``."""
+    by_edge: dict[str, list[int]] = {}
+    for edge, index, _ in lanes:
+        by_edge.setdefault(edge, []).append(index)
+    body = "".join(f'    <edge id="{_xml(e)}">' + "".join(f'<lane index="{i}" width="{width_m:.3f}"/>' for i in idx)
+                   + "</edge>\n" for e, idx in sorted(by_edge.items()))
+    return "<edges>\n" + body + "</edges>\n"
+
+
+def _xml(text: str) -> str:
+    return text.replace("&", "&amp;").replace('"', "&quot;").replace("<", "&lt;")
+
+
+def min_turn_radius_of(shape_xy: np.ndarray) -> float:
+    """The smallest circumradius of three consecutive vertices of a polyline (inf when straight)."""
+    p = np.asarray(shape_xy, float)
+    if len(p) < 3:
+        return math.inf
+    a, b, c = p[:-2], p[1:-1], p[2:]
+    ab, bc, ca = (np.hypot(*(b - a).T), np.hypot(*(c - b).T), np.hypot(*(a - c).T))
+    cross = np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = ab * bc * ca / (2.0 * cross)
+    r = r[np.isfinite(r)]
+    return float(r.min()) if len(r) else math.inf
+
+
+def swept_width_m(turn_radius_m: float, car_width_m: float = DEFAULT_CAR_WIDTH_M,
+                  collision_threshold_m: float = DEFAULT_COLLISION_THRESHOLD_M,
+                  front_offset_m: float = DEFAULT_FRONT_OFFSET_M,
+                  min_turn_radius_m: float = DEFAULT_MIN_TURN_RADIUS_M) -> float:
+    """Width of the band (centred on the lane) that holds the grown body of a car whose rear axle follows it.
+
+    Twice the larger of the half width (inside) and the outer front corner's reach beyond the path.
+    """
+    half = 0.5 * car_width_m + collision_threshold_m
+    if not math.isfinite(turn_radius_m):
+        return 2.0 * half
+    r = max(turn_radius_m, min_turn_radius_m)
+    outer = math.hypot(r + half, front_offset_m) - r
+    return 2.0 * max(half, outer)
