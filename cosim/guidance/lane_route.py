@@ -188,7 +188,8 @@ class LaneGraph:
             s1 = b.s_m if i == n else self.shape_length_m[exit_lane]
             if exit_lane != entry:
                 changes += 1
-                xy, own = self._lane_change(entry, exit_lane, s0, s1)
+                # on the goal's edge early, so the car arrives along the goal's lane; elsewhere centred
+                xy, own = self._lane_change(entry, exit_lane, s0, s1, 0.1 if (i == n and n > 0) else 0.5)
                 lanes_taken += [entry, exit_lane]
             else:
                 xy = _lane_piece(ln.shape(entry), s0, s1)
@@ -209,12 +210,16 @@ class LaneGraph:
             entry = int(ln.conn_to_lane[c])
         return pieces, owners, lanes_taken, changes
 
-    def _lane_change(self, lane_a: int, lane_b: int, s0: float, s1: float) -> tuple[np.ndarray, np.ndarray]:
-        """From lane a to lane b between arc lengths s0 and s1 (of lane b): a smoothstep blend of LANE_CHANGE_M, centred."""
+    def _lane_change(self, lane_a: int, lane_b: int, s0: float, s1: float,
+                     place: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+        """From lane a to lane b between arc lengths s0 and s1 (of lane b): a smoothstep blend of LANE_CHANGE_M.
+
+        ``place``: where the blend sits in the room left, 0 = as early as possible, 0.5 = centred.
+        """
         ln = self.lanes
         span = max(s1 - s0, 1e-6)
         lc = min(LANE_CHANGE_M, 0.8 * span)
-        c0 = s0 + 0.5 * (span - lc)
+        c0 = s0 + place * (span - lc)
         s = np.unique(np.concatenate([[s0, s1], np.arange(c0, c0 + lc, LANE_CHANGE_STEP_M), [c0 + lc]]))
         fa = self.shape_length_m[lane_a] / max(self.shape_length_m[lane_b], 1e-9)
         pa = _points_at(ln.shape(lane_a), s * fa)
