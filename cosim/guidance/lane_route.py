@@ -269,7 +269,9 @@ class LaneGraph:
             raise LaneRouteError("no checkpoint after the start can be reached on the net")
         xy = np.concatenate(pieces)
         own = np.concatenate(owners)
-        keep = np.concatenate([[True], segment_lengths(xy) > 1e-6])
+        # of two coinciding points (a piece's end, the next one's start) keep the later: its lane is the
+        # lane of the segment that follows
+        keep = np.concatenate([segment_lengths(xy) > 1e-6, [True]])
         lane_ids = []
         for k in lanes_taken:
             if not lane_ids or lane_ids[-1] != self.lanes.lane_ids[k]:

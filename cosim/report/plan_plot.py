@@ -75,10 +75,17 @@ def plot_plan(grid: OccupancyGrid, result: PlanResult, out_path: str | Path, max
 
     s_route = arc_length(result.route_xy)
     ax_cost = fig.add_subplot(gs[0, 1])
-    ax_cost.plot(s_route, result.route_cost, color="tab:red", lw=1.2)
     lanes = result.mode == "lanes"
-    ax_cost.set_ylabel("distance along the lane route [m]" if lanes else "search cost (cumulative)")
-    ax_cost.set_xlabel("distance along the " + ("lane centre lines" if lanes else "search route") + " [m]")
+    if lanes:  # no search cost: the path's curvature, which the lane corridor and the car's radius bound
+        ax_cost.plot(path.s_m, np.abs(path.curvature), color="tab:red", lw=1.0)
+        ax_cost.set_ylabel("|curvature| [1/m]")
+        ax_cost.set_xlabel("distance [m]")
+        ax_cost.set_title(f"curvature along the path (max {result.extras.get('max_curvature_per_m', 0.0):.2f} 1/m)")
+    else:
+        ax_cost.plot(s_route, result.route_cost, color="tab:red", lw=1.2)
+        ax_cost.set_ylabel("search cost (cumulative)")
+        ax_cost.set_xlabel("distance along the search route [m]")
+        ax_cost.set_title("cost along the path")
     ax_cost.grid(alpha=0.3)
     if result.safety is not None:
         ax_w = ax_cost.twinx()
@@ -87,11 +94,13 @@ def plot_plan(grid: OccupancyGrid, result: PlanResult, out_path: str | Path, max
         rc[:, 1] = np.clip(rc[:, 1], 0, grid.width - 1)
         ax_w.plot(s_route, 1.0 + result.safety.weight[rc[:, 0], rc[:, 1]], color="tab:gray", lw=0.8, alpha=0.8)
         ax_w.set_ylabel("cost multiplier 1 + w", color="tab:gray")
-    ax_cost.set_title("cost along the path" if result.mode != "lanes" else "distance along the lane route")
 
     ax_v = fig.add_subplot(gs[1, 1])
-    ax_v.plot(s_route, result.route_v_hat * max_speed_kmh, color="tab:orange", lw=1.0,
-              label="lanes: speed limit (capped at the car's)" if lanes else "search: simulated v")
+    if lanes:  # each lane's limit holds from its first point on
+        ax_v.step(s_route, result.route_v_hat * max_speed_kmh, where="post", color="tab:orange", lw=1.0,
+                  label="lanes: speed limit (capped at the car's)")
+    else:
+        ax_v.plot(s_route, result.route_v_hat * max_speed_kmh, color="tab:orange", lw=1.0, label="search: simulated v")
     if path.v_hat is not None:
         ax_v.plot(path.s_m, path.v_hat * max_speed_kmh, color="tab:blue", lw=1.2, label="path: predicted speed")
     ax_v.set_xlabel("distance [m]")
