@@ -33,6 +33,7 @@ from cosim.bus.messages import ControlInput, GridMessage, NodeSetup, PathUpdate,
 from cosim.bus.node import RUN_NODES
 from cosim.bus.transport import Transport
 from cosim.errors import CosimError, Interrupted
+from cosim.guidance.planner import wants_lanes
 from cosim.navigation import PathProgress, SensorReadings, kidnap_pose
 from cosim.report.outputs import write_figures
 from cosim.report.run_files import write_paths, write_traffic
@@ -49,6 +50,7 @@ from cosim.traffic import SumoBridge
 from cosim.vehicle import open_vehicle, resolve_fmu_path
 from cosim.vehicle.fmu import sweep_stale_unzip_dirs
 from cosim.world.grid import OccupancyGrid
+from cosim.world.lane_network import load_lane_network
 from cosim.world.state import ControlCommand, Estimate, ReferencePath, TrafficSnapshot, VehicleState
 
 DEFAULT_SCENARIO = "campus_lights_stops"
@@ -230,7 +232,9 @@ class Master:
         # the bus tells runs apart by run id plus a random suffix: two runs of one scenario are still two runs
         rec.bus_run_id = f"{rec.run_id}.{uuid.uuid4().hex[:8]}"
         self.transport.open(rec.bus_run_id, RUN_NODES)
-        self.transport.setup("guidance", self._node_setup())
+        # the net's car lanes: guidance plans on them (lanes mode), the summary measures the lane offset
+        rec.lanes = load_lane_network(self.net_file) if self.net_file is not None else None
+        self.transport.setup("guidance", self._node_setup(lanes=rec.lanes if wants_lanes(sc.planner) else None))
         cps = np.asarray(sc.route.checkpoints, float)
         plan = self._plan(-1, cps, sc.route.start_heading_rad)
         rec.plan_metrics = plan.metrics
@@ -289,6 +293,10 @@ class Master:
         self.last_tick = TickRecord(k, t, sensed, readings, est, cmd, mu, front,
                                     len(self.snapshot.vehicle_ids), len(self.snapshot.person_ids), event)
         self.log.append(log_row(self.last_tick))
+        if readings.contact_ticks == 1:  # a contact episode starts
+            self.record.contacts.append({"tick": k, "time_s": t, "kind": readings.contact_kind or "road_edge",
+                                         "other_id": readings.contact_other_id, "x_m": float(sensed.x),
+                                         "y_m": float(sensed.y), "speed_mps": float(sensed.v)})
         clock.lap()
         clock.add_to(self.record.timings)
         self.tick = k

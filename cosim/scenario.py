@@ -69,7 +69,9 @@ class RouteConfig:
 class PlannerConfig:
     """Guidance: safety matrix, dynamical Dijkstra, smoothing."""
 
-    mode: Literal["default", "seed"] = "default"
+    #: auto = lanes where the map has a SUMO net, else grid; lanes = along the net's car lanes (needs a net);
+    #: grid = the heading lattice on the occupancy grid ("default" is its old name); seed = the seed's algorithm
+    mode: Literal["auto", "lanes", "grid", "default", "seed"] = "auto"
     loss: Literal["velocity", "distance"] = "velocity"
     headings: Literal[8, 16] = 8
     #: planner grid spacing; None = the seed's floor(1 m / resolution) cells

@@ -56,7 +56,7 @@ class PlanResult:
     route_xy: np.ndarray
     route_cost: np.ndarray
     route_v_hat: np.ndarray
-    safety: SafetyLayers
+    safety: SafetyLayers | None     # None in lanes mode (its layers exist near the route only)
     mode: str = "default"
     grid_spacing_m: float = 0.0
     extras: dict = field(default_factory=dict)
@@ -75,6 +75,7 @@ class PathSamples:
     mean_velocity_kmh: float
     checkpoints_kept: list[int]     # rows of the request's checkpoints the path passes
     checkpoints_skipped: list[int]
+    speed_limit_mps: np.ndarray | None = None     # (N,) the lanes' speed limits (lanes mode)
 
 
 @dataclass(frozen=True)
@@ -86,15 +87,18 @@ class RouteTrace:
     v_hat: np.ndarray
 
 
-def finish_plan(req: PlanRequest, mode: str, samples: PathSamples, layers: SafetyLayers, route: RouteTrace,
-                warnings: list[str], extras: dict) -> PlanResult:
-    """Both modes' last step: every sample checked on the admissible cells, the figures, the result.
+def finish_plan(req: PlanRequest, mode: str, samples: PathSamples, layers: SafetyLayers | None, route: RouteTrace,
+                warnings: list[str], extras: dict, on_road_of=None) -> PlanResult:
+    """Every mode's last step: every sample checked on the admissible cells, the figures, the result.
 
-    Appends the off-road warning to ``warnings`` when a sample lies on a forbidden or off-road cell.
+    ``on_road_of(xy) -> bool array`` replaces the check on ``layers.admissible`` (lanes mode keeps its
+    layers near the route only, and ``layers`` is None). Appends the off-road warning to ``warnings``
+    when a sample lies on a forbidden or off-road cell.
     """
     xy, s_m = samples.xy, samples.s_m
     # every sample is judged, the checkpoints included (default mode warned about one in the forbidden band)
-    on_samples = cells_admissible(layers.admissible, req.grid.world_to_cell_float(xy))
+    on_samples = (on_road_of(xy) if on_road_of is not None
+                  else cells_admissible(layers.admissible, req.grid.world_to_cell_float(xy)))
     on_road = bool(on_samples.all())
     if not on_road:
         warnings.append(_off_road_warning(mode, xy[~on_samples]))
@@ -108,7 +112,8 @@ def finish_plan(req: PlanRequest, mode: str, samples: PathSamples, layers: Safet
         initial_orientation_error_deg=e0, final_orientation_error_deg=e1, plan_time_s=0.0,
         n_samples=len(xy), sample_spacing_m=spacing_m, checkpoints_skipped=skipped, on_road=on_road)
     path = ReferencePath(xy=xy, heading=samples.heading, curvature=samples.curvature, s_m=s_m, v_hat=samples.v_hat,
-                         checkpoints_xy=req.checkpoints_xy[samples.checkpoints_kept], sample_spacing_m=spacing_m)
+                         checkpoints_xy=req.checkpoints_xy[samples.checkpoints_kept], sample_spacing_m=spacing_m,
+                         speed_limit_mps=samples.speed_limit_mps)
     return PlanResult(path=path, metrics=metrics, warnings=warnings, checkpoints_skipped=list(skipped),
                       route_xy=route.xy, route_cost=route.cost, route_v_hat=route.v_hat, safety=layers,
                       mode=mode, grid_spacing_m=req.node_spacing_m, extras=extras)
