@@ -80,8 +80,11 @@ def test_heavy_traffic_a_car_passing_alongside_does_not_release_the_car_into_a_s
     nearest (the passing one, distance 0) was followed, so the car started and drove into the standing one.
     """
     src = load_scenario("campus_lights_stops")
+    # on the grid planner's path, where the case was found (the lane path meets the traffic differently);
+    # the vehicle-ahead check is the same in every planner mode
     sc = dataclasses.replace(src, traffic=dataclasses.replace(src.traffic, vehicles_per_hour=3000.0,
-                                                              persons_per_hour=2000.0))
+                                                              persons_per_hour=2000.0),
+                             planner=dataclasses.replace(src.planner, mode="grid"))
     gap_m = sc.controller.follow_standstill_gap_m
     seen: list[tuple[int, float, float, tuple]] = []
 
