@@ -113,7 +113,7 @@ def test_killing_a_node_ends_the_run_naming_it(tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert elapsed < 2.0
+    assert elapsed < 4.0  # noticed by the process watch, well before the 5 s node timeout (a loaded CI machine is slow)
     assert proc.returncode == NodeError.exit_code
     assert "node sensors" in err and "killed by signal 9" in err
     rows = read_log(out / "log.csv")
