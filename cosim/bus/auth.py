@@ -19,6 +19,7 @@ same secret, :func:`zenoh_credentials`) keeps strangers off the link on top.
 
 from __future__ import annotations
 
+import hashlib
 import hmac
 import os
 import stat
@@ -112,15 +113,29 @@ def zenoh_credentials(secret: bytes) -> tuple[str, str]:
     return "cosim", hmac.digest(secret, b"zenoh usrpwd", "sha256").hex()[:32]
 
 
-def _key(secret: bytes, direction: bytes) -> bytes:
-    return hmac.digest(secret, direction, "sha256")
+def _keyed_mac(secret: bytes, direction: bytes):
+    """HMAC-SHA256 keyed once with the direction's key: each frame's tag starts from a copy of it.
+
+    ``hmac.digest`` keys a new OpenSSL context for every frame. Inside a node's lock step (the process just
+    woke, its caches are cold) opening a frame took ~47 us that way and ~35 us from the copy; sealing ~12 us
+    and ~8 us. The tag is the same HMAC-SHA256.
+    """
+    return hmac.new(hmac.digest(secret, direction, "sha256"), digestmod=hashlib.sha256)
+
+
+def _tag(mac, head: bytes, body: bytes) -> bytes:
+    """The frame's tag: HMAC-SHA256 of head + body (without joining them), truncated to TAG_BYTES."""
+    frame_mac = mac.copy()
+    frame_mac.update(head)
+    frame_mac.update(body)
+    return frame_mac.digest()[:TAG_BYTES]
 
 
 class Sealer:
     """Seals the frames one sender sends in one direction (thread-safe: the counter never repeats)."""
 
     def __init__(self, secret: bytes, direction: bytes) -> None:
-        self._key = _key(secret, direction)
+        self._mac = _keyed_mac(secret, direction)
         self.sender = os.urandom(_SENDER_BYTES)
         self._counter = 0
         self._lock = threading.Lock()
@@ -131,7 +146,7 @@ class Sealer:
             self._counter += 1
             counter = self._counter
         head = MAGIC + self.sender + counter.to_bytes(_COUNTER_BYTES, "big")
-        frame = self._last_frame = head + hmac.digest(self._key, head + body, "sha256")[:TAG_BYTES] + body
+        frame = self._last_frame = head + _tag(self._mac, head, body) + body
         return frame
 
 
@@ -165,7 +180,7 @@ class Opener:
     _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     def __post_init__(self) -> None:
-        self._key = _key(self.secret, self.direction)
+        self._mac = _keyed_mac(self.secret, self.direction)
 
     def open(self, frame: bytes) -> bytes:
         """The body of a frame sealed with this key and not seen before; else Unauthenticated or Replayed."""
@@ -173,12 +188,14 @@ class Opener:
             raise Unauthenticated("not a sealed frame")
         head, tag = frame[:HEADER_BYTES], frame[HEADER_BYTES:FRAME_OVERHEAD]
         body = frame[FRAME_OVERHEAD:]
-        if not hmac.compare_digest(hmac.digest(self._key, head + body, "sha256")[:TAG_BYTES], tag):
+        if not hmac.compare_digest(_tag(self._mac, head, body), tag):
             raise Unauthenticated("bad tag")
         sender = head[len(MAGIC):len(MAGIC) + _SENDER_BYTES]
         counter = int.from_bytes(head[len(MAGIC) + _SENDER_BYTES:], "big")
         with self._lock:
-            window = self._windows.setdefault(sender, _Window())
+            window = self._windows.get(sender)
+            if window is None:  # a new sender (not a new window object per frame: this runs in the lock step)
+                window = self._windows[sender] = _Window()
             if not window.accept(counter):
                 raise Replayed(f"counter {counter} already seen")
         return body
