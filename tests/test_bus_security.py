@@ -189,9 +189,14 @@ def test_replayed_frames_are_dropped_by_the_master_and_by_the_node():
         server._reply = tap
         for k in range(10):
             assert tr.step(COUNTER, k, float(k))["total"] == ref[k]
+        import zenoh
         for frame in replies:  # the node's old replies, again, to the master, just before each call
-            rogue.put("cosim/node/tests.bus_helpers.CounterNode/rep", frame)
-        time.sleep(0.3)
+            # BLOCK: on a busy machine Zenoh's default (drop) could lose a frame, which would prove nothing
+            rogue.put("cosim/node/tests.bus_helpers.CounterNode/rep", frame,
+                      congestion_control=zenoh.CongestionControl.BLOCK)
+        deadline = time.monotonic() + 5.0
+        while tr.counters.replayed_dropped < len(replies) and time.monotonic() < deadline:
+            time.sleep(0.05)
         old_requests = list(requests)
         for frame in old_requests:  # the master's old requests, again, to the node: it must not step twice
             server._on_message(frame, None)
