@@ -96,6 +96,14 @@ def _start(args: list[str], env: dict | None = None) -> subprocess.Popen:
                             text=True, env=dict(os.environ, **(env or {})))
 
 
+def _first_line(p: subprocess.Popen, timeout_s: float) -> str:
+    """The first line a process prints (it says it is listening), waiting at most timeout_s."""
+    import select
+
+    ready, _, _ = select.select([p.stdout], [], [], timeout_s)
+    return p.stdout.readline() if ready else ""
+
+
 def test_an_impostor_a_forger_and_a_replayer_do_not_change_the_log(tmp_path):
     """Three strangers that read every frame (but not the secret) attack the control node of a real run."""
     ep = free_loopback_endpoint()
@@ -111,7 +119,8 @@ def test_an_impostor_a_forger_and_a_replayer_do_not_change_the_log(tmp_path):
     wrong = _start(["-m", "cosim.cli", "node", "control", "--connect", ep, "--once"],
                    env={"COSIM_BUS_SECRET": new_secret().hex()})
     try:
-        time.sleep(2.0)  # the strangers are there first
+        ready = {mode: _first_line(p, timeout_s=60.0) for mode, p in attackers.items()}
+        assert all(f"{mode} on {ep}" in line for mode, line in ready.items()), ready  # the strangers are there first
         res = run_scenario(load_scenario(scn), scenario_folder(scn),
                            quick(transport="zenoh", out=runs / "attacked", max_ticks=ticks))
         ref = run_scenario(load_scenario(scn), scenario_folder(scn),
@@ -130,7 +139,9 @@ def test_an_impostor_a_forger_and_a_replayer_do_not_change_the_log(tmp_path):
     assert f"refusing run {s['bus_run_id']}" in outputs["wrong"]
     assert "serving run" not in outputs["wrong"]
     sent = {mode: int(outputs[mode].rsplit("sent ", 1)[1].split()[0]) for mode in attackers}
-    assert sent["impostor"] >= 2 and sent["forger"] > 3 * ticks and sent["replayer"] > ticks, outputs
+    # each stranger really attacked: the impostor answered discovery (at least once: discovery may end at the
+    # first ping), the forger and the replayer sent frames every tick
+    assert sent["impostor"] >= 1 and sent["forger"] > 3 * ticks and sent["replayer"] > ticks, outputs
     # every forged frame was dropped and counted (the replayed requests reach no node over this link)
     assert s["bus"]["unauthenticated_dropped"] > 2 * ticks
     assert s["bus"]["foreign_dropped"] == 0 and s["bus"]["stale_dropped"] == 0
