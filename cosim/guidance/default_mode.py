@@ -26,7 +26,7 @@ from cosim.guidance.result import PathSamples, PlanningError, PlanRequest, PlanR
 from cosim.guidance.route_search import LatticeRoute, search_route
 from cosim.guidance.safety import safety_layers
 from cosim.guidance.seed import road_mark_weights
-from cosim.guidance.smoothing import heading_and_curvature, resample, simplify_polyline, smooth_polyline
+from cosim.guidance.smoothing import sample_smoothed, simplify_polyline, smooth_polyline
 from cosim.world.grid import OccupancyGrid
 
 
@@ -229,12 +229,11 @@ def _smooth(req: PlanRequest, adm: np.ndarray, poly: np.ndarray, fixed: list[int
     max_curvature = math.tan(vehicle.max_steer_rad) / vehicle.wheelbase_m
     dense, refits, too_curved = smooth_polyline(poly, admissible_of, req.planner.aware_distance_m, tuple(fixed),
                                                 max_curvature)
-    xy, s_m = resample(dense, req.planner.sample_spacing_m)
-    heading, curvature = heading_and_curvature(xy, s_m)
-    if too_curved:
-        warnings.append(f"smoothing: {too_curved} curve(s) tighter than the car's minimum turning radius "
-                        f"{1 / max_curvature:.2f} m (the road leaves no room for a wider one); max curvature "
-                        f"{np.abs(curvature).max():.2f} 1/m")
+    xy, s_m, heading, curvature, warning = sample_smoothed(dense, req.planner.sample_spacing_m, too_curved,
+                                                           1 / max_curvature,
+                                                           "(the road leaves no room for a wider one)")
+    if warning:
+        warnings.append(warning)
     return SmoothedPath(xy, s_m, heading, curvature, refits)
 
 

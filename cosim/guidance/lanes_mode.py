@@ -31,7 +31,7 @@ from cosim.guidance.lane_corridor import lane_corridor
 from cosim.guidance.lane_route import LaneGraph, LaneRouteError
 from cosim.guidance.metrics import duration_s, speed_profile
 from cosim.guidance.result import PathSamples, PlanningError, PlanRequest, PlanResult, RouteTrace, finish_plan
-from cosim.guidance.smoothing import heading_and_curvature, resample, simplify_polyline, smooth_polyline
+from cosim.guidance.smoothing import sample_smoothed, simplify_polyline, smooth_polyline
 from cosim.world.lane_network import LaneNetwork
 from cosim.world.polyline import arc_length
 
@@ -106,12 +106,10 @@ def plan_lanes(req: PlanRequest, lanes: LaneNetwork) -> PlanResult:
                                               1.0 / radius,
                                               dense_step_m=req.planner.sample_spacing_m,
                                               trial_step_m=TRIAL_STEP_M)
-    xy, s_m = resample(smoothed, req.planner.sample_spacing_m)
-    heading, curvature = heading_and_curvature(xy, s_m)
-    if too_curved:
-        warnings.append(f"smoothing: {too_curved} curve(s) tighter than the car's minimum turning radius "
-                        f"{radius:.2f} m where the lanes leave no room for a wider one; max curvature "
-                        f"{np.abs(curvature).max():.2f} 1/m")
+    xy, s_m, heading, curvature, warning = sample_smoothed(smoothed, req.planner.sample_spacing_m, too_curved,
+                                                           radius, "where the lanes leave no room for a wider one")
+    if warning:
+        warnings.append(warning)
     _, nearest = cKDTree(dense).query(xy)
     lane_of_sample = dense_lane[nearest]
     v_max = vehicle.max_speed_mps

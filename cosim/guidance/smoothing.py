@@ -303,3 +303,19 @@ def heading_and_curvature(xy: np.ndarray, s_m: np.ndarray) -> tuple[np.ndarray, 
     heading = np.angle(np.exp(1j * heading))
     heading = np.where(heading == -math.pi, math.pi, heading)
     return heading, curvature
+
+
+def sample_smoothed(dense_xy: np.ndarray, spacing_m: float, too_curved: int, min_radius_m: float,
+                    why_no_room: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str | None]:
+    """A smoothed path as the plan's samples: (xy, s_m, heading, curvature, warning or None).
+
+    The warning says how many curves stayed tighter than the car's minimum turning radius
+    (``why_no_room`` says why there was no room for a wider one).
+    """
+    xy, s_m = resample(dense_xy, spacing_m)
+    heading, curvature = heading_and_curvature(xy, s_m)
+    warning = None
+    if too_curved:
+        warning = (f"smoothing: {too_curved} curve(s) tighter than the car's minimum turning radius "
+                   f"{min_radius_m:.2f} m {why_no_room}; max curvature {np.abs(curvature).max():.2f} 1/m")
+    return xy, s_m, heading, curvature, warning
