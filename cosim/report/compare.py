@@ -164,7 +164,7 @@ def plot_overlay(runs: Sequence[RunView], path: Path) -> Path:
     ax_xy.set_aspect("equal", adjustable="datalim")
     ax_xy.set_xlabel("x (m, east)")
     ax_xy.set_ylabel("y (m, north)")
-    ax_xy.set_title("driven paths (o start, s end)")
+    ax_xy.set_title("driven paths (circle: start, square: end)")
     ax_xy.grid(alpha=0.3)
     ax_v.set_xlabel("distance driven (m)")
     ax_v.set_ylabel("speed (km/h)")
