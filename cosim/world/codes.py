@@ -27,3 +27,15 @@ CODE_COLOURS_RGB: dict[int, tuple[int, int, int]] = {
     Code.GPS_BREAKUP: (255, 165, 0),
     Code.SPEED_LIMIT: (0, 255, 255),
 }
+
+#: What each code means, in words, for legends and reports.
+CODE_LABELS: dict[int, str] = {
+    Code.OFF_ROAD: "off road",
+    Code.ROAD: "road",
+    Code.CROSSWALK: "crosswalk",
+    Code.TRAFFIC_LIGHT: "traffic-light zone",
+    Code.STOP_SIGN: "stop-sign zone",
+    Code.PERSON: "person",
+    Code.GPS_BREAKUP: "GPS breakup zone",
+    Code.SPEED_LIMIT: "speed-limit zone",
+}
