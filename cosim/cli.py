@@ -149,12 +149,16 @@ def plan(
     import json
 
     from cosim.report.plan_plot import plan_scenario, plan_table, plot_plan, plot_target, write_plan_geojson
-    from cosim.report.scenario_check import load_map_of
-    from cosim.scenario import load_scenario, resolve_scenario_path
+    from cosim.report.scenario_check import load_map_of, resolve_scenario_route
+    from cosim.scenario import ScenarioError, load_scenario, resolve_scenario_path
 
     scenario_file = resolve_scenario_path(scenario)
     sc = load_scenario(scenario_file)
     _, grid = load_map_of(sc, scenario_file.parent, str(scenario_file))
+    try:
+        sc = resolve_scenario_route(sc, scenario_file.parent, grid=grid)
+    except CosimError as e:
+        raise ScenarioError(f"{scenario_file}: {e}") from None
     if geojson is not None and not grid.georeference:  # say so before planning
         from cosim.world.georef import GeoreferenceError
         raise GeoreferenceError(f"--geojson: map {grid.name!r} of {scenario_file} has no georeference, so its "

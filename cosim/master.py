@@ -38,6 +38,7 @@ from cosim.navigation import PathProgress, SensorReadings, kidnap_pose
 from cosim.report.outputs import write_figures
 from cosim.report.run_files import write_paths, write_traffic
 from cosim.report.run_record import RunRecord
+from cosim.report.scenario_check import resolve_scenario_route
 from cosim.report.runlog import RunLog
 from cosim.report.summary import build_summary, write_summary
 from cosim.run_guard import lock_run_folder, stop_on_signals
@@ -160,6 +161,7 @@ class Master:
         self.grid: OccupancyGrid | None = None
         self.net_file: Path | None = None
         self.fmu_file: Path | None = None
+        self._lanes = None  # the net's LaneNetwork when resolving the route needed it already
         self._grid_msg: GridMessage | None = None
         # the parts in this process
         self.bridge: SumoBridge | None = None
@@ -193,6 +195,10 @@ class Master:
             raise ScenarioError(f"{sc.name}: map {sc.map!r}: {e}") from None
         self.net_file = resolve_net_file(sc, self.scenario_dir)
         self.fmu_file = resolve_fmu_path(sc.vehicle.fmu, sc.vehicle.fmi_version, self.scenario_dir)
+        if not sc.route.resolved:  # lat/lon, lane positions, headings from the lanes: world metres from here on
+            self._lanes = load_lane_network(self.net_file) if self.net_file is not None else None
+            sc = self.sc = self.record.scenario = resolve_scenario_route(sc, self.scenario_dir, grid=self.grid,
+                                                                         lanes=self._lanes)
         self.record.run_id = compute_run_id(sc, self.map_dir, self.net_file, self.fmu_file, self.record.versions)
 
     def _node_setup(self, **extra) -> NodeSetup:
@@ -233,7 +239,8 @@ class Master:
         rec.bus_run_id = f"{rec.run_id}.{uuid.uuid4().hex[:8]}"
         self.transport.open(rec.bus_run_id, RUN_NODES)
         # the net's car lanes: guidance plans on them (lanes mode), the summary measures the lane offset
-        rec.lanes = load_lane_network(self.net_file) if self.net_file is not None else None
+        rec.lanes = self._lanes if self._lanes is not None else (
+            load_lane_network(self.net_file) if self.net_file is not None else None)
         self.transport.setup("guidance", self._node_setup(lanes=rec.lanes if wants_lanes(sc.planner) else None))
         cps = np.asarray(sc.route.checkpoints, float)
         plan = self._plan(-1, cps, sc.route.start_heading_rad)

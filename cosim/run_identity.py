@@ -63,6 +63,9 @@ def compute_run_id(sc: Scenario, map_dir: Path, net_file: Path | None, fmu_file:
 
 
 def run_id_for(sc: Scenario, scenario_dir: Path | None, versions: dict[str, str] | None = None) -> str:
-    """The id a run of ``sc`` will get, before it runs (its map, net and FMU resolved as the master does)."""
+    """The id a run of ``sc`` will get, before it runs (its map, net, FMU and route resolved as the master does)."""
+    if not sc.route.resolved:
+        from cosim.report.scenario_check import resolve_scenario_route
+        sc = resolve_scenario_route(sc, scenario_dir)
     return compute_run_id(sc, resolve_map_dir(sc, scenario_dir), resolve_net_file(sc, scenario_dir),
                           resolve_fmu_path(sc.vehicle.fmu, sc.vehicle.fmi_version, scenario_dir), versions)

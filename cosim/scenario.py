@@ -12,9 +12,9 @@ import math
 import tomllib
 from dataclasses import field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal, Union
 
-from pydantic import ConfigDict, Field, TypeAdapter, ValidationError
+from pydantic import ConfigDict, Discriminator, Field, Tag, TypeAdapter, ValidationError
 from pydantic.dataclasses import dataclass
 
 from cosim import paths
@@ -49,20 +49,116 @@ class ScenarioError(CosimError, ValueError):
 
 # --------------------------------------------------------------------------- sections
 @dataclass(config=_STRICT)
-class RouteConfig:
-    """Checkpoints in world metres, start first, goal last."""
+class XYCheckpoint:
+    """A checkpoint in world metres, written ``{x = .., y = ..}`` (``[x, y]`` is the same without a heading)."""
 
-    checkpoints: list[Point] = Field(default_factory=list, max_length=MAX_CHECKPOINTS)
-    start_heading_deg: float = 0.0
-    end_heading_deg: float = 0.0
+    x: float
+    y: float
+    #: the start's or the goal's heading (degrees CCW from east); left out: the direction of its lane
+    heading_deg: float | None = None
+
+
+@dataclass(config=_STRICT)
+class LatLonCheckpoint:
+    """A checkpoint in latitude/longitude (degrees), on a georeferenced map."""
+
+    lat: float = Field(ge=-90.0, le=90.0)
+    lon: float = Field(ge=-180.0, le=180.0)
+    heading_deg: float | None = None
+
+
+@dataclass(config=_STRICT)
+class LaneCheckpoint:
+    """A checkpoint on a SUMO edge (its rightmost car lane) or lane, ``pos_m`` along it (SUMO's lane position)."""
+
+    pos_m: float = Field(ge=0.0)
+    edge: str | None = None
+    lane: str | None = None
+    heading_deg: float | None = None
+
+    def __post_init__(self) -> None:
+        if (self.edge is None) == (self.lane is None):
+            raise ValueError("give one of edge or lane (a SUMO id) with pos_m, not "
+                             + ("both" if self.edge is not None else "neither"))
+
+
+#: the formats a checkpoint may take, by the keys it has (one format per checkpoint)
+CHECKPOINT_FORMATS = {"[x, y]": "a list of two world-metre numbers", "{x, y}": "x, y (world metres)",
+                      "{lat, lon}": "lat, lon (degrees, georeferenced maps)",
+                      "{edge|lane, pos_m}": "edge or lane (a SUMO id) and pos_m along it (maps with a net)"}
+_FORMAT_KEYS = {"{x, y}": {"x", "y"}, "{lat, lon}": {"lat", "lon"}, "{edge|lane, pos_m}": {"edge", "lane", "pos_m"}}
+
+
+def _checkpoint_format(value: Any) -> str | None:
+    """The format tag of a checkpoint (raw data or a parsed one); None when its keys fit no single format."""
+    for tag, cls in (("{x, y}", XYCheckpoint), ("{lat, lon}", LatLonCheckpoint), ("{edge|lane, pos_m}", LaneCheckpoint)):
+        if isinstance(value, cls):
+            return tag
+    if isinstance(value, dict):
+        fits = [tag for tag, keys in _FORMAT_KEYS.items() if keys & set(value)]
+        return fits[0] if len(fits) == 1 else None
+    return "[x, y]"
+
+
+Checkpoint = Annotated[
+    Union[Annotated[Point, Tag("[x, y]")], Annotated[XYCheckpoint, Tag("{x, y}")],
+          Annotated[LatLonCheckpoint, Tag("{lat, lon}")], Annotated[LaneCheckpoint, Tag("{edge|lane, pos_m}")]],
+    Discriminator(_checkpoint_format, custom_error_type="checkpoint_format",
+                  custom_error_message="a checkpoint is one of: [x, y]; {x, y}; {lat, lon}; {edge or lane, pos_m} "
+                                       "(a table may add heading_deg); its keys choose the format, so they must "
+                                       "not mix two",
+                  custom_error_context={})]
+
+
+@dataclass(config=_STRICT)
+class RouteConfig:
+    """Checkpoints, start first, goal last: world metres, lat/lon or a SUMO edge/lane position (see Checkpoint).
+
+    A start or end heading left out takes the direction of the lane its checkpoint snaps to
+    (:func:`cosim.guidance.route_points.resolve_route`); one given (0 included) is kept. A resolved
+    route (:attr:`resolved`) has world-metre points and both headings: what the planner and the run use.
+    """
+
+    checkpoints: list[Checkpoint] = Field(default_factory=list, max_length=MAX_CHECKPOINTS)
+    start_heading_deg: float | None = None
+    end_heading_deg: float | None = None
+
+    def __post_init__(self) -> None:
+        last = len(self.checkpoints) - 1
+        for i, cp in enumerate(self.checkpoints):
+            h = getattr(cp, "heading_deg", None)
+            if h is None:
+                continue
+            if 0 < i < last:
+                raise ValueError(f"route.checkpoints[{i}].heading_deg: only the start and the goal take a heading "
+                                 "(the route between them follows the lanes); remove it")
+            own = self.start_heading_deg if i == 0 else self.end_heading_deg
+            name = "start_heading_deg" if i == 0 else "end_heading_deg"
+            if own is not None:
+                raise ValueError(f"route.checkpoints[{i}].heading_deg and route.{name} both give a heading: "
+                                 "keep one of them")
+
+    @property
+    def resolved(self) -> bool:
+        """Every checkpoint in world metres ([x, y]) and both headings known."""
+        return (self.start_heading_deg is not None and self.end_heading_deg is not None
+                and all(isinstance(cp, tuple) for cp in self.checkpoints))
+
+    def _resolved_heading(self, name: str) -> float:
+        value = getattr(self, name)
+        if value is None or not self.resolved:
+            raise ScenarioError(f"route.{name}: the route is not resolved yet (a checkpoint in lat/lon or on a lane, "
+                                "or a heading to take from the lanes); resolve it on its map first with "
+                                "cosim.report.scenario_check.resolve_scenario_route")
+        return float(value)
 
     @property
     def start_heading_rad(self) -> float:
-        return math.radians(self.start_heading_deg)
+        return math.radians(self._resolved_heading("start_heading_deg"))
 
     @property
     def end_heading_rad(self) -> float:
-        return math.radians(self.end_heading_deg)
+        return math.radians(self._resolved_heading("end_heading_deg"))
 
 
 @dataclass(config=_STRICT)
@@ -343,8 +439,12 @@ _BOUND_REASONS = {
 def _format_errors(where: str, err: ValidationError) -> str:
     lines = [f"{where}: invalid scenario"]
     for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"]) or "(top level)"
-        if e["type"] == "extra_forbidden" or e["type"] == "unexpected_keyword_argument":
+        # a checkpoint's format tag is not a field: route.checkpoints.1.lat, not route.checkpoints.1.{lat, lon}.lat
+        loc = ".".join(str(p) for p in e["loc"] if p not in CHECKPOINT_FORMATS) or "(top level)"
+        msg = str(e["msg"]).removeprefix("Value error, ")
+        if e["type"] == "value_error" and msg.startswith(f"{loc}."):
+            lines.append(f"  {msg}")  # the message names the field itself (a rule across fields)
+        elif e["type"] == "extra_forbidden" or e["type"] == "unexpected_keyword_argument":
             lines.append(f"  {loc}: unknown field (check the spelling; see scenarios/*.toml for the fields)")
         else:
             got = e.get("input")
@@ -354,8 +454,10 @@ def _format_errors(where: str, err: ValidationError) -> str:
             elif len(got_r) > 80:
                 got_r = got_r[:60] + "..."
             got_s = "" if isinstance(got, dict) else f" (got {got_r})"
+            if e["type"] == "checkpoint_format" and isinstance(got, dict):
+                got_s = f" (got keys {', '.join(map(str, got)) or 'none'})"
             reason = _BOUND_REASONS.get(loc) if e["type"] in ("less_than_equal", "too_long") else None
-            lines.append(f"  {loc}: {e['msg']}{got_s}" + (f": {reason}" if reason else ""))
+            lines.append(f"  {loc}: {msg}{got_s}" + (f": {reason}" if reason else ""))
     return "\n".join(lines)
 
 

@@ -38,7 +38,7 @@ GOOD_ROUTE = "[route]\ncheckpoints = [[60.0, 147.5], [140.0, 147.5]]\n"
     (GOOD_ROUTE + "[vehicle]\nmax_sped_kmh = 20\n", ["vehicle.max_sped_kmh", "unknown field"]),
     (GOOD_ROUTE + "[simulation]\ndt_s = -0.1\n", ["simulation.dt_s", "greater than 0"]),
     ("[route]\ncheckpoints = [[60.0, 147.5], [100.0, 100.0]]\n",
-     ["route.checkpoints[1] (100.00, 100.00) is off the road", "nearest road point"]),
+     ["route.checkpoints[1] (100.00, 100.00) is off the road", "nearest lane centre at", "heading"]),
     ("[route]\ncheckpoints = [[60.0, 147.5], [900.0, 100.0]]\n", ["route.checkpoints[1]", "outside the map"]),
     (GOOD_ROUTE + "[[events.pedestrians]]\nstart = [-30.0, 10.0]\n", ["events.pedestrians[0].start", "outside the map"]),
     (GOOD_ROUTE + "[vehicle]\nfmu = \"nowhere/car.fmu\"\n", ["vehicle.fmu", "nowhere/car.fmu", "no such file"]),

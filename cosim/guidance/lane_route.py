@@ -121,34 +121,41 @@ class LaneGraph:
         return ok
 
     # -- snapping ----------------------------------------------------------
-    def snap(self, index: int, xy: np.ndarray, heading_rad: float | None) -> LaneSnap:
-        """Checkpoint ``index`` onto its car lane (see the module's rules); a LaneRouteError when none is near."""
+    def nearest(self, xy: np.ndarray, heading_rad: float | None = None) -> LaneSnap | None:
+        """The foot point on the nearest car lane centre line (whose direction fits ``heading_rad``, if given),
+        however far; None when no lane fits."""
         x, y = float(xy[0]), float(xy[1])
         d = self.seg_b - self.seg_a
         t = np.clip(((x - self.seg_a[:, 0]) * d[:, 0] + (y - self.seg_a[:, 1]) * d[:, 1]) / self.seg_len2, 0.0, 1.0)
         fx = self.seg_a[:, 0] + t * d[:, 0]
         fy = self.seg_a[:, 1] + t * d[:, 1]
         dist = np.hypot(fx - x, fy - y)
-        nearest = int(np.argmin(dist))
-        fits = np.ones(len(dist), bool) if heading_rad is None else (
-            np.cos(self.seg_heading - heading_rad) >= math.cos(SNAP_HEADING_TOLERANCE_RAD))
-        cand = np.where(fits, dist, np.inf)
-        i = int(np.argmin(cand))
-        if not np.isfinite(cand[i]) or cand[i] > SNAP_MAX_DISTANCE_M:
-            lane_id = self.lanes.lane_ids[self.seg_lane[nearest]]
+        if heading_rad is not None:
+            dist = np.where(np.cos(self.seg_heading - heading_rad) >= math.cos(SNAP_HEADING_TOLERANCE_RAD), dist, np.inf)
+        i = int(np.argmin(dist))
+        if not np.isfinite(dist[i]):
+            return None
+        s = float(self.seg_s0[i] + t[i] * math.sqrt(self.seg_len2[i]))
+        return LaneSnap(lane=int(self.seg_lane[i]), s_m=s, distance_m=float(dist[i]), xy=np.array([fx[i], fy[i]]),
+                        heading_rad=float(self.seg_heading[i]))
+
+    def snap(self, index: int, xy: np.ndarray, heading_rad: float | None) -> LaneSnap:
+        """Checkpoint ``index`` onto its car lane (see the module's rules); a LaneRouteError when none is near."""
+        x, y = float(xy[0]), float(xy[1])
+        hit = self.nearest(xy, heading_rad)
+        if hit is None or hit.distance_m > SNAP_MAX_DISTANCE_M:
+            near = self.nearest(xy)
+            lane_id = self.lanes.lane_ids[near.lane]
             what = "car lane" if heading_rad is None else (
                 f"car lane within {math.degrees(SNAP_HEADING_TOLERANCE_RAD):.0f} deg of its heading "
                 f"{math.degrees(heading_rad):.0f} deg")
-            far = "none on the map" if not np.isfinite(cand[i]) else f"the nearest is {cand[i]:.1f} m away"
+            far = "none on the map" if hit is None else f"the nearest is {hit.distance_m:.1f} m away"
             raise LaneRouteError(
                 f"checkpoint {index} at ({x:.2f}, {y:.2f}) m is not near any {what} ({far}; the nearest car lane "
-                f"is {lane_id!r}, {dist[nearest]:.1f} m away, heading "
-                f"{math.degrees(self.seg_heading[nearest]):.0f} deg): move it within {SNAP_MAX_DISTANCE_M:.0f} m of "
+                f"is {lane_id!r}, {near.distance_m:.1f} m away, heading "
+                f"{math.degrees(near.heading_rad):.0f} deg): move it within {SNAP_MAX_DISTANCE_M:.0f} m of "
                 "a lane's centre line (or fix its heading) in route.checkpoints", checkpoint=index)
-        lane = int(self.seg_lane[i])
-        s = float(self.seg_s0[i] + t[i] * math.sqrt(self.seg_len2[i]))
-        return LaneSnap(lane=lane, s_m=s, distance_m=float(dist[i]), xy=np.array([fx[i], fy[i]]),
-                        heading_rad=float(self.seg_heading[i]))
+        return hit
 
     # -- routing -----------------------------------------------------------
     def _sumo_pos(self, lane: int, s_m: float) -> float:

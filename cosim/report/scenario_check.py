@@ -75,6 +75,43 @@ def load_map_of(sc: Scenario, scenario_dir: Path | None, where: str) -> tuple[Pa
         raise ScenarioError(f"{where}: map: {sc.map!r} -> {map_dir} does not load: {e}") from None
 
 
+def resolve_scenario_route(sc: Scenario, scenario_dir: Path | None, grid: OccupancyGrid | None = None,
+                           lanes=None) -> Scenario:
+    """The scenario with its route in world metres and both headings (cosim.guidance.route_points), ready
+    to plan, check or run. What `cosim run`, `plan`, `check` and `show` call once the scenario is loaded.
+
+    ``grid`` (for its georeference) and ``lanes`` (a LaneNetwork) are read from the scenario's map and
+    net when not given and needed. A route already resolved (world metres, both headings) comes back
+    unchanged, so a scenario written that way keeps its run id. Errors name the field (ScenarioError).
+    """
+    import dataclasses
+    import json
+
+    from cosim.guidance.route_points import resolve_route, route_needs_lanes
+    from cosim.world.checkpoint_formats import CheckpointFormatError
+
+    if sc.route.resolved:
+        return sc
+    georef = grid.georeference if grid is not None else None
+    map_name = grid.name if grid is not None else Path(sc.map).name
+    if grid is None:
+        try:
+            meta = json.loads((resolve_map_dir(sc, scenario_dir) / "grid.json").read_text())
+            georef, map_name = meta.get("georeference"), meta.get("name", map_name)
+        except (ScenarioError, OSError, ValueError):
+            georef = None
+    if lanes is None and route_needs_lanes(sc.route):
+        net = resolve_net_file(sc, scenario_dir)
+        if net is not None:
+            from cosim.world.lane_network import load_lane_network
+            lanes = load_lane_network(net)
+    try:
+        route = resolve_route(sc.route, georef, lanes, sc.vehicle, map_name)
+    except CheckpointFormatError as e:
+        raise ScenarioError(str(e)) from None
+    return dataclasses.replace(sc, route=route)
+
+
 def route_length_m(checkpoints_xy_m: np.ndarray) -> float:
     """Straight-line length through the checkpoints (m)."""
     cps = np.asarray(checkpoints_xy_m, dtype=float).reshape(-1, 2)
@@ -105,7 +142,48 @@ def _fmt(xy) -> str:
     return f"({float(xy[0]):.2f}, {float(xy[1]):.2f})"
 
 
-def _check_route(sc: Scenario, grid: OccupancyGrid, rep: CheckReport) -> None:
+def nearest_clear_xy(grid: OccupancyGrid, xy: np.ndarray, clearance_m: np.ndarray,
+                     min_clearance_m: float) -> tuple[np.ndarray, float] | None:
+    """The centre of the cell nearest ``xy`` that lies at least ``min_clearance_m`` inside the road (not at
+    its edge), and its distance; None when no cell is that far inside."""
+    rc = np.argwhere(clearance_m >= min_clearance_m)
+    if len(rc) == 0:
+        return None
+    cells_xy = grid.cell_to_world(rc)
+    d2 = np.sum((cells_xy - np.asarray(xy, dtype=float)) ** 2, axis=1)
+    i = int(np.argmin(d2))
+    return cells_xy[i], math.sqrt(float(d2[i]))
+
+
+def lane_centre_fix(graph, xy: np.ndarray, heading_rad: float | None = None) -> str:
+    """'nearest lane centre at (x, y), heading h deg (lane ID, d m away)': where to move a checkpoint."""
+    hit = graph.nearest(np.asarray(xy, float), heading_rad)
+    if hit is None:
+        return "no car lane runs that way on the map"
+    return (f"nearest lane centre at {_fmt(hit.xy)}, heading {math.degrees(hit.heading_rad):.0f} deg "
+            f"(lane {graph.lanes.lane_ids[hit.lane]!r}, {hit.distance_m:.1f} m away)")
+
+
+def _placed_only(sc: Scenario, grid: OccupancyGrid, lanes) -> Scenario | None:
+    """The scenario with its checkpoints in world metres and no heading checked (headings 0), or None
+    when a checkpoint cannot even be placed."""
+    import dataclasses
+
+    from cosim.guidance.route_points import checkpoint_xy
+    from cosim.scenario import RouteConfig
+
+    try:
+        xy = [checkpoint_xy(cp, i, grid.georeference, lanes, grid.name) for i, cp in enumerate(sc.route.checkpoints)]
+    except CosimError:
+        return None
+    route = RouteConfig(checkpoints=[(float(p[0]), float(p[1])) for p, _ in xy], start_heading_deg=0.0,
+                        end_heading_deg=0.0)
+    return dataclasses.replace(sc, route=route)
+
+
+def _check_route(sc: Scenario, grid: OccupancyGrid, rep: CheckReport, graph=None, headings: bool = True) -> None:
+    """Every checkpoint on the map and on the road; ``graph`` (the lanes planner's LaneGraph, maps with a
+    net) names the lane centre to move one to. ``headings``: also look along the start and goal headings."""
     where = rep.where
     cps = np.asarray(sc.route.checkpoints, dtype=float).reshape(-1, 2)
     if len(cps) < 2:
@@ -120,8 +198,12 @@ def _check_route(sc: Scenario, grid: OccupancyGrid, rep: CheckReport) -> None:
         forbidden = 0.5 * sc.vehicle.width_m + sc.planner.position_margin_m
     for i, (xy, code, on_map) in enumerate(zip(cps, codes, inside)):
         if not on_map or code == Code.OFF_ROAD:
-            near = nearest_drivable_xy(grid, xy)
-            hint = (f"; nearest road point {_fmt(near[0])}, {near[1]:.2f} m away" if near else "; the map has no road")
+            if graph is not None:
+                hint = f"; {lane_centre_fix(graph, xy)}"
+            else:
+                near = nearest_clear_xy(grid, xy, clearance, forbidden)
+                hint = (f"; nearest road point clear of the edge {_fmt(near[0])}, {near[1]:.2f} m away" if near
+                        else "; the map has no road wide enough for the car")
             what = "outside the map" if not on_map else "off the road (code 0)"
             rep.errors.append(f"{where}: route.checkpoints[{i}] {_fmt(xy)} is {what}{hint}")
             continue
@@ -130,6 +212,8 @@ def _check_route(sc: Scenario, grid: OccupancyGrid, rep: CheckReport) -> None:
             rep.warnings.append(
                 f"{where}: route.checkpoints[{i}] {_fmt(xy)} is {clearance[r, c]:.2f} m from the road edge, closer "
                 f"than the planner's forbidden distance {forbidden:.2f} m; the planner will snap or drop it")
+    if not headings:
+        return
     _check_heading(grid, cps[0], sc.route.start_heading_deg, 1.0, "start_heading_deg", rep)
     _check_heading(grid, cps[-1], sc.route.end_heading_deg, -1.0, "end_heading_deg", rep)
     if len(cps) and np.linalg.norm(cps[0] - cps[-1]) < 1e-9 and len(cps) == 2:
@@ -226,12 +310,51 @@ def require_net_file(sc: Scenario, scenario_dir: Path | None, where: str) -> Pat
     return net
 
 
-def _check_plan(sc: Scenario, grid: OccupancyGrid, rep: CheckReport) -> None:
-    """Plan the route as `cosim run` will: an unreachable checkpoint is an error here, not at run time."""
-    from cosim.report.plan_plot import plan_scenario
+def _check_lanes(sc: Scenario, graph, rep: CheckReport) -> None:
+    """Each checkpoint within the planner's snapping distance of a car lane, and the start and goal headed
+    along the lane they stand in: the errors name the lane centre to move to and its heading."""
+    from cosim.guidance.lane_route import SNAP_HEADING_TOLERANCE_RAD, SNAP_MAX_DISTANCE_M
+
+    cps = np.asarray(sc.route.checkpoints, dtype=float).reshape(-1, 2)
+    last = len(cps) - 1
+    for i, xy in enumerate(cps):
+        near = graph.nearest(xy)
+        if near.distance_m > SNAP_MAX_DISTANCE_M:
+            rep.errors.append(f"{rep.where}: route.checkpoints[{i}] {_fmt(xy)} is {near.distance_m:.1f} m from "
+                              f"every car lane, farther than the {SNAP_MAX_DISTANCE_M:g} m the planner snaps: "
+                              f"{lane_centre_fix(graph, xy)}")
+            continue
+        if i not in (0, last):
+            continue
+        name = "start_heading_deg" if i == 0 else "end_heading_deg"
+        heading_deg = sc.route.start_heading_deg if i == 0 else sc.route.end_heading_deg
+        h = math.radians(heading_deg)
+        fits = graph.nearest(xy, h)
+        # against: it stands in a lane running the other way, clearly nearer to it than to one that fits
+        # (a point on the line between two opposite lanes may take either)
+        half_width = 0.5 * float(graph.lanes.lane_width_m[near.lane])
+        against = (math.cos(h - near.heading_rad) < math.cos(SNAP_HEADING_TOLERANCE_RAD)
+                   and near.distance_m <= half_width
+                   and (fits is None or fits.distance_m - near.distance_m > half_width))
+        if against or fits is None or fits.distance_m > SNAP_MAX_DISTANCE_M:
+            other = (f"; to drive {heading_deg:g} deg: lane centre at {_fmt(fits.xy)}, heading "
+                     f"{math.degrees(fits.heading_rad):.0f} deg (lane {graph.lanes.lane_ids[fits.lane]!r})"
+                     if fits is not None and fits.distance_m <= SNAP_MAX_DISTANCE_M else "")
+            rep.errors.append(
+                f"{rep.where}: route.{name} = {heading_deg:g} deg is against the direction of lane "
+                f"{graph.lanes.lane_ids[near.lane]!r} at checkpoint {i} ({math.degrees(near.heading_rad):.0f} deg): "
+                f"{lane_centre_fix(graph, xy)} (or leave the heading out: it is then the lane's){other}")
+
+
+def _check_plan(sc: Scenario, grid: OccupancyGrid, rep: CheckReport, lanes=None) -> None:
+    """Plan the route as `cosim run` will: an unreachable checkpoint or a path off the road is an error
+    here, not at run time."""
+    from cosim.guidance import plan_route
 
     try:
-        _, result = plan_scenario(sc, None, grid=grid)
+        result = plan_route(grid, np.asarray(sc.route.checkpoints, dtype=float).reshape(-1, 2),
+                            sc.route.start_heading_rad, sc.route.end_heading_rad, sc.planner, sc.vehicle,
+                            lanes=lanes)
     except CosimError as e:  # PlanningError, or planner settings it refuses
         rep.errors.append(f"{rep.where}: route.checkpoints: {e}")
         return
@@ -241,6 +364,14 @@ def _check_plan(sc: Scenario, grid: OccupancyGrid, rep: CheckReport) -> None:
     rep.summary.append(f"plan:      {m.distance_m:.1f} m, predicted {m.predicted_duration_s:.1f} s at "
                        f"{m.mean_velocity_kmh:.1f} km/h mean, on road: {'yes' if m.on_road else 'NO'}"
                        + (f", checkpoints skipped: {list(m.checkpoints_skipped)}" if m.checkpoints_skipped else ""))
+    if not m.on_road:
+        xy = result.path.xy
+        off = np.flatnonzero(grid.lookup(xy) == Code.OFF_ROAD)
+        at = (f"; it first leaves the road at {_fmt(xy[off[0]])}, {result.path.s_m[off[0]]:.1f} m along it"
+              if len(off) else "; it passes closer to the road edge than the car's half width")
+        fix = ("move the checkpoints onto lane centres (`cosim scenario new` places them there)" if lanes is not None
+               else "move the checkpoints to the middle of the road, away from its edges")
+        rep.errors.append(f"{rep.where}: plan: the planned path is not on the road{at}: {fix}")
 
 
 def _check_files(sc: Scenario, scenario_dir: Path, rep: CheckReport, vehicle_check: VehicleCheck | None) -> None:
@@ -314,6 +445,23 @@ def describe_grid(grid: OccupancyGrid, map_dir: Path | None = None) -> str:
             f"zones: {zones}; georeference: {'yes' if grid.georeference else 'no'}")
 
 
+def _lanes_of(sc: Scenario, scenario_dir: Path, rep: CheckReport):
+    """(LaneNetwork, LaneGraph) of the scenario's net when the planner plans on lanes; (None, None) else."""
+    from cosim.guidance.lanes_mode import lane_graph, min_turn_radius_m
+    from cosim.guidance.planner import wants_lanes
+    from cosim.world.lane_network import load_lane_network
+
+    net = resolve_net_file(sc, scenario_dir)
+    if net is None or not wants_lanes(sc.planner):
+        return None, None
+    try:
+        lanes = load_lane_network(net)
+    except CosimError as e:
+        rep.errors.append(f"{rep.where}: {e}")
+        return None, None
+    return lanes, lane_graph(lanes, min_turn_radius_m(sc.vehicle))
+
+
 def check_scenario(path: str | Path, vehicle_check: VehicleCheck | None = None) -> CheckReport:
     """Load a scenario and check everything it refers to. Raises ScenarioError when it cannot even load.
 
@@ -331,9 +479,22 @@ def check_scenario(path: str | Path, vehicle_check: VehicleCheck | None = None) 
     if rep.grid is not None:
         rep.summary.append(describe_grid(rep.grid, rep.map_dir))
         n_errors = len(rep.errors)
-        _check_route(sc, rep.grid, rep)
-        if len(rep.errors) == n_errors:  # checkpoints on the road: can the planner join them?
-            _check_plan(sc, rep.grid, rep)
+        lanes, graph = _lanes_of(sc, scenario_dir, rep)
+        try:
+            sc = rep.scenario = resolve_scenario_route(sc, scenario_dir, grid=rep.grid, lanes=lanes)
+        except ScenarioError as e:
+            # a heading the lanes cannot give, at a checkpoint off the road: the place is the error to show
+            placed = _placed_only(sc, rep.grid, lanes)
+            if placed is not None:
+                _check_route(placed, rep.grid, rep, graph, headings=False)
+            if len(rep.errors) == n_errors:
+                rep.errors.append(f"{rep.where}: {e}")
+        else:
+            _check_route(sc, rep.grid, rep, graph)
+            if graph is not None and len(rep.errors) == n_errors:
+                _check_lanes(sc, graph, rep)
+            if len(rep.errors) == n_errors:  # checkpoints on the road: can the planner join them?
+                _check_plan(sc, rep.grid, rep, lanes)
         _check_events(sc, rep.grid, rep)
     _check_files(sc, scenario_dir, rep, vehicle_check)
     _check_packages(sc, rep)
