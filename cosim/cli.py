@@ -17,6 +17,8 @@ app = typer.Typer(add_completion=False, no_args_is_help=True,
                          "3 a part is missing, 4 a node failed, 130 interrupted (Ctrl-C), 143 stopped (SIGTERM). A tour: README.md.")
 import_app = typer.Typer(no_args_is_help=True, help="Import a map: OSM extract, drawn map, or a seed map folder.")
 app.add_typer(import_app, name="import")
+scenario_app = typer.Typer(no_args_is_help=True, help="Write scenario files.")
+app.add_typer(scenario_app, name="scenario")
 
 
 class Transport(str, Enum):
@@ -206,14 +208,46 @@ def check(scenario: Annotated[str, typer.Argument(help="scenario file or name")]
 def show(
     target: Annotated[str, typer.Argument(help="a map name/folder or a scenario")],
     out: Annotated[Path, typer.Option(help="PNG to write")],
+    around: Annotated[Optional[str], typer.Option(help="crop to a square around X,Y (world metres); needs --radius")] = None,
+    radius: Annotated[Optional[float], typer.Option(help="half the side of the --around square (m)")] = None,
 ) -> None:
-    """Draw a map (or a scenario's map with its checkpoints) in the seed's colours."""
+    """Draw a map (or a scenario: its checkpoints, headings and planned route, cropped to it): occupancy
+    legend, axes in metres, scale bar, and street names and lane directions where the map has a net."""
     from cosim.report.scenario_check import show as show_map
 
-    path, grid, sc, (w, h) = show_map(target, out)
+    shown = show_map(target, out, around=around, radius_m=radius)
+    for w in shown.warnings:
+        typer.secho(f"warning: {w}", err=True, fg=typer.colors.YELLOW)
+    sc, grid, (w, h) = shown.scenario, shown.grid, shown.size_px
     what = f"scenario {sc.name}, {len(sc.route.checkpoints)} checkpoints, on " if sc else ""
-    typer.echo(f"wrote {path} ({w} x {h} px): {what}map {grid.name}, "
-               f"{grid.extent_m[0]:.1f} m x {grid.extent_m[1]:.1f} m")
+    win = shown.window_xy_m
+    crop = f"; x {win[0]:.0f}..{win[2]:.0f}, y {win[1]:.0f}..{win[3]:.0f} m shown" if win else ""
+    typer.echo(f"wrote {shown.path} ({w} x {h} px): {what}map {grid.name}, "
+               f"{grid.extent_m[0]:.1f} m x {grid.extent_m[1]:.1f} m{crop}"
+               + ("" if shown.has_net else "; no SUMO net: no street names or lane arrows"))
+
+
+@scenario_app.command("new")
+def scenario_new(
+    map_ref: Annotated[str, typer.Argument(metavar="MAP", help="a map name under maps/ or a map folder (with a SUMO net)")],
+    start: Annotated[str, typer.Option("--from", help="start: lat,lon (x,y with --xy) or a street name of the net")],
+    goal: Annotated[str, typer.Option("--to", help="goal: lat,lon (x,y with --xy) or a street name")],
+    out: Annotated[Path, typer.Option(help="the scenario file to write (.toml)")],
+    via: Annotated[Optional[list[str]], typer.Option(help="a point to pass on the way (repeat for more)")] = None,
+    xy: Annotated[bool, typer.Option("--xy", help="points are world metres x,y instead of lat,lon")] = False,
+    force: Annotated[bool, typer.Option(help="replace --out if it exists")] = False,
+) -> None:
+    """A scenario from two points: checkpoints on lane centres, headings along the lanes, the route planned."""
+    from cosim.report.scenario_new import new_scenario
+
+    if out.exists() and not force:
+        raise CosimError(f"--out {out} already exists; choose another file, or add --force to replace it")
+    made = new_scenario(map_ref, start, goal, via or [], out, xy_mode=xy)
+    for note in made.notes:
+        typer.echo(note)
+    typer.echo(f"wrote {made.path}: {len(made.scenario.route.checkpoints)} checkpoints, planned "
+               f"{made.distance_m:.0f} m, predicted {made.predicted_duration_s:.0f} s; next: "
+               f"cosim check {made.path}, cosim run {made.path}")
 
 
 @import_app.command("osm")
