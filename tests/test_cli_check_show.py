@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import cv2
+import numpy as np
 import pytest
 
 from conftest import require_shared
@@ -85,20 +86,47 @@ def test_check_names_a_missing_package_and_its_fix(tmp_path, monkeypatch, capsys
     assert "the progress bar needs the Python package tqdm" in err and "pip install tqdm" in err
 
 
-def test_show_writes_a_png_of_the_map_size(tmp_path, monkeypatch, capsys):
+def _find(img, bgr) -> np.ndarray:
+    """(row, col) of every pixel of exactly this colour."""
+    return np.argwhere(np.all(img == np.array(bgr, np.uint8), axis=2))
+
+
+def test_show_a_scenario_cropped_to_its_route_with_axes_legend_and_lanes(tmp_path, monkeypatch, capsys):
     out_png = tmp_path / "campus.png"
     code, out, _ = run_cli(monkeypatch, capsys, "show", "campus_lights_stops", "--out", str(out_png))
     assert code == 0 and "3 checkpoints" in out
+    # cropped to the planned route and 30 m around it: x 30..292, y 117..292 m of the 300 m x 300 m map
+    assert "x 30..292, y 118..292 m shown" in out
     img = cv2.imread(str(out_png), cv2.IMREAD_COLOR)
-    assert img.shape == (1500, 1500, 3)
-    # seed colours: a road cell is grey, a speed-zone cell cyan (BGR in OpenCV)
-    assert tuple(img[1499 - 1250, 750]) == (128, 128, 128)  # (150, 250) m: avenue, plain road
-    assert tuple(img[1499 - 1300, 1100]) == (255, 255, 0)  # (220, 260) m: speed zone, cyan
-    # the start checkpoint (60, 147.5) m is drawn as a white diamond
-    assert tuple(img[1499 - 737, 300]) == (255, 255, 255)
-    # a small map is enlarged by an integer factor; a bare map name works too
+    h, w = img.shape[:2]
+    assert w > h  # the route's box is wider than tall, the whole map is square
+    # axes: a white frame around the map, with tick labels in it
+    assert (img[0, :] == 255).all() and (img[-1, :] == 255).all() and (img[:, 0] == 255).all()
+    # the occupancy legend's swatches: every code on the map, in its colour (BGR)
+    for bgr in ((255, 0, 0), (0, 0, 255), (0, 165, 255), (255, 255, 0)):  # light, stop, GPS breakup, speed zone
+        assert len(_find(img, bgr)) > 100, bgr
+    # the start (60, 147.5) m: a white diamond with its heading arrow (yellow) pointing east
+    white = _find(img, (255, 255, 255))
+    yellow = _find(img, (0, 255, 255))
+    assert len(yellow) > 200
+    # lane arrows are drawn in white on the grey road: many more white pixels than crosswalks alone give
+    assert len(white) > 20000
+
+
+def test_show_around_a_point_and_a_map_with_its_net(tmp_path, monkeypatch, capsys):
+    code, out, err = run_cli(monkeypatch, capsys, "show", "campus", "--out", str(tmp_path / "a.png"),
+                             "--around", "150,150", "--radius", "40")
+    assert code == 0, err
+    assert "x 110..190, y 110..190 m shown" in out and "no SUMO net" not in out
+    img = cv2.imread(str(tmp_path / "a.png"))
+    assert img.shape[0] > 800 and abs(img.shape[0] - img.shape[1]) < 0.2 * img.shape[0]
     code, out, _ = run_cli(monkeypatch, capsys, "show", "track", "--out", str(tmp_path / "t.png"))
-    assert code == 0 and cv2.imread(str(tmp_path / "t.png")).shape == (1250, 750, 3)
+    assert code == 0 and cv2.imread(str(tmp_path / "t.png")).shape[0] > 1250  # the map's 1250 px and the axes
+    for args, needle in ((["--around", "150,150"], "--around needs --radius"), (["--radius", "5"], "--radius needs --around"),
+                         (["--around", "x", "--radius", "5"], "give the centre as X,Y"),
+                         (["--around", "5000,5000", "--radius", "5"], "lies outside map 'campus'")):
+        code, _, err = run_cli(monkeypatch, capsys, "show", "campus", "--out", str(tmp_path / "b.png"), *args)
+        assert code == 2 and needle in err, (args, err)
 
 
 def test_show_errors(tmp_path, monkeypatch, capsys):
@@ -134,3 +162,20 @@ def test_check_warns_about_a_pedestrian_walking_off_the_map(tmp_path, monkeypatc
     p = write_scenario(tmp_path, GOOD_ROUTE + "[[events.pedestrians]]\nstart = [5.0, 150.0]\nheading_deg = 180.0\n")
     code, out, err = run_cli(monkeypatch, capsys, "check", str(p))
     assert "warning:" in err and "events.pedestrians[0] walks off the map" in err
+
+
+def test_check_fails_on_a_start_heading_against_its_lane_and_names_the_lane_centre(tmp_path, monkeypatch, capsys):
+    # (60, 146.5) m stands in the eastbound lane of the south avenue; heading west is against it
+    p = write_scenario(tmp_path, "[route]\ncheckpoints = [[60.0, 146.5], [190.0, 261.0]]\n"
+                                 "start_heading_deg = 180.0\nend_heading_deg = 180.0\n")
+    code, out, err = run_cli(monkeypatch, capsys, "check", str(p))
+    assert code == 2, err
+    assert "ok:" not in out
+    assert "route.start_heading_deg = 180 deg is against the direction of lane" in err
+    assert "nearest lane centre at (60.00, 146." in err and "heading 0 deg" in err
+    assert "to drive 180 deg: lane centre at (60.00, 151.28), heading 180 deg" in err
+    # the same without the heading: the lane's, and it checks
+    p.write_text(p.read_text().replace("start_heading_deg = 180.0\n", ""))
+    code, out, err = run_cli(monkeypatch, capsys, "check", str(p))
+    assert code == 0, err
+    assert "start heading 0 deg" in out and "on road: yes" in out
