@@ -118,9 +118,9 @@ def route_length_m(checkpoints_xy_m: np.ndarray) -> float:
     return polyline_length(cps)
 
 
-def nearest_drivable_xy(grid: OccupancyGrid, xy: np.ndarray) -> tuple[np.ndarray, float] | None:
-    """The centre of the drivable cell nearest to ``xy`` and its distance, or None if the map has no road."""
-    rc = np.argwhere(grid.drivable())
+def nearest_cell_xy(grid: OccupancyGrid, xy: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """The centre of the cell of ``mask`` (H x W bool) nearest to ``xy`` and its distance, or None if there is none."""
+    rc = np.argwhere(mask)
     if len(rc) == 0:
         return None
     cells_xy = grid.cell_to_world(rc)
@@ -140,19 +140,6 @@ def road_clearance_m(grid: OccupancyGrid) -> np.ndarray:
 
 def _fmt(xy) -> str:
     return f"({float(xy[0]):.2f}, {float(xy[1]):.2f})"
-
-
-def nearest_clear_xy(grid: OccupancyGrid, xy: np.ndarray, clearance_m: np.ndarray,
-                     min_clearance_m: float) -> tuple[np.ndarray, float] | None:
-    """The centre of the cell nearest ``xy`` that lies at least ``min_clearance_m`` inside the road (not at
-    its edge), and its distance; None when no cell is that far inside."""
-    rc = np.argwhere(clearance_m >= min_clearance_m)
-    if len(rc) == 0:
-        return None
-    cells_xy = grid.cell_to_world(rc)
-    d2 = np.sum((cells_xy - np.asarray(xy, dtype=float)) ** 2, axis=1)
-    i = int(np.argmin(d2))
-    return cells_xy[i], math.sqrt(float(d2[i]))
 
 
 def lane_centre_fix(graph, xy: np.ndarray, heading_rad: float | None = None) -> str:
@@ -201,7 +188,7 @@ def _check_route(sc: Scenario, grid: OccupancyGrid, rep: CheckReport, graph=None
             if graph is not None:
                 hint = f"; {lane_centre_fix(graph, xy)}"
             else:
-                near = nearest_clear_xy(grid, xy, clearance, forbidden)
+                near = nearest_cell_xy(grid, xy, clearance >= forbidden)  # inside the road, not at its edge
                 hint = (f"; nearest road point clear of the edge {_fmt(near[0])}, {near[1]:.2f} m away" if near
                         else "; the map has no road wide enough for the car")
             what = "outside the map" if not on_map else "off the road (code 0)"
