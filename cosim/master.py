@@ -230,8 +230,8 @@ class Master:
         return out
 
     def setup(self) -> None:
-        sc, rec = self.sc, self.record
         self._load_world()
+        sc, rec = self.sc, self.record  # the scenario with its route resolved
         self._grid_msg = GridMessage.from_grid(self.grid)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         write_scenario_toml(sc, self.scenario_dir, self.out_dir / "scenario.toml")

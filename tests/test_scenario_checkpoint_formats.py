@@ -139,3 +139,24 @@ def test_the_run_id_is_that_of_the_same_route_written_in_world_metres():
     old = scenario({"checkpoints": [[float(shape[0, 0]), float(shape[0, 1])], [190.0, 260.0]],
                     "start_heading_deg": resolve(new).route.start_heading_deg, "end_heading_deg": 180.0})
     assert run_id_for(new, None) == run_id_for(old, None)
+
+
+def test_a_run_of_a_lat_lon_route_without_headings_starts_along_its_lane(tmp_path):
+    from cosim.master import RunOptions, run_scenario
+
+    grid = OccupancyGrid.load(CAMPUS)
+    lat, lon = world_to_latlon(grid.georeference, np.array([60.0, 146.0]))
+    sc = scenario({"checkpoints": [{"lat": float(lat), "lon": float(lon)}, {"edge": "-r2aab", "pos_m": 20.0}]},
+                  simulation={"end_time_s": 3.0})
+    result = run_scenario(sc, None, RunOptions(transport="inprocess", out=tmp_path / "run", plots=False,
+                                               animation=False, progress=False))
+    s = result.summary
+    assert s["ticks"] == 30 and s["collisions"] == 0
+    assert s["plan"]["initial_orientation_error_deg"] < 1.0
+    # the run folder holds the route as run: world metres, both headings (the lanes')
+    ran = load_scenario(tmp_path / "run" / "scenario.toml")
+    assert ran.route.resolved
+    assert np.allclose(ran.route.checkpoints[0], (60.0, 146.0), atol=1e-6)
+    assert ran.route.start_heading_deg == pytest.approx(0.0, abs=1.0)
+    assert ran.route.end_heading_deg == pytest.approx(180.0, abs=0.5)
+    assert s["run_id"] == run_id_for(sc, None)
