@@ -160,3 +160,20 @@ def test_a_run_of_a_lat_lon_route_without_headings_starts_along_its_lane(tmp_pat
     assert ran.route.start_heading_deg == pytest.approx(0.0, abs=1.0)
     assert ran.route.end_heading_deg == pytest.approx(180.0, abs=0.5)
     assert s["run_id"] == run_id_for(sc, None)
+
+
+def test_cosim_plan_takes_a_route_in_lane_positions(tmp_path, monkeypatch, capsys):
+    import json
+
+    from conftest import run_cli
+
+    p = tmp_path / "lanes.toml"
+    p.write_text(f'map = "{CAMPUS}"\n[route]\ncheckpoints = [{{edge = "-r3a", pos_m = 5.0}}, '
+                 '{edge = "-r2aab", pos_m = 20.0}]\n')
+    code, out, err = run_cli(monkeypatch, capsys, "plan", str(p), "--json")
+    assert code == 0, err
+    m = json.loads(out)
+    assert m["on_road"] and m["initial_orientation_error_deg"] < 1.0 and m["final_orientation_error_deg"] < 1.0
+    p.write_text(p.read_text().replace('"-r2aab"', '"no_such_edge"'))
+    code, _, err = run_cli(monkeypatch, capsys, "plan", str(p))
+    assert code == 2 and str(p) in err and "route.checkpoints[1].edge: 'no_such_edge'" in err
