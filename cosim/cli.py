@@ -213,7 +213,7 @@ def show(
 ) -> None:
     """Draw a map (or a scenario: its checkpoints, headings and planned route, cropped to it): occupancy
     legend, axes in metres, scale bar, and street names and lane directions where the map has a net."""
-    from cosim.report.scenario_check import show as show_map
+    from cosim.report.map_show import show as show_map
 
     shown = show_map(target, out, around=around, radius_m=radius)
     for w in shown.warnings:

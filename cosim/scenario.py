@@ -575,8 +575,13 @@ def resolve_net_file(sc: Scenario, scenario_dir: Path | None) -> Path | None:
     try:
         map_dir = resolve_map_dir(sc, scenario_dir)
     except ScenarioError:
-        map_dir = None
-    name = map_dir.name if map_dir is not None else Path(sc.map).name
+        return net_file_of_map(None, Path(sc.map).name)
+    return net_file_of_map(map_dir)
+
+
+def net_file_of_map(map_dir: Path | None, name: str | None = None) -> Path | None:
+    """The SUMO net of a map folder (sumo_nets/NAME/ beside its maps/, then the project's), or None."""
+    name = name or map_dir.name
     roots = [map_dir.resolve().parent.parent / "sumo_nets"] if map_dir is not None else []
     roots.append(paths.SUMO_NETS_DIR)
     for root in roots:

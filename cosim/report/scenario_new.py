@@ -21,7 +21,7 @@ import numpy as np
 
 from cosim import paths
 from cosim.errors import CosimError, MissingPartError
-from cosim.scenario import Scenario, ScenarioError, scenario_from_dict
+from cosim.scenario import Scenario, ScenarioError, net_file_of_map, scenario_from_dict
 from cosim.world.checkpoint_formats import find_street, latlon_point
 from cosim.world.grid import OccupancyGrid
 
@@ -61,16 +61,6 @@ def resolve_map(map_ref: str) -> tuple[Path, str]:
         return paths.MAPS_DIR / map_ref, map_ref
     raise ScenarioError(f"MAP {map_ref!r}: not a map folder (no grid.json there nor in {paths.MAPS_DIR / map_ref}); "
                         "import one with `cosim import osm FILE --name NAME`")
-
-
-def _net_of(map_dir: Path) -> Path:
-    name = map_dir.name
-    for root in (map_dir.parent.parent / "sumo_nets", paths.SUMO_NETS_DIR):
-        for c in (root / name / f"{name}.net.xml", root / name / f"{name}.net.xml.gz"):
-            if c.is_file():
-                return c
-    raise MissingPartError(f"map {name!r} has no SUMO net (sumo_nets/{name}/{name}.net.xml): `cosim scenario new` "
-                           "places the checkpoints on its lanes; import the map with `cosim import osm`")
 
 
 def place_point(text: str, option: str, grid: OccupancyGrid, net_file: Path, graph,
@@ -176,7 +166,10 @@ def new_scenario(map_ref: str, start: str, goal: str, via: list[str], out: Path,
     if Path(map_value).is_absolute():  # relative to the file's folder, as the scenario's paths are
         map_value = os.path.relpath(map_value, out.resolve().parent)
     grid = OccupancyGrid.load(map_dir)
-    net_file = _net_of(map_dir)
+    net_file = net_file_of_map(map_dir)
+    if net_file is None:
+        raise MissingPartError(f"map {map_dir.name!r} has no SUMO net (sumo_nets/{map_dir.name}/): `cosim scenario new` "
+                               "places the checkpoints on its lanes; import the map with `cosim import osm`")
     lanes = load_lane_network(net_file)
     base = scenario_from_dict({"name": name or out.stem, "map": map_value})
     graph = lane_graph(lanes, min_turn_radius_m(base.vehicle))
