@@ -124,7 +124,10 @@ def run_command(scenario, transport=None, out=None, gui=False, real_time=False, 
           f"collisions {s['collisions']} ({contact_counts(s)}), red lights run {s['red_lights_run']}")
     if not result.reached_goal:
         print(f"the car did NOT reach the goal ({result.end_reason})")
-    print(f"outputs: {result.out_dir}")
+    if result.outcome is not None:
+        from cosim.report.outcome import outcome_text
+        print(outcome_text(result.outcome))
+    print(f"outputs: {result.out_dir} (report.md says what happened)")
 
 
 def contact_counts(summary: dict) -> str:
@@ -169,6 +172,8 @@ def plan(
     for w in result.warnings:
         typer.secho(f"warning: {w}", err=True, fg=typer.colors.YELLOW)
     figures = result.metrics.to_json()
+    if "seed_statistics" in result.extras:  # seed mode: the seed's own figures, with the plan's key names
+        figures["seed_statistics"] = dict(result.extras["seed_statistics"])
     if json_out:
         typer.echo(json.dumps(figures, indent=1))
     else:

@@ -35,6 +35,7 @@ from cosim.bus.transport import Transport
 from cosim.errors import CosimError, Interrupted
 from cosim.guidance.planner import wants_lanes
 from cosim.navigation import PathProgress, SensorReadings, kidnap_pose
+from cosim.report.outcome import write_outcome_report
 from cosim.report.outputs import write_figures
 from cosim.report.run_files import write_paths, write_traffic
 from cosim.report.run_record import RunRecord
@@ -93,6 +94,8 @@ class RunResult:
     summary: dict[str, Any]
     reached_goal: bool
     end_reason: str
+    #: report.md's figures (report.outcome.Outcome), None when it could not be written
+    outcome: Any = None
 
 
 class StageClock:
@@ -324,7 +327,7 @@ class Master:
         """SUMO steps to the end of the tick (an empty snapshot without a net); kept for the animation."""
         snapshot = self.bridge.step() if self.bridge is not None else TrafficSnapshot(time_s=t + self.dt)
         if self._traffic_frames is not None:  # references only (each snapshot is new): the animation draws them
-            self._traffic_frames.append((k, snapshot.vehicle_footprints, snapshot.persons_xy))
+            self._traffic_frames.append((k, snapshot.vehicle_footprints, snapshot.persons_xy, snapshot.light_states))
         return snapshot
 
     def _control(self, k: int, t: float, est: Estimate, readings: SensorReadings, mu: float) -> ControlCommand:
@@ -486,9 +489,14 @@ def _run_locked(sc: Scenario, scenario_dir: Path | None, opt: RunOptions, out_di
         if procs is not None:
             procs.stop()
             remove_run_secrets(out_dir)
+    try:  # report.md: what the time went to, contacts, lights, stop signs, energy per km (from the files)
+        result.outcome = write_outcome_report(out_dir)[1]
+    except Exception as e:  # noqa: BLE001 - the report must not lose the run; the problem is reported
+        result.summary.setdefault("report_problems", []).append(f"report.md: {type(e).__name__}: {e}")
     if opt.plots or opt.animation:
         problems = write_figures(out_dir, plots=opt.plots, animation=opt.animation)
         if problems:
             result.summary.setdefault("report_problems", []).extend(problems)
-            write_summary(out_dir, result.summary)
+    if result.summary.get("report_problems"):
+        write_summary(out_dir, result.summary)
     return result

@@ -49,7 +49,9 @@ def plan_seed(req: PlanRequest) -> PlanResult:
     spacing_m = req.node_spacing_m
     extras = {"run_points_px": route.run_points_px, "samples_px": samples_px,
               "dijkstra_distance_m": spacing_m * float(route.rows[-1, 4]),
-              "dijkstra_mean_velocity_kmh": req.vehicle.max_speed_kmh * float(np.mean(route.rows[:, 3]))}
+              "dijkstra_mean_velocity_kmh": req.vehicle.max_speed_kmh * float(np.mean(route.rows[:, 3])),
+              "seed_statistics": seed_statistics(samples_px, res, samples.v_hat, req.vehicle.max_speed_kmh,
+                                                 a_start, a_end)}
     return finish_plan(req, "seed", samples, layers, trace, warnings, extras)
 
 
@@ -78,3 +80,43 @@ def _seed_samples(req: PlanRequest, route: SeedRoute, samples_px: np.ndarray) ->
     return PathSamples(xy=xy, heading=heading, curvature=curvature, s_m=s_m, v_hat=v_hat,
                        predicted_duration_s=dur, mean_velocity_kmh=mean_kmh,
                        checkpoints_kept=route.kept_indices, checkpoints_skipped=route.skipped_indices)
+
+
+#: the seed's orientation windows over the smoothed path (G10 step 8): the first 1 m, the last 2 m
+SEED_START_WINDOW_M = 1.0
+SEED_END_WINDOW_M = 2.0
+
+
+def seed_statistics(samples_px: np.ndarray, resolution_m: float, v_hat: np.ndarray, max_speed_kmh: float,
+                    start_deg: float, end_deg: float) -> dict[str, float]:
+    """The seed's own smoothing statistics (G10 step 8), with the plan's key names.
+
+    In the seed's pixel frame: distance = the samples' length times the scale; mean velocity = v_max times
+    the mean of its speed profile; duration = distance / mean; straight-line speed = first to last sample
+    over the duration; orientation = the median of the samples' headings (``atan2`` of consecutive samples,
+    the last repeating, the row axis flipped so angles turn counter-clockwise on screen as the requested
+    ones do) over the first 1 m and the last 2 m; each error = the shortest difference between that median
+    and the request, in degrees. The median is taken of the angles themselves, as the seed does, so a path
+    heading near +-180 deg gets the seed's figure, not ours (ours takes the median of the differences).
+    """
+    px = np.asarray(samples_px, float)
+    d = np.diff(px, axis=0)
+    alpha = np.degrees(np.arctan2(-d[:, 1], d[:, 0])) if len(d) else np.zeros(1)
+    alpha = np.append(alpha, alpha[-1])
+    s_m = np.concatenate([[0.0], np.cumsum(np.hypot(d[:, 0], d[:, 1]))]) * resolution_m
+    distance = float(s_m[-1])
+    mean_kmh = float(max_speed_kmh) * float(np.mean(v_hat)) if len(v_hat) else 0.0
+    duration = 3.6 * distance / mean_kmh if mean_kmh > 0 else float("inf")
+    straight_m = float(np.hypot(*(px[-1] - px[0]))) * resolution_m
+    first = alpha[s_m <= SEED_START_WINDOW_M]
+    last = alpha[s_m >= distance - SEED_END_WINDOW_M]
+    start = float(np.median(first if len(first) else alpha[:1]))
+    end = float(np.median(last if len(last) else alpha[-1:]))
+
+    def err(a: float, b: float) -> float:
+        return abs(math.degrees(wrap_angle(math.radians(a - b))))
+
+    return {"distance_m": distance, "predicted_duration_s": duration, "mean_velocity_kmh": mean_kmh,
+            "speed_kmh": 3.6 * straight_m / duration if duration > 0 and math.isfinite(duration) else 0.0,
+            "initial_orientation_error_deg": err(start, start_deg),
+            "final_orientation_error_deg": err(end, end_deg)}

@@ -133,10 +133,19 @@ _TABLE_ROWS = (
 )
 
 
+#: the keys of the seed's own statistics (seed mode: ``seed_statistics``), a column beside ours
+SEED_STATISTICS_KEYS = ("distance_m", "predicted_duration_s", "mean_velocity_kmh", "speed_kmh",
+                        "initial_orientation_error_deg", "final_orientation_error_deg")
+
+
 def plan_table(metrics_json: dict, title: str = "") -> str:
-    """The predicted figures as an aligned text table (the seed's Table XI plus our keys)."""
+    """The predicted figures as an aligned text table (the seed's Table XI plus our keys); in seed mode a
+    second column gives the seed's own statistics (``metrics_json["seed_statistics"]``)."""
     lines = [title] if title else []
     width = max(len(label) for _, label, _, _ in _TABLE_ROWS)
+    seed = metrics_json.get("seed_statistics")
+    if seed:
+        lines.append(f"  {'':<{width}}  {'ours':>10}      {'seed':>10}")
     for key, label, unit, fmt in _TABLE_ROWS:
         v = metrics_json[key]
         if key == "checkpoints_skipped":
@@ -144,7 +153,13 @@ def plan_table(metrics_json: dict, title: str = "") -> str:
             text = str(v)
         else:
             text = fmt.format(v)
-        lines.append(f"  {label:<{width}}  {text:>10} {unit}".rstrip())
+        line = f"  {label:<{width}}  {text:>10} {unit:<4}"
+        if seed and key in seed:
+            line += f" {fmt.format(seed[key]):>10} {unit}"
+        lines.append(line.rstrip())
+    if seed:
+        lines.append("  seed: the seed's own statistics of its smoothed path (its G10 step 8: its speed profile, "
+                     "median heading over the first 1 m and the last 2 m)")
     return "\n".join(lines)
 
 

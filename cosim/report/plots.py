@@ -1,16 +1,44 @@
 """The seed's figures of a run (matplotlib, Agg): paths on the map, errors, speed and steering, covariance,
-energy, events. Reads only the run folder and the map it names."""
+energy, events. Reads only the run folder (log, summary, paths, traffic) and the map it names: never
+re-simulated. Every time axis spans the whole run (0 to its last tick)."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 
-from cosim.report.map_render import colour_lut
-from cosim.report.run_files import load_run
+from cosim.control._core import GRAVITY_MPS2
+from cosim.report.outcome import flag_words, ordered_reasons, reason_words
+from cosim.report.path_map import write_path_map
+from cosim.report.run_files import load_run, read_light_states
 from cosim.report.runlog import FLAG_COLUMNS
 from cosim.report.summary import cross_track_errors
+
+
+def run_span_s(log: dict[str, np.ndarray]) -> tuple[float, float]:
+    """(0, end) of the run's time axis: the last tick's end."""
+    t = np.asarray(log["time_s"], float)
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.1
+    return 0.0, float(t[-1] + dt) if len(t) else dt
+
+
+def event_rows(log: dict[str, np.ndarray], dry_mu: float) -> list[tuple[str, np.ndarray, str]]:
+    """(row name in words, per-tick on/off, group) of events.png: the control reasons that bound the speed
+    (every one seen but cruise), the sensor flags, wet road and no GPS fix."""
+    rows = []
+    reasons = np.asarray([str(r) for r in log["reason"]], dtype=object)
+    for r in ordered_reasons(reasons):
+        if r != "cruise":
+            rows.append((reason_words(r), reasons == r, "control"))
+    for f in FLAG_COLUMNS:
+        if f in log:
+            rows.append((flag_words(f), np.asarray(log[f]) > 0, "sensors"))
+    rows.append(("wet road", np.asarray(log["mu"]) < dry_mu, "world"))
+    rows.append(("no GPS fix", np.asarray(log["gps_fix"]) == 0, "sensors"))
+    return rows
+
 
 def write_plots(out_dir: Path) -> list[Path]:
     """The seed's figures: paths on the map, errors, speed and steering, covariance, energy, events."""
@@ -20,38 +48,21 @@ def write_plots(out_dir: Path) -> list[Path]:
 
     out_dir = Path(out_dir)
     sc, grid, log, paths = load_run(out_dir)
+    summary_file = out_dir / "summary.json"
+    summary = json.loads(summary_file.read_text()) if summary_file.is_file() else {}
     t = log["time_s"]
+    span = run_span_s(log)
     written = []
 
-    def save(fig, name):
+    def save(fig, name, **kw):
         p = out_dir / name
-        fig.savefig(p, dpi=110, bbox_inches="tight")
+        fig.savefig(p, dpi=110, bbox_inches="tight", **kw)
         plt.close(fig)
         written.append(p)
 
-    # 1. planned vs driven vs estimated on the map, GPS-less ticks marked
-    xmin, ymin, xmax, ymax = grid.bounds_xy_m
-    xs = np.concatenate([log["x_m"], log["est_x_m"]] + [p[1][:, 0] for p in paths])
-    ys = np.concatenate([log["y_m"], log["est_y_m"]] + [p[1][:, 1] for p in paths])
-    pad = 15.0
-    fig, ax = plt.subplots(figsize=(9, 9))
-    ax.imshow(colour_lut()[grid.codes], extent=(xmin, xmax, ymin, ymax), interpolation="nearest")
-    for i, (t0, xy) in enumerate(paths):
-        ax.plot(xy[:, 0], xy[:, 1], "--", color="yellow", lw=1.5, label="planned" if i == 0 else f"replan @ {t0}")
-    ax.plot(log["x_m"], log["y_m"], "-", color="red", lw=1.2, label="driven (true)")
-    ax.plot(log["est_x_m"], log["est_y_m"], "-", color="cyan", lw=0.8, alpha=0.8, label="estimated")
-    nofix = log["gps_fix"] == 0
-    if nofix.any():
-        ax.plot(log["x_m"][nofix], log["y_m"][nofix], ".", color="orange", ms=2, label="no GPS fix")
-    cps = np.asarray(sc.route.checkpoints, float)
-    ax.plot(cps[:, 0], cps[:, 1], "D", color="white", mec="black", ms=6, label="checkpoints")
-    ax.set_xlim(max(xmin, xs.min() - pad), min(xmax, xs.max() + pad))
-    ax.set_ylim(max(ymin, ys.min() - pad), min(ymax, ys.max() + pad))
-    ax.set_xlabel("x [m] (east)")
-    ax.set_ylabel("y [m] (north)")
-    ax.set_title(f"{sc.name}: planned, driven and estimated paths")
-    ax.legend(loc="best", fontsize=8)
-    save(fig, "path_map.png")
+    # 1. planned vs driven vs estimated on the map, with markers, lights met and contact insets
+    written.append(write_path_map(out_dir / "path_map.png", sc, grid, log, paths, summary.get("contacts") or [],
+                                  read_light_states(out_dir)))
 
     # 2. position errors
     cte = cross_track_errors(log, paths)
@@ -63,6 +74,7 @@ def write_plots(out_dir: Path) -> list[Path]:
     ax[1].plot(t, np.sqrt(log["cov_xx"] + log["cov_yy"]), color="tab:gray", label="sqrt(Pxx + Pyy)")
     ax[1].set_ylabel("position error [m]")
     ax[1].set_xlabel("time [s]")
+    ax[1].set_xlim(*span)
     ax[1].legend(fontsize=8)
     ax[0].set_title("tracking and estimation errors")
     save(fig, "errors.png")
@@ -72,12 +84,13 @@ def write_plots(out_dir: Path) -> list[Path]:
     ax[0].plot(t, log["v_mps"] * 3.6, label="speed")
     ax[0].plot(t, log["v_cmd_mps"] * 3.6, lw=0.8, label="command")
     cap = np.where(np.isfinite(log["speed_cap_mps"]), log["speed_cap_mps"], np.nan) * 3.6
-    ax[0].plot(t, np.minimum(cap, sc.vehicle.max_speed_kmh * 1.5), ":", lw=0.8, label="speed cap")
+    ax[0].plot(t, np.minimum(cap, sc.vehicle.max_speed_kmh * 1.5), ":", lw=0.8, label="energy speed cap")
     ax[0].set_ylabel("km/h")
     ax[0].legend(fontsize=8)
     ax[1].plot(t, log["steer_rate_cmd_radps"], label="steering-rate command [rad/s]")
     ax[1].plot(t, log["phi_rad"], label="steering angle [rad]")
     ax[1].set_xlabel("time [s]")
+    ax[1].set_xlim(*span)
     ax[1].legend(fontsize=8)
     ax[0].set_title("speed and wheel-turning speed")
     save(fig, "speed_steering.png")
@@ -88,6 +101,7 @@ def write_plots(out_dir: Path) -> list[Path]:
     ax[0].semilogy(t, np.sqrt(log["cov_yy"]), label="sigma y [m]")
     ax[0].semilogy(t, np.sqrt(log["cov_tt"]), label="sigma theta [rad]")
     ax[0].set_xlabel("time [s]")
+    ax[0].set_xlim(*span)
     ax[0].legend(fontsize=8)
     ax[0].set_title("estimate covariance")
     ax[1].scatter(np.sqrt(log["cov_xx"] + log["cov_yy"]), est_err, s=3, c=t, cmap="viridis")
@@ -96,33 +110,79 @@ def write_plots(out_dir: Path) -> list[Path]:
     ax[1].set_title("covariance vs error (colour: time)")
     save(fig, "covariance.png")
 
-    # 5. energy
-    fig, ax = plt.subplots(2, 1, figsize=(10, 5), sharex=True)
-    ax[0].plot(t, log["energy_J"] / 1e6)
-    ax[0].set_ylabel("energy left [MJ]")
-    ax[1].plot(t, log["power_W"] / 1e3)
-    ax[1].set_ylabel("power [kW]")
-    ax[1].set_xlabel("time [s]")
-    ax[0].set_title("battery")
-    save(fig, "energy.png")
+    # 5. energy, power and what limits acceleration and braking
+    save(_energy_figure(plt, sc, log, summary, span), "energy.png")
 
-    # 6. events on a time line
-    rows = [r for r in FLAG_COLUMNS if r in log]
-    fig, ax = plt.subplots(figsize=(10, 0.45 * len(rows) + 1.8))
-    for i, name in enumerate(rows):
-        on = log[name] > 0
-        ax.fill_between(t, i - 0.35, i + 0.35, where=on, step="mid", color=f"C{i % 10}")
-    mu_wet = log["mu"] < sc.events.dry_mu
-    ax.fill_between(t, len(rows) - 0.35, len(rows) + 0.35, where=mu_wet, step="mid", color="tab:blue", alpha=0.5)
-    for tt, e in zip(t, log["event"]):
-        if isinstance(e, str) and e:
-            ax.axvline(tt, color="black", lw=0.8, ls="--")
-            ax.text(tt, len(rows) + 0.6, e, fontsize=7, rotation=90, va="bottom")
-    ax.set_yticks(range(len(rows) + 1), list(rows) + ["wet road"])
-    ax.set_xlabel("time [s]")
-    ax.set_title("events")
-    ax.set_ylim(-0.6, len(rows) + 2.5)
-    save(fig, "events.png")
+    # 6. events on a time line spanning the whole run
+    save(_events_figure(plt, sc, log, span), "events.png")
     return written
 
 
+def _energy_figure(plt, sc, log, summary, span):
+    t = log["time_s"]
+    fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+    used = (log["energy_J"][0] - log["energy_J"]) / 3600.0
+    dist = summary.get("distance_driven_m") or 0.0
+    used_total = summary.get("energy_used_J")
+    per_km = (used_total / 3600.0) / (dist / 1000.0) if used_total is not None and dist > 0 else float("nan")
+    ax[0].plot(t, log["energy_J"] / 1e6, color="tab:green")
+    ax[0].set_ylabel("energy left [MJ]")
+    ax0b = ax[0].twinx()
+    ax0b.plot(t, used, color="tab:gray", lw=0.8)
+    ax0b.set_ylabel("used [Wh]", color="tab:gray")
+    ax[0].set_title(f"battery: {per_km:.1f} Wh/km over {dist / 1000:.3f} km "
+                    f"({(used_total or 0) / 1e3:.1f} kJ used)")
+    ax[1].plot(t, log["power_W"] / 1e3, color="tab:purple")
+    ax[1].axhline(0, color="black", lw=0.5)
+    ax[1].set_ylabel("power [kW]")
+    ax[1].text(0.01, 0.95, "power drawn by the vehicle FMU (ours: mass*|a|*v + idle P0; braking draws like "
+               "accelerating, no regeneration: the spikes are braking at mu*g)", transform=ax[1].transAxes,
+               fontsize=7.5, va="top")
+    a_max = sc.vehicle.max_accel_mps2
+    brake = -np.asarray(log["mu"], float) * GRAVITY_MPS2
+    ax[2].plot(t, log["a_mps2"], color="tab:blue", lw=0.9, label="acceleration")
+    ax[2].axhline(a_max, color="tab:orange", ls="--", lw=1.0,
+                  label=f"max_accel {a_max:g} m/s2: bounds driving only")
+    ax[2].plot(t, brake, color="tab:red", ls="--", lw=1.0,
+               label=f"braking limit mu*g ({sc.events.dry_mu * GRAVITY_MPS2:.1f} m/s2 dry): tyre grip, "
+                     "a physical limit")
+    ax[2].set_ylabel("acceleration [m/s2]")
+    ax[2].set_xlabel("time [s]")
+    ax[2].set_xlim(*span)
+    ax[2].legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    return fig
+
+
+def _events_figure(plt, sc, log, span):
+    t = np.asarray(log["time_s"], float)
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.1
+    rows = event_rows(log, sc.events.dry_mu)
+    colours = {"control": "tab:red", "sensors": "tab:blue", "world": "tab:cyan"}
+    fig, ax = plt.subplots(figsize=(11, 0.38 * len(rows) + 2.2))
+    for i, (name, on, group) in enumerate(rows):
+        y = len(rows) - 1 - i
+        runs = _on_runs(on)
+        ax.broken_barh([(t[a], (b - a + 1) * dt) for a, b in runs], (y - 0.35, 0.7), color=colours[group])
+        total = on.sum() * dt
+        ax.text(span[1], y, f" {total:.1f} s", va="center", fontsize=7)
+    for tt, e in zip(t, log["event"]):
+        if isinstance(e, str) and e:
+            ax.axvline(tt, color="black", lw=0.8, ls="--")
+            ax.text(tt, len(rows) - 0.4, e, fontsize=7, rotation=90, va="bottom")
+    ax.set_yticks(range(len(rows)), [f"{name}" for name, _, _ in reversed(rows)])
+    for lbl, (_, _, group) in zip(ax.get_yticklabels(), list(reversed(rows))):
+        lbl.set_color(colours[group])
+    ax.set_xlim(*span)
+    ax.set_ylim(-0.6, len(rows) + 1.2)
+    ax.set_xlabel("time [s]")
+    ax.grid(axis="x", alpha=0.3)
+    ax.set_title(f"events over the whole run, 0 to {span[1]:.1f} s (red: what bound the speed; blue: sensor flags; "
+                 "right: seconds on)", fontsize=9)
+    return fig
+
+
+def _on_runs(on: np.ndarray) -> list[tuple[int, int]]:
+    m = np.concatenate([[False], np.asarray(on, bool), [False]])
+    d = np.diff(m.astype(np.int8))
+    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1))

@@ -34,14 +34,20 @@ TRAFFIC_FILE = "traffic.npz"
 
 
 def write_traffic(out_dir: Path, frames: list) -> Path:
-    """Other vehicles' footprints and persons per tick (for the animation), as flat arrays with tick indices."""
+    """Other vehicles' footprints, persons and light colours per tick (for the animation and the export), as
+    flat arrays with tick indices. A frame is (tick, footprints (V, 4, 2), persons (P, 2)[, {zone: 'r'|'y'|'g'}])."""
     ticks = np.array([f[0] for f in frames], np.int64)
     nv = np.array([len(f[1]) for f in frames], np.int64)
     npers = np.array([len(f[2]) for f in frames], np.int64)
     veh = np.concatenate([np.asarray(f[1], float).reshape(-1, 4, 2) for f in frames]) if nv.sum() else np.zeros((0, 4, 2))
     per = np.concatenate([np.asarray(f[2], float).reshape(-1, 2) for f in frames]) if npers.sum() else np.zeros((0, 2))
+    lights = [f[3] if len(f) > 3 else {} for f in frames]
+    zones = sorted({int(z) for d in lights for z in d})
+    # one letter per (tick, light zone): r, y, g, or '-' when SUMO gave none that tick
+    states = np.array([[d.get(z, "-")[:1] for z in zones] for d in lights], dtype="<U1").reshape(len(frames), len(zones))
     p = Path(out_dir) / TRAFFIC_FILE
-    np.savez_compressed(p, ticks=ticks, n_vehicles=nv, n_persons=npers, vehicles=veh, persons=per)
+    np.savez_compressed(p, ticks=ticks, n_vehicles=nv, n_persons=npers, vehicles=veh, persons=per,
+                        light_zones=np.array(zones, np.int64), light_states=states)
     return p
 
 
@@ -51,9 +57,25 @@ def read_traffic(out_dir: Path) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     if not p.is_file():
         return {}
     d = np.load(p)
+    # each d[...] reads (and inflates) the array again: once each, not once per tick
+    vehicles, persons, ticks = d["vehicles"], d["persons"], d["ticks"]
     iv = np.concatenate([[0], np.cumsum(d["n_vehicles"])])
     ip = np.concatenate([[0], np.cumsum(d["n_persons"])])
-    return {int(t): (d["vehicles"][iv[i]:iv[i + 1]], d["persons"][ip[i]:ip[i + 1]]) for i, t in enumerate(d["ticks"])}
+    return {int(t): (vehicles[iv[i]:iv[i + 1]], persons[ip[i]:ip[i + 1]]) for i, t in enumerate(ticks)}
+
+
+def read_light_states(out_dir: Path) -> dict[int, dict[int, str]]:
+    """tick -> {light zone index: 'r' | 'y' | 'g'} as SUMO showed them; empty when the run kept none
+    (no net, no animation, or a run folder written before the lights were kept)."""
+    p = Path(out_dir) / TRAFFIC_FILE
+    if not p.is_file():
+        return {}
+    d = np.load(p)
+    if "light_zones" not in d.files:
+        return {}
+    zones = [int(z) for z in d["light_zones"]]
+    return {int(t): {z: str(s) for z, s in zip(zones, row) if s != "-"}
+            for t, row in zip(d["ticks"], d["light_states"])}
 
 
 def read_paths(out_dir: Path) -> list[tuple[int, np.ndarray]]:
@@ -68,6 +90,12 @@ def read_paths(out_dir: Path) -> list[tuple[int, np.ndarray]]:
     return out
 
 
+
+
+def load_grid(out_dir: Path) -> OccupancyGrid:
+    """The map grid of a run folder (the map its scenario.toml names)."""
+    sc = load_scenario(Path(out_dir) / "scenario.toml")
+    return OccupancyGrid.load(resolve_map_dir(sc, Path(out_dir)))
 
 
 def load_run(out_dir: Path) -> tuple[Scenario, OccupancyGrid, dict[str, np.ndarray], list[tuple[int, np.ndarray]]]:
