@@ -370,6 +370,28 @@ def compare(
     compare_command(run_dirs, out)
 
 
+@app.command()
+def export(
+    run_dir: Annotated[Path, typer.Argument(help="a run folder written by `cosim run`")],
+    mcap: Annotated[bool, typer.Option("--mcap", help="write the run as MCAP with Foxglove's schemas")] = False,
+    out: Annotated[Optional[Path], typer.Option(help="file to write (default RUN_DIR/run.mcap)")] = None,
+    check: Annotated[bool, typer.Option(help="read the file back and check every message against its schema")] = True,
+) -> None:
+    """Export a run for robotics tools: --mcap writes pose, footprint, path, traffic, lights and the log's
+    time series as MCAP (open it in Foxglove: README, Export)."""
+    if not mcap:
+        _fail("cosim export: choose a format: --mcap (the only one so far)")
+    from cosim.report.mcap_check import check_mcap
+    from cosim.report.mcap_export import export_mcap
+
+    path, counts = export_mcap(run_dir, out)
+    typer.echo(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB): " + ", ".join(f"{t} {n}" for t, n in counts.items()))
+    if check:
+        checked = check_mcap(path)
+        typer.echo(f"checked: {sum(n for _, n in checked.values())} messages on {len(checked)} topics match "
+                   "their schemas")
+
+
 def main() -> None:
     """Console entry point: user errors print one clear message and exit non-zero."""
     try:
