@@ -148,7 +148,16 @@ def plan(
     geojson: Annotated[Optional[Path], typer.Option(
         help="also write the path as GeoJSON lon/lat (georeferenced maps: campus, OSM imports)")] = None,
 ) -> None:
-    """Guidance only: plan, smooth, print the predicted table."""
+    """Guidance only: plan, smooth, print the predicted table.
+
+    The figures (DESIGN's keys): distance_m, the smoothed path's length; predicted_duration_s, the time along
+    the predicted speed profile; mean_velocity_kmh = distance_m / predicted_duration_s, the mean speed along
+    the path; speed_kmh = the straight line from the path's first to its last sample / predicted_duration_s
+    (the seed's "speed": how fast the car nears the goal as the crow flies, so it is lower on a winding
+    route); initial/final_orientation_error_deg, the median path heading over the first 1 m / last 2 m
+    against the requested start/end heading. In seed mode, seed_statistics gives the same keys as the seed
+    computes them (its G10 step 8), beside ours.
+    """
     import json
 
     from cosim.report.plan_plot import plan_scenario, plan_table, plot_plan, plot_target, write_plan_geojson

@@ -70,4 +70,5 @@ def test_labels_name_the_flags_then_the_reason_gps_and_event():
     log = {"red_light": np.array([0, 1]), "gps_lost": np.array([0, 1]), "reason": np.array(["cruise", "red_light"]),
            "gps_fix": np.array([1, 0]), "event": np.array(["", "kidnap"], dtype=object)}
     assert _frame_labels(log, 0) == ["control: cruise"]
-    assert _frame_labels(log, 1) == ["red light", "gps lost", "control: red_light", "no GPS fix", "EVENT: kidnap"]
+    assert _frame_labels(log, 1) == ["red light seen ahead", "GPS lost", "control: waiting at red light", "no GPS fix",
+                                     "EVENT: kidnap"]

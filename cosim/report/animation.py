@@ -19,6 +19,7 @@ import numpy as np
 
 from cosim.report.legend import codes_in, draw_occupancy_legend
 from cosim.report.map_render import colour_lut, nice_length_m
+from cosim.report.outcome import flag_words, reason_words
 from cosim.report.run_files import load_run, read_light_states, read_traffic
 from cosim.report.run_view import light_rgb, light_zone_centres, map_crop
 from cosim.report.runlog import FLAG_COLUMNS
@@ -366,8 +367,8 @@ def _draw_zoom(run: _AnimationRun, lay: _Layout, f: _Frame) -> np.ndarray:
 
 def _frame_labels(log: dict[str, np.ndarray], i: int) -> list[str]:
     """The flags raised at row i, the control reason, a lost GPS fix and the event, in that order."""
-    labels = [name.replace("_", " ") for name in FLAG_COLUMNS if name in log and log[name][i] > 0]
-    labels.append(f"control: {log['reason'][i]!s}")
+    labels = [flag_words(name) for name in FLAG_COLUMNS if name in log and log[name][i] > 0]
+    labels.append(f"control: {reason_words(str(log['reason'][i]))}")
     if log["gps_fix"][i] == 0:
         labels.append("no GPS fix")
     if isinstance(log["event"][i], str) and log["event"][i]:

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from cosim.control.rules import REASON_PRIORITY
+from cosim.report.run_view import true_runs
 from cosim.report.runlog import FLAG_COLUMNS, read_log
 from cosim.report.summary import STOP_LOOKBACK_S, STOPPED_MPS, _zone_visits
 from cosim.world.codes import Code
@@ -144,13 +145,6 @@ class Outcome:
                 "energy_Wh_per_km": self.energy_Wh_per_km, "flags_s": self.flags_s}
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """(first, last) row of each run of True."""
-    m = np.concatenate([[False], np.asarray(mask, bool), [False]])
-    d = np.diff(m.astype(np.int8))
-    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1))
-
-
 def _next_zone(log: dict[str, np.ndarray], row: int, code: int) -> int:
     """The zone of ``code`` the car's front is in at ``row`` or enters next (0: none)."""
     if "front_zone" not in log or "front_code" not in log:
@@ -198,7 +192,7 @@ def build_outcome(summary: dict[str, Any], log: dict[str, np.ndarray], zone_name
     dist_term = (float(ds.sum()) - planned_m) / v_plan if v_plan > 0 else 0.0
 
     waits = []
-    for i, j in _runs(reasons_col == "red_light"):
+    for i, j in true_runs(reasons_col == "red_light"):
         zone = _next_zone(log, i, Code.TRAFFIC_LIGHT)
         waits.append(Episode(float(t[i]), float((j - i + 1) * dt), float(x[j]), float(y[j]), float(v[i:j + 1].min()),
                              zone, _zone_name(zone_names, zone),
@@ -210,7 +204,7 @@ def build_outcome(summary: dict[str, Any], log: dict[str, np.ndarray], zone_name
         still = np.flatnonzero(v[lo:j + 1] < STOPPED_MPS)
         if len(still):
             k0 = lo + int(still[0])
-            run = [(a, b) for a, b in _runs(v[lo:j + 1] < STOPPED_MPS)]
+            run = [(a, b) for a, b in true_runs(v[lo:j + 1] < STOPPED_MPS)]
             stood = sum(b - a + 1 for a, b in run) * dt
             stops.append(Episode(float(t[k0]), float(stood), float(x[k0]), float(y[k0]), float(v[lo:j + 1].min()),
                                  zone, _zone_name(zone_names, zone), "stopped"))

@@ -100,36 +100,37 @@ def _draw_lights(ax, grid, log, light_states, step_m: float) -> None:
                     bbox={"boxstyle": "round,pad=0.1", "fc": "black", "ec": "none", "alpha": 0.6})
 
 
-def write_path_map(path: Path, sc, grid, log, paths, contacts, light_states=None, dpi: int = 110) -> Path:
-    """path_map.png: the map view with a zoom inset per contact (at most MAX_INSETS) beside it."""
+def map_figure(sc, grid, log, paths, contacts, light_states=None, dpi: int = 110):
+    """The path_map figure: the map view (axes 0), the legends right of it, a zoom inset per contact (at most
+    MAX_INSETS, axes 1...) below it. Laid out by hand in inches, so the written PNG has the axes where drawn."""
     import matplotlib.pyplot as plt
 
     cps = np.asarray(sc.route.checkpoints, float)
     bounds = view_bounds_m([np.stack([log["x_m"], log["y_m"]], -1), cps] + [xy for _, xy in paths])
     w_m, h_m = bounds[1] - bounds[0], bounds[3] - bounds[2]
-    map_w = 9.0 if w_m >= h_m else max(5.0, 9.0 * w_m / h_m)
-    map_h = 9.0 if h_m >= w_m else max(5.0, 9.0 * h_m / w_m)
+    map_w = 9.0 if w_m >= h_m else max(4.0, 9.0 * w_m / h_m)
+    map_h = 9.0 if h_m >= w_m else max(4.0, 9.0 * h_m / w_m)
     insets = list(contacts[:MAX_INSETS])
-    fig = plt.figure(figsize=(map_w + 3.2, map_h + (3.0 if insets else 0.0)))
-    top = map_h / (map_h + (3.0 if insets else 0.0))
-    ax = fig.add_axes((0.07, 1 - top + 0.06, map_w / (map_w + 3.2) * 0.92, top - 0.12))
+    inset_in, left_in, right_in, top_in, gap_in = 2.6, 0.9, 3.0, 0.5, 0.6
+    fig_w = max(left_in + map_w + right_in, 0.4 + len(insets) * (inset_in + 0.5))
+    below_in = (inset_in + 0.9) if insets else 0.0
+    fig_h = top_in + map_h + gap_in + below_in
+    fig = plt.figure(figsize=(fig_w, fig_h), dpi=dpi)
+    ax = fig.add_axes((left_in / fig_w, (gap_in + below_in) / fig_h, map_w / fig_w, map_h / fig_h))
     draw_path_map(ax, grid, log, paths, cps, contacts, light_states, bounds=bounds)
     ax.set_xlabel("x [m] (east)")
     ax.set_ylabel("y [m] (north)")
     ax.set_title(f"{sc.name}: planned, driven and estimated paths ({w_m:.0f} m x {h_m:.0f} m)")
     for k, c in enumerate(insets, start=1):
-        w = 0.9 / MAX_INSETS
-        iax = fig.add_axes((0.05 + (k - 1) * (w + 0.02), 0.03, w, (1 - top) * 0.8))
+        iax = fig.add_axes(((0.5 + (k - 1) * (inset_in + 0.5)) / fig_w, 0.35 / fig_h, inset_in / fig_w,
+                            inset_in / fig_h))
         b = (c["x_m"] - INSET_HALF_M, c["x_m"] + INSET_HALF_M, c["y_m"] - INSET_HALF_M, c["y_m"] + INSET_HALF_M)
         draw_path_map(iax, grid, log, paths, cps, contacts, light_states, with_legends=False, bounds=b)
-        iax.set_title(f"contact {k}: {c.get('kind')} {c.get('other_id') or ''} at {c.get('time_s', 0):.1f} s",
+        iax.set_title(" ".join(f"contact {k}: {c.get('kind')} {c.get('other_id') or ''}".split())
+                      + f" at {c.get('time_s', 0):.1f} s",
                       fontsize=8)
         iax.tick_params(labelsize=6)
         for side in iax.spines.values():
             side.set_edgecolor(CONTACT_COLOUR)
             side.set_linewidth(2)
-    from matplotlib.legend import Legend
-    legends = [a for a in ax.get_children() if isinstance(a, Legend)]
-    fig.savefig(path, dpi=dpi, bbox_inches="tight", bbox_extra_artists=legends)
-    plt.close(fig)
-    return path
+    return fig

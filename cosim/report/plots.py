@@ -9,12 +9,58 @@ from pathlib import Path
 
 import numpy as np
 
+from dataclasses import dataclass
+
 from cosim.control._core import GRAVITY_MPS2
 from cosim.report.outcome import flag_words, ordered_reasons, reason_words
-from cosim.report.path_map import write_path_map
+from cosim.report.path_map import map_figure
 from cosim.report.run_files import load_run, read_light_states
+from cosim.report.run_view import true_runs
 from cosim.report.runlog import FLAG_COLUMNS
 from cosim.report.summary import cross_track_errors
+
+
+#: resolution of every written figure (dots per inch)
+DPI = 110
+
+
+@dataclass(frozen=True)
+class AxesBox:
+    """Where one axes sits in a written PNG: its box in pixels (x0, y0 top-left, x1, y1; rows grow down) and the
+    data limits it spans, so a point (x, y) of the data is at pixel x0 + (x - xlim0) / (xlim1 - xlim0) * width."""
+
+    box_px: tuple[float, float, float, float]
+    xlim: tuple[float, float]
+    ylim: tuple[float, float]
+
+    def pixel(self, x: float, y: float) -> tuple[float, float]:
+        x0, y0, x1, y1 = self.box_px
+        return (x0 + (x - self.xlim[0]) / (self.xlim[1] - self.xlim[0]) * (x1 - x0),
+                y1 - (y - self.ylim[0]) / (self.ylim[1] - self.ylim[0]) * (y1 - y0))
+
+
+@dataclass(frozen=True)
+class FigureLayout:
+    """A written figure: its file, its size in pixels (width, height) and its axes."""
+
+    path: Path
+    size_px: tuple[int, int]
+    axes: tuple[AxesBox, ...]
+
+
+def save_figure(fig, path: Path) -> FigureLayout:
+    """Draw and write ``fig`` at its own dpi (no tight cropping, so the axes sit where they were drawn)."""
+    import matplotlib.pyplot as plt
+
+    fig.canvas.draw()
+    w_px, h_px = fig.canvas.get_width_height()
+    boxes = []
+    for ax in fig.axes:
+        b = ax.get_window_extent()
+        boxes.append(AxesBox((b.x0, h_px - b.y1, b.x1, h_px - b.y0), tuple(ax.get_xlim()), tuple(ax.get_ylim())))
+    fig.savefig(path, dpi=fig.dpi)
+    plt.close(fig)
+    return FigureLayout(Path(path), (int(w_px), int(h_px)), tuple(boxes))
 
 
 def run_span_s(log: dict[str, np.ndarray]) -> tuple[float, float]:
@@ -40,8 +86,9 @@ def event_rows(log: dict[str, np.ndarray], dry_mu: float) -> list[tuple[str, np.
     return rows
 
 
-def write_plots(out_dir: Path) -> list[Path]:
-    """The seed's figures: paths on the map, errors, speed and steering, covariance, energy, events."""
+def write_plots(out_dir: Path) -> dict[str, FigureLayout]:
+    """The seed's figures: paths on the map, errors, speed and steering, covariance, energy, events
+    (file name -> where it was written and where its axes sit)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -52,22 +99,22 @@ def write_plots(out_dir: Path) -> list[Path]:
     summary = json.loads(summary_file.read_text()) if summary_file.is_file() else {}
     t = log["time_s"]
     span = run_span_s(log)
-    written = []
+    written: dict[str, FigureLayout] = {}
 
-    def save(fig, name, **kw):
-        p = out_dir / name
-        fig.savefig(p, dpi=110, bbox_inches="tight", **kw)
-        plt.close(fig)
-        written.append(p)
+    def subplots(*args, **kw):
+        return plt.subplots(*args, dpi=DPI, layout="constrained", **kw)
+
+    def save(fig, name):
+        written[name] = save_figure(fig, out_dir / name)
 
     # 1. planned vs driven vs estimated on the map, with markers, lights met and contact insets
-    written.append(write_path_map(out_dir / "path_map.png", sc, grid, log, paths, summary.get("contacts") or [],
-                                  read_light_states(out_dir)))
+    save(map_figure(sc, grid, log, paths, summary.get("contacts") or [], read_light_states(out_dir), DPI),
+         "path_map.png")
 
     # 2. position errors
     cte = cross_track_errors(log, paths)
     est_err = np.hypot(log["est_x_m"] - log["x_m"], log["est_y_m"] - log["y_m"])
-    fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    fig, ax = subplots(2, 1, figsize=(10, 6), sharex=True)
     ax[0].plot(t, cte, color="tab:red")
     ax[0].set_ylabel("cross-track error [m]")
     ax[1].plot(t, est_err, color="tab:blue", label="|estimate - true|")
@@ -80,7 +127,7 @@ def write_plots(out_dir: Path) -> list[Path]:
     save(fig, "errors.png")
 
     # 3. speed and wheel-turning speed
-    fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    fig, ax = subplots(2, 1, figsize=(10, 6), sharex=True)
     ax[0].plot(t, log["v_mps"] * 3.6, label="speed")
     ax[0].plot(t, log["v_cmd_mps"] * 3.6, lw=0.8, label="command")
     cap = np.where(np.isfinite(log["speed_cap_mps"]), log["speed_cap_mps"], np.nan) * 3.6
@@ -96,7 +143,7 @@ def write_plots(out_dir: Path) -> list[Path]:
     save(fig, "speed_steering.png")
 
     # 4. covariance
-    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    fig, ax = subplots(1, 2, figsize=(11, 4))
     ax[0].semilogy(t, np.sqrt(log["cov_xx"]), label="sigma x [m]")
     ax[0].semilogy(t, np.sqrt(log["cov_yy"]), label="sigma y [m]")
     ax[0].semilogy(t, np.sqrt(log["cov_tt"]), label="sigma theta [rad]")
@@ -111,16 +158,16 @@ def write_plots(out_dir: Path) -> list[Path]:
     save(fig, "covariance.png")
 
     # 5. energy, power and what limits acceleration and braking
-    save(_energy_figure(plt, sc, log, summary, span), "energy.png")
+    save(_energy_figure(subplots, sc, log, summary, span), "energy.png")
 
     # 6. events on a time line spanning the whole run
-    save(_events_figure(plt, sc, log, span), "events.png")
+    save(_events_figure(subplots, sc, log, span), "events.png")
     return written
 
 
-def _energy_figure(plt, sc, log, summary, span):
+def _energy_figure(subplots, sc, log, summary, span):
     t = log["time_s"]
-    fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+    fig, ax = subplots(3, 1, figsize=(10, 8), sharex=True)
     used = (log["energy_J"][0] - log["energy_J"]) / 3600.0
     dist = summary.get("distance_driven_m") or 0.0
     used_total = summary.get("energy_used_J")
@@ -150,19 +197,18 @@ def _energy_figure(plt, sc, log, summary, span):
     ax[2].set_xlabel("time [s]")
     ax[2].set_xlim(*span)
     ax[2].legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
     return fig
 
 
-def _events_figure(plt, sc, log, span):
+def _events_figure(subplots, sc, log, span):
     t = np.asarray(log["time_s"], float)
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.1
     rows = event_rows(log, sc.events.dry_mu)
     colours = {"control": "tab:red", "sensors": "tab:blue", "world": "tab:cyan"}
-    fig, ax = plt.subplots(figsize=(11, 0.38 * len(rows) + 2.2))
+    fig, ax = subplots(figsize=(11, 0.38 * len(rows) + 2.2))
     for i, (name, on, group) in enumerate(rows):
         y = len(rows) - 1 - i
-        runs = _on_runs(on)
+        runs = true_runs(on)
         ax.broken_barh([(t[a], (b - a + 1) * dt) for a, b in runs], (y - 0.35, 0.7), color=colours[group])
         total = on.sum() * dt
         ax.text(span[1], y, f" {total:.1f} s", va="center", fontsize=7)
@@ -180,9 +226,3 @@ def _events_figure(plt, sc, log, span):
     ax.set_title(f"events over the whole run, 0 to {span[1]:.1f} s (red: what bound the speed; blue: sensor flags; "
                  "right: seconds on)", fontsize=9)
     return fig
-
-
-def _on_runs(on: np.ndarray) -> list[tuple[int, int]]:
-    m = np.concatenate([[False], np.asarray(on, bool), [False]])
-    d = np.diff(m.astype(np.int8))
-    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1))

@@ -16,6 +16,13 @@ LIGHT_RGB: dict[str, tuple[int, int, int]] = {"r": (230, 0, 0), "y": (255, 200, 
 LIGHT_WORDS = {"r": "red", "y": "yellow", "g": "green", "u": "red-yellow", "o": "off", "?": "unknown"}
 
 
+def true_runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last) index of each run of consecutive True values."""
+    m = np.concatenate([[False], np.asarray(mask, bool), [False]])
+    d = np.diff(m.astype(np.int8))
+    return [(int(a), int(b)) for a, b in zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1)]
+
+
 def light_rgb(state: str) -> tuple[int, int, int]:
     return LIGHT_RGB.get((state or "?")[:1].lower(), LIGHT_RGB["?"])
 
