@@ -307,7 +307,7 @@ def _draw_world(img, run: _AnimationRun, lay: _Layout, f: _Frame, extent, px_per
         polys = list(_ipx(extent, px_per_m, f.others))
         cv2.fillPoly(img, polys, OTHER_VEHICLE_RGB, cv2.LINE_AA)
         cv2.polylines(img, polys, True, (60, 60, 60), 1, cv2.LINE_AA)
-    pr = max(2, int(round(PERSON_RADIUS_M * px_per_m)))
+    pr = max(2 if zoomed else 4, int(round(PERSON_RADIUS_M * px_per_m)))  # seen in the overview too
     for q in _ipx(extent, px_per_m, f.persons):
         cv2.circle(img, (int(q[0]), int(q[1])), pr, PERSON_RGB, -1, cv2.LINE_AA)
         cv2.circle(img, (int(q[0]), int(q[1])), pr, (0, 0, 0), 1, cv2.LINE_AA)

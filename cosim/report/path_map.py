@@ -111,7 +111,7 @@ def map_figure(sc, grid, log, paths, contacts, light_states=None, dpi: int = 110
     map_w = 9.0 if w_m >= h_m else max(4.0, 9.0 * w_m / h_m)
     map_h = 9.0 if h_m >= w_m else max(4.0, 9.0 * h_m / w_m)
     insets = list(contacts[:MAX_INSETS])
-    inset_in, left_in, right_in, top_in, gap_in = 2.6, 0.9, 3.0, 0.5, 0.6
+    inset_in, left_in, right_in, top_in, gap_in = 2.6, 0.9, 2.5, 0.5, 0.6
     fig_w = max(left_in + map_w + right_in, 0.4 + len(insets) * (inset_in + 0.5))
     below_in = (inset_in + 0.9) if insets else 0.0
     fig_h = top_in + map_h + gap_in + below_in
