@@ -450,6 +450,8 @@ class Master:
             try:
                 if self.out_dir.is_dir():
                     write_summary(self.out_dir, build_summary(self._finish_record()))
+                    if (self.out_dir / "log.csv").is_file():
+                        write_outcome_report(self.out_dir)  # what the partial run did, as for a whole one
             except Exception as e2:  # noqa: BLE001 - the original error matters more
                 print(f"warning: could not write the partial summary: {e2}", file=sys.stderr)
             raise

@@ -32,12 +32,12 @@ def occupancy_handles(codes_present: Iterable[int] | None = None) -> list:
 
 
 def add_occupancy_legend(ax, codes_present: Iterable[int] | None = None, loc: str = "lower right",
-                         fontsize: float = 7, title: str = "map", bbox_to_anchor=None) -> None:
+                         fontsize: float = 7, title: str = "map", bbox_to_anchor=None, ncol: int = 1) -> None:
     """A second legend of the occupancy colours on ``ax``, kept beside any legend already there
     (``bbox_to_anchor`` places it outside the axes, as matplotlib's legend does)."""
     previous = ax.get_legend()
     ax.legend(handles=occupancy_handles(codes_present), loc=loc, fontsize=fontsize, title=title,
-              title_fontsize=fontsize, framealpha=0.85, bbox_to_anchor=bbox_to_anchor)
+              title_fontsize=fontsize, framealpha=0.85, bbox_to_anchor=bbox_to_anchor, ncol=ncol)
     if previous is not None:
         ax.add_artist(previous)
 

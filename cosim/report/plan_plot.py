@@ -70,7 +70,11 @@ def plot_plan(grid: OccupancyGrid, result: PlanResult, out_path: str | Path, max
     ax_map.set_xlabel("x [m]")
     ax_map.set_ylabel("y [m]")
     ax_map.set_aspect("equal")
-    ax_map.legend(loc="best", fontsize=7, framealpha=0.7)
+    ax_map.legend(loc="upper left", fontsize=7, framealpha=0.7)
+    from cosim.report.legend import add_occupancy_legend, codes_in
+    from cosim.report.run_view import map_crop
+    view = map_crop(grid, *ax_map.get_xlim(), *ax_map.get_ylim())
+    add_occupancy_legend(ax_map, codes_in(view.codes), loc="lower left", bbox_to_anchor=(0.0, 1.07), ncol=4)
     ax_map.set_title(title or f"plan on {grid.name} ({result.mode} mode)")
 
     s_route = arc_length(result.route_xy)
