@@ -182,9 +182,8 @@ def _energy_figure(subplots, sc, log, summary, span):
     ax[1].plot(t, log["power_W"] / 1e3, color="tab:purple")
     ax[1].axhline(0, color="black", lw=0.5)
     ax[1].set_ylabel("power [kW]")
-    ax[1].text(0.01, 0.95, "power drawn by the vehicle FMU (ours: mass*|a|*v + idle P0; braking draws like "
-               "accelerating, no regeneration: the spikes are braking at mu*g)", transform=ax[1].transAxes,
-               fontsize=7.5, va="top", bbox={"fc": "white", "ec": "none", "alpha": 0.85}, zorder=5)
+    ax[1].set_title("power drawn by the vehicle FMU (ours: mass*|a|*v + idle P0; braking draws like accelerating, "
+                    "no regeneration: the spikes are braking at mu*g)", fontsize=8)
     a_max = sc.vehicle.max_accel_mps2
     brake = -np.asarray(log["mu"], float) * GRAVITY_MPS2
     ax[2].plot(t, log["a_mps2"], color="tab:blue", lw=0.9, label="acceleration")
