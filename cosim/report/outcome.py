@@ -25,7 +25,7 @@ import numpy as np
 from cosim.control.rules import REASON_PRIORITY
 from cosim.report.run_view import true_runs
 from cosim.report.runlog import FLAG_COLUMNS, read_log
-from cosim.report.summary import STOP_LOOKBACK_S, STOPPED_MPS, _zone_visits
+from cosim.report.summary import STOP_LOOKBACK_S, STOPPED_MPS, zone_visits
 from cosim.world.codes import Code
 
 REPORT_FILE = "report.md"
@@ -153,8 +153,13 @@ def _next_zone(log: dict[str, np.ndarray], row: int, code: int) -> int:
     return int(log["front_zone"][row + hit[0]]) if len(hit) else 0
 
 
+#: zone names longer than this are cut in the report's tables (OSM light names hold whole junction ids)
+ZONE_NAME_CHARS = 40
+
+
 def _zone_name(zones: dict[int, str], z: int) -> str:
-    return zones.get(int(z), "")
+    name = zones.get(int(z), "")
+    return name if len(name) <= ZONE_NAME_CHARS else name[:ZONE_NAME_CHARS - 3] + "..."
 
 
 def build_outcome(summary: dict[str, Any], log: dict[str, np.ndarray], zone_names: dict[int, str] | None = None,
@@ -199,13 +204,12 @@ def build_outcome(summary: dict[str, Any], log: dict[str, np.ndarray], zone_name
                              "stood" if v[i:j + 1].min() < STOPPED_MPS else "slowed"))
     stops = []
     back = int(round(STOP_LOOKBACK_S / dt)) if dt > 0 else 0
-    for zone, i, j in (_zone_visits(log, Code.STOP_SIGN) if n else []):
+    for zone, i, j in (zone_visits(log, Code.STOP_SIGN) if n else []):
         lo = max(0, i - back)
         still = np.flatnonzero(v[lo:j + 1] < STOPPED_MPS)
         if len(still):
             k0 = lo + int(still[0])
-            run = [(a, b) for a, b in true_runs(v[lo:j + 1] < STOPPED_MPS)]
-            stood = sum(b - a + 1 for a, b in run) * dt
+            stood = float(np.sum(v[lo:j + 1] < STOPPED_MPS)) * dt
             stops.append(Episode(float(t[k0]), float(stood), float(x[k0]), float(y[k0]), float(v[lo:j + 1].min()),
                                  zone, _zone_name(zone_names, zone), "stopped"))
         else:
@@ -304,10 +308,9 @@ def load_outcome(out_dir: Path) -> Outcome:
     out_dir = Path(out_dir)
     summary = json.loads((out_dir / "summary.json").read_text())
     log = read_log(out_dir / "log.csv")
-    names: dict[int, str] = {}
     try:
-        from cosim.report.run_files import load_grid
-        names = {z.index: z.name for z in load_grid(out_dir).zones}
+        from cosim.report.run_files import load_zone_names
+        names = load_zone_names(out_dir)
     except Exception:  # noqa: BLE001 - the names are a nicety; the report stands without them
         names = {}
     return build_outcome(summary, log, names)

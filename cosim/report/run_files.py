@@ -92,10 +92,15 @@ def read_paths(out_dir: Path) -> list[tuple[int, np.ndarray]]:
 
 
 
-def load_grid(out_dir: Path) -> OccupancyGrid:
-    """The map grid of a run folder (the map its scenario.toml names)."""
+def load_zone_names(out_dir: Path) -> dict[int, str]:
+    """Zone index -> name of the run's map, from its grid.json alone (no grid image: fast on any map)."""
+    import json
+
+    from cosim.world.grid import GRID_JSON
+
     sc = load_scenario(Path(out_dir) / "scenario.toml")
-    return OccupancyGrid.load(resolve_map_dir(sc, Path(out_dir)))
+    meta = json.loads((resolve_map_dir(sc, Path(out_dir)) / GRID_JSON).read_text())
+    return {int(z["index"]): str(z.get("name") or "") for z in meta.get("zones") or []}
 
 
 def load_run(out_dir: Path) -> tuple[Scenario, OccupancyGrid, dict[str, np.ndarray], list[tuple[int, np.ndarray]]]:

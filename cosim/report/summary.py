@@ -64,7 +64,7 @@ def _stats(values) -> dict[str, float]:
             "total_s": float(a.sum()), "n": int(len(a))}
 
 
-def _zone_visits(log: dict[str, np.ndarray], code: int) -> list[tuple[int, int, int]]:
+def zone_visits(log: dict[str, np.ndarray], code: int) -> list[tuple[int, int, int]]:
     """(zone, first row, last row) of each stay of the front point in a route zone of ``code``."""
     zone = log["front_zone"].astype(int)
     codes = log["front_code"].astype(int)
@@ -86,11 +86,11 @@ def _zone_visits(log: dict[str, np.ndarray], code: int) -> list[tuple[int, int, 
 def rule_violations(log: dict[str, np.ndarray], dt_s: float) -> tuple[int, int]:
     """(red lights run, stop signs run) from the front-zone columns of the log."""
     light = log["front_light"]
-    red = sum(1 for _, i, _ in _zone_visits(log, Code.TRAFFIC_LIGHT) if str(light[i]) == "r")
+    red = sum(1 for _, i, _ in zone_visits(log, Code.TRAFFIC_LIGHT) if str(light[i]) == "r")
     v = np.abs(log["v_mps"])
     back = int(round(STOP_LOOKBACK_S / dt_s)) if dt_s > 0 else 0
     stops = 0
-    for _, i, j in _zone_visits(log, Code.STOP_SIGN):
+    for _, i, j in zone_visits(log, Code.STOP_SIGN):
         if not np.any(v[max(0, i - back):j + 1] < STOPPED_MPS):
             stops += 1
     return red, stops
