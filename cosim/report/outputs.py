@@ -1,7 +1,8 @@
 """After a run: its figures, the plots (report/plots.py) and the animation (report/animation.py).
 
 Both read only the run folder (scenario.toml, log.csv, plan_paths.csv, traffic.npz) and the map it names,
-so they can be re-made for any finished or crashed run: ``python -m cosim.report.outputs RUN_DIR``.
+so they can be re-made for any finished or crashed run: ``python -m cosim.report.outputs RUN_DIR`` (which
+writes report.md again too).
 """
 
 from __future__ import annotations
@@ -28,6 +29,9 @@ def write_figures(out_dir: Path, plots: bool = True, animation: bool = True) -> 
 
 
 if __name__ == "__main__":
+    from cosim.report.outcome import write_outcome_report
+
     for d in sys.argv[1:]:
-        print(write_figures(Path(d)) or f"{d}: figures written")
+        write_outcome_report(Path(d))
+        print(write_figures(Path(d)) or f"{d}: report.md and figures written")
 
