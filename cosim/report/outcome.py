@@ -252,7 +252,7 @@ def outcome_markdown(o: Outcome) -> str:
               f"driven {o.driven_s:.1f} s for {o.driven_distance_m:.1f} m: {diff:+.1f} s.", ""]
     parts = sorted(o.reasons, key=lambda r: -abs(r.lost_s))
     rows = [[reason_words(r.reason), f"{r.lost_s:+.1f}"] for r in parts if abs(r.lost_s) >= 0.05]
-    rows.append(["path length difference", f"{o.distance_difference_s:+.1f}"])
+    rows.append(["distance driven against planned", f"{o.distance_difference_s:+.1f}"])
     rows.append(["total (driven - predicted)", f"{diff:+.1f}"])
     lines += ["Where the difference went:", ""] + _table(["part", "seconds"], rows)
     lines += ["", "## Contacts", ""]
@@ -292,7 +292,7 @@ def outcome_text(o: Outcome, top: int = 5) -> str:
     went = ", ".join(f"{reason_words(r.reason)} {r.lost_s:+.1f} s" for r in lost) or "nowhere in particular"
     lines = [f"time per control reason: {reasons}",
              f"predicted {o.predicted_s:.1f} s, driven {o.driven_s:.1f} s ({diff:+.1f} s): lost to {went}; "
-             f"path length {o.distance_difference_s:+.1f} s"]
+             f"distance driven against planned {o.distance_difference_s:+.1f} s"]
     if o.contacts:
         lines.append("contacts: " + "; ".join(
             f"{c.get('kind')} {c.get('other_id') or ''} at ({c.get('x_m', 0):.1f}, {c.get('y_m', 0):.1f}) m, "
