@@ -126,7 +126,10 @@ def run_command(scenario, transport=None, out=None, gui=False, real_time=False, 
           f"collisions {s['collisions']} ({contact_counts(s)}), red lights run {s['red_lights_run']}")
     if not result.reached_goal:
         print(f"the car did NOT reach the goal ({result.end_reason})")
-    print(f"outputs: {result.out_dir}")
+    if result.outcome is not None:
+        from cosim.report.outcome import outcome_text
+        print(outcome_text(result.outcome))
+    print(f"outputs: {result.out_dir} (report.md says what happened)")
 
 
 def contact_counts(summary: dict) -> str:
@@ -147,7 +150,16 @@ def plan(
     geojson: Annotated[Optional[Path], typer.Option(
         help="also write the path as GeoJSON lon/lat (georeferenced maps: campus, OSM imports)")] = None,
 ) -> None:
-    """Guidance only: plan, smooth, print the predicted table."""
+    """Guidance only: plan, smooth, print the predicted table.
+
+    The figures (DESIGN's keys): distance_m, the smoothed path's length; predicted_duration_s, the time along
+    the predicted speed profile; mean_velocity_kmh = distance_m / predicted_duration_s, the mean speed along
+    the path; speed_kmh = the straight line from the path's first to its last sample / predicted_duration_s
+    (the seed's "speed": how fast the car nears the goal as the crow flies, so it is lower on a winding
+    route); initial/final_orientation_error_deg, the median path heading over the first 1 m / last 2 m
+    against the requested start/end heading. In seed mode, seed_statistics gives the same keys as the seed
+    computes them (its G10 step 8), beside ours.
+    """
     import json
 
     from cosim.report.plan_plot import plan_scenario, plan_table, plot_plan, plot_target, write_plan_geojson
@@ -175,6 +187,8 @@ def plan(
     for w in result.warnings:
         typer.secho(f"warning: {w}", err=True, fg=typer.colors.YELLOW)
     figures = result.metrics.to_json()
+    if "seed_statistics" in result.extras:  # seed mode: the seed's own figures, with the plan's key names
+        figures["seed_statistics"] = dict(result.extras["seed_statistics"])
     if json_out:
         typer.echo(json.dumps(figures, indent=1))
     else:
@@ -401,6 +415,28 @@ def compare(
     from cosim.report.compare import compare_command
 
     compare_command(run_dirs, out)
+
+
+@app.command()
+def export(
+    run_dir: Annotated[Path, typer.Argument(help="a run folder written by `cosim run`")],
+    mcap: Annotated[bool, typer.Option("--mcap", help="write the run as MCAP with Foxglove's schemas")] = False,
+    out: Annotated[Optional[Path], typer.Option(help="file to write (default RUN_DIR/run.mcap)")] = None,
+    check: Annotated[bool, typer.Option(help="read the file back and check every message against its schema")] = True,
+) -> None:
+    """Export a run for robotics tools: --mcap writes pose, footprint, path, traffic, lights and the log's
+    time series as MCAP (open it in Foxglove: README, Export)."""
+    if not mcap:
+        _fail("cosim export: choose a format: --mcap (the only one so far)")
+    from cosim.report.mcap_check import check_mcap
+    from cosim.report.mcap_export import export_mcap
+
+    path, counts = export_mcap(run_dir, out)
+    typer.echo(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB): " + ", ".join(f"{t} {n}" for t, n in counts.items()))
+    if check:
+        checked = check_mcap(path)
+        typer.echo(f"checked: {sum(n for _, n in checked.values())} messages on {len(checked)} topics match "
+                   "their schemas")
 
 
 def main() -> None:
