@@ -8,7 +8,6 @@ ticks without a GPS fix, and the legend of the occupancy colours. Reads only wha
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 
