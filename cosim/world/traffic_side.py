@@ -1,0 +1,107 @@
+"""Which side of the road a map drives on: a flag, else the map's location in a table of left-hand countries.
+
+SUMO builds a left-hand net with netconvert's ``--lefthand`` (lanes left of the centre line,
+junctions and crossings mirrored, turnarounds on the right), and marks it ``lefthand="true"``
+on the net's root element. An import asks for it with ``--lefthand`` (``--righthand`` for the
+other side); with neither, it is chosen from the map's location: left-hand when the map's
+bounding box (lon/lat) lies inside one of the boxes of ``data/lefthand_countries.json``
+(Natural Earth's country subunits; coarse: see the table's own notes).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+from cosim.errors import CosimError
+
+#: the table of left-hand-traffic countries' bounding boxes (see its "source" and "coarse" notes)
+LEFTHAND_TABLE = Path(__file__).resolve().parent / "data" / "lefthand_countries.json"
+
+#: (west, south, east, north) in degrees
+LonLatBox = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class TrafficSide:
+    """The side an import builds its net for, and why (for the import's report and record)."""
+
+    lefthand: bool
+    reason: str
+
+    @property
+    def name(self) -> str:
+        return "left" if self.lefthand else "right"
+
+    def to_json(self) -> dict:
+        return {"lefthand": self.lefthand, "reason": self.reason}
+
+
+@lru_cache(maxsize=1)
+def lefthand_boxes() -> tuple[tuple[str, str, LonLatBox], ...]:
+    """(country name, subunit, box) of every left-hand-traffic box in the shipped table."""
+    try:
+        doc = json.loads(LEFTHAND_TABLE.read_text())
+    except (OSError, ValueError) as e:
+        raise CosimError(f"{LEFTHAND_TABLE}: the table of left-hand-traffic countries cannot be read ({e}); "
+                         "reinstall gnc-cosim, or pass --lefthand / --righthand") from e
+    return tuple((c["name"], b["subunit"], tuple(float(v) for v in b["box"]))
+                 for c in doc["countries"] for b in c["boxes"])
+
+
+def _inside(point: tuple[float, float], box: LonLatBox) -> bool:
+    lon, lat = point
+    w, s, e, n = box
+    return w <= lon <= e and s <= lat <= n
+
+
+def lefthand_country_of(bbox: LonLatBox) -> str | None:
+    """The left-hand-traffic country whose boxes hold all four corners of ``bbox`` (west, south, east, north), or None.
+
+    Boxes overlap (Johannesburg lies in Botswana's box too): of several, the one whose box centre is
+    nearest the map's centre is named. Either way the side is the same.
+    """
+    w, s, e, n = bbox
+    corners = ((w, s), (w, n), (e, s), (e, n))
+    centre = (0.5 * (w + e), 0.5 * (s + n))
+    by_country: dict[str, list[LonLatBox]] = {}
+    for country, _, box in lefthand_boxes():
+        by_country.setdefault(country, []).append(box)
+    best: tuple[float, str] | None = None
+    for country, boxes in by_country.items():
+        if all(any(_inside(c, b) for b in boxes) for c in corners):
+            near = min(math.hypot(0.5 * (b[0] + b[2]) - centre[0], 0.5 * (b[1] + b[3]) - centre[1])
+                       for b in boxes if _inside(centre, b)) if any(_inside(centre, b) for b in boxes) else math.inf
+            if best is None or near < best[0]:
+                best = (near, country)
+    return None if best is None else best[1]
+
+
+def choose_traffic_side(requested: bool | None, bbox: LonLatBox | None) -> TrafficSide:
+    """``requested`` (True left, False right) wins; else left-hand when ``bbox`` lies in a left-hand country."""
+    if requested is not None:
+        return TrafficSide(bool(requested), f"{'--lefthand' if requested else '--righthand'} given")
+    if bbox is None:
+        return TrafficSide(False, "the map has no location (no lon/lat bounds): right-hand, the default; "
+                                  "pass --lefthand for a left-hand map")
+    country = lefthand_country_of(bbox)
+    box = ", ".join(f"{v:.4f}" for v in bbox)
+    if country is not None:
+        return TrafficSide(True, f"the map's bounding box ({box}) lies in {country}, which drives on the left "
+                                 "(--righthand overrides)")
+    return TrafficSide(False, f"the map's bounding box ({box}) lies in no left-hand-traffic country "
+                              "(--lefthand overrides)")
+
+
+def net_is_lefthand(net_file: str | Path) -> bool:
+    """Does this SUMO net drive on the left (``lefthand="true"`` on its root element)?"""
+    try:
+        for _, elem in ET.iterparse(str(net_file), events=("start",)):
+            return elem.get("lefthand", "false").lower() in ("true", "1", "yes", "on", "x")
+    except ET.ParseError as e:
+        raise CosimError(f"{net_file}: not a readable SUMO net ({e})") from e
+    return False
