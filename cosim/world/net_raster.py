@@ -110,13 +110,19 @@ class RasterOptions:
     bounds_xy_m: tuple[float, float, float, float] | None = None
     #: extra stop-controlled lanes (lane ids), e.g. from OSM highway=stop nodes
     stop_lanes: Sequence[str] = ()
+    #: the net drives on the left: a light zone prefers the near-side turn (left) to the far one
+    lefthand: bool = False
 
 
 _LIGHT_DIR_PREFERENCE = {"s": 0, "t": 5, "r": 2, "l": 3, "R": 2, "L": 3}
+#: the same on a left-hand net, where the near-side turn is the left one
+_LIGHT_DIR_PREFERENCE_LEFTHAND = {"s": 0, "t": 5, "l": 2, "r": 3, "L": 2, "R": 3}
 
 
-def light_links(net) -> dict[str, tuple[str, int]]:
-    """Incoming car lane id -> (tls id, link index) of its most straight signal-controlled link."""
+def light_links(net, lefthand: bool = False) -> dict[str, tuple[str, int]]:
+    """Incoming car lane id -> (tls id, link index) of its most straight signal-controlled link
+    (between turns, the near-side one: right, or left on a ``lefthand`` net)."""
+    preference = _LIGHT_DIR_PREFERENCE_LEFTHAND if lefthand else _LIGHT_DIR_PREFERENCE
     best: dict[str, tuple[int, str, int]] = {}
     for tls in net.getTrafficLights():
         for in_lane, out_lane, link_index in tls.getConnections():
@@ -126,7 +132,7 @@ def light_links(net) -> dict[str, tuple[str, int]]:
             for c in in_lane.getOutgoing():
                 if c.getToLane() is out_lane:
                     direction = c.getDirection()
-            rank = _LIGHT_DIR_PREFERENCE.get(direction, 4)
+            rank = preference.get(direction, 4)
             lid = in_lane.getID()
             if lid not in best or (rank, link_index) < best[lid][:1] + (best[lid][2],):
                 best[lid] = (rank, tls.getID(), int(link_index))
@@ -218,7 +224,7 @@ def rasterise_net(net, options: RasterOptions | None = None, *, name: str = "",
                              f"speed {lane.getID()}", speed_limit_kmh=round(kmh, 2))
     # stop and light approaches: the last approach_m before the stop line
     stopping = stop_lanes(net) | set(opt.stop_lanes)
-    lights = light_links(net)
+    lights = light_links(net, opt.lefthand)
     for e in car_edges(net):
         for lane in e.getLanes():
             lid = lane.getID()

@@ -26,13 +26,12 @@ import numpy as np
 
 from cosim.errors import CosimError
 from cosim.world.georef import sumo_proj_lonlat_to_xy
-from cosim.world.grid import OccupancyGrid
-from cosim.world.import_staging import ImportTargets, record_lint, staged_build
+from cosim.world.import_staging import ImportTargets, staged_build
+from cosim.world.net_import import NetImportResult, count_warnings, widen_narrow_lanes, write_map
 from cosim.world.net_lanes import is_car_lane, net_georeference, read_net
-from cosim.world.net_quality import NetLint
-from cosim.world.net_raster import RasterOptions, rasterise_net
-from cosim.world.lane_widening import min_car_lane_width_m, narrow_car_lanes, widening_patch_xml
+from cosim.world.net_raster import RasterOptions
 from cosim.world.sumo_tools import run_netconvert, sumo_home
+from cosim.world.traffic_side import LonLatBox, choose_traffic_side
 
 OVERPASS_URL = "https://overpass-api.de/api/interpreter"
 OSM_SUFFIXES = (".osm", ".osm.xml", ".xml", ".osm.gz", ".osm.xml.gz")
@@ -107,6 +106,13 @@ class OsmCleaning:
     #: OSM stop signs: (node id, lon, lat)
     stop_signs: list[tuple[str, float, float]] = field(default_factory=list)
     bounds: tuple[float, float, float, float] | None = None  # minlat, minlon, maxlat, maxlon
+    #: the nodes' extent, same order: where the map is when the extract has no <bounds>
+    node_bounds: tuple[float, float, float, float] | None = None
+
+    def lonlat_box(self) -> LonLatBox | None:
+        """(west, south, east, north) of the extract: its <bounds>, else its nodes' extent."""
+        b = self.bounds or self.node_bounds
+        return None if b is None else (b[1], b[0], b[3], b[2])
 
 
 def clean_osm(src: Path, dst: Path, max_xml_mb: float = MAX_OSM_XML_MB) -> OsmCleaning:
@@ -128,8 +134,15 @@ def clean_osm(src: Path, dst: Path, max_xml_mb: float = MAX_OSM_XML_MB) -> OsmCl
         info.ways += 1
         if any(t.get("k") == "highway" for t in way.findall("tag")):
             on_highway.update(nd.get("ref") for nd in way.findall("nd"))
+    lat_lo = lon_lo = math.inf
+    lat_hi = lon_hi = -math.inf
     for node in root.iter("node"):
         info.nodes += 1
+        try:
+            lat, lon = float(node.get("lat")), float(node.get("lon"))
+            lat_lo, lat_hi, lon_lo, lon_hi = min(lat_lo, lat), max(lat_hi, lat), min(lon_lo, lon), max(lon_hi, lon)
+        except (TypeError, ValueError):
+            pass  # a node without a position (an OSM change file's deletion): no extent from it
         tags = {t.get("k"): t for t in node.findall("tag")}
         hw = tags.get("highway")
         if hw is None:
@@ -148,6 +161,8 @@ def clean_osm(src: Path, dst: Path, max_xml_mb: float = MAX_OSM_XML_MB) -> OsmCl
             info.bounds = None
     if info.nodes == 0:
         raise OsmError(f"{src}: the extract has no nodes (empty download or wrong bbox?)")
+    if lat_lo <= lat_hi:
+        info.node_bounds = (lat_lo, lon_lo, lat_hi, lon_hi)
     ET.ElementTree(root).write(dst, encoding="utf-8", xml_declaration=True)
     return info
 
@@ -231,33 +246,12 @@ def stop_patch_xml(edges: list) -> tuple[str, str]:
 
 # --------------------------------------------------------------------------- import
 @dataclass
-class OsmImportResult:
-    name: str
-    net_file: Path
-    map_dir: Path
-    grid: OccupancyGrid
-    lint: NetLint
-    netconvert_s: float
-    raster_s: float
-    total_s: float
-    cleaning: OsmCleaning
-    netconvert_warnings: int = 0
+class OsmImportResult(NetImportResult):
+    cleaning: OsmCleaning = field(default_factory=OsmCleaning)
 
-    def report_lines(self) -> list[str]:
-        g = self.grid
-        counts = np.bincount(g.codes.ravel(), minlength=8)
-        kinds = {3: "light", 4: "stop", 7: "speed"}
-        zone_counts = ", ".join(f"{sum(1 for z in g.zones if z.code == c)} {n}" for c, n in kinds.items())
-        return [
-            f"net:  {self.net_file}  (netconvert {self.netconvert_s:.2f} s, {self.netconvert_warnings} warnings)",
-            f"grid: {self.map_dir}  {g.width} x {g.height} cells at {g.resolution_m} m "
-            f"(rasterised in {self.raster_s:.2f} s); road {counts[1]}, crosswalk {counts[2]}, light {counts[3]}, "
-            f"stop {counts[4]}, speed {counts[7]} cells; zones: {zone_counts}",
-            *("lint: " + s for s in self.lint.lines()),
-            f"cleaned: {len(self.cleaning.orphan_crossings_untagged)} orphan crossing node(s) untagged, "
-            f"{len(self.cleaning.stop_signs)} OSM stop sign(s)",
-            f"total {self.total_s:.2f} s",
-        ]
+    def extra_lines(self) -> list[str]:
+        return [f"cleaned: {len(self.cleaning.orphan_crossings_untagged)} orphan crossing node(s) untagged, "
+                f"{len(self.cleaning.stop_signs)} OSM stop sign(s)"]
 
 
 def check_osm_path(path: Path) -> Path:
@@ -274,11 +268,13 @@ def check_osm_path(path: Path) -> Path:
 
 def import_osm(osm_file: str | Path, name: str, *, resolution_m: float = 0.2, out_root: str | Path | None = None,
                crop_to_bounds: bool = False, raster: RasterOptions | None = None,
-               max_xml_mb: float = MAX_OSM_XML_MB) -> OsmImportResult:
+               max_xml_mb: float = MAX_OSM_XML_MB, lefthand: bool | None = None) -> OsmImportResult:
     """OSM extract -> ``<root>/sumo_nets/NAME/NAME.net.xml`` and ``<root>/maps/NAME/`` (grid with linked zones).
 
     ``out_root`` defaults to the project root. Both folders are built aside and moved into place only
     when everything succeeded. An extract of more than ``max_xml_mb`` of XML (after gunzip) is refused.
+    ``lefthand``: True / False for a left- / right-hand net; None chooses from the extract's bounds
+    (:mod:`.traffic_side`).
     """
     t0 = time.perf_counter()
     targets = ImportTargets.under(name, out_root, error=OsmError)
@@ -290,9 +286,10 @@ def import_osm(osm_file: str | Path, name: str, *, resolution_m: float = 0.2, ou
         cleaning = clean_osm(src, clean_src, max_xml_mb)
         types = tmp / "campus.typ.xml"
         types.write_text(CAMPUS_TYPES_XML)
+        side = choose_traffic_side(lefthand, cleaning.lonlat_box())
+        options = [*NETCONVERT_OSM_OPTIONS, *(["--lefthand"] if side.lefthand else [])]
         args = ["--osm-files", str(clean_src),
-                "--type-files", f"{home / 'data' / 'typemap' / 'osmNetconvert.typ.xml'},{types}",
-                *NETCONVERT_OSM_OPTIONS]
+                "--type-files", f"{home / 'data' / 'typemap' / 'osmNetconvert.typ.xml'},{types}", *options]
         if crop_to_bounds:
             if cleaning.bounds is None:
                 raise OsmError(f"{src}: no <bounds> element to crop to; drop --crop")
@@ -314,39 +311,25 @@ def import_osm(osm_file: str | Path, name: str, *, resolution_m: float = 0.2, ou
                                   what=f"net of {src.name} with its stop signs",
                                   header_options=[*args, "then", "stop-sign patch (priority_stop)"])
             net = read_net(net_build)
-        min_width = math.ceil(min_car_lane_width_m() * 100.0 - 1e-9) / 100.0  # netconvert writes centimetres
-        narrow = narrow_car_lanes(net, min_width)
-        if narrow:  # third pass: OSM width tags narrower than the car needs, widened to exactly that
-            (tmp / "widen.edg.xml").write_text(widening_patch_xml(narrow, min_width))
-            before = tmp / "before_widening.net.xml"
-            net_build.replace(before)
-            log += run_netconvert(["-s", str(before), "--edge-files", str(tmp / "widen.edg.xml")], net_build,
-                                  what=f"net of {src.name} with its narrow car lanes widened",
-                                  header_options=[*args, "then", f"car lanes widened to {min_width:.3f} m"])
-            net = read_net(net_build)
+        # third pass: OSM width tags narrower than the car needs, widened to exactly that
+        widening = widen_narrow_lanes(build, net, what=f"net of {src.name}", header_options=args)
+        net, log = widening.net, log + widening.log
         netconvert_s = time.perf_counter() - t_nc
         build.write_netconvert_log(log)
-        t_r = time.perf_counter()
         opt = raster or RasterOptions()
-        opt.resolution_m = resolution_m
         # every OSM stop sign is a stop zone, also where SUMO needs no stop state (no crossing traffic)
         opt.stop_lanes = sorted(set(opt.stop_lanes) | {l.getID() for e in stops for l in e.getLanes()
                                                        if is_car_lane(l)})
-        grid = rasterise_net(net, opt, name=name, source={
+        written = write_map(build, net, resolution_m=resolution_m, raster=opt, traffic_side=side, source={
             "kind": "osm", "file": src.name, "net": f"sumo_nets/{name}/{name}.net.xml",
-            "netconvert_options": list(NETCONVERT_OSM_OPTIONS) + (["--keep-edges.in-geo-boundary"] if crop_to_bounds else []),
-            "attribution": "(c) OpenStreetMap contributors, ODbL"})
-        lint = record_lint(grid, net, lanes_widened=len(narrow), widened_to_m=min_width)
-        grid.save(build.map_dir)
-        raster_s = time.perf_counter() - t_r
-        build.write_record({
-            "source": src.name, "lint": lint.to_json(), "netconvert_s": round(netconvert_s, 3),
-            "raster_s": round(raster_s, 3), "resolution_m": resolution_m,
+            "netconvert_options": options + (["--keep-edges.in-geo-boundary"] if crop_to_bounds else []),
+            "attribution": "(c) OpenStreetMap contributors, ODbL"}, widening=widening, record={
+            "source": src.name, "netconvert_s": round(netconvert_s, 3),
             "orphan_crossings_untagged": cleaning.orphan_crossings_untagged,
             "stop_signs": [s[0] for s in cleaning.stop_signs],
             "attribution": "(c) OpenStreetMap contributors, ODbL"})
         build.publish()
-    warnings = sum(1 for line in log.splitlines() if line.startswith("Warning"))
     return OsmImportResult(name=name, net_file=targets.net_file, map_dir=targets.map_dir,
-                           grid=grid, lint=lint, netconvert_s=netconvert_s, raster_s=raster_s,
-                           total_s=time.perf_counter() - t0, cleaning=cleaning, netconvert_warnings=warnings)
+                           grid=written.grid, lint=written.lint, netconvert_s=netconvert_s, raster_s=written.raster_s,
+                           total_s=time.perf_counter() - t0, cleaning=cleaning,
+                           netconvert_warnings=count_warnings(log), traffic_side=side)
