@@ -15,7 +15,8 @@ app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="gnc-cosim: closed-loop GNC co-simulation of an autonomous electric car.",
                   epilog="Exit codes: 0 done, 2 bad input (the message names the field and the fix), "
                          "3 a part is missing, 4 a node failed, 130 interrupted (Ctrl-C), 143 stopped (SIGTERM). A tour: README.md.")
-import_app = typer.Typer(no_args_is_help=True, help="Import a map: OSM extract, drawn map, or a seed map folder.")
+import_app = typer.Typer(no_args_is_help=True, help="Import a map: OSM extract, SUMO net or configuration, drawn map, "
+                                                   "or a seed map folder.")
 app.add_typer(import_app, name="import")
 
 
@@ -225,6 +226,7 @@ def import_osm(
     force: Annotated[bool, typer.Option(help="replace an existing map (and net) of that name")] = False,
     max_osm_mb: Annotated[float, typer.Option(help="refuse more OSM XML than this, MB after gunzip (a gzip bomb)",
                                               min=0.001)] = 256.0,
+    lefthand: Annotated[Optional[bool], typer.Option("--lefthand/--righthand", help=LEFTHAND_HELP)] = None,
 ) -> None:
     """OSM extract -> sumo_nets/NAME (netconvert) and maps/NAME (rasterised grid). With --bbox, FILE is where the download goes."""
     from cosim.world.osm import download_overpass, import_osm, parse_bbox
@@ -237,7 +239,69 @@ def import_osm(
     from cosim.world.net_raster import RasterOptions
 
     result = import_osm(file, name, resolution_m=resolution, out_root=out_root, crop_to_bounds=crop,
-                        raster=RasterOptions(speed_zone_below_kmh=speed_zone_below), max_xml_mb=max_osm_mb)
+                        raster=RasterOptions(speed_zone_below_kmh=speed_zone_below), max_xml_mb=max_osm_mb,
+                        lefthand=lefthand)
+    for line in result.report_lines():
+        typer.echo(line)
+
+
+#: the --lefthand/--righthand flag of the net-building imports
+LEFTHAND_HELP = ("build a left-hand (--lefthand, netconvert's lefthand option) or right-hand net; default: chosen "
+                 "from the map's location (left-hand inside a left-hand-traffic country of "
+                 "cosim/world/data/lefthand_countries.json; a net that is already left-hand stays so)")
+
+
+IMPORT_NET_HELP = (
+    "An existing SUMO net -> sumo_nets/NAME (the net as it is) and maps/NAME (rasterised grid, lint).\n\n"
+    "The net is copied unchanged unless it must go to the other side of the road or has car lanes too narrow "
+    "for the car (then netconvert converts or patches it). Scenarios on the map drive its lanes, lights and "
+    "crossings as SUMO defines them.")
+IMPORT_SUMOCFG_HELP = (
+    "A SUMO configuration -> the map of its net (as `import net`); every run on the map loads its route and "
+    "additional files.\n\n"
+    "The route files (vehicles, persons: the traffic) and additional files (TLS programs, vehicle types, ...) "
+    "are copied to sumo_nets/NAME/sumo/ and listed in sumo_nets/NAME/sumo_material.json; a scenario on the map "
+    "gets them on top of its own traffic. The scenario's simulation.dt_s and simulation.seed win over the "
+    "configuration's step-length and seed; its begin/end times and other options are not taken (the import "
+    "lists them).")
+
+
+@import_app.command("net", help=IMPORT_NET_HELP)
+def import_net(
+    file: Annotated[Path, typer.Argument(help="a SUMO network, .net.xml or .net.xml.gz (netedit, netgenerate, netconvert)")],
+    name: Annotated[str, typer.Option(help="name of the map (sumo_nets/NAME, maps/NAME)")],
+    resolution: Annotated[float, typer.Option(help="grid resolution, m per cell")] = 0.2,
+    out_root: Annotated[Optional[Path], typer.Option(help="write DIR/sumo_nets/NAME and DIR/maps/NAME (default: the project)")] = None,
+    speed_zone_below: Annotated[float, typer.Option(help="lanes slower than this (km/h) become speed-limit zones")] = 20.0,
+    force: Annotated[bool, typer.Option(help="replace an existing map (and net) of that name")] = False,
+    lefthand: Annotated[Optional[bool], typer.Option("--lefthand/--righthand", help=LEFTHAND_HELP)] = None,
+) -> None:
+    from cosim.world.net_raster import RasterOptions
+    from cosim.world.sumo_import import import_net as run_import
+
+    _refuse_overwrite(name, out_root, force)
+    result = run_import(file, name, resolution_m=resolution, out_root=out_root, lefthand=lefthand,
+                        raster=RasterOptions(speed_zone_below_kmh=speed_zone_below))
+    for line in result.report_lines():
+        typer.echo(line)
+
+
+@import_app.command("sumocfg", help=IMPORT_SUMOCFG_HELP)
+def import_sumocfg(
+    file: Annotated[Path, typer.Argument(help="a SUMO configuration (.sumocfg): its net, route and additional files")],
+    name: Annotated[str, typer.Option(help="name of the map (sumo_nets/NAME, maps/NAME)")],
+    resolution: Annotated[float, typer.Option(help="grid resolution, m per cell")] = 0.2,
+    out_root: Annotated[Optional[Path], typer.Option(help="write DIR/sumo_nets/NAME and DIR/maps/NAME (default: the project)")] = None,
+    speed_zone_below: Annotated[float, typer.Option(help="lanes slower than this (km/h) become speed-limit zones")] = 20.0,
+    force: Annotated[bool, typer.Option(help="replace an existing map (and net) of that name")] = False,
+    lefthand: Annotated[Optional[bool], typer.Option("--lefthand/--righthand", help=LEFTHAND_HELP)] = None,
+) -> None:
+    from cosim.world.net_raster import RasterOptions
+    from cosim.world.sumo_import import import_sumocfg as run_import
+
+    _refuse_overwrite(name, out_root, force)
+    result = run_import(file, name, resolution_m=resolution, out_root=out_root, lefthand=lefthand,
+                        raster=RasterOptions(speed_zone_below_kmh=speed_zone_below))
     for line in result.report_lines():
         typer.echo(line)
 

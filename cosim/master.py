@@ -51,6 +51,7 @@ from cosim.vehicle import open_vehicle, resolve_fmu_path
 from cosim.vehicle.fmu import sweep_stale_unzip_dirs
 from cosim.world.grid import OccupancyGrid
 from cosim.world.lane_network import load_lane_network
+from cosim.world.sumo_material import SumoMaterial, load_sumo_material
 from cosim.world.state import ControlCommand, Estimate, ReferencePath, TrafficSnapshot, VehicleState
 
 DEFAULT_SCENARIO = "campus_lights_stops"
@@ -160,6 +161,8 @@ class Master:
         self.grid: OccupancyGrid | None = None
         self.net_file: Path | None = None
         self.fmu_file: Path | None = None
+        #: the map's own SUMO route and additional files (`cosim import sumocfg`), loaded on top of the scenario's
+        self.sumo_material: SumoMaterial | None = None
         self._grid_msg: GridMessage | None = None
         # the parts in this process
         self.bridge: SumoBridge | None = None
@@ -193,7 +196,9 @@ class Master:
             raise ScenarioError(f"{sc.name}: map {sc.map!r}: {e}") from None
         self.net_file = resolve_net_file(sc, self.scenario_dir)
         self.fmu_file = resolve_fmu_path(sc.vehicle.fmu, sc.vehicle.fmi_version, self.scenario_dir)
-        self.record.run_id = compute_run_id(sc, self.map_dir, self.net_file, self.fmu_file, self.record.versions)
+        self.sumo_material = load_sumo_material(self.net_file)
+        self.record.run_id = compute_run_id(sc, self.map_dir, self.net_file, self.fmu_file, self.record.versions,
+                                            self.sumo_material.files if self.sumo_material is not None else ())
 
     def _node_setup(self, **extra) -> NodeSetup:
         return NodeSetup(scenario=scenario_to_dict(self.sc), grid=self._grid_msg,
@@ -254,7 +259,9 @@ class Master:
         rec.initial_energy_J = float(self.state.energy_J)
         if self.net_file is not None:
             self.bridge = SumoBridge(self.net_file, self.grid, sc, scenario_dir=self.scenario_dir,
-                                     out_dir=self.out_dir / "sumo", gui=self.opt.gui)
+                                     out_dir=self.out_dir / "sumo", gui=self.opt.gui,
+                                     extra_sumo_args=tuple(self.sumo_material.sumo_args() if self.sumo_material
+                                                           else ()))
             self.bridge.start(path.xy, self.state)
         else:
             rec.warnings.append(f"map {sc.map!r} has no SUMO net (sumo_nets/{Path(sc.map).name}/): "

@@ -12,9 +12,11 @@ import json
 import sys
 from importlib import metadata
 from pathlib import Path
+from typing import Sequence
 
 from cosim.scenario import Scenario, resolve_map_dir, resolve_net_file, scenario_to_dict
 from cosim.vehicle import resolve_fmu_path
+from cosim.world.sumo_material import load_sumo_material
 
 #: the distributions whose versions shape a run's numbers
 VERSIONED_DISTRIBUTIONS = ("gnc-cosim", "numpy", "scipy", "fmpy", "eclipse-sumo", "libsumo", "eclipse-zenoh",
@@ -43,10 +45,11 @@ def package_versions() -> dict[str, str]:
 
 
 def compute_run_id(sc: Scenario, map_dir: Path, net_file: Path | None, fmu_file: Path | None,
-                   versions: dict[str, str] | None = None) -> str:
+                   versions: dict[str, str] | None = None, sumo_files: Sequence[Path] = ()) -> str:
     """Hash of what determines the run's numbers: scenario (transport aside), map, net, FMU, seed, versions.
 
-    ``versions``: :func:`package_versions`, when the caller has them already.
+    ``versions``: :func:`package_versions`, when the caller has them already. ``sumo_files``: the
+    map's SUMO material (route and additional files) that SUMO loads, in load order.
     """
     h = hashlib.sha256()
     d = scenario_to_dict(sc)
@@ -57,6 +60,9 @@ def compute_run_id(sc: Scenario, map_dir: Path, net_file: Path | None, fmu_file:
         _file_digest(h, map_dir / name)
     _file_digest(h, net_file)
     _file_digest(h, fmu_file)
+    for f in sumo_files:  # none on most maps: their ids stay as they were
+        h.update(Path(f).name.encode())
+        _file_digest(h, f)
     h.update(str(sc.simulation.seed).encode())
     h.update(json.dumps(package_versions() if versions is None else versions, sort_keys=True).encode())
     return h.hexdigest()[:16]
@@ -64,5 +70,8 @@ def compute_run_id(sc: Scenario, map_dir: Path, net_file: Path | None, fmu_file:
 
 def run_id_for(sc: Scenario, scenario_dir: Path | None, versions: dict[str, str] | None = None) -> str:
     """The id a run of ``sc`` will get, before it runs (its map, net and FMU resolved as the master does)."""
-    return compute_run_id(sc, resolve_map_dir(sc, scenario_dir), resolve_net_file(sc, scenario_dir),
-                          resolve_fmu_path(sc.vehicle.fmu, sc.vehicle.fmi_version, scenario_dir), versions)
+    net_file = resolve_net_file(sc, scenario_dir)
+    material = load_sumo_material(net_file)
+    return compute_run_id(sc, resolve_map_dir(sc, scenario_dir), net_file,
+                          resolve_fmu_path(sc.vehicle.fmu, sc.vehicle.fmi_version, scenario_dir), versions,
+                          material.files if material is not None else ())

@@ -8,6 +8,8 @@ by a stop sign at node 9, and a 10 km/h service road through node 6.
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 LAT0, LON0 = 38.7368, -9.1398
@@ -28,14 +30,16 @@ CROSSROADS_WAYS: list[tuple[int, list[int], dict[str, str]]] = [
 ]
 
 
-def local_to_latlon(x: float, y: float) -> tuple[float, float]:
-    lat = LAT0 + y / 111320.0
-    lon = LON0 + x / (111320.0 * math.cos(math.radians(LAT0)))
+def local_to_latlon(x: float, y: float, origin: tuple[float, float] = (LAT0, LON0)) -> tuple[float, float]:
+    lat0, lon0 = origin
+    lat = lat0 + y / 111320.0
+    lon = lon0 + x / (111320.0 * math.cos(math.radians(lat0)))
     return lat, lon
 
 
-def osm_xml(nodes: dict[int, tuple[float, float, dict[str, str]]], ways) -> str:
-    lat_lon = {i: local_to_latlon(x, y) for i, (x, y, _) in nodes.items()}
+def osm_xml(nodes: dict[int, tuple[float, float, dict[str, str]]], ways,
+            origin: tuple[float, float] = (LAT0, LON0)) -> str:
+    lat_lon = {i: local_to_latlon(x, y, origin) for i, (x, y, _) in nodes.items()}
     lats = [v[0] for v in lat_lon.values()]
     lons = [v[1] for v in lat_lon.values()]
     out = ['<?xml version="1.0" encoding="UTF-8"?>', '<osm version="0.6" generator="gnc-cosim tests">',
@@ -57,7 +61,8 @@ def write_crossroads_osm(folder: Path, name: str = "crossroads.osm") -> Path:
     return p
 
 
-def write_straight_osm(folder: Path, length_m: float = 400.0, name: str = "straight.osm") -> Path:
+def write_straight_osm(folder: Path, length_m: float = 400.0, name: str = "straight.osm",
+                       origin: tuple[float, float] = (LAT0, LON0)) -> Path:
     """A straight two-way residential road along +x (no sidewalks) with a side road north at its far end.
 
     (netconvert drops a road with no junction, hence the side road.)
@@ -66,5 +71,32 @@ def write_straight_osm(folder: Path, length_m: float = 400.0, name: str = "strai
     ways = [(100, [1, 2, 3], {"highway": "residential", "sidewalk": "no"}),
             (101, [2, 4], {"highway": "residential", "sidewalk": "no"})]
     p = Path(folder) / name
-    p.write_text(osm_xml(nodes, ways))
+    p.write_text(osm_xml(nodes, ways, origin))
     return p
+
+
+# --------------------------------------------------------------------------- SUMO's own tools
+def netgenerate(out: Path, *args: str) -> Path:
+    """Run SUMO's netgenerate (of the installed eclipse-sumo) writing ``out``."""
+    from cosim.world.sumo_tools import sumo_binary
+
+    subprocess.run([str(sumo_binary("netgenerate")), *args, "-o", str(out)], check=True, capture_output=True)
+    return Path(out)
+
+
+def grid_net(out: Path, *extra: str) -> Path:
+    """A 3 x 3 netgenerate grid, 100 m blocks (200 m x 200 m), one car lane each way, sidewalks and crossings,
+    every junction signalised. Junction names: A0 (0, 0) ... C2 (200, 200); the centre is B1."""
+    return netgenerate(out, "--grid", "--grid.number", "3", "--grid.length", "100", "--default.lanenumber", "1",
+                       "--sidewalks.guess", "--crossings.guess", "--default-junction-type", "traffic_light",
+                       "--seed", "1", *extra)
+
+
+def random_trips(net: Path, out: Path, *args: str) -> Path:
+    """Run SUMO's tools/randomTrips.py (found through SUMO_HOME) on ``net``; its trips file is ``out``."""
+    from cosim.world.sumo_tools import sumo_home
+
+    script = sumo_home() / "tools" / "randomTrips.py"
+    subprocess.run([sys.executable, str(script), "-n", str(net), "-o", str(out), *args], check=True,
+                   capture_output=True, cwd=Path(out).parent)
+    return Path(out)

@@ -1,0 +1,160 @@
+"""Real runs on maps imported from SUMO's own material: a configuration's demand is the traffic (on top of
+the scenario's), and a left-hand net is driven on the left, in its lane."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+
+from cosim.master import RunOptions, run_scenario
+from cosim.run_identity import run_id_for
+from cosim.scenario import scenario_from_dict
+from cosim.world.net_lanes import read_net
+from cosim.world.sumo_import import import_net, import_sumocfg
+from cosim.world.sumo_material import load_sumo_material
+
+from sumo_helpers import grid_net, random_trips
+
+#: the centre junction's TLS program that the configuration's additional file brings
+CFG_PROGRAM = """<additional>
+    <tlLogic id="B1" type="static" programID="cfg" offset="0">
+        <phase duration="12" state="gGggrrrrgGggrrrrrGrG"/>
+        <phase duration="3"  state="gGggrrrrgGggrrrrrrrr"/>
+        <phase duration="3"  state="yyyyrrrryyyyrrrrrrrr"/>
+        <phase duration="12" state="rrrrgGggrrrrgGggGrGr"/>
+        <phase duration="3"  state="rrrrgGggrrrrgGggrrrr"/>
+        <phase duration="3"  state="rrrryyyyrrrryyyyrrrr"/>
+    </tlLogic>
+</additional>
+"""
+
+
+def quick(out, **kw) -> RunOptions:
+    return RunOptions(transport="inprocess", out=out, progress=False, plots=False, animation=False, **kw)
+
+
+def scenario(map_dir, checkpoints, start_deg, end_deg, **sections):
+    return scenario_from_dict({"name": "sumo_material", "map": str(map_dir),
+                               "route": {"checkpoints": checkpoints, "start_heading_deg": start_deg,
+                                         "end_heading_deg": end_deg},
+                               "simulation": {"end_time_s": 150.0, **sections.pop("simulation", {})}, **sections})
+
+
+def side_offsets_m(net_file, log_xy, log_theta, log_v, junction_clearance_m=12.0):
+    """Signed distance of the car from the road's axis (node to node), left of its heading positive,
+    for samples under way and clear of every junction."""
+    net = read_net(net_file)
+    axes = [(np.asarray(e.getFromNode().getCoord(), float), np.asarray(e.getToNode().getCoord(), float))
+            for e in net.getEdges() if not e.getFunction()]
+    nodes = np.array([n.getCoord() for n in net.getNodes()], float)
+    out = []
+    for (x, y), th, v in zip(log_xy, log_theta, log_v):
+        p = np.array([x, y])
+        if v < 1.0 or np.min(np.hypot(*(nodes - p).T)) < junction_clearance_m:
+            continue
+        feet = []
+        for a, b in axes:
+            d = b - a
+            t = np.clip(np.dot(p - a, d) / np.dot(d, d), 0.0, 1.0)
+            feet.append(a + t * d)
+        foot = min(feet, key=lambda f: float(np.hypot(*(p - f))))
+        heading = np.array([np.cos(th), np.sin(th)])
+        r = p - foot
+        out.append(float(heading[0] * r[1] - heading[1] * r[0]))
+    return np.array(out)
+
+
+@pytest.fixture(scope="module")
+def cfg_map(tmp_path_factory):
+    """A configuration made with SUMO's tools: netgenerate grid, randomTrips cars and walkers, a TLS program."""
+    folder = tmp_path_factory.mktemp("sumocfg")
+    net = grid_net(folder / "grid.net.xml")
+    random_trips(net, folder / "trips.xml", "-r", str(folder / "cars.rou.xml"), "-e", "120", "-p", "4",
+                 "--seed", "3", "--prefix", "cfgcar")
+    random_trips(net, folder / "walks.rou.xml", "--pedestrians", "-e", "120", "-p", "8", "--seed", "4",
+                 "--prefix", "cfgped")
+    (folder / "tls.add.xml").write_text(CFG_PROGRAM)
+    cfg = folder / "demo.sumocfg"
+    cfg.write_text("""<configuration>
+    <input><net-file value="grid.net.xml"/><route-files value="cars.rou.xml,walks.rou.xml"/>
+           <additional-files value="tls.add.xml"/></input>
+    <time><begin value="0"/><end value="300"/><step-length value="0.5"/></time>
+    <random_number><seed value="42"/></random_number>
+</configuration>
+""")
+    return import_sumocfg(cfg, "demo", out_root=folder / "out")
+
+
+def test_a_configurations_vehicles_and_persons_are_the_traffic_and_the_ego_reaches_its_goal(cfg_map, tmp_path):
+    # east along the middle road through the signalised centre junction B1, with the scenario's own demand on top
+    sc = scenario(cfg_map.map_dir, [[20.0, 98.4], [180.0, 98.4]], 0.0, 0.0,
+                  traffic={"vehicles_per_hour": 300.0}, simulation={"seed": 7, "dt_s": 0.1})
+    seen_vehicles: set[str] = set()
+    seen_persons: set[str] = set()
+    sumo_view: dict[str, object] = {}
+
+    def watch(master, tick, phase):
+        if phase != "traffic":
+            return
+        seen_vehicles.update(master.snapshot.vehicle_ids)
+        seen_persons.update(master.snapshot.person_ids)
+        if tick == 0:
+            api = master.bridge.api
+            sumo_view.update(dt=api.simulation.getDeltaT(), program=api.trafficlight.getProgram("B1"))
+
+    res = run_scenario(sc, tmp_path, quick(tmp_path / "run", tick_observer=watch))
+    s = res.summary
+    assert res.reached_goal and s["collisions"] == 0 and s["contacts"] == []
+    assert s["lane_offset_rms_m"] < 0.2
+    config_cars = {v for v in seen_vehicles if v.startswith("cfgcar")}
+    config_walkers = {p for p in seen_persons if p.startswith("cfgped")}
+    scenario_cars = {v for v in seen_vehicles if v.startswith("veh")}
+    assert len(config_cars) >= 5 and len(config_walkers) >= 2, (seen_vehicles, seen_persons)
+    assert scenario_cars, seen_vehicles             # the scenario's own demand, on top of the configuration's
+    assert sumo_view == {"dt": pytest.approx(0.1), "program": "cfg"}  # dt_s wins; the config's TLS program runs
+    sumo_options = (tmp_path / "run" / "sumo" / "sumo_tripinfo.xml").read_text().split("-->")[0]  # its header
+    assert '<seed value="7"/>' in sumo_options and '<step-length value="0.1"/>' in sumo_options
+    assert '<seed value="42"/>' not in sumo_options and '<step-length value="0.5"/>' not in sumo_options
+    # the run id is the hash of what SUMO loads: a changed route file is another run
+    material = load_sumo_material(cfg_map.net_file)
+    before = run_id_for(sc, tmp_path)
+    assert s["run_id"] == before
+    route = material.folder / material.route_files[0]
+    saved = route.read_bytes()
+    try:
+        route.write_bytes(saved.replace(b'depart="0.00"', b'depart="1.00"', 1))
+        assert route.read_bytes() != saved and run_id_for(sc, tmp_path) != before
+    finally:
+        route.write_bytes(saved)
+    assert run_id_for(sc, tmp_path) == before
+    # and the right-hand grid is driven on the right: the side check below tells the sides apart
+    log = np.genfromtxt(tmp_path / "run" / "log.csv", delimiter=",", names=True, usecols=(2, 3, 4, 6))
+    side = side_offsets_m(cfg_map.net_file, np.column_stack([log["x_m"], log["y_m"]]), log["theta_rad"], log["v_mps"])
+    assert len(side) > 100 and np.all(side < -1.0) and np.all(side > -2.2)
+
+
+@pytest.fixture(scope="module")
+def left_map(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("lefthand")
+    net = grid_net(folder / "left.net.xml", "--lefthand")
+    return import_net(net, "left", out_root=folder / "out")
+
+
+def test_a_left_hand_net_is_driven_on_the_left_in_lane_through_both_turns(left_map, tmp_path):
+    assert left_map.traffic_side.lefthand
+    # east on the middle road (its eastbound lane north of the axis), the far-side turn (right, across the
+    # oncoming lane) at B1 south, the near-side turn (left) at B0 east: y = +1.6 is the eastbound lane there
+    sc = scenario(left_map.map_dir, [[20.0, 101.6], [101.6, 50.0], [180.0, 1.6]], 0.0, 0.0)
+    res = run_scenario(sc, tmp_path, quick(tmp_path / "run"))
+    s = res.summary
+    assert res.reached_goal and s["collisions"] == 0 and s["contacts"] == [], s["contacts"]
+    assert s["lane_offset_rms_m"] < 0.15 and s["lane_offset_max_m"] < 0.5
+    assert s["plan"]["distance_m"] == pytest.approx(262.0, abs=8.0)
+    log = np.genfromtxt(tmp_path / "run" / "log.csv", delimiter=",", names=True, usecols=(2, 3, 4, 6))
+    side = side_offsets_m(left_map.net_file, np.column_stack([log["x_m"], log["y_m"]]), log["theta_rad"],
+                          log["v_mps"])
+    assert len(side) > 150 and np.all(side > 1.0) and np.all(side < 2.2)  # on the left of the axis, in lane
+    assert abs(float(np.median(side)) - 1.6) < 0.1
+    shutil.rmtree(tmp_path / "run")
