@@ -266,44 +266,40 @@ IMPORT_SUMOCFG_HELP = (
     "lists them).")
 
 
-@import_app.command("net", help=IMPORT_NET_HELP)
-def import_net(
-    file: Annotated[Path, typer.Argument(help="a SUMO network, .net.xml or .net.xml.gz (netedit, netgenerate, netconvert)")],
-    name: Annotated[str, typer.Option(help="name of the map (sumo_nets/NAME, maps/NAME)")],
-    resolution: Annotated[float, typer.Option(help="grid resolution, m per cell")] = 0.2,
-    out_root: Annotated[Optional[Path], typer.Option(help="write DIR/sumo_nets/NAME and DIR/maps/NAME (default: the project)")] = None,
-    speed_zone_below: Annotated[float, typer.Option(help="lanes slower than this (km/h) become speed-limit zones")] = 20.0,
-    force: Annotated[bool, typer.Option(help="replace an existing map (and net) of that name")] = False,
-    lefthand: Annotated[Optional[bool], typer.Option("--lefthand/--righthand", help=LEFTHAND_HELP)] = None,
-) -> None:
-    from cosim.world.net_raster import RasterOptions
-    from cosim.world.sumo_import import import_net as run_import
+def _sumo_import_command(importer: str, file_help: str):
+    """The `cosim import net|sumocfg` command calling ``cosim.world.sumo_import.<importer>`` (same options)."""
 
-    _refuse_overwrite(name, out_root, force)
-    result = run_import(file, name, resolution_m=resolution, out_root=out_root, lefthand=lefthand,
-                        raster=RasterOptions(speed_zone_below_kmh=speed_zone_below))
-    for line in result.report_lines():
-        typer.echo(line)
+    def command(
+        file: Path,
+        name: Annotated[str, typer.Option(help="name of the map (sumo_nets/NAME, maps/NAME)")],
+        resolution: Annotated[float, typer.Option(help="grid resolution, m per cell")] = 0.2,
+        out_root: Annotated[Optional[Path], typer.Option(
+            help="write DIR/sumo_nets/NAME and DIR/maps/NAME (default: the project)")] = None,
+        speed_zone_below: Annotated[float, typer.Option(
+            help="lanes slower than this (km/h) become speed-limit zones")] = 20.0,
+        force: Annotated[bool, typer.Option(help="replace an existing map (and net) of that name")] = False,
+        lefthand: Annotated[Optional[bool], typer.Option("--lefthand/--righthand", help=LEFTHAND_HELP)] = None,
+    ) -> None:
+        from cosim.world import sumo_import
+        from cosim.world.net_raster import RasterOptions
+
+        _refuse_overwrite(name, out_root, force)
+        result = getattr(sumo_import, importer)(file, name, resolution_m=resolution, out_root=out_root,
+                                                lefthand=lefthand,
+                                                raster=RasterOptions(speed_zone_below_kmh=speed_zone_below))
+        for line in result.report_lines():
+            typer.echo(line)
+
+    # the annotations are strings (postponed evaluation) that typer resolves in this module's globals; the
+    # argument's own help is this call's, so it goes in as an object
+    command.__annotations__["file"] = Annotated[Path, typer.Argument(help=file_help)]
+    return command
 
 
-@import_app.command("sumocfg", help=IMPORT_SUMOCFG_HELP)
-def import_sumocfg(
-    file: Annotated[Path, typer.Argument(help="a SUMO configuration (.sumocfg): its net, route and additional files")],
-    name: Annotated[str, typer.Option(help="name of the map (sumo_nets/NAME, maps/NAME)")],
-    resolution: Annotated[float, typer.Option(help="grid resolution, m per cell")] = 0.2,
-    out_root: Annotated[Optional[Path], typer.Option(help="write DIR/sumo_nets/NAME and DIR/maps/NAME (default: the project)")] = None,
-    speed_zone_below: Annotated[float, typer.Option(help="lanes slower than this (km/h) become speed-limit zones")] = 20.0,
-    force: Annotated[bool, typer.Option(help="replace an existing map (and net) of that name")] = False,
-    lefthand: Annotated[Optional[bool], typer.Option("--lefthand/--righthand", help=LEFTHAND_HELP)] = None,
-) -> None:
-    from cosim.world.net_raster import RasterOptions
-    from cosim.world.sumo_import import import_sumocfg as run_import
-
-    _refuse_overwrite(name, out_root, force)
-    result = run_import(file, name, resolution_m=resolution, out_root=out_root, lefthand=lefthand,
-                        raster=RasterOptions(speed_zone_below_kmh=speed_zone_below))
-    for line in result.report_lines():
-        typer.echo(line)
+import_app.command("net", help=IMPORT_NET_HELP)(_sumo_import_command(
+    "import_net", "a SUMO network, .net.xml or .net.xml.gz (netedit, netgenerate, netconvert)"))
+import_app.command("sumocfg", help=IMPORT_SUMOCFG_HELP)(_sumo_import_command(
+    "import_sumocfg", "a SUMO configuration (.sumocfg): its net, route and additional files"))
 
 
 @import_app.command("drawing")

@@ -100,3 +100,47 @@ def random_trips(net: Path, out: Path, *args: str) -> Path:
     subprocess.run([sys.executable, str(script), "-n", str(net), "-o", str(out), *args], check=True,
                    capture_output=True, cwd=Path(out).parent)
     return Path(out)
+
+
+#: a TLS program for the grid's centre junction B1 (programID "cfg": shorter phases than netgenerate's)
+CENTRE_TLS_PROGRAM = """<additional>
+    <tlLogic id="B1" type="static" programID="cfg" offset="0">
+        <phase duration="12" state="gGggrrrrgGggrrrrrGrG"/>
+        <phase duration="3"  state="gGggrrrrgGggrrrrrrrr"/>
+        <phase duration="3"  state="yyyyrrrryyyyrrrrrrrr"/>
+        <phase duration="12" state="rrrrgGggrrrrgGggGrGr"/>
+        <phase duration="3"  state="rrrrgGggrrrrgGggrrrr"/>
+        <phase duration="3"  state="rrrryyyyrrrryyyyrrrr"/>
+    </tlLogic>
+</additional>
+"""
+
+
+def grid_demand(folder: Path, end_s: float = 120.0) -> Path:
+    """SUMO material for :func:`grid_net`, made with SUMO's tools in ``folder``: grid.net.xml, cars.rou.xml
+    (randomTrips + duarouter, ids cfgcar*, one every 4 s), walks.rou.xml (walkers cfgped*, one every 8 s)
+    and tls.add.xml (:data:`CENTRE_TLS_PROGRAM`). Returns the folder."""
+    folder = Path(folder)
+    net = grid_net(folder / "grid.net.xml")
+    random_trips(net, folder / "trips.xml", "-r", str(folder / "cars.rou.xml"), "-e", f"{end_s:g}", "-p", "4",
+                 "--seed", "3", "--prefix", "cfgcar")
+    random_trips(net, folder / "walks.rou.xml", "--pedestrians", "-e", f"{end_s:g}", "-p", "8", "--seed", "4",
+                 "--prefix", "cfgped")
+    (folder / "tls.add.xml").write_text(CENTRE_TLS_PROGRAM)
+    return folder
+
+
+def write_sumocfg(folder: Path, routes: str = "cars.rou.xml,walks.rou.xml", additional: str = "tls.add.xml",
+                  net: str | None = "grid.net.xml", name: str = "demo.sumocfg") -> Path:
+    """A SUMO configuration in ``folder`` naming those files, with a step length (0.5 s), seed (42), begin/end
+    and one processing option of its own."""
+    net_line = f'<net-file value="{net}"/>' if net else ""
+    p = Path(folder) / name
+    p.write_text(f"""<configuration>
+    <input>{net_line}<route-files value="{routes}"/><additional-files value="{additional}"/></input>
+    <time><begin value="0"/><end value="300"/><step-length value="0.5"/></time>
+    <random_number><seed value="42"/></random_number>
+    <processing><time-to-teleport value="100"/></processing>
+</configuration>
+""")
+    return p

@@ -15,21 +15,7 @@ from cosim.world.net_lanes import read_net
 from cosim.world.sumo_import import import_net, import_sumocfg
 from cosim.world.sumo_material import load_sumo_material
 
-from sumo_helpers import grid_net, random_trips
-
-#: the centre junction's TLS program that the configuration's additional file brings
-CFG_PROGRAM = """<additional>
-    <tlLogic id="B1" type="static" programID="cfg" offset="0">
-        <phase duration="12" state="gGggrrrrgGggrrrrrGrG"/>
-        <phase duration="3"  state="gGggrrrrgGggrrrrrrrr"/>
-        <phase duration="3"  state="yyyyrrrryyyyrrrrrrrr"/>
-        <phase duration="12" state="rrrrgGggrrrrgGggGrGr"/>
-        <phase duration="3"  state="rrrrgGggrrrrgGggrrrr"/>
-        <phase duration="3"  state="rrrryyyyrrrryyyyrrrr"/>
-    </tlLogic>
-</additional>
-"""
-
+from sumo_helpers import grid_demand, grid_net, write_sumocfg
 
 def quick(out, **kw) -> RunOptions:
     return RunOptions(transport="inprocess", out=out, progress=False, plots=False, animation=False, **kw)
@@ -69,22 +55,8 @@ def side_offsets_m(net_file, log_xy, log_theta, log_v, junction_clearance_m=12.0
 @pytest.fixture(scope="module")
 def cfg_map(tmp_path_factory):
     """A configuration made with SUMO's tools: netgenerate grid, randomTrips cars and walkers, a TLS program."""
-    folder = tmp_path_factory.mktemp("sumocfg")
-    net = grid_net(folder / "grid.net.xml")
-    random_trips(net, folder / "trips.xml", "-r", str(folder / "cars.rou.xml"), "-e", "120", "-p", "4",
-                 "--seed", "3", "--prefix", "cfgcar")
-    random_trips(net, folder / "walks.rou.xml", "--pedestrians", "-e", "120", "-p", "8", "--seed", "4",
-                 "--prefix", "cfgped")
-    (folder / "tls.add.xml").write_text(CFG_PROGRAM)
-    cfg = folder / "demo.sumocfg"
-    cfg.write_text("""<configuration>
-    <input><net-file value="grid.net.xml"/><route-files value="cars.rou.xml,walks.rou.xml"/>
-           <additional-files value="tls.add.xml"/></input>
-    <time><begin value="0"/><end value="300"/><step-length value="0.5"/></time>
-    <random_number><seed value="42"/></random_number>
-</configuration>
-""")
-    return import_sumocfg(cfg, "demo", out_root=folder / "out")
+    folder = grid_demand(tmp_path_factory.mktemp("sumocfg"))
+    return import_sumocfg(write_sumocfg(folder), "demo", out_root=folder / "out")
 
 
 def test_a_configurations_vehicles_and_persons_are_the_traffic_and_the_ego_reaches_its_goal(cfg_map, tmp_path):

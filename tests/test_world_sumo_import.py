@@ -20,7 +20,7 @@ from cosim.world.sumocfg import read_sumocfg
 from cosim.world.traffic_side import choose_traffic_side, lefthand_country_of, net_is_lefthand
 
 from conftest import run_cli
-from sumo_helpers import grid_net, netgenerate, random_trips, write_straight_osm
+from sumo_helpers import grid_demand, grid_net, netgenerate, write_straight_osm, write_sumocfg
 
 #: (lat, lon) of places to build OSM extracts at
 LONDON = (51.5246, -0.1340)
@@ -125,16 +125,8 @@ def test_import_net_of_a_georeferenced_right_hand_net_in_london_goes_left(tmp_pa
 # --------------------------------------------------------------------------- import sumocfg
 @pytest.fixture(scope="module")
 def demand_files(tmp_path_factory):
-    """A netgenerate grid, randomTrips cars and walkers, and a TLS program for its centre junction (made once)."""
-    folder = tmp_path_factory.mktemp("demand")
-    net = grid_net(folder / "grid.net.xml")
-    random_trips(net, folder / "trips.xml", "-r", str(folder / "cars.rou.xml"), "-e", "60", "-p", "5",
-                 "--seed", "3", "--prefix", "cfgcar")
-    random_trips(net, folder / "walks.rou.xml", "--pedestrians", "-e", "60", "-p", "10", "--seed", "4",
-                 "--prefix", "cfgped")
-    (folder / "tls.add.xml").write_text('<additional><tlLogic id="B1" type="static" programID="cfg" offset="0">'
-                                        '<phase duration="10" state="GGGGGGGGGGGGGGGGGGGG"/></tlLogic></additional>')
-    return folder
+    """grid_demand's files, made once."""
+    return grid_demand(tmp_path_factory.mktemp("demand"))
 
 
 def _demand(folder, demand_files):
@@ -142,22 +134,9 @@ def _demand(folder, demand_files):
         shutil.copyfile(f, folder / f.name)
 
 
-def write_config(folder, routes="cars.rou.xml,walks.rou.xml", additional="tls.add.xml", net="grid.net.xml"):
-    net_line = f'<net-file value="{net}"/>' if net else ""
-    p = folder / "demo.sumocfg"
-    p.write_text(f"""<configuration>
-    <input>{net_line}<route-files value="{routes}"/><additional-files value="{additional}"/></input>
-    <time><begin value="0"/><end value="300"/><step-length value="0.5"/></time>
-    <random_number><seed value="42"/></random_number>
-    <processing><time-to-teleport value="100"/></processing>
-</configuration>
-""")
-    return p
-
-
 def test_import_sumocfg_copies_its_demand_beside_the_net(tmp_path, demand_files):
     _demand(tmp_path, demand_files)
-    cfg = read_sumocfg(write_config(tmp_path))
+    cfg = read_sumocfg(write_sumocfg(tmp_path))
     assert [p.name for p in cfg.route_files] == ["cars.rou.xml", "walks.rou.xml"]
     assert cfg.not_taken == {"begin": "0", "end": "300", "step-length": "0.5", "seed": "42", "time-to-teleport": "100"}
     r = import_sumocfg(cfg.path, "demo", out_root=tmp_path / "out")
@@ -188,10 +167,10 @@ def test_import_sumocfg_copies_its_demand_beside_the_net(tmp_path, demand_files)
 def test_bad_configurations_exit_2_naming_the_file(tmp_path, monkeypatch, capsys, demand_files, case, pattern):
     _demand(tmp_path, demand_files)
     (tmp_path / "broken.rou.xml").write_text("<routes>\n<vehicle id='a' depart='0'>\n</routes>\n")
-    cfg = {"no net": lambda: write_config(tmp_path, net=None),
-           "net missing": lambda: write_config(tmp_path, net="nowhere.net.xml"),
-           "route missing": lambda: write_config(tmp_path, routes="cars.rou.xml,ghost.rou.xml"),
-           "broken route": lambda: write_config(tmp_path, routes="broken.rou.xml"),
+    cfg = {"no net": lambda: write_sumocfg(tmp_path, net=None),
+           "net missing": lambda: write_sumocfg(tmp_path, net="nowhere.net.xml"),
+           "route missing": lambda: write_sumocfg(tmp_path, routes="cars.rou.xml,ghost.rou.xml"),
+           "broken route": lambda: write_sumocfg(tmp_path, routes="broken.rou.xml"),
            "broken config": lambda: (tmp_path / "demo.sumocfg").write_text("<configuration><input>")
            and tmp_path / "demo.sumocfg",
            "missing config": lambda: tmp_path / "absent.sumocfg"}[case]()
