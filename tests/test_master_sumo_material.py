@@ -117,9 +117,21 @@ def left_map(tmp_path_factory):
 def test_a_left_hand_net_is_driven_on_the_left_in_lane_through_both_turns(left_map, tmp_path):
     assert left_map.traffic_side.lefthand
     # east on the middle road (its eastbound lane north of the axis), the far-side turn (right, across the
-    # oncoming lane) at B1 south, the near-side turn (left) at B0 east: y = +1.6 is the eastbound lane there
-    sc = scenario(left_map.map_dir, [[20.0, 101.6], [101.6, 50.0], [180.0, 1.6]], 0.0, 0.0)
-    res = run_scenario(sc, tmp_path, quick(tmp_path / "run"))
+    # oncoming lane) at B1 south, the near-side turn (left) at B0 east: y = +1.6 is the eastbound lane there;
+    # SUMO's own cars and walkers about
+    sc = scenario(left_map.map_dir, [[20.0, 101.6], [101.6, 50.0], [180.0, 1.6]], 0.0, 0.0,
+                  traffic={"vehicles_per_hour": 300.0, "persons_per_hour": 200.0})
+    others: list[tuple[float, float, float, float]] = []  # SUMO vehicles: x, y, heading, speed
+
+    def watch(master, tick, phase):
+        snap = master.snapshot
+        if phase == "traffic" and len(snap.vehicle_ids):
+            fp = np.asarray(snap.vehicle_footprints)
+            front, rear = 0.5 * (fp[:, 0] + fp[:, 1]), 0.5 * (fp[:, 2] + fp[:, 3])
+            mid, d = 0.5 * (front + rear), front - rear
+            others.extend(zip(mid[:, 0], mid[:, 1], np.arctan2(d[:, 1], d[:, 0]), snap.vehicle_speed))
+
+    res = run_scenario(sc, tmp_path, quick(tmp_path / "run", tick_observer=watch))
     s = res.summary
     assert res.reached_goal and s["collisions"] == 0 and s["contacts"] == [], s["contacts"]
     assert s["lane_offset_rms_m"] < 0.15 and s["lane_offset_max_m"] < 0.5
@@ -129,4 +141,9 @@ def test_a_left_hand_net_is_driven_on_the_left_in_lane_through_both_turns(left_m
                           log["v_mps"])
     assert len(side) > 150 and np.all(side > 1.0) and np.all(side < 2.2)  # on the left of the axis, in lane
     assert abs(float(np.median(side)) - 1.6) < 0.1
+    # and SUMO's traffic keeps left too
+    o = np.asarray(others[::10], float)
+    traffic_side = side_offsets_m(left_map.net_file, o[:, :2], o[:, 2], o[:, 3])
+    assert len(traffic_side) > 50 and np.median(traffic_side) == pytest.approx(1.6, abs=0.1)
+    assert np.mean(traffic_side > 1.0) > 0.95
     shutil.rmtree(tmp_path / "run")

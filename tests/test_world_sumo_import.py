@@ -199,3 +199,20 @@ def test_import_net_cli_refuses_what_is_not_a_net(tmp_path, monkeypatch, capsys)
     assert code == 0 and "traffic: left-hand (--lefthand given)" in out
     assert (tmp_path / "out" / "sumo_nets" / "ok" / "ok.net.xml").is_file()
     assert not (tmp_path / "out" / "sumo_nets" / "ok" / MATERIAL_FILE).exists()
+
+
+def test_a_light_zone_without_a_straight_link_follows_the_near_side_turn(tmp_path):
+    """Southbound into the T junction B0 (no straight on): the near-side turn is east (left) on a left-hand
+    net, west (right) on a right-hand one; the zone's link index is that turn's."""
+    from cosim.world.net_raster import light_links
+
+    for lefthand, near_side_edge in ((True, "B0C0"), (False, "B0A0")):
+        net_file = grid_net(tmp_path / f"g{lefthand}.net.xml", *(["--lefthand"] if lefthand else []))
+        net = read_net(net_file)
+        lane = next(l for l in net.getEdge("B1B0").getLanes() if l.allows("passenger"))
+        links = {out.getEdge().getID(): idx for inl, out, idx in net.getTLS("B0").getConnections() if inl is lane}
+        assert set(links) >= {"B0C0", "B0A0"}
+        assert light_links(net, lefthand)[lane.getID()] == ("B0", links[near_side_edge])
+        r = import_net(net_file, f"g{lefthand}", out_root=tmp_path / "out")
+        zone = next(z for z in OccupancyGrid.load(r.map_dir).zones if z.name.endswith(lane.getID()))
+        assert (zone.tls_id, zone.link_index) == ("B0", links[near_side_edge])
