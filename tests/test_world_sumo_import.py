@@ -216,3 +216,21 @@ def test_a_light_zone_without_a_straight_link_follows_the_near_side_turn(tmp_pat
         r = import_net(net_file, f"g{lefthand}", out_root=tmp_path / "out")
         zone = next(z for z in OccupancyGrid.load(r.map_dir).zones if z.name.endswith(lane.getID()))
         assert (zone.tls_id, zone.link_index) == ("B0", links[near_side_edge])
+
+
+def test_a_gzipped_left_hand_net_and_the_osm_flag_on_the_command_line(tmp_path, monkeypatch, capsys):
+    import gzip
+
+    src = grid_net(tmp_path / "left.net.xml", "--lefthand")
+    gz = tmp_path / "left.net.xml.gz"
+    gz.write_bytes(gzip.compress(src.read_bytes()))
+    r = import_net(gz, "leftgz", out_root=tmp_path / "out")
+    assert r.traffic_side.lefthand and r.net_file.read_bytes() == src.read_bytes()  # gunzipped, as it is
+    osm = write_straight_osm(tmp_path, 200.0, origin=TOKYO)
+    code, out, _ = run_cli(monkeypatch, capsys, "import", "osm", str(osm), "--name", "tokyo",
+                           "--out-root", str(tmp_path / "out"))
+    assert code == 0 and "traffic: left-hand (the map's bounding box" in out and "Japan" in out
+    code, out, _ = run_cli(monkeypatch, capsys, "import", "osm", str(osm), "--name", "tokyo", "--force",
+                           "--out-root", str(tmp_path / "out"), "--righthand")
+    assert code == 0 and "traffic: right-hand (--righthand given)" in out
+    assert not net_is_lefthand(tmp_path / "out" / "sumo_nets" / "tokyo" / "tokyo.net.xml")

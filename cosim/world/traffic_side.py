@@ -10,6 +10,7 @@ bounding box (lon/lat) lies inside one of the boxes of ``data/lefthand_countries
 
 from __future__ import annotations
 
+import gzip
 import json
 import math
 import xml.etree.ElementTree as ET
@@ -99,9 +100,11 @@ def choose_traffic_side(requested: bool | None, bbox: LonLatBox | None) -> Traff
 
 def net_is_lefthand(net_file: str | Path) -> bool:
     """Does this SUMO net drive on the left (``lefthand="true"`` on its root element)?"""
+    opener = gzip.open if str(net_file).endswith(".gz") else open
     try:
-        for _, elem in ET.iterparse(str(net_file), events=("start",)):
-            return elem.get("lefthand", "false").lower() in ("true", "1", "yes", "on", "x")
-    except ET.ParseError as e:
+        with opener(net_file, "rb") as f:
+            for _, elem in ET.iterparse(f, events=("start",)):
+                return elem.get("lefthand", "false").lower() in ("true", "1", "yes", "on", "x")
+    except (ET.ParseError, OSError, EOFError) as e:
         raise CosimError(f"{net_file}: not a readable SUMO net ({e})") from e
     return False
