@@ -84,10 +84,11 @@ def netgenerate(out: Path, *args: str) -> Path:
     return Path(out)
 
 
-def grid_net(out: Path, *extra: str) -> Path:
-    """A 3 x 3 netgenerate grid, 100 m blocks (200 m x 200 m), one car lane each way, sidewalks and crossings,
+def grid_net(out: Path, *extra: str, car_lanes: int = 1) -> Path:
+    """A 3 x 3 netgenerate grid, 100 m blocks (200 m x 200 m), ``car_lanes`` each way, sidewalks and crossings,
     every junction signalised. Junction names: A0 (0, 0) ... C2 (200, 200); the centre is B1."""
-    return netgenerate(out, "--grid", "--grid.number", "3", "--grid.length", "100", "--default.lanenumber", "1",
+    return netgenerate(out, "--grid", "--grid.number", "3", "--grid.length", "100",
+                       "--default.lanenumber", str(car_lanes),
                        "--sidewalks.guess", "--crossings.guess", "--default-junction-type", "traffic_light",
                        "--seed", "1", *extra)
 

@@ -147,3 +147,20 @@ def test_a_left_hand_net_is_driven_on_the_left_in_lane_through_both_turns(left_m
     assert len(traffic_side) > 50 and np.median(traffic_side) == pytest.approx(1.6, abs=0.1)
     assert np.mean(traffic_side > 1.0) > 0.95
     shutil.rmtree(tmp_path / "run")
+
+
+def test_on_a_two_lane_left_hand_road_the_car_changes_to_the_inner_lane_for_the_far_side_turn(tmp_path):
+    """Left-hand, two car lanes each way: lane 1 (outer, y = 104.8) goes straight or left, lane 2 (inner,
+    next to the axis, y = 101.6) straight or right. Turning right at B1 the car moves in to lane 2 first."""
+    net = grid_net(tmp_path / "left2.net.xml", "--lefthand", car_lanes=2)
+    m = import_net(net, "left2", out_root=tmp_path / "out")
+    sc = scenario(m.map_dir, [[15.0, 104.8], [104.8, 20.0]], 0.0, -90.0)
+    res = run_scenario(sc, tmp_path, quick(tmp_path / "run"))
+    assert res.reached_goal and res.summary["contacts"] == []
+    log = np.genfromtxt(tmp_path / "run" / "log.csv", delimiter=",", names=True, usecols=(2, 3))
+    east = (log["y_m"] > 95.0) & (log["x_m"] < 90.0)
+    y_at = lambda x: float(np.interp(x, log["x_m"][east], log["y_m"][east]))  # noqa: E731
+    assert y_at(20.0) == pytest.approx(104.8, abs=0.2)   # starts in the outer lane
+    assert y_at(85.0) == pytest.approx(101.6, abs=0.2)   # in the inner lane before the right turn
+    south = (log["x_m"] > 100.0) & (log["y_m"] < 80.0)
+    assert np.all(log["x_m"][south] > 100.5)              # southbound on the east side: the left of its way
