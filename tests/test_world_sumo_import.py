@@ -149,6 +149,11 @@ def test_import_sumocfg_copies_its_demand_beside_the_net(tmp_path, demand_files)
     assert m.origin["replaced_by_scenario"]["seed"] == "simulation.seed"
     lines = "\n".join(r.report_lines())
     assert "2 route file(s), 1 additional file(s)" in lines and "time-to-teleport" in lines
+    assert "warmup_s" not in lines  # it begins at 0
+    late = tmp_path / "late.sumocfg"
+    late.write_text(cfg.path.read_text().replace('<begin value="0"/>', '<begin value="1:00:00"/>'))
+    late_lines = "\n".join(import_sumocfg(late, "late", out_root=tmp_path / "out").report_lines())
+    assert "late.sumocfg begins at 3600 s: set traffic.warmup_s = 3600" in late_lines
     assert OccupancyGrid.load(r.map_dir).source["kind"] == "sumocfg"
     # a copy lost later is named at run time, with the fix
     (r.net_file.parent / m.route_files[0]).unlink()

@@ -52,6 +52,10 @@ class SumoImportResult(NetImportResult):
         others = sorted(set(m.origin.get("not_taken", {})) - set(replaced))
         if others:
             lines.append(f"options of {m.origin.get('config')} not carried over: {', '.join(others)}")
+        begin = float(m.origin.get("begin_s", 0.0))
+        if begin > 0:  # runs start at SUMO time 0; the warm-up steps SUMO alone up to the ego's start
+            lines.append(f"{m.origin.get('config')} begins at {begin:g} s: set traffic.warmup_s = {begin:g} in a "
+                         "scenario for the car to start when its demand does")
         return lines
 
 

@@ -41,9 +41,20 @@ class SumoConfig:
     #: option -> value of the configuration, for each option a run leaves out
     not_taken: dict[str, str] = field(default_factory=dict)
 
+    @property
+    def begin_s(self) -> float:
+        """The configuration's begin time (0 when it names none or it cannot be read)."""
+        from sumolib.miscutils import parseTime
+
+        value = self.not_taken.get("begin", self.not_taken.get("b", "0"))
+        try:
+            return float(parseTime(value))
+        except (TypeError, ValueError):
+            return 0.0
+
     def origin(self) -> dict[str, object]:
         """Where the material came from and what was left out (the record's ``origin``)."""
-        return {"config": self.path.name, "net": self.net_file.name,
+        return {"config": self.path.name, "net": self.net_file.name, "begin_s": self.begin_s,
                 "not_taken": dict(sorted(self.not_taken.items())),
                 "replaced_by_scenario": {k: REPLACED_BY_SCENARIO[k] for k in sorted(self.not_taken)
                                          if k in REPLACED_BY_SCENARIO}}
