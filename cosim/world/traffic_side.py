@@ -75,8 +75,8 @@ def lefthand_country_of(bbox: LonLatBox) -> str | None:
     best: tuple[float, str] | None = None
     for country, boxes in by_country.items():
         if all(any(_inside(c, b) for b in boxes) for c in corners):
-            near = min(math.hypot(0.5 * (b[0] + b[2]) - centre[0], 0.5 * (b[1] + b[3]) - centre[1])
-                       for b in boxes if _inside(centre, b)) if any(_inside(centre, b) for b in boxes) else math.inf
+            near = min((math.dist(((b[0] + b[2]) / 2, (b[1] + b[3]) / 2), centre) for b in boxes
+                        if _inside(centre, b)), default=math.inf)
             if best is None or near < best[0]:
                 best = (near, country)
     return None if best is None else best[1]
