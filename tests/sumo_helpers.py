@@ -12,6 +12,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+
 LAT0, LON0 = 38.7368, -9.1398
 
 #: node id -> (x east m, y north m, tags), metres from (LAT0, LON0) on a local tangent plane
@@ -122,6 +124,7 @@ def grid_demand(folder: Path, end_s: float = 120.0) -> Path:
     (randomTrips + duarouter, ids cfgcar*, one every 4 s), walks.rou.xml (walkers cfgped*, one every 8 s)
     and tls.add.xml (:data:`CENTRE_TLS_PROGRAM`). Returns the folder."""
     folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
     net = grid_net(folder / "grid.net.xml")
     random_trips(net, folder / "trips.xml", "-r", str(folder / "cars.rou.xml"), "-e", f"{end_s:g}", "-p", "4",
                  "--seed", "3", "--prefix", "cfgcar")
@@ -145,3 +148,29 @@ def write_sumocfg(folder: Path, routes: str = "cars.rou.xml,walks.rou.xml", addi
 </configuration>
 """)
     return p
+
+
+def side_offsets_m(net_file, log_xy, log_theta, log_v, junction_clearance_m=12.0):
+    """Signed distance of the car from the road's axis (node to node), left of its heading positive,
+    for samples under way and clear of every junction."""
+    from cosim.world.net_lanes import read_net
+
+    net = read_net(net_file)
+    axes = [(np.asarray(e.getFromNode().getCoord(), float), np.asarray(e.getToNode().getCoord(), float))
+            for e in net.getEdges() if not e.getFunction()]
+    nodes = np.array([n.getCoord() for n in net.getNodes()], float)
+    out = []
+    for (x, y), th, v in zip(log_xy, log_theta, log_v):
+        p = np.array([x, y])
+        if v < 1.0 or np.min(np.hypot(*(nodes - p).T)) < junction_clearance_m:
+            continue
+        feet = []
+        for a, b in axes:
+            d = b - a
+            t = np.clip(np.dot(p - a, d) / np.dot(d, d), 0.0, 1.0)
+            feet.append(a + t * d)
+        foot = min(feet, key=lambda f: float(np.hypot(*(p - f))))
+        heading = np.array([np.cos(th), np.sin(th)])
+        r = p - foot
+        out.append(float(heading[0] * r[1] - heading[1] * r[0]))
+    return np.array(out)

@@ -11,11 +11,10 @@ import pytest
 from cosim.master import RunOptions, run_scenario
 from cosim.run_identity import run_id_for
 from cosim.scenario import scenario_from_dict
-from cosim.world.net_lanes import read_net
 from cosim.world.sumo_import import import_net, import_sumocfg
 from cosim.world.sumo_material import load_sumo_material
 
-from sumo_helpers import grid_demand, grid_net, write_sumocfg
+from sumo_helpers import grid_demand, grid_net, side_offsets_m, write_sumocfg
 
 def quick(out, **kw) -> RunOptions:
     return RunOptions(transport="inprocess", out=out, progress=False, plots=False, animation=False, **kw)
@@ -26,30 +25,6 @@ def scenario(map_dir, checkpoints, start_deg, end_deg, **sections):
                                "route": {"checkpoints": checkpoints, "start_heading_deg": start_deg,
                                          "end_heading_deg": end_deg},
                                "simulation": {"end_time_s": 150.0, **sections.pop("simulation", {})}, **sections})
-
-
-def side_offsets_m(net_file, log_xy, log_theta, log_v, junction_clearance_m=12.0):
-    """Signed distance of the car from the road's axis (node to node), left of its heading positive,
-    for samples under way and clear of every junction."""
-    net = read_net(net_file)
-    axes = [(np.asarray(e.getFromNode().getCoord(), float), np.asarray(e.getToNode().getCoord(), float))
-            for e in net.getEdges() if not e.getFunction()]
-    nodes = np.array([n.getCoord() for n in net.getNodes()], float)
-    out = []
-    for (x, y), th, v in zip(log_xy, log_theta, log_v):
-        p = np.array([x, y])
-        if v < 1.0 or np.min(np.hypot(*(nodes - p).T)) < junction_clearance_m:
-            continue
-        feet = []
-        for a, b in axes:
-            d = b - a
-            t = np.clip(np.dot(p - a, d) / np.dot(d, d), 0.0, 1.0)
-            feet.append(a + t * d)
-        foot = min(feet, key=lambda f: float(np.hypot(*(p - f))))
-        heading = np.array([np.cos(th), np.sin(th)])
-        r = p - foot
-        out.append(float(heading[0] * r[1] - heading[1] * r[0]))
-    return np.array(out)
 
 
 @pytest.fixture(scope="module")
