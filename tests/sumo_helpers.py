@@ -8,7 +8,11 @@ by a stop sign at node 9, and a 10 km/h service road through node 6.
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 from pathlib import Path
+
+import numpy as np
 
 LAT0, LON0 = 38.7368, -9.1398
 
@@ -28,14 +32,16 @@ CROSSROADS_WAYS: list[tuple[int, list[int], dict[str, str]]] = [
 ]
 
 
-def local_to_latlon(x: float, y: float) -> tuple[float, float]:
-    lat = LAT0 + y / 111320.0
-    lon = LON0 + x / (111320.0 * math.cos(math.radians(LAT0)))
+def local_to_latlon(x: float, y: float, origin: tuple[float, float] = (LAT0, LON0)) -> tuple[float, float]:
+    lat0, lon0 = origin
+    lat = lat0 + y / 111320.0
+    lon = lon0 + x / (111320.0 * math.cos(math.radians(lat0)))
     return lat, lon
 
 
-def osm_xml(nodes: dict[int, tuple[float, float, dict[str, str]]], ways) -> str:
-    lat_lon = {i: local_to_latlon(x, y) for i, (x, y, _) in nodes.items()}
+def osm_xml(nodes: dict[int, tuple[float, float, dict[str, str]]], ways,
+            origin: tuple[float, float] = (LAT0, LON0)) -> str:
+    lat_lon = {i: local_to_latlon(x, y, origin) for i, (x, y, _) in nodes.items()}
     lats = [v[0] for v in lat_lon.values()]
     lons = [v[1] for v in lat_lon.values()]
     out = ['<?xml version="1.0" encoding="UTF-8"?>', '<osm version="0.6" generator="gnc-cosim tests">',
@@ -57,7 +63,8 @@ def write_crossroads_osm(folder: Path, name: str = "crossroads.osm") -> Path:
     return p
 
 
-def write_straight_osm(folder: Path, length_m: float = 400.0, name: str = "straight.osm") -> Path:
+def write_straight_osm(folder: Path, length_m: float = 400.0, name: str = "straight.osm",
+                       origin: tuple[float, float] = (LAT0, LON0)) -> Path:
     """A straight two-way residential road along +x (no sidewalks) with a side road north at its far end.
 
     (netconvert drops a road with no junction, hence the side road.)
@@ -66,5 +73,104 @@ def write_straight_osm(folder: Path, length_m: float = 400.0, name: str = "strai
     ways = [(100, [1, 2, 3], {"highway": "residential", "sidewalk": "no"}),
             (101, [2, 4], {"highway": "residential", "sidewalk": "no"})]
     p = Path(folder) / name
-    p.write_text(osm_xml(nodes, ways))
+    p.write_text(osm_xml(nodes, ways, origin))
     return p
+
+
+# --------------------------------------------------------------------------- SUMO's own tools
+def netgenerate(out: Path, *args: str) -> Path:
+    """Run SUMO's netgenerate (of the installed eclipse-sumo) writing ``out``."""
+    from cosim.world.sumo_tools import sumo_binary
+
+    subprocess.run([str(sumo_binary("netgenerate")), *args, "-o", str(out)], check=True, capture_output=True)
+    return Path(out)
+
+
+def grid_net(out: Path, *extra: str, car_lanes: int = 1) -> Path:
+    """A 3 x 3 netgenerate grid, 100 m blocks (200 m x 200 m), ``car_lanes`` each way, sidewalks and crossings,
+    every junction signalised. Junction names: A0 (0, 0) ... C2 (200, 200); the centre is B1."""
+    return netgenerate(out, "--grid", "--grid.number", "3", "--grid.length", "100",
+                       "--default.lanenumber", str(car_lanes),
+                       "--sidewalks.guess", "--crossings.guess", "--default-junction-type", "traffic_light",
+                       "--seed", "1", *extra)
+
+
+def random_trips(net: Path, out: Path, *args: str) -> Path:
+    """Run SUMO's tools/randomTrips.py (found through SUMO_HOME) on ``net``; its trips file is ``out``."""
+    from cosim.world.sumo_tools import sumo_home
+
+    script = sumo_home() / "tools" / "randomTrips.py"
+    subprocess.run([sys.executable, str(script), "-n", str(net), "-o", str(out), *args], check=True,
+                   capture_output=True, cwd=Path(out).parent)
+    return Path(out)
+
+
+#: a TLS program for the grid's centre junction B1 (programID "cfg": shorter phases than netgenerate's)
+CENTRE_TLS_PROGRAM = """<additional>
+    <tlLogic id="B1" type="static" programID="cfg" offset="0">
+        <phase duration="12" state="gGggrrrrgGggrrrrrGrG"/>
+        <phase duration="3"  state="gGggrrrrgGggrrrrrrrr"/>
+        <phase duration="3"  state="yyyyrrrryyyyrrrrrrrr"/>
+        <phase duration="12" state="rrrrgGggrrrrgGggGrGr"/>
+        <phase duration="3"  state="rrrrgGggrrrrgGggrrrr"/>
+        <phase duration="3"  state="rrrryyyyrrrryyyyrrrr"/>
+    </tlLogic>
+</additional>
+"""
+
+
+def grid_demand(folder: Path, end_s: float = 120.0) -> Path:
+    """SUMO material for :func:`grid_net`, made with SUMO's tools in ``folder``: grid.net.xml, cars.rou.xml
+    (randomTrips + duarouter, ids cfgcar*, one every 4 s), walks.rou.xml (walkers cfgped*, one every 8 s)
+    and tls.add.xml (:data:`CENTRE_TLS_PROGRAM`). Returns the folder."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    net = grid_net(folder / "grid.net.xml")
+    random_trips(net, folder / "trips.xml", "-r", str(folder / "cars.rou.xml"), "-e", f"{end_s:g}", "-p", "4",
+                 "--seed", "3", "--prefix", "cfgcar")
+    random_trips(net, folder / "walks.rou.xml", "--pedestrians", "-e", f"{end_s:g}", "-p", "8", "--seed", "4",
+                 "--prefix", "cfgped")
+    (folder / "tls.add.xml").write_text(CENTRE_TLS_PROGRAM)
+    return folder
+
+
+def write_sumocfg(folder: Path, routes: str = "cars.rou.xml,walks.rou.xml", additional: str = "tls.add.xml",
+                  net: str | None = "grid.net.xml", name: str = "demo.sumocfg") -> Path:
+    """A SUMO configuration in ``folder`` naming those files, with a step length (0.5 s), seed (42), begin/end
+    and one processing option of its own."""
+    net_line = f'<net-file value="{net}"/>' if net else ""
+    p = Path(folder) / name
+    p.write_text(f"""<configuration>
+    <input>{net_line}<route-files value="{routes}"/><additional-files value="{additional}"/></input>
+    <time><begin value="0"/><end value="300"/><step-length value="0.5"/></time>
+    <random_number><seed value="42"/></random_number>
+    <processing><time-to-teleport value="100"/></processing>
+</configuration>
+""")
+    return p
+
+
+def side_offsets_m(net_file, log_xy, log_theta, log_v, junction_clearance_m=12.0):
+    """Signed distance of the car from the road's axis (node to node), left of its heading positive,
+    for samples under way and clear of every junction."""
+    from cosim.world.net_lanes import read_net
+
+    net = read_net(net_file)
+    axes = [(np.asarray(e.getFromNode().getCoord(), float), np.asarray(e.getToNode().getCoord(), float))
+            for e in net.getEdges() if not e.getFunction()]
+    nodes = np.array([n.getCoord() for n in net.getNodes()], float)
+    out = []
+    for (x, y), th, v in zip(log_xy, log_theta, log_v):
+        p = np.array([x, y])
+        if v < 1.0 or np.min(np.hypot(*(nodes - p).T)) < junction_clearance_m:
+            continue
+        feet = []
+        for a, b in axes:
+            d = b - a
+            t = np.clip(np.dot(p - a, d) / np.dot(d, d), 0.0, 1.0)
+            feet.append(a + t * d)
+        foot = min(feet, key=lambda f: float(np.hypot(*(p - f))))
+        heading = np.array([np.cos(th), np.sin(th)])
+        r = p - foot
+        out.append(float(heading[0] * r[1] - heading[1] * r[0]))
+    return np.array(out)
