@@ -1,6 +1,6 @@
 """Real-time factor of the default scenario: in-process and over Zenoh, without traffic and with 50 + 50.
 
-    .venv/bin/python benchmarks/realtime.py [--scenario NAME] [--ticks N] [--skip-zenoh]
+    .venv/bin/python benchmarks/realtime.py [--scenario NAME] [--ticks N] [--skip-zenoh] [--auth-pairs N]
 
 Prints one line per configuration (real-time factor, mean tick, ratio to the
 in-process run without traffic measured first in this process) and, per
@@ -8,22 +8,33 @@ configuration, the share of a tick each component takes (traffic = SUMO step
 and snapshot, sensors/navigation/control = node calls including transport,
 vehicle = FMU doStep, ego = moving the ego in SUMO, master = the loop's own
 work: progress, zones, the CSV row). With traffic, the top-up of vehicles and
-persons (every second) is outside the components but inside the wall time. Targets: >= 600x in-process without traffic, 75x with traffic,
-60x over Zenoh.
+persons (every second) is outside the components but inside the wall time.
+Targets: >= 600x in-process without traffic, 75x with traffic, 60x over Zenoh.
 
-Over Zenoh it also prints what bus authentication costs a tick: every frame
-of the run from tick 0 on is recorded, then sealed and opened again on its own
-(each frame is sealed once by its sender and opened once by its receiver, and
-the lock step waits for both). Target: at most 5 % of the tick.
+Over Zenoh it also prints what bus authentication costs a tick (target: at
+most 5 %), two ways:
+
+- in place: the master and every node time their own sealing and opening of
+  the frames of the ticks (cosim.bus.auth.AuthClock: the master's summary and
+  each node's closing log line), summed per tick. Each frame is sealed once by
+  its sender and opened once by its receiver, and the lock step waits for both;
+- whole ticks: ``--auth-pairs`` pairs of Zenoh runs without traffic, one with
+  authentication and one without (PlainBus: frames passed through unchanged),
+  alternating in this process; the mean tick of each and their ratio.
+
+A tight loop sealing and opening the same frames says far less (about 1 us a
+frame): a node that has just woken runs the same code several times slower.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
+import re
+import statistics
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 from cosim.bus.zenoh_session import free_loopback_endpoint
@@ -48,62 +59,100 @@ def keep_traffic(n_vehicles: int, n_persons: int):
     return observe
 
 
-class AuthClock:
-    """What bus authentication adds to a tick: the frames of the run, recorded from the first tick, sealed and
-    opened again afterwards (each frame is sealed once by its sender and opened once by its receiver), timed
-    on their own so the figure is the work itself, not the machine's scheduling of Zenoh's threads."""
+#: the lines a node logs when a run closes (cosim.bus.auth.AuthClock.describe)
+_NODE_AUTH_LINE = re.compile(r"node (\S+): run \S+: authentication in the ticks: (\d+) frames opened, [\d.]+ us each; "
+                             r"(\d+) sealed, [\d.]+ us each; ([\d.]+) us in all")
 
-    def __init__(self) -> None:
-        self.bodies: list[bytes] = []
-        self.wrapped = False
+#: a module without authentication, for comparison runs only: frames go out and come in as they are
+_PLAIN_BUS = '''"""Sealer and Opener that pass frames through unchanged (benchmarks/realtime.py's comparison runs)."""
 
-    def observer(self, inner=None):
-        def observe(master, tick, phase):
-            if not self.wrapped and hasattr(master.transport, "_sealer"):
-                sealer, opener = master.transport._sealer, master.transport._opener
-                seal, open_ = sealer.seal, opener.open
 
-                def recorded_seal(body):
-                    self.bodies.append(bytes(body))
-                    return seal(body)
+class PlainSealer:
+    _last_frame = b""
 
-                def recorded_open(frame):
-                    body = open_(frame)
-                    self.bodies.append(bytes(body))
-                    return body
-                sealer.seal, opener.open = recorded_seal, recorded_open
-                self.wrapped = True
-            if inner is not None:
-                inner(master, tick, phase)
-        return observe
+    def __init__(self, secret, direction):
+        pass
 
-    def seconds(self, repeats: int = 5) -> float:
-        """The least time, over ``repeats``, to seal and open every recorded frame once."""
-        from cosim.bus.auth import REQUESTS, Opener, Sealer, new_secret
-        best = float("inf")
-        for _ in range(repeats):
-            secret = new_secret()
-            sealer, opener = Sealer(secret, REQUESTS), Opener(secret, REQUESTS)
-            t0 = time.perf_counter()
-            for body in self.bodies:
-                opener.open(sealer.seal(body))
-            best = min(best, time.perf_counter() - t0)
-        return best
+    def prepare(self):
+        pass
+
+    def seal(self, body):
+        return body
+
+
+class PlainOpener:
+    def __init__(self, secret, direction):
+        pass
+
+    def open(self, frame):
+        return frame
+
+
+def install(module):
+    module.Sealer, module.Opener = PlainSealer, PlainOpener
+'''
+#: imported first by a child node's interpreter when the folder is on its PYTHONPATH
+_SITECUSTOMIZE = "import cosim.bus.auth, plain_bus\nplain_bus.install(cosim.bus.auth)\n"
+
+
+class PlainBus:
+    """A Zenoh run without bus authentication, for comparison only (the product has no such switch).
+
+    The master's Sealer and Opener pass frames through unchanged, and so do the child nodes': a
+    ``sitecustomize`` module on their PYTHONPATH swaps the classes before ``cosim.bus.zenoh_node`` imports
+    them. ``with PlainBus(folder): one_run(...)``; everything else about the run is the same.
+    """
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = Path(folder) / "plain_bus"
+        self.folder.mkdir(parents=True, exist_ok=True)
+        (self.folder / "plain_bus.py").write_text(_PLAIN_BUS)
+        (self.folder / "sitecustomize.py").write_text(_SITECUSTOMIZE)
+
+    def __enter__(self) -> "PlainBus":
+        import importlib.util
+
+        import cosim.bus.zenoh_bus as zenoh_bus
+        spec = importlib.util.spec_from_file_location("plain_bus", self.folder / "plain_bus.py")
+        plain = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(plain)
+        self._saved = (zenoh_bus.Sealer, zenoh_bus.Opener, os.environ.get("PYTHONPATH"))
+        plain.install(zenoh_bus)
+        os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (str(self.folder), self._saved[2]) if p)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import cosim.bus.zenoh_bus as zenoh_bus
+        zenoh_bus.Sealer, zenoh_bus.Opener, pythonpath = self._saved
+        if pythonpath is None:
+            os.environ.pop("PYTHONPATH", None)
+        else:
+            os.environ["PYTHONPATH"] = pythonpath
+
+
+def auth_in_place(summary: dict, out: Path) -> dict:
+    """Sealing and opening in the ticks, as the master and each node timed them: us per tick and per node."""
+    master = summary["transport_detail"].get("auth", {})
+    per = {"master": master.get("total_us", 0.0)}
+    frames = master.get("opened", 0) + master.get("sealed", 0)
+    for log in sorted((out / "nodes").glob("*.log")):
+        for m in _NODE_AUTH_LINE.finditer(log.read_text()):
+            per[m.group(1)] = float(m.group(4))
+            frames += int(m.group(2)) + int(m.group(3))
+    ticks = max(1, summary["ticks"])
+    return {"us_per_tick": sum(per.values()) / ticks, "frames_per_tick": frames / ticks,
+            "us_per_tick_by_process": {k: v / ticks for k, v in per.items()}}
 
 
 def one_run(sc, scenario_dir, transport: str, traffic: bool, ticks: int | None, out: Path) -> dict:
     sc = dataclasses.replace(sc, traffic=dataclasses.replace(sc.traffic, vehicles_per_hour=0.0, persons_per_hour=0.0))
-    auth = AuthClock()
     observer = keep_traffic(50, 50) if traffic else None
     opt = RunOptions(transport=transport, out=out, progress=False, plots=False, animation=False, max_ticks=ticks,
                      endpoint=free_loopback_endpoint() if transport == "zenoh" else None,
-                     tick_observer=auth.observer(observer) if transport == "zenoh" else observer,
-                     stop_when_lost=False)
+                     tick_observer=observer, stop_when_lost=False)
     s = run_scenario(sc, scenario_dir, opt).summary
-    if auth.wrapped:
-        s["auth_us_per_tick"] = 1e6 * auth.seconds() / max(1, s["ticks"])
-        s["auth_frames_per_tick"] = len(auth.bodies) / max(1, s["ticks"])
-        s["auth_bytes_per_tick"] = sum(map(len, auth.bodies)) / max(1, s["ticks"])
+    if transport == "zenoh":
+        s["auth_in_place"] = auth_in_place(s, out)
     log = out / "log.csv"
     import numpy as np
     from cosim.report.runlog import read_log
@@ -118,6 +167,8 @@ def main() -> int:
     ap.add_argument("--scenario", default=DEFAULT_SCENARIO)
     ap.add_argument("--ticks", type=int, default=1500, help="stop after N ticks (default 1500; 0 = the whole run)")
     ap.add_argument("--skip-zenoh", action="store_true")
+    ap.add_argument("--auth-pairs", type=int, default=3,
+                    help="Zenoh runs (no traffic) with bus authentication on and off, alternating (default 3 pairs)")
     args = ap.parse_args()
     sc = load_scenario(args.scenario)
     scenario_dir = scenario_folder(args.scenario)
@@ -131,6 +182,18 @@ def main() -> int:
         for i, (transport, traffic) in enumerate(configs):
             results[(transport, traffic)] = one_run(sc, scenario_dir, transport, traffic, args.ticks or None,
                                                     Path(tmp) / f"run{i}")
+        pairs = []
+        plain = PlainBus(Path(tmp))
+        for i in range(0 if args.skip_zenoh else args.auth_pairs):
+            runs = {}
+            for auth_on in ((True, False) if i % 2 == 0 else (False, True)):  # which goes first alternates too
+                folder = Path(tmp) / f"pair{i}_{'on' if auth_on else 'off'}"
+                if auth_on:
+                    runs[auth_on] = one_run(sc, scenario_dir, "zenoh", False, args.ticks or None, folder)
+                else:
+                    with plain:
+                        runs[auth_on] = one_run(sc, scenario_dir, "zenoh", False, args.ticks or None, folder)
+            pairs.append((runs[True], runs[False]))
     base = results[("inprocess", False)]["real_time_factor"]
     print(f"scenario {sc.name}: real-time factor (ratio to in-process without traffic)")
     print(f"{'transport':10} {'traffic':>16} {'ticks':>6} {'tick_us':>8} {'RTF':>7} {'ratio':>6} {'target':>7}  end")
@@ -139,12 +202,26 @@ def main() -> int:
         label = f"{s['mean_vehicles']:.0f} veh {s['mean_persons']:.0f} per" if traffic else "none"
         print(f"{transport:10} {label:>16} {s['ticks']:6d} {s['tick_mean_us']:8.0f} {s['real_time_factor']:7.0f} "
               f"{s['real_time_factor'] / base:6.2f} {('%.0fx' % tgt) if tgt else '-':>7}  {s['end_reason']}")
-    for (transport, traffic), s in results.items():
-        if "auth_us_per_tick" in s:
-            print(f"bus authentication over {transport}{' + traffic' if traffic else ''}: "
-                  f"{s['auth_us_per_tick']:.1f} us per tick to seal and open {s['auth_frames_per_tick']:.1f} frames "
-                  f"({s['auth_bytes_per_tick']:.0f} B) = {100 * s['auth_us_per_tick'] / s['tick_mean_us']:.2f} % "
-                  "of the tick (target <= 5 %)")
+    print()
+    print("bus authentication over zenoh, timed in place (inside the master and each node; frames of the ticks):")
+    in_place = [(f"zenoh{' + traffic' if traffic else ''}", s) for (transport, traffic), s in results.items()
+                if transport == "zenoh"]
+    in_place += [(f"zenoh, pair {i + 1}", on) for i, (on, off) in enumerate(pairs)]
+    for name, s in in_place:
+        a = s["auth_in_place"]
+        by = ", ".join(f"{k} {v:.1f}" for k, v in a["us_per_tick_by_process"].items())
+        print(f"  {name:22} {a['us_per_tick']:6.1f} us per tick ({a['frames_per_tick']:.1f} frames; {by}) = "
+              f"{100 * a['us_per_tick'] / s['tick_mean_us']:4.2f} % of a {s['tick_mean_us']:.0f} us tick "
+              "(target <= 5 %)")
+    if pairs:
+        print("bus authentication over zenoh, whole ticks with it on and off (runs alternating in this process):")
+        added = []
+        for i, (on, off) in enumerate(pairs):
+            added.append(on["tick_mean_us"] / off["tick_mean_us"] - 1)
+            print(f"  pair {i + 1}: on {on['tick_mean_us']:6.0f} us, off {off['tick_mean_us']:6.0f} us per tick: "
+                  f"{100 * added[-1]:+5.1f} %")
+        print(f"  on vs off over {len(pairs)} pairs: {100 * min(added):+.1f} .. {100 * max(added):+.1f} %, "
+              f"median {100 * statistics.median(added):+.1f} % (target <= 5 %; a shared machine spreads single runs)")
     print()
     print("share of a tick per component (mean us / share):")
     print(f"{'config':26}" + "".join(f"{c:>17}" for c in COMPONENTS))

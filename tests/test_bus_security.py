@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import subprocess
@@ -11,8 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from cosim.bus.auth import (REPLIES, REQUESTS, SECRET_FILE_NAME, Opener, Replayed, Sealer, SecretError,
-                            SecretSource, Unauthenticated, new_secret, read_secret_file, write_secret_file)
+from cosim.bus.auth import (FRAME_OVERHEAD, MAGIC, REPLIES, REQUESTS, SECRET_FILE_NAME, AuthClock, Opener, Replayed,
+                            Sealer, SecretError, SecretSource, Unauthenticated, new_secret, read_secret_file,
+                            write_secret_file)
 from cosim.bus.zenoh_session import connect_endpoints, free_loopback_endpoint
 from cosim.master import run_scenario
 from cosim.scenario import load_scenario, scenario_folder
@@ -45,6 +47,38 @@ def test_a_sealed_frame_opens_once_and_a_changed_one_never():
         opener.open(f)
     with pytest.raises(Replayed):
         opener.open(late[0])
+
+
+def test_every_byte_of_a_frame_is_covered_by_its_keyed_blake2b_tag():
+    secret = new_secret()
+    sealer = Sealer(secret, REQUESTS)
+    frame = sealer.seal(b"steer 0.1 speed 3.0")
+    # the tag: keyed BLAKE2b (16 bytes) over everything before it, keyed per direction from the secret
+    key = hashlib.blake2b(REQUESTS, key=secret, digest_size=32).digest()
+    assert frame[-16:] == hashlib.blake2b(frame[:-16], key=key, digest_size=16).digest()
+    assert frame[:4] == MAGIC and frame[4:12] == sealer.sender and frame[20:-16] == b"steer 0.1 speed 3.0"
+    for i in range(len(frame)):  # magic, sender, counter, body, tag: one flipped bit anywhere is refused
+        changed = bytearray(frame)
+        changed[i] ^= 0x10
+        with pytest.raises(Unauthenticated):
+            Opener(secret, REQUESTS).open(bytes(changed))
+    for cut in (frame[:-1], frame[1:], frame[:FRAME_OVERHEAD - 1], frame[-16:], b""):
+        with pytest.raises(Unauthenticated):
+            Opener(secret, REQUESTS).open(cut)
+    assert Opener(secret, REQUESTS).open(frame) == b"steer 0.1 speed 3.0"
+    # the replies' key is another one: the same body and counter give another tag
+    assert Sealer(secret, REPLIES).seal(b"x")[-16:] != Sealer(secret, REQUESTS).seal(b"x")[-16:]
+
+
+def test_the_auth_clock_counts_only_frames_of_the_ticks():
+    clock = AuthClock()
+    clock.add(open_ns=12_000, seal_ns=4_000)
+    clock.add(open_ns=8_000)
+    clock.add(seal_ns=2_000)
+    assert clock.to_json() == {"opened": 2, "open_us_each": 10.0, "sealed": 2, "seal_us_each": 3.0,
+                               "total_us": 26.0}
+    assert clock.describe() == ("authentication in the ticks: 2 frames opened, 10.00 us each; 2 sealed, "
+                                "3.00 us each; 26.0 us in all")
 
 
 def test_secret_files_are_private_and_checked(tmp_path):
@@ -166,6 +200,13 @@ def test_a_run_of_child_nodes_also_requires_zenohs_login(tmp_path):
     assert res.summary["bus"]["unauthenticated_dropped"] == 0
     log = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert log["ticks"] == 30
+    # sealing and opening were timed in place, for the frames of the ticks only: one request to each of
+    # sensors, navigation and control per tick, and one reply from each
+    auth = log["transport_detail"]["auth"]
+    assert auth["sealed"] == auth["opened"] == 3 * 30 and 0 < auth["seal_us_each"] and 0 < auth["open_us_each"]
+    for node in ("sensors", "navigation", "control"):
+        text = (tmp_path / "run" / "nodes" / f"node_{node}.log").read_text()
+        assert "authentication in the ticks: 30 frames opened, " in text and "; 30 sealed, " in text, text
 
 
 def test_replayed_frames_are_dropped_by_the_master_and_by_the_node():

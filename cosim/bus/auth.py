@@ -1,4 +1,4 @@
-"""Bus authentication: one fresh secret per run, every message sealed with an HMAC and a per-sender counter.
+"""Bus authentication: one fresh secret per run, every message sealed with a MAC and a per-sender counter.
 
 The master makes the secret (:func:`new_secret`) and writes it to ``bus.secret``
 (mode 0600) in the run folder; its child nodes get it in their own environment
@@ -7,24 +7,26 @@ from that file (``--secret-file``) or the same variable. Whoever cannot read
 the file cannot take part in the run: the attacker of this design is another
 local user or another machine, not a process of the same user (nor root).
 
-A sealed frame is ``MAGIC | sender (8 B) | counter (8 B) | tag (16 B) | body``:
-the tag is HMAC-SHA256 (truncated to 128 bits) over everything before it and
-the body, keyed with a key derived from the secret for one direction (requests
+A sealed frame is ``MAGIC | sender (8 B) | counter (8 B) | body | tag (16 B)``:
+the tag is keyed BLAKE2b (128 bits; a MAC by design) over everything before it,
+keyed with a key derived from the secret for one direction (requests
 master -> node, replies node -> master), so a request reflected back as a reply
-does not verify. Each sender numbers its frames; a receiver keeps a 64-frame
-window per sender and drops a counter it has seen or one older than the
-window: a replay. Zenoh's own user/password authentication (derived from the
-same secret, :func:`zenoh_credentials`) keeps strangers off the link on top.
+does not verify (the tag comes last: it covers one contiguous slice). Each
+sender numbers its frames; a receiver keeps a 64-frame window per sender and
+drops a counter it has seen or one older than the window: a replay. Zenoh's
+own user/password authentication (derived from the same secret,
+:func:`zenoh_credentials`) keeps strangers off the link on top.
 """
 
 from __future__ import annotations
 
 import hashlib
 import hmac
+import itertools
 import os
 import stat
-import threading
-from dataclasses import dataclass, field
+import struct
+from dataclasses import dataclass
 from pathlib import Path
 
 from cosim.errors import CosimError
@@ -35,13 +37,19 @@ SECRET_ENV = "COSIM_BUS_SECRET"
 SECRET_FILE_NAME = "bus.secret"
 SECRET_BYTES = 32
 
-MAGIC = b"CSA1"
+MAGIC = b"CSA2"
 _SENDER_BYTES = 8
 _COUNTER_BYTES = 8
 TAG_BYTES = 16
+_KEY_BYTES = 32
 HEADER_BYTES = len(MAGIC) + _SENDER_BYTES + _COUNTER_BYTES
+#: a frame's sender and counter, read in one call
+_SENDER_COUNTER = struct.Struct(f">{len(MAGIC)}x{_SENDER_BYTES}sQ")
 FRAME_OVERHEAD = HEADER_BYTES + TAG_BYTES
 REPLAY_WINDOW = 64
+_WINDOW_MASK = (1 << REPLAY_WINDOW) - 1
+_NEW_WINDOW = (0, 0)
+_same_tag = hmac.compare_digest  # constant time
 
 #: the two directions of the bus: each has its own key
 REQUESTS = b"requests master->node"
@@ -113,97 +121,127 @@ def zenoh_credentials(secret: bytes) -> tuple[str, str]:
     return "cosim", hmac.digest(secret, b"zenoh usrpwd", "sha256").hex()[:32]
 
 
-def _keyed_mac(secret: bytes, direction: bytes):
-    """HMAC-SHA256 keyed once with the direction's key: each frame's tag starts from a copy of it.
+def _direction_mac(secret: bytes, direction: bytes):
+    """Keyed BLAKE2b (128-bit tags) with the direction's own key: each frame's tag starts from a copy of it.
 
-    ``hmac.digest`` keys a new OpenSSL context for every frame. Inside a node's lock step (the process just
-    woke, its caches are cold) opening a frame took ~47 us that way and ~35 us from the copy; sealing ~12 us
-    and ~8 us. The tag is the same HMAC-SHA256.
+    Keyed BLAKE2b is a MAC by design (BLAKE2, RFC 7693: the key is part of the state; no HMAC construction
+    needed, no length extension). The direction's key is itself keyed BLAKE2b of the direction's name under
+    the run's secret. Why not HMAC-SHA256: inside a node's lock step (the process has just woken, its caches
+    are cold) OpenSSL's HMAC and the hmac module's Python layers took ~35 us to open a frame and ~8 us to
+    seal one; the standard library's BLAKE2b is one small C object whose copy is a memcpy.
     """
-    return hmac.new(hmac.digest(secret, direction, "sha256"), digestmod=hashlib.sha256)
-
-
-def _tag(mac, head: bytes, body: bytes) -> bytes:
-    """The frame's tag: HMAC-SHA256 of head + body (without joining them), truncated to TAG_BYTES."""
-    frame_mac = mac.copy()
-    frame_mac.update(head)
-    frame_mac.update(body)
-    return frame_mac.digest()[:TAG_BYTES]
+    key = hashlib.blake2b(direction, key=secret, digest_size=_KEY_BYTES).digest()
+    return hashlib.blake2b(key=key, digest_size=TAG_BYTES)
 
 
 class Sealer:
-    """Seals the frames one sender sends in one direction (thread-safe: the counter never repeats)."""
+    """Seals the frames one sender sends in one direction (thread-safe: a counter is never used twice).
+
+    ``prepare()`` builds the next frame's head (a fresh counter) and its MAC state up to the body ahead of
+    time: a sender calls it once a frame has gone out, while it waits anyway, so that sealing the next one
+    is only the body and the tag (in a process that has just woken, every step costs several times more than
+    in a loop). A prepared head not used is a skipped counter, which receivers accept.
+    """
 
     def __init__(self, secret: bytes, direction: bytes) -> None:
-        self._mac = _keyed_mac(secret, direction)
+        self._mac = _direction_mac(secret, direction)
         self.sender = os.urandom(_SENDER_BYTES)
-        self._counter = 0
-        self._lock = threading.Lock()
+        self._prefix = MAGIC + self.sender
+        self._counter = itertools.count(1)  # next() is one C call: atomic under the GIL, no lock needed
+        self._prepared: list = []  # (head, MAC state with the head in it); list.pop is atomic too
         self._last_frame = b""  # the last frame sealed (tests look at what went on the wire)
 
+    def _fresh(self) -> tuple:
+        head = self._prefix + next(self._counter).to_bytes(_COUNTER_BYTES, "big")
+        mac = self._mac.copy()
+        mac.update(head)
+        return head, mac
+
+    def prepare(self) -> None:
+        """Get the next frame's head and MAC state ready (off the critical path: nothing is waiting on it)."""
+        if not self._prepared:
+            self._prepared.append(self._fresh())
+
     def seal(self, body: bytes) -> bytes:
-        with self._lock:
-            self._counter += 1
-            counter = self._counter
-        head = MAGIC + self.sender + counter.to_bytes(_COUNTER_BYTES, "big")
-        frame = self._last_frame = head + _tag(self._mac, head, body) + body
+        try:
+            head, mac = self._prepared.pop()
+        except IndexError:
+            head, mac = self._fresh()
+        mac.update(body)
+        frame = self._last_frame = b"".join((head, body, mac.digest()))
         return frame
 
 
-@dataclass
-class _Window:
-    """The highest counter seen from one sender and which of the REPLAY_WINDOW before it were seen."""
-
-    highest: int = 0
-    seen: int = 0  # bit i: counter highest - i was seen
-
-    def accept(self, counter: int) -> bool:
-        if counter > self.highest:
-            shift = counter - self.highest
-            self.seen = ((self.seen << shift) | 1) & ((1 << REPLAY_WINDOW) - 1) if shift < REPLAY_WINDOW else 1
-            self.highest = counter
-            return True
-        age = self.highest - counter
-        if age >= REPLAY_WINDOW or self.seen >> age & 1:
-            return False
-        self.seen |= 1 << age
-        return True
-
-
-@dataclass
 class Opener:
-    """Verifies the frames of one direction and drops replays (thread-safe)."""
+    """Verifies the frames of one direction and drops replays.
 
-    secret: bytes
-    direction: bytes
-    _windows: dict[bytes, _Window] = field(default_factory=dict, repr=False)
-    _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
+    Not thread-safe, by choice: its callers already serialise (a node opens under its handle lock, the master
+    under its transport lock), so a lock of its own would only add work to every frame. The tag is checked
+    first and alone (a frame without it is not read further); then the sender's replay window, kept per sender
+    as (highest counter, bit i: counter highest - i was seen).
+    """
 
-    def __post_init__(self) -> None:
-        self._mac = _keyed_mac(self.secret, self.direction)
+    def __init__(self, secret: bytes, direction: bytes) -> None:
+        self._mac = _direction_mac(secret, direction)
+        self._windows: dict[bytes, tuple[int, int]] = {}
 
     def open(self, frame: bytes) -> bytes:
         """The body of a frame sealed with this key and not seen before; else Unauthenticated or Replayed."""
-        if len(frame) < FRAME_OVERHEAD or frame[:len(MAGIC)] != MAGIC:
-            raise Unauthenticated("not a sealed frame")
-        head, tag = frame[:HEADER_BYTES], frame[HEADER_BYTES:FRAME_OVERHEAD]
-        body = frame[FRAME_OVERHEAD:]
-        if not hmac.compare_digest(_tag(self._mac, head, body), tag):
-            raise Unauthenticated("bad tag")
-        sender = head[len(MAGIC):len(MAGIC) + _SENDER_BYTES]
-        counter = int.from_bytes(head[len(MAGIC) + _SENDER_BYTES:], "big")
-        with self._lock:
-            window = self._windows.get(sender)
-            if window is None:  # a new sender (not a new window object per frame: this runs in the lock step)
-                window = self._windows[sender] = _Window()
-            if not window.accept(counter):
+        mac = self._mac.copy()
+        mac.update(frame[:-TAG_BYTES])
+        # a tag that verifies was made by a Sealer: the frame has its magic, sender and counter
+        if len(frame) < FRAME_OVERHEAD or not _same_tag(mac.digest(), frame[-TAG_BYTES:]):
+            raise Unauthenticated("not a frame sealed with this run's key")
+        sender, counter = _SENDER_COUNTER.unpack_from(frame)
+        highest, seen = self._windows.get(sender, _NEW_WINDOW)
+        if counter > highest:
+            shift = counter - highest
+            self._windows[sender] = (counter, (seen << shift | 1) & _WINDOW_MASK if shift < REPLAY_WINDOW else 1)
+        else:
+            age = highest - counter
+            if age >= REPLAY_WINDOW or seen >> age & 1:
                 raise Replayed(f"counter {counter} already seen")
-        return body
+            self._windows[sender] = (highest, seen | 1 << age)
+        return frame[HEADER_BYTES:-TAG_BYTES]
+
+
+@dataclass
+class AuthClock:
+    """What sealing and opening cost in the lock step (frames of tick >= 0), timed where it happens.
+
+    The master and every node keep one; a node logs it when a run closes, the master's summary holds its own
+    (``transport_detail.auth``), and benchmarks/realtime.py adds them up per tick. Set-up and discovery
+    frames are left out: they are not part of a tick (a set-up frame can be large).
+    """
+
+    opened: int = 0
+    open_ns: int = 0
+    sealed: int = 0
+    seal_ns: int = 0
+
+    def add(self, open_ns: int = -1, seal_ns: int = -1) -> None:
+        if open_ns >= 0:
+            self.opened += 1
+            self.open_ns += open_ns
+        if seal_ns >= 0:
+            self.sealed += 1
+            self.seal_ns += seal_ns
+
+    def to_json(self) -> dict[str, float]:
+        return {"opened": self.opened, "open_us_each": round(self.open_ns / 1e3 / max(1, self.opened), 2),
+                "sealed": self.sealed, "seal_us_each": round(self.seal_ns / 1e3 / max(1, self.sealed), 2),
+                "total_us": round((self.open_ns + self.seal_ns) / 1e3, 1)}
+
+    def describe(self) -> str:
+        """One line for a node's log (benchmarks/realtime.py reads it back: keep the wording)."""
+        j = self.to_json()
+        return (f"authentication in the ticks: {j['opened']} frames opened, {j['open_us_each']:.2f} us each; "
+                f"{j['sealed']} sealed, {j['seal_us_each']:.2f} us each; {j['total_us']:.1f} us in all")
 
 
 def unverified_body(frame: bytes) -> bytes:
     """The body of a frame without checking it: only to read a hint (which secret file to try), never to act on."""
-    return frame[FRAME_OVERHEAD:] if frame[:len(MAGIC)] == MAGIC else b""
+    return frame[HEADER_BYTES:-TAG_BYTES] if len(frame) >= FRAME_OVERHEAD and frame[:len(MAGIC)] == MAGIC else b""
 
 
 class SecretSource:

@@ -27,8 +27,8 @@ from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from cosim.bus import codec
-from cosim.bus.auth import (REPLIES, REQUESTS, SECRET_ENV, Opener, Replayed, Sealer, Unauthenticated, new_secret,
-                            zenoh_credentials)
+from cosim.bus.auth import (REPLIES, REQUESTS, SECRET_ENV, AuthClock, Opener, Replayed, Sealer, Unauthenticated,
+                            new_secret, zenoh_credentials)
 from cosim.bus.messages import CALL, CLOSE, ERROR, PING, PONG, SETUP, STEP, Envelope, NodeFailure, Ping, Pong
 from cosim.bus.transport import Transport, tick_label
 from cosim.bus.zenoh_node import ALIVE_MASTER, ALIVE_NODE
@@ -88,6 +88,7 @@ class ZenohTransport(Transport):
         self.secret_file = Path(secret_file) if secret_file else None
         self._sealer = Sealer(self.secret, REQUESTS)
         self._opener = Opener(self.secret, REPLIES)
+        self.auth_clock = AuthClock()  # sealing and opening in the ticks, timed in place (transport_detail.auth)
         self.counters.authenticated = True
         self.choose_port = choose_port
         self.on_listening = on_listening or (lambda endpoint: None)
@@ -117,22 +118,24 @@ class ZenohTransport(Transport):
 
     # -- receiving ----------------------------------------------------------
     def _on_sample(self, sample) -> None:
-        try:
-            body = self._opener.open(sample.payload.to_bytes())
-        except Unauthenticated:
-            with self._lock:
+        frame = sample.payload.to_bytes()
+        with self._lock:  # Zenoh may call this from several threads: the opener's replay windows are shared
+            opening = time.perf_counter_ns()
+            try:
+                body = self._opener.open(frame)
+            except Unauthenticated:
                 self.counters.unauthenticated_dropped += 1
-            return
-        except Replayed:
-            with self._lock:
+                return
+            except Replayed:
                 self.counters.replayed_dropped += 1
-            return
+                return
+            open_ns = time.perf_counter_ns() - opening
         try:
             env = codec.decode(body)
         except codec.CodecError as e:
             self._undecodable(e)
             return
-        self._accept(env)
+        self._accept(env, open_ns)
 
     def _on_liveliness(self, sample) -> None:
         zenoh = zenoh_module()
@@ -166,12 +169,14 @@ class ZenohTransport(Transport):
             self.counters.foreign_dropped += 1
             self._last_decode_error = str(e)
 
-    def _accept(self, env: Any) -> None:
+    def _accept(self, env: Any, open_ns: int = -1) -> None:
         with self._lock:
             self.counters.messages_received += 1
             if not isinstance(env, Envelope):
                 self.counters.foreign_dropped += 1
                 return
+            if env.tick >= 0:  # a frame of the lock step
+                self.auth_clock.add(open_ns=open_ns)
             if env.kind == PONG:
                 if isinstance(env.payload, Pong) and env.run_id == self.run_id:
                     self._pongs.setdefault(env.node, {})[env.payload.instance] = env.payload
@@ -287,14 +292,20 @@ class ZenohTransport(Transport):
             self._expect = (node_key(name), instance, seq)
         env = Envelope(kind=kind, node=node_key(name), run_id=self.run_id, tick=tick, seq=seq, instance=instance,
                        op=op, payload=payload)
-        data = self._sealer.seal(codec.encode(env))
+        body = codec.encode(env)
+        sealing = time.perf_counter_ns()
+        data = self._sealer.seal(body)
+        seal_ns = time.perf_counter_ns() - sealing
         if self.pattern == PUBSUB:
             self._pubs[name].put(data)
         else:
             self.session.get(f"cosim/node/{node_key(name)}/q", self._on_reply, payload=data,
                              timeout=timeout_s or self.node_timeout_s)
+        self._sealer.prepare()  # the next request's head and tag state, while the node works on this one
         with self._lock:
             self.counters.messages_sent += 1
+            if tick >= 0:
+                self.auth_clock.add(seal_ns=seal_ns)
         timeout_s = timeout_s or self.node_timeout_s
         deadline = time.monotonic() + timeout_s
         while True:
@@ -349,7 +360,7 @@ class ZenohTransport(Transport):
 
     def describe(self) -> dict[str, Any]:
         return {"kind": self.kind, "endpoint": self.endpoint, "pattern": self.pattern,
-                "instances": dict(self._instances), "authenticated": True,
+                "instances": dict(self._instances), "authenticated": True, "auth": self.auth_clock.to_json(),
                 "zenoh_usrpwd": self.usrpwd_file is not None}
 
 

@@ -21,8 +21,8 @@ from pathlib import Path
 from typing import Callable
 
 from cosim.bus import codec
-from cosim.bus.auth import REPLIES, REQUESTS, Opener, Replayed, Sealer, SecretSource, Unauthenticated, \
-    unverified_body, zenoh_credentials
+from cosim.bus.auth import (REPLIES, REQUESTS, AuthClock, Opener, Replayed, Sealer, SecretSource, Unauthenticated,
+                            unverified_body, zenoh_credentials)
 from cosim.bus.messages import (CALL, CLOSE, ERROR, PING, PONG, PROTOCOL_VERSION, REPLY, SETUP, STEP, Envelope,
                                 NodeFailure, Ping, Pong)
 from cosim.bus.node import Node
@@ -80,6 +80,7 @@ class NodeServer:
         self._handle_lock = threading.Lock()
         self._handled = 0
         self._handling_s = 0.0
+        self.auth_clock = AuthClock()  # sealing and opening in this run's ticks, timed in place
         self._last_message = time.monotonic()
         self._stop = threading.Event()
         self._wake = threading.Event()
@@ -165,18 +166,19 @@ class NodeServer:
     # -- receiving ------------------------------------------------------------
     def _on_message(self, data: bytes, query) -> None:
         with self._handle_lock:
-            t0 = time.perf_counter()
-            body = self._open(data)
+            t0 = time.perf_counter_ns()
+            body = self._open(data)  # under the handle lock: the opener's replay windows need no lock of their own
+            open_ns = time.perf_counter_ns() - t0
             if body is None:
                 return
             self._last_message = time.monotonic()
             try:
-                finished = self._handle(body, query)
+                finished = self._handle(body, query, open_ns)
             except Exception as e:  # a reply that could not be sent; the master's timeout names this node
                 self.log(f"node {self.name}: could not answer: {type(e).__name__}: {e}")
                 return
             self._handled += 1
-            self._handling_s += time.perf_counter() - t0
+            self._handling_s += (time.perf_counter_ns() - t0) / 1e9
             if finished:
                 self._after_run()
 
@@ -238,16 +240,22 @@ class NodeServer:
         self._setup_reply = None
         self._last_reply = None
 
-    def _reply(self, env: Envelope, query) -> None:
-        data = self._sealer.seal(codec.encode(env))
+    def _reply(self, env: Envelope, query) -> int:
+        """Seal and send ``env``; returns the time the sealing took (ns)."""
+        body = codec.encode(env)
+        sealing = time.perf_counter_ns()
+        data = self._sealer.seal(body)
+        seal_ns = time.perf_counter_ns() - sealing
         if query is not None:
             query.reply(query.key_expr, data)
             query.drop()
         else:
             self._pub.put(data)
+        self._sealer.prepare()  # the next reply's head and tag state, now that nobody waits on this node
+        return seal_ns
 
-    def _handle(self, data: bytes, query) -> bool:
-        """Handle one authenticated message; True when a run was closed."""
+    def _handle(self, data: bytes, query, open_ns: int = -1) -> bool:
+        """Handle one authenticated message (``open_ns``: the time opening it took); True when a run was closed."""
         try:
             env = codec.decode(data)
         except codec.CodecError:
@@ -275,7 +283,8 @@ class NodeServer:
                 self.log(f"node {self.name}: run {self.bound_run} closed ({self._handled} messages, "
                          f"{mean_us:.0f} us each to decode, compute, encode and send; dropped so far: "
                          f"{self.unauthenticated_dropped} unsealed or forged, {self.replayed_dropped} replayed)")
-                self._handled, self._handling_s = 0, 0.0
+                self.log(f"node {self.name}: run {self.bound_run}: {self.auth_clock.describe()}")
+                self._handled, self._handling_s, self.auth_clock = 0, 0.0, AuthClock()
                 self.runs_served += 1
             self._unbind()
             return closed
@@ -310,9 +319,11 @@ class NodeServer:
             if env.kind == SETUP:
                 self._unbind()
         try:
-            self._reply(reply, query)
+            seal_ns = self._reply(reply, query)
         except codec.CodecError as e:
-            self._reply(Envelope(kind=ERROR, payload=NodeFailure("CodecError", str(e), 0), **base), query)
+            seal_ns = self._reply(Envelope(kind=ERROR, payload=NodeFailure("CodecError", str(e), 0), **base), query)
+        if env.tick >= 0:  # a frame of the lock step (set-up and discovery are not part of a tick)
+            self.auth_clock.add(open_ns, seal_ns)
         if env.kind == SETUP and reply.kind == REPLY:
             self._setup_reply = reply
         self._last_reply = reply
