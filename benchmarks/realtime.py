@@ -19,8 +19,9 @@ most 5 %), two ways:
   each node's closing log line), summed per tick. Each frame is sealed once by
   its sender and opened once by its receiver, and the lock step waits for both;
 - whole ticks: ``--auth-pairs`` pairs of Zenoh runs without traffic, one with
-  authentication and one without (PlainBus: frames passed through unchanged),
-  alternating in this process; the mean tick of each and their ratio.
+  authentication and one without (PlainBus: frames passed through unchanged);
+  the two runs of a pair go at the same time, in two processes, so that both
+  see the same load of a shared machine; the mean tick of each and their ratio.
 
 A tight loop sealing and opening the same frames says far less (about 1 us a
 frame): a node that has just woken runs the same code several times slower.
@@ -30,9 +31,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import os
 import re
 import statistics
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -162,14 +165,51 @@ def one_run(sc, scenario_dir, transport: str, traffic: bool, ticks: int | None, 
     return s
 
 
+def run_pair(scenario: str, ticks: int, folder: Path) -> tuple[dict, dict]:
+    """A Zenoh run (no traffic) with authentication and one without, at the same time in two processes (each
+    with its own master and nodes): on a machine shared with other work, runs one after the other see
+    different loads, two at once see the same one."""
+    procs = {}
+    for auth in ("on", "off"):
+        cmd = [sys.executable, __file__, "--scenario", scenario, "--ticks", str(ticks), "--pair-member", auth,
+               "--pair-out", str(folder / auth)]
+        procs[auth] = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
+    out = {}
+    for auth, p in procs.items():
+        text, _ = p.communicate()
+        if p.returncode != 0:
+            raise SystemExit(f"the {auth} run of {folder.name} failed (exit {p.returncode})")
+        out[auth] = json.loads(text.strip().splitlines()[-1])
+    return out["on"], out["off"]
+
+
+def pair_member(scenario: str, ticks: int, auth: str, out: Path) -> int:
+    """One run of a pair (run_pair): prints its summary's figures as one JSON line."""
+    sc = load_scenario(scenario)
+    out.mkdir(parents=True, exist_ok=True)
+    if auth == "on":
+        s = one_run(sc, scenario_folder(scenario), "zenoh", False, ticks or None, out / "run")
+    else:
+        with PlainBus(out):
+            s = one_run(sc, scenario_folder(scenario), "zenoh", False, ticks or None, out / "run")
+    keep = ("ticks", "tick_mean_us", "auth_in_place", "real_time_factor", "end_reason")
+    print(json.dumps({k: s[k] for k in keep}))
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scenario", default=DEFAULT_SCENARIO)
     ap.add_argument("--ticks", type=int, default=1500, help="stop after N ticks (default 1500; 0 = the whole run)")
     ap.add_argument("--skip-zenoh", action="store_true")
     ap.add_argument("--auth-pairs", type=int, default=3,
-                    help="Zenoh runs (no traffic) with bus authentication on and off, alternating (default 3 pairs)")
+                    help="pairs of Zenoh runs (no traffic), one with bus authentication and one without, each pair "
+                         "at the same time (default 3)")
+    ap.add_argument("--pair-member", choices=["on", "off"], help=argparse.SUPPRESS)
+    ap.add_argument("--pair-out", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.pair_member:
+        return pair_member(args.scenario, args.ticks, args.pair_member, args.pair_out)
     sc = load_scenario(args.scenario)
     scenario_dir = scenario_folder(args.scenario)
     configs = [("inprocess", False), ("inprocess", True)]
@@ -182,18 +222,8 @@ def main() -> int:
         for i, (transport, traffic) in enumerate(configs):
             results[(transport, traffic)] = one_run(sc, scenario_dir, transport, traffic, args.ticks or None,
                                                     Path(tmp) / f"run{i}")
-        pairs = []
-        plain = PlainBus(Path(tmp))
-        for i in range(0 if args.skip_zenoh else args.auth_pairs):
-            runs = {}
-            for auth_on in ((True, False) if i % 2 == 0 else (False, True)):  # which goes first alternates too
-                folder = Path(tmp) / f"pair{i}_{'on' if auth_on else 'off'}"
-                if auth_on:
-                    runs[auth_on] = one_run(sc, scenario_dir, "zenoh", False, args.ticks or None, folder)
-                else:
-                    with plain:
-                        runs[auth_on] = one_run(sc, scenario_dir, "zenoh", False, args.ticks or None, folder)
-            pairs.append((runs[True], runs[False]))
+        pairs = [run_pair(args.scenario, args.ticks, Path(tmp) / f"pair{i}")
+                 for i in range(0 if args.skip_zenoh else args.auth_pairs)]
     base = results[("inprocess", False)]["real_time_factor"]
     print(f"scenario {sc.name}: real-time factor (ratio to in-process without traffic)")
     print(f"{'transport':10} {'traffic':>16} {'ticks':>6} {'tick_us':>8} {'RTF':>7} {'ratio':>6} {'target':>7}  end")
@@ -210,18 +240,18 @@ def main() -> int:
     for name, s in in_place:
         a = s["auth_in_place"]
         by = ", ".join(f"{k} {v:.1f}" for k, v in a["us_per_tick_by_process"].items())
-        print(f"  {name:22} {a['us_per_tick']:6.1f} us per tick ({a['frames_per_tick']:.1f} frames; {by}) = "
+        print(f"  {name:22} {a['us_per_tick']:6.1f} us per tick ({a['frames_per_tick']:.0f} seals and opens; {by}) = "
               f"{100 * a['us_per_tick'] / s['tick_mean_us']:4.2f} % of a {s['tick_mean_us']:.0f} us tick "
               "(target <= 5 %)")
     if pairs:
-        print("bus authentication over zenoh, whole ticks with it on and off (runs alternating in this process):")
+        print("bus authentication over zenoh, whole ticks with it on and off (each pair: two runs at the same time):")
         added = []
         for i, (on, off) in enumerate(pairs):
             added.append(on["tick_mean_us"] / off["tick_mean_us"] - 1)
             print(f"  pair {i + 1}: on {on['tick_mean_us']:6.0f} us, off {off['tick_mean_us']:6.0f} us per tick: "
                   f"{100 * added[-1]:+5.1f} %")
         print(f"  on vs off over {len(pairs)} pairs: {100 * min(added):+.1f} .. {100 * max(added):+.1f} %, "
-              f"median {100 * statistics.median(added):+.1f} % (target <= 5 %; a shared machine spreads single runs)")
+              f"median {100 * statistics.median(added):+.1f} % (target <= 5 %)")
     print()
     print("share of a tick per component (mean us / share):")
     print(f"{'config':26}" + "".join(f"{c:>17}" for c in COMPONENTS))
