@@ -127,8 +127,10 @@ def _direction_mac(secret: bytes, direction: bytes):
     Keyed BLAKE2b is a MAC by design (BLAKE2, RFC 7693: the key is part of the state; no HMAC construction
     needed, no length extension). The direction's key is itself keyed BLAKE2b of the direction's name under
     the run's secret. Why not HMAC-SHA256: inside a node's lock step (the process has just woken, its caches
-    are cold) OpenSSL's HMAC and the hmac module's Python layers took ~35 us to open a frame and ~8 us to
-    seal one; the standard library's BLAKE2b is one small C object whose copy is a memcpy.
+    are cold, every step costs several times what it costs in a loop) OpenSSL's HMAC behind the hmac module's
+    Python layers took 26-45 us to open a frame and 7-17 us to seal one; the standard library's BLAKE2b is one
+    small C object whose copy is a memcpy, and with fewer steps around it a node opens a frame in 15-23 us
+    and seals one in 3-6 us (benchmarks/realtime.py, on a loaded machine).
     """
     key = hashlib.blake2b(direction, key=secret, digest_size=_KEY_BYTES).digest()
     return hashlib.blake2b(key=key, digest_size=TAG_BYTES)
