@@ -225,8 +225,9 @@ def test_replayed_frames_are_dropped_by_the_master_and_by_the_node():
     real_reply = server._reply
 
     def tap(env, query):  # what an eavesdropper on the node's link sees: the sealed frames it sends
-        real_reply(env, query)
+        seal_ns = real_reply(env, query)
         replies.append(server._sealer._last_frame)
+        return seal_ns
     th = threading.Thread(target=server.serve, daemon=True)
     th.start()
     tr = ZenohTransport(ep, node_timeout_s=2.0, startup_timeout_s=10.0, secret=secret)
