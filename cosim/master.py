@@ -29,7 +29,7 @@ import numpy as np
 
 from cosim import paths
 from cosim.bus.launch import make_transport, remove_run_secrets
-from cosim.bus.messages import ControlInput, GridMessage, NodeSetup, PathUpdate, PlanReply, PlanRequest, SensorsInput
+from cosim.bus.messages import ControlInput, GridFiles, GridMessage, NodeSetup, PathUpdate, PlanReply, PlanRequest, SensorsInput
 from cosim.bus.node import RUN_NODES
 from cosim.bus.transport import Transport
 from cosim.errors import CosimError, Interrupted
@@ -49,7 +49,7 @@ from cosim.tick_rules import EndRules, TickRecord, front_zone, log_row, mu_at
 from cosim.traffic import SumoBridge
 from cosim.vehicle import open_vehicle, resolve_fmu_path
 from cosim.vehicle.fmu import sweep_stale_unzip_dirs
-from cosim.world.grid import OccupancyGrid
+from cosim.world.grid import OccupancyGrid, shared_grid
 from cosim.world.lane_network import load_lane_network
 from cosim.world.state import ControlCommand, Estimate, ReferencePath, TrafficSnapshot, VehicleState
 
@@ -58,6 +58,10 @@ DEFAULT_SCENARIO = "campus_lights_stops"
 PROGRESS_EVERY = 10
 #: ... searched this far ahead of the last progress point (more than PROGRESS_EVERY ticks at top speed)
 PROGRESS_WINDOW_M = 20.0
+#: a node started on another machine gets the grid window this far around the checkpoints (guidance: the
+#: lanes may go around blocks) or the path (sensors), not the whole map
+REMOTE_PLAN_MARGIN_M = 300.0
+REMOTE_SENSE_MARGIN_M = 60.0
 #: parts of a tick, timed: master = the loop's own work (progress, replans, zones, the log row)
 COMPONENTS = ("traffic", "sensors", "navigation", "control", "vehicle", "ego", "master")
 
@@ -160,7 +164,6 @@ class Master:
         self.grid: OccupancyGrid | None = None
         self.net_file: Path | None = None
         self.fmu_file: Path | None = None
-        self._grid_msg: GridMessage | None = None
         # the parts in this process
         self.bridge: SumoBridge | None = None
         self.vehicle = None
@@ -188,16 +191,22 @@ class Master:
                                 f"(got {len(sc.route.checkpoints)} point(s))")
         self.map_dir = resolve_map_dir(sc, self.scenario_dir)
         try:
-            self.grid = OccupancyGrid.load(self.map_dir)
+            self.grid = shared_grid(self.map_dir)
         except (FileNotFoundError, ValueError) as e:
             raise ScenarioError(f"{sc.name}: map {sc.map!r}: {e}") from None
         self.net_file = resolve_net_file(sc, self.scenario_dir)
         self.fmu_file = resolve_fmu_path(sc.vehicle.fmu, sc.vehicle.fmi_version, self.scenario_dir)
         self.record.run_id = compute_run_id(sc, self.map_dir, self.net_file, self.fmu_file, self.record.versions)
 
-    def _node_setup(self, **extra) -> NodeSetup:
-        return NodeSetup(scenario=scenario_to_dict(self.sc), grid=self._grid_msg,
+    def _node_setup(self, grid: GridMessage | GridFiles | None = None, **extra) -> NodeSetup:
+        return NodeSetup(scenario=scenario_to_dict(self.sc), grid=grid,
                          scenario_dir=str(self.scenario_dir or Path.cwd()), **extra)
+
+    def _grid_for(self, node: str, near_xy: np.ndarray, margin_m: float) -> GridMessage | GridFiles:
+        """A node started here opens the map's files; one started elsewhere gets the window near the route."""
+        if self.transport.kind == "zenoh" and node in self.sc.transport.external_nodes:
+            return GridMessage.from_grid(self.grid.around(near_xy, margin_m))
+        return GridFiles(str(self.map_dir))
 
     def _set_path(self, tick: int, reply: PlanReply) -> None:
         path = reply.path
@@ -226,7 +235,6 @@ class Master:
     def setup(self) -> None:
         sc, rec = self.sc, self.record
         self._load_world()
-        self._grid_msg = GridMessage.from_grid(self.grid)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         write_scenario_toml(sc, self.scenario_dir, self.out_dir / "scenario.toml")
         # the bus tells runs apart by run id plus a random suffix: two runs of one scenario are still two runs
@@ -234,8 +242,9 @@ class Master:
         self.transport.open(rec.bus_run_id, RUN_NODES)
         # the net's car lanes: guidance plans on them (lanes mode), the summary measures the lane offset
         rec.lanes = load_lane_network(self.net_file) if self.net_file is not None else None
-        self.transport.setup("guidance", self._node_setup(lanes=rec.lanes if wants_lanes(sc.planner) else None))
         cps = np.asarray(sc.route.checkpoints, float)
+        self.transport.setup("guidance", self._node_setup(self._grid_for("guidance", cps, REMOTE_PLAN_MARGIN_M),
+                                                          lanes=rec.lanes if wants_lanes(sc.planner) else None))
         plan = self._plan(-1, cps, sc.route.start_heading_rad)
         rec.plan_metrics = plan.metrics
         path = plan.path
@@ -246,7 +255,8 @@ class Master:
         stp, rec.stp = tuned_stp(path, sc, cache=self.opt.stp_cache)
         x0, y0, th0 = float(path.xy[0, 0]), float(path.xy[0, 1]), float(path.heading[0])
         self._last_est_xy = (x0, y0)
-        self.transport.setup("sensors", self._node_setup(path=path))
+        self.transport.setup("sensors", self._node_setup(self._grid_for("sensors", path.xy, REMOTE_SENSE_MARGIN_M),
+                                                         path=path))
         self.transport.setup("navigation", self._node_setup(path=path, initial_pose=(x0, y0, th0)))
         self.transport.setup("control", self._node_setup(path=path, stp=stp))
         self.vehicle = open_vehicle(sc.vehicle, x0, y0, th0, scenario_dir=self.scenario_dir)

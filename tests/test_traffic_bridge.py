@@ -298,9 +298,7 @@ def test_gui_with_a_display_nobody_serves_fails_at_once(crossroads, monkeypatch)
 def test_a_light_zone_naming_an_unknown_light_is_an_error(crossroads):
     net_file, grid = crossroads
     from dataclasses import replace
-    bad = OccupancyGrid(codes=grid.codes, resolution_m=grid.resolution_m, origin_xy_m=grid.origin_xy_m,
-                        zones=[replace(z, tls_id="nope") if z.code == Code.TRAFFIC_LIGHT else z for z in grid.zones],
-                        zone_index=grid.zone_index)
+    bad = replace(grid, zones=[replace(z, tls_id="nope") if z.code == Code.TRAFFIC_LIGHT else z for z in grid.zones])
     with pytest.raises(SumoError, match="re-import the map"):
         SumoBridge(net_file, bad, _scenario()).start(np.zeros((0, 2)), VehicleState(x=0.0, y=0.0, theta=0.0))
     assert SumoBridge._active is None

@@ -37,7 +37,10 @@ def test_authored_osm_import_writes_net_and_grid(crossroads):
     r = crossroads
     assert r.net_file.is_file() and r.net_file.name == "crossroads.net.xml"
     grid = OccupancyGrid.load(r.map_dir)
-    counts = np.bincount(grid.codes.ravel(), minlength=8)
+    assert grid.tiled                          # imports write tiles (read window by window)
+    codes, zone_index = np.asarray(grid.codes), np.asarray(grid.zone_index)
+    counts = np.bincount(codes.ravel(), minlength=8)
+    assert np.array_equal(grid.code_counts(), counts)
     assert counts[Code.ROAD] > 50_000          # ~1.3 km of two-lane road at 0.2 m
     assert counts[Code.CROSSWALK] > 500       # crossings at the light and the mid-block one
     assert counts[Code.PERSON] == 0 and counts[Code.GPS_BREAKUP] == 0
@@ -49,8 +52,8 @@ def test_authored_osm_import_writes_net_and_grid(crossroads):
     n_links = max(c[2] for c in tls.getConnections()) + 1
     for z in by_code[3]:
         assert z.tls_id == "1" and 0 <= z.link_index < n_links
-        cells = grid.zone_index == z.index
-        assert cells.sum() > 20 and np.all(grid.codes[cells] == Code.TRAFFIC_LIGHT)
+        cells = zone_index == z.index
+        assert cells.sum() > 20 and np.all(codes[cells] == Code.TRAFFIC_LIGHT)
     assert len(by_code[4]) == 1 and "101" in by_code[4][0].name   # the stop sign on way 101 eastbound
     # ... which SUMO traffic obeys too: the approach is the minor road of a priority_stop junction
     junction = net.getEdge("101").getToNode()
@@ -125,7 +128,7 @@ def test_shipped_extracts_import_and_are_plannable(osm_dir, tmp_path, stem):
     grid = OccupancyGrid.load(r.map_dir)
     light_zones = [z for z in grid.zones if z.code == Code.TRAFFIC_LIGHT]
     assert light_zones and all(z.tls_id and z.link_index is not None for z in light_zones)
-    assert np.count_nonzero(grid.codes == Code.CROSSWALK) > 100
+    assert grid.code_counts()[Code.CROSSWALK] > 100
     assert _far_points_connected(grid, read_net(r.net_file)) > 400.0
 
 

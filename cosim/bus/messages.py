@@ -122,17 +122,35 @@ class GridMessage:
 
 @register_type
 @dataclass
+class GridFiles:
+    """Where the map's grid is on disk, for a node on the master's machine: it opens the grid itself and
+    reads only the windows it needs (a tiled grid pages in only the tiles touched)."""
+
+    SCHEMA_VERSION = 1
+
+    map_dir: str
+
+    def to_grid(self) -> OccupancyGrid:
+        from cosim.world.grid import shared_grid
+
+        return shared_grid(self.map_dir)
+
+
+@register_type
+@dataclass
 class NodeSetup:
-    """What every node gets at setup: the scenario (plain data, as run) and the map grid.
+    """What every node gets at setup: the scenario (plain data, as run) and, for the nodes that read the
+    map, its grid: :class:`GridFiles` (a node on the master's machine) or the window it needs by value
+    (:class:`GridMessage`, a node elsewhere); ``None`` for the nodes that never read it.
 
     ``path`` (sensors, control), ``initial_pose`` (navigation) and ``stp``
     (control) are filled in for the nodes that need them.
     """
 
-    SCHEMA_VERSION = 2  # 2: lanes
+    SCHEMA_VERSION = 3  # 2: lanes; 3: grid by path or window, only to the nodes that read it
 
     scenario: dict
-    grid: GridMessage
+    grid: GridMessage | GridFiles | None
     scenario_dir: str = ""
     path: ReferencePath | None = None
     initial_pose: tuple | None = None

@@ -1,7 +1,9 @@
 """The run's nodes: guidance, sensors, navigation and control, each a thin wrapper over its part.
 
-Every node receives a :class:`NodeSetup` (scenario as plain data + grid by
-value), so it can run on another machine without the project's map files.
+Every node receives a :class:`NodeSetup`: the scenario as plain data and, for
+guidance and the sensors (the nodes that read the map), where the grid is
+(a node on the master's machine) or the window of it they need by value (a node
+elsewhere, which then needs no map files).
 :data:`BUILTIN_NODES` is the one table of the nodes by name; a
 ``package.module:Class`` spec names a node of the user's own code instead.
 """
@@ -22,6 +24,13 @@ from cosim.navigation import SensorSuite, make_estimator
 from cosim.scenario import Scenario, scenario_from_dict
 
 
+def grid_of(setup: NodeSetup, node: str):
+    """The grid (or the window of it) the master sent this node."""
+    if setup.grid is None:
+        raise CosimError(f"{node} node: setup needs the map's grid")
+    return setup.grid.to_grid()
+
+
 def scenario_of(setup: NodeSetup) -> Scenario:
     """The scenario the master sent (its folder, for paths relative to it, is ``setup.scenario_dir``)."""
     return scenario_from_dict(setup.scenario, where="<scenario sent by the master>")
@@ -34,7 +43,7 @@ class GuidanceNode(Node):
 
     def setup(self, config: NodeSetup) -> Any:
         self.scenario = scenario_of(config)
-        self.grid = config.grid.to_grid()
+        self.grid = grid_of(config, self.name)
         self.lanes = config.lanes
         return None
 
@@ -52,7 +61,7 @@ class SensorsNode(Node):
     name = "sensors"
 
     def setup(self, config: NodeSetup) -> Any:
-        self.suite = SensorSuite(config.grid.to_grid(), scenario_of(config), path=config.path)
+        self.suite = SensorSuite(grid_of(config, self.name), scenario_of(config), path=config.path)
         return None
 
     def step(self, tick: int, inputs: SensorsInput):

@@ -14,6 +14,10 @@ Three modes (``planner.mode``; ``auto``, the default, is ``lanes`` on a map with
 * ``seed`` — the seed's exact rules (safety matrix, cell-only Dijkstra with its
   heap, quadratic rational B-spline, 0.05 m resampling); see :mod:`.seed`.
 
+On a tiled grid (an import, :class:`cosim.world.grid.TiledGrid`) the grid and seed modes search the
+window of the checkpoints' box grown by :data:`GRID_SEARCH_MARGIN_M`, and lanes mode reads only the
+corridor around its lanes, so no plan holds the whole map.
+
 This module checks the request, resolves the forbidden distance and the node
 spacing once, and hands a :class:`.result.PlanRequest` to the mode
 (:mod:`.default_mode`, :mod:`.seed_mode`); both end with
@@ -44,6 +48,8 @@ from cosim.scenario import PlannerConfig, VehicleConfig
 from cosim.world.grid import OccupancyGrid
 from cosim.world.lane_network import LaneNetwork
 
+#: the grid and seed modes search a tiled (imported) map in the checkpoints' box grown by this much (m)
+GRID_SEARCH_MARGIN_M = 150.0
 #: the seed's forbidden distance, the seed-mode default (m)
 SEED_FORBIDDEN_DISTANCE_M = 1.0
 
@@ -64,6 +70,8 @@ def plan_route(grid: OccupancyGrid, checkpoints_xy: np.ndarray, start_heading_ra
         cps = _checkpoint_array(checkpoints_xy)
     else:
         cps = check_checkpoints(grid, checkpoints_xy)
+        if grid.tiled:  # a grid search over an imported map: the box around the checkpoints, not the map
+            grid = grid.around(cps, GRID_SEARCH_MARGIN_M)
     req = PlanRequest(grid=grid, checkpoints_xy=cps,
                       start_heading_rad=start_heading_rad, end_heading_rad=end_heading_rad, planner=planner,
                       vehicle=vehicle, forbidden_distance_m=forbidden_distance_m(planner, vehicle),

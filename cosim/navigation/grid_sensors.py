@@ -19,6 +19,8 @@ from numba import njit
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
 
+#: How far (m) the car drives from the centre of the grid window the sensors hold before they read the next one.
+WINDOW_SLACK_M = 40.0
 #: Code used for other vehicles in the sensors' own dynamic layer (an obstacle the lidar can name).
 VEHICLE_CODE = 8
 #: Codes the camera reports (the seed's N5).
@@ -38,14 +40,15 @@ INHERENT_THRESHOLDS_M = np.array([1.0630 - 1.0630 / (11 - n) for n in range(1, I
 
 
 @njit(cache=True)
-def _gather(px, py, c, s, col_offset, row_offset, height, width, flat, zone_flat, has_zones,
+def _gather(px, py, c, s, col_offset, row_offset, row0, col0, height, width, flat, zone_flat, has_zones,
             idx, row, col, codes, zones):
     """Cells of car-frame points (in cells) at a pose, and the codes and zones there.
 
     col = (c*px - s*py) + col_offset, row = (-s*px - c*py) + row_offset, floored
-    (the offsets carry the +0.5 of rounding half up: cell centres at integers);
-    a point off the grid reads the sentinel cell at the end of ``flat``. Two
-    loops: the arithmetic one runs at full speed, the gather one waits on memory.
+    (the offsets carry the +0.5 of rounding half up: cell centres at integers): the
+    cell of the whole grid. ``flat`` holds the window of ``height`` x ``width`` cells
+    from (row0, col0) on; a point off it reads the sentinel cell at the end of ``flat``.
+    Two loops: the arithmetic one runs at full speed, the gather one waits on memory.
     """
     sentinel = height * width
     for i in range(px.shape[0]):
@@ -53,6 +56,8 @@ def _gather(px, py, c, s, col_offset, row_offset, height, width, flat, zone_flat
         ri = int(math.floor(px[i] * -s - py[i] * c + row_offset))
         row[i] = ri
         col[i] = ci
+        ri -= row0
+        ci -= col0
         idx[i] = ri * width + ci if (0 <= ci < width and 0 <= ri < height) else sentinel
     for i in range(px.shape[0]):
         codes[i] = flat[idx[i]]
@@ -63,11 +68,13 @@ class GridSampler:
     """Reads the grid at a fixed set of car-frame points, for any pose, with one gather.
 
     ``point_sets`` maps a name to (N, 2) car-frame points (x forward, y left,
-    rear-axle origin). Points off the grid read ``outside_code``. The static
-    codes are kept flat with one sentinel cell at the end, so off-grid points
-    need no masking. Dynamic objects are painted (``paint``) only into the
-    window of the grid the points cover this tick, never into a copy of the
-    whole grid.
+    rear-axle origin). Points off the grid read ``outside_code``. The sampler
+    holds a window of the grid around the car (:meth:`_window_at`: every point
+    in reach plus some driving), kept flat with one sentinel cell at the end, so
+    off-grid points need no masking; it reads the next window when the car
+    nears the edge of this one, and the whole grid only when that is no larger.
+    A tiled grid is read only there. Dynamic objects are painted (``paint``)
+    only into the cells the points cover this tick, never into a copy of the grid.
     """
 
     def __init__(self, grid: OccupancyGrid, point_sets: dict[str, np.ndarray], outside_code: int = Code.OFF_ROAD):
@@ -83,20 +90,57 @@ class GridSampler:
         self.points_car = np.concatenate([np.asarray(point_sets[n], float).reshape(-1, 2) for n in self.names])
         self._px = self.points_car[:, 0] / grid.resolution_m
         self._py = self.points_car[:, 1] / grid.resolution_m
-        h, w = grid.shape
-        self._flat = np.empty(h * w + 1, dtype=np.uint8)
-        self._flat[: h * w] = grid.codes.ravel()
-        self._flat[-1] = outside_code
-        self._zone_flat = None
-        if grid.zone_index is not None:
-            self._zone_flat = np.zeros(h * w + 1, dtype=np.uint16)
-            self._zone_flat[: h * w] = grid.zone_index.ravel()
-        self._sentinel = h * w
+        #: cells from the car's cell to its farthest point, and how far the car drives before a new window
+        reach = int(math.ceil(float(np.hypot(self._px, self._py).max(initial=0.0)))) + 2
+        self._slack_cells = max(reach, int(math.ceil(WINDOW_SLACK_M / grid.resolution_m)))
+        self._half_cells = reach + self._slack_cells
+        side = 2 * self._half_cells + 1
+        self._whole = grid.height * grid.width <= side * side
         self._n = len(self.points_car)
         self._no_zones = np.zeros(1, dtype=np.uint16)
+        self._has_zones = grid.zone_index is not None
+        self._centre: tuple[int, int] | None = None
+        #: windows read so far (1 when the sampler holds the whole grid)
+        self.windows_read = 0
+        if self._whole:
+            self._load(0, grid.height, 0, grid.width)
+
+    def _load(self, r0: int, r1: int, c0: int, c1: int) -> None:
+        g = self.grid
+        self._win = (r0, c0, r1 - r0, c1 - c0)
+        size = (r1 - r0) * (c1 - c0)
+        self._codes_win = np.asarray(g.codes[r0:r1, c0:c1])
+        self._flat = np.empty(size + 1, dtype=np.uint8)
+        self._flat[:size] = self._codes_win.ravel()
+        self._flat[-1] = self.outside_code
+        self._zone_flat = None
+        if self._has_zones:
+            self._zone_flat = np.zeros(size + 1, dtype=np.uint16)
+            self._zone_flat[:size] = np.asarray(g.zone_index[r0:r1, c0:c1]).ravel()
+        self._sentinel = size
+        self.windows_read += 1
+
+    def _window_at(self, x: float, y: float) -> None:
+        """Make sure the window holds every cell the points can reach from (x, y)."""
+        if self._whole:
+            return
+        r, c = self.grid.world_to_cell_scalar(x, y)
+        if self._centre is not None and abs(r - self._centre[0]) <= self._slack_cells \
+                and abs(c - self._centre[1]) <= self._slack_cells:
+            return
+        h = self._half_cells
+        g = self.grid
+        r0, r1 = min(max(0, r - h), g.height), max(0, min(g.height, r + h + 1))
+        c0, c1 = min(max(0, c - h), g.width), max(0, min(g.width, c + h + 1))
+        self._load(r0, max(r0, r1), c0, max(c0, c1))
+        self._centre = (r, c)
 
     def _gather_at(self, x: float, y: float, theta: float):
-        """(codes, flat indices, zones, rows, cols) of every point at the pose (fresh arrays)."""
+        """(codes, flat indices, zones, rows, cols) of every point at the pose (fresh arrays).
+
+        Flat indices are of the window in force (the sentinel where off the grid); rows and cols of the grid.
+        """
+        self._window_at(x, y)
         g = self.grid
         n = self._n
         idx, row, col = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
@@ -105,8 +149,9 @@ class GridSampler:
         zone_flat = self._zone_flat if self._zone_flat is not None else self._no_zones
         ox, oy = g.origin_xy_m
         res = g.resolution_m
+        wr0, wc0, wh, ww = self._win
         _gather(self._px, self._py, math.cos(theta), math.sin(theta), (x - ox) / res + 0.5, (oy - y) / res + 0.5,
-                g.height, g.width, self._flat, zone_flat, self._zone_flat is not None, idx, row, col, codes, zones)
+                wr0, wc0, wh, ww, self._flat, zone_flat, self._zone_flat is not None, idx, row, col, codes, zones)
         return codes, idx, zones, row, col
 
     def flat_indices(self, x: float, y: float, theta: float) -> np.ndarray:
@@ -136,7 +181,9 @@ class GridSampler:
         g = self.grid
         rin, cin = ri[inside], ci[inside]
         r0, r1, c0, c1 = int(rin.min()), int(rin.max()) + 1, int(cin.min()), int(cin.max()) + 1
-        window = OccupancyGrid(codes=g.codes[r0:r1, c0:c1], resolution_m=g.resolution_m,
+        wr0, wc0, _, _ = self._win
+        window = OccupancyGrid(codes=self._codes_win[r0 - wr0:r1 - wr0, c0 - wc0:c1 - wc0],
+                               resolution_m=g.resolution_m,
                                origin_xy_m=(g.origin_xy_m[0] + c0 * g.resolution_m,
                                             g.origin_xy_m[1] - r0 * g.resolution_m))
         size = (r1 - r0) * (c1 - c0)

@@ -70,8 +70,17 @@ def read_paths(out_dir: Path) -> list[tuple[int, np.ndarray]]:
 
 
 
+#: around the driven path, the plans and the checkpoints: the part of an imported map the pictures read
+REPORT_WINDOW_MARGIN_M = 60.0
+
+
 def load_run(out_dir: Path) -> tuple[Scenario, OccupancyGrid, dict[str, np.ndarray], list[tuple[int, np.ndarray]]]:
     """(scenario, map grid, log columns, reference paths) of a run folder."""
     sc = load_scenario(out_dir / "scenario.toml")
     grid = OccupancyGrid.load(resolve_map_dir(sc, out_dir))  # the run's copy keeps its paths absolute
-    return sc, grid, read_log(out_dir / "log.csv"), read_paths(out_dir)
+    log, paths = read_log(out_dir / "log.csv"), read_paths(out_dir)
+    if grid.tiled:  # an imported map: only the window the pictures show is read
+        pts = [np.stack([log["x_m"], log["y_m"]], axis=-1)] + [xy for _, xy in paths]
+        pts.append(np.asarray(sc.route.checkpoints, float).reshape(-1, 2))
+        grid = grid.around(np.concatenate(pts), REPORT_WINDOW_MARGIN_M)
+    return sc, grid, log, paths

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,11 +17,15 @@ from typing import Any
 import numpy as np
 
 from cosim.world.codes import Code
+from cosim.world.grid_tiles import TILE_PX, TiledArray, copy_layer
 
 GRID_PNG = "grid.png"
 GRID_JSON = "grid.json"
 ZONES_PNG = "zones.png"
 FORMAT_VERSION = 1
+#: ``grid.json``'s "storage" of a tiled grid (:class:`TiledGrid`); PNG grids have none
+TILED_STORAGE = "tiles"
+CODES_STEM, ZONES_STEM = "codes", "zones"
 
 
 @dataclass(frozen=True)
@@ -178,6 +183,49 @@ class OccupancyGrid:
         """Boolean mask of cells a car may occupy (every non-zero code)."""
         return self.codes != Code.OFF_ROAD
 
+    # -- windows -----------------------------------------------------------
+    def cell_window(self, r0: int, r1: int, c0: int, c1: int) -> "OccupancyGrid":
+        """The cells [r0:r1, c0:c1] (clipped to the grid) as a grid of their own, with the origin moved.
+
+        Its codes and zone index equal the slices of this grid's, bit for bit; zones, georeference and
+        source are shared. A window of a :class:`TiledGrid` reads only the tiles it covers.
+        """
+        r0, c0 = max(0, int(r0)), max(0, int(c0))
+        r1, c1 = max(r0, min(self.height, int(r1))), max(c0, min(self.width, int(c1)))
+        res = self.resolution_m
+        return OccupancyGrid(codes=self.codes[r0:r1, c0:c1], resolution_m=res,
+                             origin_xy_m=(self.origin_xy_m[0] + c0 * res, self.origin_xy_m[1] - r0 * res),
+                             name=self.name, zones=self.zones,
+                             zone_index=None if self.zone_index is None else self.zone_index[r0:r1, c0:c1],
+                             georeference=self.georeference, source=self.source)
+
+    def window_cells(self, xmin: float, ymin: float, xmax: float, ymax: float) -> tuple[int, int, int, int]:
+        """(r0, r1, c0, c1) of the cells covering a world box, clipped to the grid."""
+        (ra, ca), (rb, cb) = self.world_to_cell(np.array([[xmin, ymax], [xmax, ymin]], float))
+        r0, c0 = max(0, int(min(ra, rb))), max(0, int(min(ca, cb)))
+        r1 = min(self.height, int(max(ra, rb)) + 1)
+        c1 = min(self.width, int(max(ca, cb)) + 1)
+        return r0, max(r0, r1), c0, max(c0, c1)
+
+    def window(self, xmin: float, ymin: float, xmax: float, ymax: float) -> "OccupancyGrid":
+        """The cells covering the world box (xmin, ymin)-(xmax, ymax) m, clipped to the grid (see cell_window)."""
+        return self.cell_window(*self.window_cells(xmin, ymin, xmax, ymax))
+
+    def around(self, xy: np.ndarray, margin_m: float) -> "OccupancyGrid":
+        """The window around points (N, 2) grown by ``margin_m`` (a route's corridor box)."""
+        p = np.asarray(xy, float).reshape(-1, 2)
+        lo, hi = p.min(axis=0) - margin_m, p.max(axis=0) + margin_m
+        return self.window(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+
+    def code_counts(self) -> np.ndarray:
+        """Cells per occupancy code (index = code, at least 8 entries)."""
+        return np.bincount(np.asarray(self.codes).ravel(), minlength=8)
+
+    @property
+    def tiled(self) -> bool:
+        """True when the cells live on disk as tiles (:class:`TiledGrid`), read window by window."""
+        return False
+
     # -- files -------------------------------------------------------------
     def save(self, folder: str | Path) -> Path:
         """Write ``grid.png`` (lossless codes), ``zones.png`` (16-bit) and ``grid.json``."""
@@ -185,12 +233,19 @@ class OccupancyGrid:
 
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
-        if not cv2.imwrite(str(folder / GRID_PNG), self.codes):
+        for stale in (CODES_STEM, ZONES_STEM):  # a PNG grid replacing a tiled one
+            for f in folder.glob(f"{stale}.*"):
+                f.unlink()
+        if not cv2.imwrite(str(folder / GRID_PNG), np.asarray(self.codes)):
             raise OSError(f"could not write {folder / GRID_PNG}")
         if self.zone_index is not None:
             if not cv2.imwrite(str(folder / ZONES_PNG), self.zone_index):
                 raise OSError(f"could not write {folder / ZONES_PNG}")
-        meta = {
+        (folder / GRID_JSON).write_text(json.dumps(self._meta(), indent=1))
+        return folder
+
+    def _meta(self) -> dict[str, Any]:
+        return {
             "format_version": FORMAT_VERSION,
             "name": self.name,
             "size_px": {"width": self.width, "height": self.height},
@@ -203,8 +258,6 @@ class OccupancyGrid:
             "georeference": self.georeference,
             "source": self.source,
         }
-        (folder / GRID_JSON).write_text(json.dumps(meta, indent=1))
-        return folder
 
     @classmethod
     def load(cls, folder: str | Path) -> "OccupancyGrid":
@@ -213,15 +266,19 @@ class OccupancyGrid:
 
         folder = Path(folder)
         meta_path, png_path = folder / GRID_JSON, folder / GRID_PNG
+        meta = None
+        if meta_path.is_file():
+            try:
+                meta = json.loads(meta_path.read_text())
+            except json.JSONDecodeError as e:
+                raise ValueError(f"{meta_path}: not valid JSON ({e})") from e
+            if (meta.get("storage") or {}).get("kind") == TILED_STORAGE:
+                return TiledGrid.open(folder, meta)
         for p in (meta_path, png_path):
             if not p.is_file():
                 raise FileNotFoundError(
                     f"{p} not found: a map folder needs {GRID_PNG} and {GRID_JSON} "
                     "(make one with `cosim import` or maps/make_maps.py)")
-        try:
-            meta = json.loads(meta_path.read_text())
-        except json.JSONDecodeError as e:
-            raise ValueError(f"{meta_path}: not valid JSON ({e})") from e
         codes = cv2.imread(str(png_path), cv2.IMREAD_UNCHANGED)
         if codes is None or codes.ndim != 2 or codes.dtype != np.uint8:
             raise ValueError(f"{png_path}: expected an 8-bit single-channel PNG of occupancy codes")
@@ -241,3 +298,96 @@ class OccupancyGrid:
             georeference=meta.get("georeference"),
             source=meta.get("source", {}),
         )
+
+
+@dataclass
+class TiledGrid(OccupancyGrid):
+    """An :class:`OccupancyGrid` whose codes and zone index are tiles on disk (:mod:`.grid_tiles`).
+
+    ``codes`` and ``zone_index`` are :class:`~cosim.world.grid_tiles.TiledArray` s: indexing reads only
+    the tiles touched, so lookups, windows (:meth:`window`) and the per-tick cell reads cost no
+    memory that grows with the map. ``np.asarray(grid.codes)`` reads the whole layer, and refuses
+    above a campus-sized map. Same transform, codes and zones as a PNG grid.
+    """
+
+    folder: Path | None = None
+    #: cells per code, counted when the tiles were written (so a report need not read every tile)
+    counts: list[int] | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.codes, TiledArray) or self.codes.dtype != np.uint8:
+            raise ValueError("a TiledGrid's codes are a uint8 TiledArray")
+        if not self.resolution_m > 0:
+            raise ValueError(f"grid resolution must be > 0 m, got {self.resolution_m}")
+        if self.zone_index is not None and self.zone_index.shape != self.codes.shape:
+            raise ValueError("zone_index must have the shape of codes")
+        self.origin_xy_m = (float(self.origin_xy_m[0]), float(self.origin_xy_m[1]))
+
+    @property
+    def tiled(self) -> bool:
+        return True
+
+    def drivable(self) -> np.ndarray:
+        return np.asarray(self.codes) != Code.OFF_ROAD
+
+    def code_counts(self) -> np.ndarray:
+        if self.counts is not None:
+            return np.asarray(self.counts, np.int64)
+        return self.codes.value_counts(minlength=8)
+
+    @classmethod
+    def open(cls, folder: str | Path, meta: dict[str, Any]) -> "TiledGrid":
+        """A tiled grid from its folder and parsed ``grid.json`` (errors name the file and the fix)."""
+        folder = Path(folder)
+        storage = meta["storage"]
+        try:
+            shape = (int(meta["size_px"]["height"]), int(meta["size_px"]["width"]))
+            tile_px = int(storage.get("tile_px", TILE_PX))
+            codes = TiledArray(folder, storage.get("codes", CODES_STEM), shape, np.uint8, tile_px)
+            zones_stem = storage.get("zones")
+            zone_index = TiledArray(folder, zones_stem, shape, np.uint16, tile_px) if zones_stem else None
+        except (KeyError, TypeError) as e:
+            raise ValueError(f"{folder / GRID_JSON}: incomplete tiled grid description ({e}); re-import the map") from None
+        return cls(codes=codes, resolution_m=float(meta["resolution_m"]), origin_xy_m=tuple(meta["origin_xy_m"]),
+                   name=meta.get("name", folder.name), zones=[Zone.from_json(z) for z in meta.get("zones", [])],
+                   zone_index=zone_index, georeference=meta.get("georeference"), source=meta.get("source", {}),
+                   folder=folder)
+
+    def save(self, folder: str | Path) -> Path:
+        """Write ``grid.json`` (and copy the tiles when ``folder`` is not where they are)."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        if self.codes.folder.resolve() != folder.resolve():
+            copy_layer(self.codes.folder, folder, self.codes.stem)
+            if self.zone_index is not None:
+                copy_layer(self.zone_index.folder, folder, self.zone_index.stem)
+        for stale in (GRID_PNG, ZONES_PNG):  # a tiled grid replacing a PNG one
+            if (folder / stale).exists():
+                (folder / stale).unlink()
+        meta = self._meta()
+        meta["zones_png"] = None
+        meta["storage"] = {"kind": TILED_STORAGE, "tile_px": self.codes.tile_px, "codes": self.codes.stem,
+                           "zones": self.zone_index.stem if self.zone_index is not None else None,
+                           "code_counts": self.counts}
+        (folder / GRID_JSON).write_text(json.dumps(meta, indent=1))
+        return folder
+
+
+#: grids opened by :func:`shared_grid`, alive while someone holds them (the master and its in-process nodes)
+_SHARED: "weakref.WeakValueDictionary[tuple, OccupancyGrid]" = weakref.WeakValueDictionary()
+
+
+def shared_grid(folder: str | Path) -> OccupancyGrid:
+    """``OccupancyGrid.load(folder)``, one object per folder (and version of its files) in a process.
+
+    The master and the nodes it runs in its own process read one grid instead of a copy each; callers
+    must not change it.
+    """
+    folder = Path(folder).resolve()
+    meta = folder / GRID_JSON
+    key = (str(folder), meta.stat().st_mtime_ns if meta.is_file() else 0)
+    grid = _SHARED.get(key)
+    if grid is None:
+        grid = OccupancyGrid.load(folder)
+        _SHARED[key] = grid
+    return grid

@@ -245,7 +245,7 @@ class OsmImportResult:
 
     def report_lines(self) -> list[str]:
         g = self.grid
-        counts = np.bincount(g.codes.ravel(), minlength=8)
+        counts = g.code_counts()
         kinds = {3: "light", 4: "stop", 7: "speed"}
         zone_counts = ", ".join(f"{sum(1 for z in g.zones if z.code == c)} {n}" for c, n in kinds.items())
         return [
@@ -335,7 +335,7 @@ def import_osm(osm_file: str | Path, name: str, *, resolution_m: float = 0.2, ou
         grid = rasterise_net(net, opt, name=name, source={
             "kind": "osm", "file": src.name, "net": f"sumo_nets/{name}/{name}.net.xml",
             "netconvert_options": list(NETCONVERT_OSM_OPTIONS) + (["--keep-edges.in-geo-boundary"] if crop_to_bounds else []),
-            "attribution": "(c) OpenStreetMap contributors, ODbL"})
+            "attribution": "(c) OpenStreetMap contributors, ODbL"}, tiles_dir=build.map_dir)
         lint = record_lint(grid, net, lanes_widened=len(narrow), widened_to_m=min_width)
         grid.save(build.map_dir)
         raster_s = time.perf_counter() - t_r
