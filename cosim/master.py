@@ -33,6 +33,7 @@ from cosim.bus.messages import ControlInput, GridFiles, GridMessage, NodeSetup, 
 from cosim.bus.node import RUN_NODES
 from cosim.bus.transport import Transport
 from cosim.errors import CosimError, Interrupted
+from cosim.lane_cache import cached_lane_network
 from cosim.guidance.planner import wants_lanes
 from cosim.navigation import PathProgress, SensorReadings, kidnap_pose
 from cosim.report.outputs import write_figures
@@ -50,7 +51,6 @@ from cosim.traffic import SumoBridge
 from cosim.vehicle import open_vehicle, resolve_fmu_path
 from cosim.vehicle.fmu import sweep_stale_unzip_dirs
 from cosim.world.grid import OccupancyGrid, shared_grid
-from cosim.world.lane_network import load_lane_network
 from cosim.world.state import ControlCommand, Estimate, ReferencePath, TrafficSnapshot, VehicleState
 
 DEFAULT_SCENARIO = "campus_lights_stops"
@@ -241,7 +241,7 @@ class Master:
         rec.bus_run_id = f"{rec.run_id}.{uuid.uuid4().hex[:8]}"
         self.transport.open(rec.bus_run_id, RUN_NODES)
         # the net's car lanes: guidance plans on them (lanes mode), the summary measures the lane offset
-        rec.lanes = load_lane_network(self.net_file) if self.net_file is not None else None
+        rec.lanes = cached_lane_network(self.net_file) if self.net_file is not None else None
         cps = np.asarray(sc.route.checkpoints, float)
         self.transport.setup("guidance", self._node_setup(self._grid_for("guidance", cps, REMOTE_PLAN_MARGIN_M),
                                                           lanes=rec.lanes if wants_lanes(sc.planner) else None))

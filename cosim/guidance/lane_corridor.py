@@ -109,18 +109,23 @@ def lane_corridor(grid: OccupancyGrid, centre_xy: np.ndarray, corridors_m: list[
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(centre_xy, axis=0).T))])
     n_chunks = max(1, int(math.ceil(s[-1] / CHUNK_M)))
     bounds = np.searchsorted(s, np.linspace(0.0, s[-1], n_chunks + 1))
-    for k in range(n_chunks):
-        i0, i1 = int(bounds[k]), int(max(bounds[k + 1], bounds[k] + 1))
-        rc = rc_all[i0:i1 + 1]
-        r0, r1 = max(0, int(rc[:, 0].min()) - margin), min(h, int(rc[:, 0].max()) + margin + 1)
-        c0, c1 = max(0, int(rc[:, 1].min()) - margin), min(w, int(rc[:, 1].max()) + margin + 1)
+    spans = [(int(bounds[k]), int(max(bounds[k + 1], bounds[k] + 1))) for k in range(n_chunks)]
+    # each chunk's cell box: a window looks for centre-line cells only in the chunks whose box meets it
+    boxes = np.array([[rc_all[i0:i1 + 1, 0].min(), rc_all[i0:i1 + 1, 0].max(),
+                       rc_all[i0:i1 + 1, 1].min(), rc_all[i0:i1 + 1, 1].max()] for i0, i1 in spans])
+    for k, (i0, i1) in enumerate(spans):
+        r0, r1 = max(0, int(boxes[k, 0]) - margin), min(h, int(boxes[k, 1]) + margin + 1)
+        c0, c1 = max(0, int(boxes[k, 2]) - margin), min(w, int(boxes[k, 3]) + margin + 1)
         if r0 >= r1 or c0 >= c1:
             continue
         adm = safety_layers(grid.codes[r0:r1, c0:c1], res, 0.0, forbidden_distance_m).admissible
         # the centre line's cells in the window (all of the route's, so pieces that pass by count too)
-        inside = (rc_all[:, 0] >= r0) & (rc_all[:, 0] < r1) & (rc_all[:, 1] >= c0) & (rc_all[:, 1] < c1)
+        near = np.nonzero((boxes[:, 1] >= r0) & (boxes[:, 0] < r1) & (boxes[:, 3] >= c0) & (boxes[:, 2] < c1))[0]
+        cand = rc_all[np.unique(np.concatenate([np.arange(spans[j][0], spans[j][1] + 1) for j in near]))] \
+            if len(near) else rc_all[:0]
+        inside = (cand[:, 0] >= r0) & (cand[:, 0] < r1) & (cand[:, 1] >= c0) & (cand[:, 1] < c1)
         line = np.ones((r1 - r0, c1 - c0), np.uint8)
-        line[rc_all[inside, 0] - r0, rc_all[inside, 1] - c0] = 0
+        line[cand[inside, 0] - r0, cand[inside, 1] - c0] = 0
         # a 5x5 mask is within 2 % of the exact distance: enough for a corridor of tenths of a metre
         d_centre = cv2.distanceTransform(line, cv2.DIST_L2, cv2.DIST_MASK_5) * np.float32(res)
         road.or_window(r0, c0, adm)

@@ -134,7 +134,8 @@ def seed_safety_matrix(occupancy: np.ndarray, resolution_m: float,
 
 def _edt_m(mask: np.ndarray, resolution_m: float) -> np.ndarray:
     """Exact Euclidean distance (m, float32) from each True cell to the nearest False cell or the grid's outside."""
-    padded = np.pad(mask, 1, constant_values=False).astype(np.uint8)
+    padded = np.zeros((mask.shape[0] + 2, mask.shape[1] + 2), np.uint8)   # np.pad costs more than the transform
+    padded[1:-1, 1:-1] = mask
     d = cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
     d = d[1:-1, 1:-1]
     d *= np.float32(resolution_m)

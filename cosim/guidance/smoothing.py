@@ -65,8 +65,8 @@ def _clamped_spline_points(ctrl: np.ndarray, step_m: float) -> tuple[np.ndarray,
     spl = BSpline(knots, ctrl, k)
     n = max(8, int(math.ceil(legs.sum() / step_m)) + 1)
     tt = np.linspace(0.0, 1.0, n)
-    d1 = spl.derivative(1)(tt)
-    d2 = spl.derivative(2)(tt)
+    d1 = spl(tt, 1)   # derivatives evaluated in place: no derivative spline objects per trial
+    d2 = spl(tt, 2)
     speed = np.hypot(d1[:, 0], d1[:, 1])
     with np.errstate(divide="ignore", invalid="ignore"):
         kappa = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / speed ** 3
@@ -135,6 +135,20 @@ def _merge_corners(ctrl: np.ndarray, merge_m: float) -> np.ndarray:
     return np.array(out)
 
 
+def _candidates(ctrl: np.ndarray):
+    """The control polygons :func:`_fit_cluster` tries, loose to tight, each once (made as they are tried)."""
+    merged = _merge_corners(ctrl, MERGE_DISTANCE_M)
+    seen = {(ctrl.shape, ctrl.tobytes())}
+    yield ctrl
+    for leg in TIGHTEN_STEPS_M:
+        for base in (merged, ctrl):
+            c = _tighten(base, leg)
+            key = (c.shape, c.tobytes())
+            if key not in seen:
+                seen.add(key)
+                yield c
+
+
 def _fit_cluster(ctrl: np.ndarray, admissible_of, max_curvature: float, dense_step_m: float = DENSE_STEP_M,
                  trial_step_m: float = TRIAL_STEP_M) -> tuple[np.ndarray, bool] | None:
     """The loosest fit that stays admissible and within max_curvature: (points, too curved) or None.
@@ -144,15 +158,8 @@ def _fit_cluster(ctrl: np.ndarray, admissible_of, max_curvature: float, dense_st
     is. The first admissible one within the bound wins; else the first
     admissible one (flagged too curved); None when none is admissible.
     """
-    merged = _merge_corners(ctrl, MERGE_DISTANCE_M)
-    candidates = [ctrl]
-    for leg in TIGHTEN_STEPS_M:
-        for base in (merged, ctrl):
-            c = _tighten(base, leg)
-            if not any(len(c) == len(o) and np.array_equal(c, o) for o in candidates):
-                candidates.append(c)
     first_admissible = None
-    for c in candidates:
+    for c in _candidates(ctrl):
         trial, kappa = _clamped_spline_points(c, trial_step_m)
         if not admissible_of(trial).all() or (first_admissible is not None and kappa > max_curvature):
             continue

@@ -66,7 +66,8 @@ class TiledArray:
         size = data_path.stat().st_size if data_path.is_file() else 0
         if size < need:
             raise ValueError(f"{data_path}: {size} bytes, its index needs {need}; re-import the map")
-        self._data = (np.memmap(data_path, dtype=self.dtype, mode="r", shape=(n_slots, t, t))
+        # a plain ndarray over the mapping (a memmap subclass costs per slice, and reads are many and small)
+        self._data = (np.memmap(data_path, dtype=self.dtype, mode="r", shape=(n_slots, t, t)).view(np.ndarray)
                       if n_slots else np.zeros((0, t, t), self.dtype))
         #: cells handed out by reads so far (what tests check: windows, never the whole layer)
         self.cells_read = 0

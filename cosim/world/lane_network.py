@@ -178,8 +178,10 @@ def route_edges(net, from_edge: str, to_edge: str, from_pos_m: float, to_pos_m: 
 
 #: a pose is in a lane whose direction is within this of its heading (rad)
 LANE_HEADING_TOLERANCE_RAD = 1.0
-#: poses are measured against the lanes in blocks of this many (bounds the work arrays)
+#: poses are measured against the lanes in blocks of this many (bounds the work arrays) ...
 _BLOCK = 64
+#: ... and of at most this many pose-segment pairs (about 2 MB per work array)
+_BLOCK_CELLS = 250_000
 
 
 def lane_offsets_m(lanes: LaneNetwork, xy: np.ndarray, heading_rad: np.ndarray) -> np.ndarray:
@@ -202,10 +204,11 @@ def lane_offsets_m(lanes: LaneNetwork, xy: np.ndarray, heading_rad: np.ndarray) 
     heading_rad = np.asarray(heading_rad, float).reshape(-1)
     out = np.empty(len(xy))
     cos_max = np.cos(LANE_HEADING_TOLERANCE_RAD)
-    for i0 in range(0, len(xy), _BLOCK):
-        p = xy[i0:i0 + _BLOCK, None, :]
+    block = max(1, min(_BLOCK, _BLOCK_CELLS // max(1, len(a))))  # a big net: fewer poses per block
+    for i0 in range(0, len(xy), block):
+        p = xy[i0:i0 + block, None, :]
         t = np.clip(np.sum((p - a) * d, axis=2) / len2, 0.0, 1.0)
         dist = np.hypot(*(a + t[..., None] * d - p).transpose(2, 0, 1))
-        fits = np.cos(seg_heading[None, :] - heading_rad[i0:i0 + _BLOCK, None]) >= cos_max
-        out[i0:i0 + _BLOCK] = np.where(fits, dist, np.inf).min(axis=1)
+        fits = np.cos(seg_heading[None, :] - heading_rad[i0:i0 + block, None]) >= cos_max
+        out[i0:i0 + block] = np.where(fits, dist, np.inf).min(axis=1)
     return out
