@@ -68,3 +68,24 @@ def write_straight_osm(folder: Path, length_m: float = 400.0, name: str = "strai
     p = Path(folder) / name
     p.write_text(osm_xml(nodes, ways))
     return p
+
+
+def write_grid_net_map(root: Path, name: str, blocks: int, block_m: float, resolution_m: float = 0.2) -> Path:
+    """A street grid made with SUMO's netgenerate (``blocks`` x ``blocks`` blocks of ``block_m``, one lane a
+    direction) as a map of ``root``: sumo_nets/NAME/NAME.net.xml and maps/NAME/ written as tiles (as an
+    import writes them). Returns the map folder."""
+    import subprocess
+
+    from cosim.world.net_raster import RasterOptions, rasterise_net
+    from cosim.world.sumo_tools import sumo_binary
+
+    net_dir = root / "sumo_nets" / name
+    net_dir.mkdir(parents=True, exist_ok=True)
+    net_file = net_dir / f"{name}.net.xml"
+    subprocess.run([str(sumo_binary("netgenerate")), "--grid", "--grid.number", str(blocks + 1),
+                    "--grid.length", str(block_m), "--default.lanenumber", "1", "--output-file", str(net_file)],
+                   check=True, capture_output=True)
+    map_dir = root / "maps" / name
+    grid = rasterise_net(net_file, RasterOptions(resolution_m=resolution_m), name=name, tiles_dir=map_dir)
+    grid.save(map_dir)
+    return map_dir

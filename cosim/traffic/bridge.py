@@ -136,7 +136,8 @@ class SumoBridge:
 
     def __init__(self, net_file: str | Path, grid: OccupancyGrid, scenario: Scenario, *,
                  scenario_dir: Path | None = None, out_dir: Path | None = None, gui: bool = False,
-                 use_subscriptions: bool = True, extra_sumo_args: tuple[str, ...] = ()):
+                 use_subscriptions: bool = True, extra_sumo_args: tuple[str, ...] = (), net: Any = None):
+        """``net``: the sumolib net of ``net_file`` when the caller has read it already (e.g. while waiting)."""
         self.net_file = Path(net_file)
         if not self.net_file.is_file():
             raise SumoError(f"SUMO net {self.net_file} not found: build it with `cosim import osm|drawing`")
@@ -153,6 +154,7 @@ class SumoBridge:
         self.api: Any = None
         self._running = False
         self._net = None
+        self._given_net = net
         self._time_offset_s = 0.0
         # light zones: grid zone index -> (tls id, link index)
         self.light_links: dict[int, tuple[str, int]] = {
@@ -229,7 +231,8 @@ class SumoBridge:
         api = self._open_api()
         if api.__name__ == "libsumo" and SumoBridge._active is None and api.simulation.isLoaded():
             api.close()  # an orphan left by code that never closed its SUMO: no bridge owns it
-        self._net = read_net(self.net_file)
+        self._net = self._given_net if self._given_net is not None else read_net(self.net_file)
+        self._given_net = None
         cmd = self._sumo_command()
         try:
             api.start(cmd)
