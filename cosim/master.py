@@ -209,7 +209,7 @@ class Master:
         """A node started here opens the map's files; one started elsewhere gets the window near the route."""
         if self.transport.kind == "zenoh" and node in self.sc.transport.external_nodes:
             return GridMessage.from_grid(self.grid.around(near_xy, margin_m))
-        return GridFiles(str(self.map_dir))
+        return GridFiles(str(self.map_dir.resolve()))
 
     def _set_path(self, tick: int, reply: PlanReply) -> None:
         path = reply.path
