@@ -149,3 +149,27 @@ def test_master_memory_above_sumo_does_not_grow_with_the_maps_area(tmp_path):
     above_large = (pl["master_kb"] - pl["libsumo_kb"]) / 1024
     # the large grid held whole would be 37 M cells of codes + 74 MB of zone index = 110 MB
     assert above_large - above_small < 40.0, (above_small, above_large)
+
+
+def test_the_lanes_of_a_net_come_from_the_cache_once_read(tmp_path, monkeypatch):
+    import dataclasses
+
+    import numpy as np
+
+    from cosim import lane_cache, paths
+    from cosim.world.lane_network import load_lane_network
+
+    monkeypatch.setattr(paths, "RUNS_DIR", tmp_path / "runs")
+    net = paths.SUMO_NETS_DIR / "campus" / "campus.net.xml"
+    first = lane_cache.cached_lane_network(net)
+    cache_file = lane_cache.lane_cache_file(net)
+    assert cache_file.is_file()
+    monkeypatch.setattr(lane_cache, "load_lane_network", lambda f: (_ for _ in ()).throw(AssertionError("parsed")))
+    again = lane_cache.cached_lane_network(net)
+    fresh = load_lane_network(net)
+    for f in dataclasses.fields(fresh):
+        a, b, c = getattr(first, f.name), getattr(again, f.name), getattr(fresh, f.name)
+        if isinstance(c, np.ndarray):
+            assert np.array_equal(b, c) and b.dtype == c.dtype and np.array_equal(a, c), f.name
+        else:
+            assert a == b == c, f.name
