@@ -20,13 +20,14 @@ BASE = {"errors", "paths", "cosim"}
 ALGORITHMS = BASE | {"world", "scenario"}
 ADAPTERS = ALGORITHMS | {"guidance", "navigation", "control"}
 LOOP = ADAPTERS | {"bus", "traffic", "vehicle", "report", "master", "tick_rules", "run_identity", "stp_cache",
-                   "run_guard"}
+                   "lane_cache", "run_guard"}
 ALLOWED = {
     "errors": set(), "paths": set(), "cosim": BASE,
     "world": BASE, "scenario": BASE,
     "guidance": ALGORITHMS, "navigation": ALGORITHMS, "control": ALGORITHMS,
     "bus": ADAPTERS, "traffic": ADAPTERS, "vehicle": ADAPTERS, "report": ADAPTERS,
-    "master": LOOP, "tick_rules": LOOP, "run_identity": LOOP, "stp_cache": LOOP, "run_guard": BASE,
+    "master": LOOP, "tick_rules": LOOP, "run_identity": LOOP, "stp_cache": LOOP, "lane_cache": ALGORITHMS,
+    "run_guard": BASE,
     "sweep": LOOP, "studio": LOOP | {"sweep"},
     "cli": LOOP | {"sweep", "studio"},
 }

@@ -20,7 +20,7 @@ def paint_dynamic_layer(grid: OccupancyGrid, snapshot: TrafficSnapshot, out: np.
     ``out`` (same shape as the grid, uint8) is reused when given, so the hot loop allocates nothing.
     """
     if out is None:
-        out = grid.codes.copy()
+        out = np.array(grid.codes, dtype=np.uint8)   # a copy (of a tiled grid too: reads it whole)
     else:
         np.copyto(out, grid.codes)
     if len(snapshot.vehicle_footprints):
