@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
-import numpy as np
 
 from cosim.world.grid import OccupancyGrid
 from cosim.world.import_staging import StagedBuild, record_lint
@@ -73,7 +72,7 @@ class NetImportResult:
 
     def report_lines(self) -> list[str]:
         g = self.grid
-        counts = np.bincount(g.codes.ravel(), minlength=8)
+        counts = g.code_counts()
         kinds = {3: "light", 4: "stop", 7: "speed"}
         zone_counts = ", ".join(f"{sum(1 for z in g.zones if z.code == c)} {n}" for c, n in kinds.items())
         side = [f"traffic: {self.traffic_side.name}-hand ({self.traffic_side.reason})"] if self.traffic_side else []
@@ -116,7 +115,7 @@ def write_map(build: StagedBuild, net, *, resolution_m: float, raster: RasterOpt
     if traffic_side is not None:
         opt.lefthand = traffic_side.lefthand
         source = {**source, "traffic_side": traffic_side.name}
-    grid = rasterise_net(net, opt, name=build.targets.name, source=source)
+    grid = rasterise_net(net, opt, name=build.targets.name, source=source, tiles_dir=build.map_dir)
     lint = record_lint(grid, net, lanes_widened=widening.lanes_widened, widened_to_m=widening.widened_to_m)
     grid.save(build.map_dir)
     raster_s = time.perf_counter() - t_r
