@@ -87,7 +87,7 @@ def test_import_net_takes_a_netgenerate_net_as_it_is(tmp_path):
     assert grid.source["lint"]["largest_component_share"] == 1.0
     lights = [z for z in grid.zones if z.code == Code.TRAFFIC_LIGHT]
     assert len(lights) == 24 and {z.tls_id for z in lights} == {f"{c}{r_}" for c in "ABC" for r_ in "012"}
-    counts = np.bincount(grid.codes.ravel(), minlength=8)
+    counts = grid.code_counts()
     assert counts[Code.CROSSWALK] > 5000 and counts[Code.ROAD] > 100_000
     record = json.loads((r.net_file.parent / "import.json").read_text())
     assert record["source"] == "grid.net.xml" and record["traffic_side"]["lefthand"] is False
