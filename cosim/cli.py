@@ -67,6 +67,8 @@ def run(
     progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
     plots: Annotated[bool, typer.Option(help="write the plots after the run")] = True,
     animation: Annotated[bool, typer.Option(help="render the animation after the run")] = True,
+    live: Annotated[bool, typer.Option("--live", help="publish each tick on the run's own live bus (live.json in "
+                                       "the run folder) for `cosim studio` to watch and pace")] = False,
 ) -> None:
     """Run a scenario closed-loop and write the run's outputs (runs/<scenario>-<UTC time>/ unless --out)."""
     from cosim.master import DEFAULT_SCENARIO
@@ -87,11 +89,11 @@ def run(
     check_vehicle(sc.vehicle, scenario_file.parent)  # FMU and variable map
     # sumo-gui's own delay does not pace TraCI steps: unpaced, a GUI run is over before it can be watched
     run_command(scenario, transport=transport.value if transport else None, out=out, gui=gui,
-                real_time=real_time or gui, progress=progress, plots=plots, animation=animation)
+                real_time=real_time or gui, progress=progress, plots=plots, animation=animation, live=live)
 
 
 def run_command(scenario, transport=None, out=None, gui=False, real_time=False, progress=True,
-                plots=True, animation=True) -> None:
+                plots=True, animation=True, live=False) -> None:
     """`cosim run` after its checks: load, run, print where the outputs are and the key figures.
 
     A failed run raises (non-zero exit) after saying where its log so far is.
@@ -105,8 +107,15 @@ def run_command(scenario, transport=None, out=None, gui=False, real_time=False, 
                      progress=progress, plots=plots, animation=animation)
     if opt.out is None:
         opt.out = default_out_dir(sc)
+    publisher = None
+    if live:  # the bus layer's tick observer: the master never knows who watches
+        from cosim.bus.live import LivePublisher
+        publisher = opt.tick_observer = LivePublisher(opt.out, sc.simulation.dt_s)
     try:
         result = run_scenario(sc, scenario_folder(scenario), opt)
+        if publisher is not None:
+            publisher.close({"reached_goal": result.reached_goal, "end_reason": result.end_reason})
+            publisher = None
     except KeyboardInterrupt as e:
         why = e.describe() if isinstance(e, Interrupted) else "interrupted (Ctrl-C, SIGINT)"
         kept = (f"its log so far is in {opt.out}" if (Path(opt.out) / "log.csv").is_file()
@@ -117,6 +126,9 @@ def run_command(scenario, transport=None, out=None, gui=False, real_time=False, 
         if (Path(opt.out) / "log.csv").is_file():
             print(f"the run's log so far is in {opt.out}", file=sys.stderr, flush=True)
         raise
+    finally:
+        if publisher is not None:
+            publisher.close({"reached_goal": False, "end_reason": "error"})
     s = result.summary
     print(f"run {s['run_id']} ({s['transport']}): {result.end_reason}; "
           f"{s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.1f} s ({s['real_time_factor']:.0f}x real time), "
@@ -363,6 +375,23 @@ def compare(
     from cosim.report.compare import compare_command
 
     compare_command(run_dirs, out)
+
+
+@app.command()
+def studio(
+    host: Annotated[str, typer.Option(help="address to listen on (loopback by default; anything else is reachable "
+                                           "from other machines)")] = "127.0.0.1",
+    port: Annotated[int, typer.Option(help="port to listen on")] = 8765,
+    root: Annotated[Optional[Path], typer.Option(help="the folder holding maps/, sumo_nets/, scenarios/, runs/ "
+                                                      "(default: the project)")] = None,
+    dirs: Annotated[Optional[list[Path]], typer.Option("--dir", help="another folder the studio may read and "
+                                                                     "write (repeat for more)")] = None,
+    browser: Annotated[bool, typer.Option(help="open the studio in a browser when one is available")] = True,
+) -> None:
+    """The web app: draw a map, build a scenario, plan, run and watch it live, replay and compare runs."""
+    from cosim.studio.serve import studio_command
+
+    studio_command(host=host, port=port, root=root, dirs=dirs, open_browser=browser)
 
 
 def main() -> None:

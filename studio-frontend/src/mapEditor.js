@@ -1,0 +1,249 @@
+// The map editor: open an image or a map, set its scale, draw the drawing format's polygons, save + import.
+import L from 'leaflet';
+import { get, post, fileUrl, toast, setStatus } from './api.js';
+import { Frame, pxToLL, llToPx, CLASS_COLOURS, CODE_COLOURS } from './geo.js';
+
+const $ = (id) => document.getElementById(id);
+
+export class MapEditor {
+  constructor(studio) {
+    this.s = studio;
+    this.map = studio.map;
+    this.layers = L.featureGroup().addTo(this.map);   // the drawing's polygons
+    this.overlay = L.layerGroup().addTo(this.map);    // lanes, zones of a map without a drawing
+    this.scalePick = null;                              // {mode, points: []} while picking scale points
+    this.history = [];
+    this.drawing = null;
+    this.classes = [];
+  }
+
+  init(info) {
+    this.classes = info.polygon_classes;
+    $('poly-class').innerHTML = this.classes.map((c) => `<option>${c}</option>`).join('');
+    $('map-open').onclick = () => this.open($('map-list').value);
+    $('new-image').onchange = (e) => this.newImage(e.target.files[0]);
+    $('draw').onclick = () => this.startDraw();
+    $('edit').onclick = () => { this.map.pm.toggleGlobalEditMode(); };
+    $('delete').onclick = () => { this.map.pm.toggleGlobalRemovalMode(); };
+    $('undo').onclick = () => this.undo();
+    $('map-save').onclick = () => this.save();
+    $('scale-dist').onclick = () => this.pickScale('distance');
+    $('scale-geo').onclick = () => this.pickScale('latlon');
+    $('scale-apply').onclick = () => this.applyMpp(parseFloat($('mpp').value));
+    this.map.on('pm:create', (e) => {
+      if (!this.s.activeTab('map')) return;
+      const cls = $('poly-class').value;
+      this.adopt(e.layer, { cls, id: this.newId(cls), limit_kmh: cls === 'speed_limits' ? parseFloat($('limit-kmh').value) || 10 : undefined });
+      this.changed();
+    });
+    this.map.on('pm:remove', (e) => { if (e.layer.cosim) this.changed(); });
+    this.map.on('click', (e) => this.onClick(e));
+  }
+
+  fillList(maps) {
+    $('map-list').innerHTML = maps.map((m) => `<option value="${m.path}">${m.name}${m.net ? ' (net)' : ''}${m.drawing ? ' (drawing)' : ''}</option>`).join('');
+  }
+
+  // -- opening ------------------------------------------------------------
+  async open(path) {
+    const info = await get('/api/map', { path });
+    this.layers.clearLayers(); this.overlay.clearLayers(); this.history = [];
+    this.path = info.path;
+    if (info.drawing) {
+      this.drawing = info.drawing;
+      this.frame = Frame.ofDrawing(this.drawing);
+    } else {
+      this.drawing = null;
+      this.frame = Frame.ofGrid(info.grid);
+    }
+    this.s.showImage(info.image, this.frame);
+    this.s.current = { path: info.path, name: info.name, frame: this.frame, zones: info.zones, net: info.net };
+    if (this.drawing) this.loadPolygons(this.drawing);
+    else this.drawZones(info.zones);
+    if (info.net) {
+      const { lanes } = await get('/api/lanes', { path });
+      this.s.drawLanes(this.overlay, lanes, this.frame);
+    }
+    this.showScale();
+    setStatus(`map ${info.name}${info.net ? ' (with a SUMO net)' : ''}`);
+    this.snapshot();
+    this.s.onMapOpened();
+  }
+
+  async newImage(file) {
+    const name = $('new-name').value.trim();
+    if (!name) { toast('give the new map a name first', 'error'); return; }
+    try {
+      const r = await post('/api/image', await file.arrayBuffer(), { name });
+      this.layers.clearLayers(); this.overlay.clearLayers(); this.history = [];
+      this.path = r.path;
+      this.drawing = { format: 'gnc-cosim-drawing', format_version: 1, name, image: r.image.split('/').pop(),
+        size_px: { width: r.width, height: r.height }, scale: { metres_per_pixel: 0.1 } };
+      this.frame = Frame.ofDrawing(this.drawing);
+      this.s.showImage(r.image, this.frame);
+      this.s.current = { path: r.path, name, frame: this.frame, zones: [], net: null };
+      this.showScale();
+      this.snapshot();
+      setStatus(`new map ${name}: ${r.width} x ${r.height} px; set its scale, draw its roads`);
+    } catch (e) { toast(e.message, 'error'); }
+  }
+
+  loadPolygons(d) {
+    for (const cls of this.classes) {
+      for (const p of d[cls] || []) {
+        const layer = L.polygon([p.polygon.map(pxToLL), ...(p.holes || []).map((h) => h.map(pxToLL))]);
+        const { id, polygon, holes, limit_kmh, ...extra } = p;
+        this.adopt(layer, { cls, id, limit_kmh, extra });
+        layer.addTo(this.layers);
+      }
+    }
+    this.checkMarks();
+  }
+
+  drawZones(zones) {
+    for (const z of zones) {
+      if (!z.polygon_xy_m) continue;
+      L.polygon(z.polygon_xy_m.map((xy) => this.frame.worldToLL(xy)), { color: CODE_COLOURS[z.code] || '#888', weight: 1, fillOpacity: 0.3, pmIgnore: true })
+        .bindTooltip(z.name).addTo(this.overlay);
+    }
+  }
+
+  // -- polygons -----------------------------------------------------------
+  adopt(layer, meta) {
+    layer.cosim = { extra: {}, ...meta };
+    const colour = CLASS_COLOURS[meta.cls] || '#333';
+    layer.setStyle({ color: colour, fillColor: colour, weight: 2, fillOpacity: meta.cls === 'roads' ? 0.45 : 0.6 });
+    layer.bindTooltip(`${meta.cls}: ${meta.id}${meta.limit_kmh ? ' ' + meta.limit_kmh + ' km/h' : ''}`);
+    layer.on('pm:edit', () => this.changed());
+    if (!this.layers.hasLayer(layer)) layer.addTo(this.layers);
+  }
+
+  newId(cls) {
+    const used = new Set(this.layers.getLayers().map((l) => l.cosim && l.cosim.id));
+    const stem = { roads: 'road', crosswalks: 'cw', traffic_lights: 'light', stop_signs: 'stop', speed_limits: 'zone', gps_breakups: 'breakup', buildings: 'building' }[cls] || cls;
+    let i = 1;
+    while (used.has(`${stem}_${i}`)) i++;
+    return `${stem}_${i}`;
+  }
+
+  startDraw() {
+    if (!this.drawing) { toast('open an image (new map) or a drawn map first', 'error'); return; }
+    const colour = CLASS_COLOURS[$('poly-class').value];
+    this.map.pm.enableDraw('Polygon', { snappable: false, templineStyle: { color: colour }, hintlineStyle: { color: colour, dashArray: '5 5' }, pathOptions: { color: colour } });
+  }
+
+  currentDrawing() {
+    const d = { ...this.drawing };
+    for (const cls of this.classes) d[cls] = [];
+    for (const layer of this.layers.getLayers()) {
+      const m = layer.cosim;
+      if (!m) continue;
+      const rings = layer.getLatLngs();
+      const entry = { id: m.id, ...m.extra };
+      if (m.limit_kmh !== undefined && m.limit_kmh !== null) entry.limit_kmh = m.limit_kmh;
+      entry.polygon = rings[0].map(llToPx);
+      if (rings.length > 1) entry.holes = rings.slice(1).map((r) => r.map(llToPx));
+      d[m.cls].push(entry);
+    }
+    for (const cls of this.classes) if (!d[cls].length && !(this.drawing[cls] || []).length) delete d[cls];
+    return d;
+  }
+
+  snapshot() { if (this.drawing) this.history.push(JSON.stringify(this.currentDrawing())); }
+
+  changed() { this.snapshot(); this.checkMarks(); }
+
+  undo() {
+    if (this.history.length < 2) { toast('nothing to undo'); return; }
+    this.history.pop();
+    const d = JSON.parse(this.history[this.history.length - 1]);
+    this.layers.clearLayers();
+    this.drawing = { ...this.drawing, scale: d.scale };
+    this.loadPolygons(d);
+  }
+
+  // A mark that covers no road pixel is an error of the format: flagged as it is drawn.
+  async checkMarks() {
+    if (!this.drawing) return;
+    const d = this.currentDrawing();
+    let res;
+    try { res = await post('/api/marks/check', { drawing: d }); } catch (e) { $('mark-flags').innerHTML = `<li class="error">${e.message}</li>`; return; }
+    const bad = [];
+    for (const layer of this.layers.getLayers()) {
+      const m = layer.cosim;
+      if (!m || m.cls === 'roads' || m.cls === 'buildings') continue;
+      const ok = res.covers_road[m.id];
+      layer.setStyle({ dashArray: ok ? null : '6 4', color: ok ? CLASS_COLOURS[m.cls] : '#ff0000' });
+      if (!ok) bad.push(m.id);
+    }
+    $('mark-flags').innerHTML = bad.map((id) => `<li class="error mark-off-road">${id} lies outside every road</li>`).join('');
+    if (bad.length) toast(`${bad[bad.length - 1]} lies outside every road`, 'error');
+  }
+
+  // -- scale --------------------------------------------------------------
+  pickScale(mode) {
+    if (!this.drawing) { toast('open an image first', 'error'); return; }
+    this.scalePick = { mode, points: [] };
+    this.scaleMarks && this.scaleMarks.remove();
+    this.scaleMarks = L.layerGroup().addTo(this.map);
+    setStatus('click the two scale points on the map');
+  }
+
+  onClick(e) {
+    if (!this.scalePick || !this.s.activeTab('map')) return;
+    const p = llToPx(e.latlng).map(Math.round);   // a scale point is a pixel centre
+    this.scalePick.points.push(p);
+    L.circleMarker(e.latlng, { radius: 5, color: '#ff00ff' }).addTo(this.scaleMarks);
+    if (this.scalePick.points.length < 2) return;
+    const [a, b] = this.scalePick.points;
+    const mode = this.scalePick.mode;
+    this.scalePick = null;
+    const px = Math.hypot(b[0] - a[0], b[1] - a[1]);
+    if (mode === 'distance') {
+      const dist = parseFloat($('scale-distance').value);
+      if (!(dist > 0)) { toast('type the distance between the two points (m), then pick them again', 'error'); return; }
+      this.applyMpp(dist / px);
+    } else {
+      const v = ['lat1', 'lon1', 'lat2', 'lon2'].map((id) => parseFloat($(id).value));
+      if (v.some((x) => !Number.isFinite(x))) { toast('type both points\' lat/lon, then pick them again', 'error'); return; }
+      this.drawing.scale = { two_points: [{ px: a, lat_deg: v[0], lon_deg: v[1] }, { px: b, lat_deg: v[2], lon_deg: v[3] }] };
+      this.frame = Frame.ofDrawing({ ...this.drawing, _mpp: this.frame.r });
+      this.changed();
+      this.showScale();
+    }
+  }
+
+  applyMpp(mpp) {
+    if (!(mpp > 0)) { toast('the scale must be a positive number of metres per pixel', 'error'); return; }
+    this.drawing.scale = { metres_per_pixel: Math.round(mpp * 1e6) / 1e6 };
+    this.frame = Frame.ofDrawing(this.drawing);
+    this.s.current.frame = this.frame;
+    this.changed();
+    this.showScale();
+  }
+
+  showScale() {
+    const sc = this.drawing ? this.drawing.scale : null;
+    let text = `${this.frame.r} m per pixel (grid)`;
+    if (sc && sc.metres_per_pixel) text = `${sc.metres_per_pixel} m per pixel`;
+    else if (sc && sc.two_points) text = 'two points with lat/lon';
+    $('scale-now').textContent = text;
+    setStatus(`scale: ${text}`);
+  }
+
+  // -- save -----------------------------------------------------------------
+  async save() {
+    if (!this.drawing) { toast('nothing drawn: open an image first', 'error'); return; }
+    $('lint').textContent = 'saving and importing ...';
+    try {
+      const r = await post('/api/map/save', { path: this.path, drawing: this.currentDrawing() });
+      $('lint').textContent = r.lines.join('\n');
+      toast('saved and imported');
+      await this.s.refresh();
+      await this.open(this.path);
+    } catch (e) {
+      $('lint').textContent = e.message;
+      toast('save failed', 'error');
+    }
+  }
+}
