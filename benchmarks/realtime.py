@@ -1,6 +1,6 @@
 """Real-time factor of the default scenario: in-process and over Zenoh, without traffic and with 50 + 50.
 
-    .venv/bin/python benchmarks/realtime.py [--scenario NAME] [--ticks N] [--skip-zenoh]
+    .venv/bin/python benchmarks/realtime.py [--scenario NAME] [--ticks N] [--skip-zenoh] [--live]
 
 Prints one line per configuration (real-time factor, mean tick, ratio to the
 in-process run without traffic measured first in this process) and, per
@@ -113,11 +113,28 @@ def one_run(sc, scenario_dir, transport: str, traffic: bool, ticks: int | None, 
     return s
 
 
+def live_run(sc, scenario_dir, ticks: int | None, out: Path) -> dict:
+    """An in-process run with the --live publisher as its tick observer and nobody subscribed."""
+    from cosim.bus.live import LivePublisher
+
+    sc = dataclasses.replace(sc, traffic=dataclasses.replace(sc.traffic, vehicles_per_hour=0.0, persons_per_hour=0.0))
+    publisher = LivePublisher(out, sc.simulation.dt_s)
+    opt = RunOptions(transport="inprocess", out=out, progress=False, plots=False, animation=False, max_ticks=ticks,
+                     tick_observer=publisher, stop_when_lost=False)
+    t0 = time.perf_counter()
+    s = run_scenario(sc, scenario_dir, opt).summary
+    publisher.close()
+    s["frames_sent"] = publisher.frames_sent
+    return s
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scenario", default=DEFAULT_SCENARIO)
     ap.add_argument("--ticks", type=int, default=1500, help="stop after N ticks (default 1500; 0 = the whole run)")
     ap.add_argument("--skip-zenoh", action="store_true")
+    ap.add_argument("--live", action="store_true", help="also run in process with `cosim run --live`'s publisher "
+                                                         "and no viewer: what publishing costs when nobody watches")
     args = ap.parse_args()
     sc = load_scenario(args.scenario)
     scenario_dir = scenario_folder(args.scenario)
@@ -131,7 +148,20 @@ def main() -> int:
         for i, (transport, traffic) in enumerate(configs):
             results[(transport, traffic)] = one_run(sc, scenario_dir, transport, traffic, args.ticks or None,
                                                     Path(tmp) / f"run{i}")
+        if args.live:  # alternated with plain runs, best of 3 each: a shared machine's noise hits both alike
+            lives, plains = [], []
+            for k in range(3):
+                plains.append(one_run(sc, scenario_dir, "inprocess", False, args.ticks or None, Path(tmp) / f"p{k}"))
+                lives.append(live_run(sc, scenario_dir, args.ticks or None, Path(tmp) / f"live{k}"))
+            live = max(lives, key=lambda s: s["real_time_factor"])
+            plain = max(plains, key=lambda s: s["real_time_factor"])
     base = results[("inprocess", False)]["real_time_factor"]
+    if args.live:
+        print(f"--live, no viewer (best of 3, alternated): {live['ticks']} ticks, real-time factor "
+              f"{live['real_time_factor']:.0f} against {plain['real_time_factor']:.0f} without --live "
+              f"(ratio {live['real_time_factor'] / plain['real_time_factor']:.2f}); "
+              f"loop wall time {live['wall_time_s']:.2f} s against {plain['wall_time_s']:.2f} s; "
+              f"{live['frames_sent']} frames sent")
     print(f"scenario {sc.name}: real-time factor (ratio to in-process without traffic)")
     print(f"{'transport':10} {'traffic':>16} {'ticks':>6} {'tick_us':>8} {'RTF':>7} {'ratio':>6} {'target':>7}  end")
     for (transport, traffic), s in results.items():

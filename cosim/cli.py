@@ -69,6 +69,8 @@ def run(
     animation: Annotated[bool, typer.Option(help="render the animation after the run")] = True,
     live: Annotated[bool, typer.Option("--live", help="publish each tick on the run's own live bus (live.json in "
                                        "the run folder) for `cosim studio` to watch and pace")] = False,
+    live_wait: Annotated[float, typer.Option("--live-wait", help="with --live: hold the first tick until a viewer "
+                                             "attaches, at most this many seconds")] = 0.0,
 ) -> None:
     """Run a scenario closed-loop and write the run's outputs (runs/<scenario>-<UTC time>/ unless --out)."""
     from cosim.master import DEFAULT_SCENARIO
@@ -89,11 +91,12 @@ def run(
     check_vehicle(sc.vehicle, scenario_file.parent)  # FMU and variable map
     # sumo-gui's own delay does not pace TraCI steps: unpaced, a GUI run is over before it can be watched
     run_command(scenario, transport=transport.value if transport else None, out=out, gui=gui,
-                real_time=real_time or gui, progress=progress, plots=plots, animation=animation, live=live)
+                real_time=real_time or gui, progress=progress, plots=plots, animation=animation, live=live,
+                live_wait_s=live_wait)
 
 
 def run_command(scenario, transport=None, out=None, gui=False, real_time=False, progress=True,
-                plots=True, animation=True, live=False) -> None:
+                plots=True, animation=True, live=False, live_wait_s=0.0) -> None:
     """`cosim run` after its checks: load, run, print where the outputs are and the key figures.
 
     A failed run raises (non-zero exit) after saying where its log so far is.
@@ -110,7 +113,7 @@ def run_command(scenario, transport=None, out=None, gui=False, real_time=False, 
     publisher = None
     if live:  # the bus layer's tick observer: the master never knows who watches
         from cosim.bus.live import LivePublisher
-        publisher = opt.tick_observer = LivePublisher(opt.out, sc.simulation.dt_s)
+        publisher = opt.tick_observer = LivePublisher(opt.out, sc.simulation.dt_s, wait_for_viewer_s=live_wait_s)
     try:
         result = run_scenario(sc, scenario_folder(scenario), opt)
         if publisher is not None:

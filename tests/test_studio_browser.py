@@ -199,3 +199,19 @@ def test_draw_import_plan_run_live(studio, page, tmp_path):
     while time.monotonic() < end and any((runs[0] / f).exists() for f in ("bus.secret", "live.json", "live_users")):
         time.sleep(0.1)
     assert not any((runs[0] / f).exists() for f in ("bus.secret", "live.json", "live_users"))
+
+    # replay: the finished run, and beside it the same run (two folders side by side), scrubbed to the end
+    page.click("#tab-replay")
+    _wait(page, "document.querySelectorAll('#replay-a option').length > 0")
+    run_rel = f"runs/{runs[0].name}"
+    page.select_option("#replay-a", run_rel)
+    page.select_option("#replay-b", run_rel)
+    page.click("#replay-load")
+    _wait(page, "document.getElementById('replay-info').textContent.includes('reached goal')")
+    assert page.is_visible("#map-b")
+    page.focus("#replay-slider")
+    page.keyboard.press("End")
+    last_t = summary["sim_time_s"]
+    _wait(page, f"document.getElementById('replay-info').textContent.includes('t {last_t - 0.1:.1f} s')")
+    assert page.inner_text("#replay-info").count(f"t {last_t - 0.1:.1f} s") == 2
+    _shot(page, tmp_path, "studio_replay")

@@ -121,8 +121,11 @@ def tick_frame(master, version: int) -> dict[str, Any]:
 class LivePublisher:
     """The ``--live`` tick observer of one run (see the module). ``close()`` once the run is over."""
 
-    def __init__(self, out_dir: Path, dt_s: float, real_time: bool = False) -> None:
+    def __init__(self, out_dir: Path, dt_s: float, real_time: bool = False, wait_for_viewer_s: float = 0.0) -> None:
         self.out_dir = Path(out_dir)
+        #: hold the first tick until a viewer subscribes, at most this long (a run started by the studio,
+        #: so that its viewer sees it from the start)
+        self.wait_for_viewer_s = float(wait_for_viewer_s)
         self.dt_s = float(dt_s)
         self.mode = "realtime" if real_time else "fast"
         self._steps = 0
@@ -198,6 +201,9 @@ class LivePublisher:
             return
         if self._pub is None:
             self._open()
+            end = time.monotonic() + self.wait_for_viewer_s
+            while time.monotonic() < end and not self._watched():
+                time.sleep(0.02)
         if self._watched():
             paths = master.record.paths
             version = len(paths) - 1

@@ -26,6 +26,8 @@ from cosim.studio.confine import DataRoots, PathRefused, check_name
 
 #: how long to wait for a started run to open its live bus (planning and stp tuning come first)
 LIVE_WAIT_S = 120.0
+#: a run started here holds its first tick until the studio's viewer is attached, at most this long
+VIEWER_WAIT_S = 30.0
 #: replay columns of log.csv the browser draws
 REPLAY_COLUMNS = ("tick", "time_s", "x_m", "y_m", "theta_rad", "v_mps", "energy_J", "est_x_m", "est_y_m",
                   "est_theta_rad", "cov_xx", "cov_yy", "v_cmd_mps", "reason", "collisions", "front_light", "event",
@@ -61,7 +63,8 @@ class RunManager:
             out, n = runs / f"{name}-studio-{stamp}-{n}", n + 1
         out.mkdir()
         log_path = out.parent / f".{out.name}.studio.log"
-        cmd = [sys.executable, "-m", "cosim.cli", "run", str(scenario), "--live", "--transport", transport,
+        cmd = [sys.executable, "-m", "cosim.cli", "run", str(scenario), "--live", "--live-wait", str(VIEWER_WAIT_S),
+               "--transport", transport,
                "--out", str(out), "--no-animation", "--no-progress"] + (["--real-time"] if real_time else [])
         with open(log_path, "w") as log:
             proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)

@@ -17,7 +17,7 @@ export class RunPainter {
     this.pathLine = L.polyline([], { color: '#f0d000', weight: 3, dashArray: '8 6', interactive: false }).addTo(this.g);
     this.car = L.polygon([], { color: '#0040ff', fillOpacity: 0.7, weight: 1, interactive: false }).addTo(this.g);
     this.cov = L.polygon([], { color: '#ff00ff', fill: false, weight: 1, interactive: false }).addTo(this.g);
-    this.est = L.circleMarker([0, 0], { radius: 3, color: '#ff00ff', interactive: false }).addTo(this.g);
+    this.est = L.circleMarker([0, 0], { radius: 3, color: '#ff00ff', interactive: false });  // shown with the first frame
     this.others = L.layerGroup().addTo(this.g);
     this.lightLayer = L.layerGroup().addTo(this.g);
     this.lightShapes = {};
@@ -37,6 +37,7 @@ export class RunPainter {
     this.car.setLatLngs(carCorners(fr.pose, fr.car).map(ll));
     if (fr.est) {
       this.est.setLatLng(ll(fr.est));
+      if (!this.g.hasLayer(this.est)) this.est.addTo(this.g);
       if (fr.cov_xy) this.cov.setLatLngs(ellipse(fr.est, fr.cov_xy, 2).map(ll));
     }
     this.others.clearLayers();

@@ -198,6 +198,7 @@ export class MapEditor {
     const [a, b] = this.scalePick.points;
     const mode = this.scalePick.mode;
     this.scalePick = null;
+    setTimeout(() => this.scaleMarks && this.scaleMarks.remove(), 1500);
     const px = Math.hypot(b[0] - a[0], b[1] - a[1]);
     if (mode === 'distance') {
       const dist = parseFloat($('scale-distance').value);

@@ -46,6 +46,7 @@ export class Replay {
       this.b = bRun ? await get('/api/replay', { run: bRun }) : null;
       $('map-b').hidden = !this.b;
       this.s.map.invalidateSize();
+      this.s.map.fitBounds(this.s.current.frame.bounds());
       if (this.b) await this.openB();
       const n = this.a.log.tick.length;
       $('replay-slider').max = String(n - 1);
