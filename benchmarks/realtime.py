@@ -121,7 +121,6 @@ def live_run(sc, scenario_dir, ticks: int | None, out: Path) -> dict:
     publisher = LivePublisher(out, sc.simulation.dt_s)
     opt = RunOptions(transport="inprocess", out=out, progress=False, plots=False, animation=False, max_ticks=ticks,
                      tick_observer=publisher, stop_when_lost=False)
-    t0 = time.perf_counter()
     s = run_scenario(sc, scenario_dir, opt).summary
     publisher.close()
     s["frames_sent"] = publisher.frames_sent

@@ -149,11 +149,11 @@ def test_draw_import_plan_run_live(studio, page, tmp_path):
     # the scenario: two checkpoints clicked near the road's ends (snapped onto the eastbound lane)
     page.click("#tab-scenario")
     page.fill("#scenario-name", "pw_route")
-    for c, r in ((30, 106), (262, 106)):
+    for n, (c, r) in enumerate(((30, 106), (262, 106)), start=1):
         _click_px(page, c, r)
-        page.wait_for_timeout(300)
-    _wait(page, "window.studio.scenario.route.checkpoints.length === 2")
+        _wait(page, f"window.studio.scenario.route.checkpoints.length === {n}")
     cps = page.evaluate("window.studio.scenario.route.checkpoints")
+    assert cps[0][0] < 10 < 45 < cps[1][0], cps  # start at the west end, goal at the east end
     # world y of row 106 is (199 - 106) * 0.2 = 18.6 m; the lane centre lies a lane's half width off the axis
     assert all(abs(cp[1] - 18.6) > 0.05 for cp in cps), cps
 

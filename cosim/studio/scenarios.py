@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 
-from cosim.errors import CosimError
 from cosim.scenario import Scenario, ScenarioError, scenario_from_dict, scenario_to_dict
 from cosim.studio.confine import DataRoots, PathRefused, check_name
 
@@ -151,7 +150,6 @@ def snap(roots: DataRoots, data: dict[str, Any], xy: list[float], heading_deg: f
     from cosim.guidance.lane_route import LaneRouteError
     from cosim.guidance.lanes_mode import lane_graph
     from cosim.scenario import resolve_net_file
-    from cosim.world.lane_network import load_lane_network
 
     sc, folder = _scenario(roots, data)
     net = resolve_net_file(sc, folder)
@@ -223,7 +221,3 @@ def _drop_none(value: Any) -> Any:
     if isinstance(value, list):
         return [_drop_none(x) for x in value]
     return value
-
-
-def error_text(e: Exception) -> str:
-    return str(e) if isinstance(e, CosimError) else f"{type(e).__name__}: {e}"

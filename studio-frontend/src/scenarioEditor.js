@@ -15,6 +15,7 @@ export class ScenarioEditor {
     this.map = studio.map;
     this.layer = L.layerGroup().addTo(this.map);
     this.planLayer = L.layerGroup().addTo(this.map);
+    this.clicks = Promise.resolve();
     this.route = { checkpoints: [], start_heading_deg: 0, end_heading_deg: 0 };
     this.events = { pedestrians: [], kidnap: [], gps_breakup_zones: [], wet_road: [] };
     this.values = {};   // form field name -> value the user set
@@ -150,8 +151,13 @@ export class ScenarioEditor {
   }
 
   // -- the map --------------------------------------------------------------
-  async onClick(e) {
+  // clicks are handled one after the other: a checkpoint's snap answer must not overtake the one before
+  onClick(e) {
     if (!this.s.activeTab('scenario') || !this.s.current) return;
+    this.clicks = (this.clicks || Promise.resolve()).then(() => this.place(e)).catch((err) => toast(err.message, 'error'));
+  }
+
+  async place(e) {
     const xy = this.w(e.latlng), t = this.tool();
     if (t === 'checkpoint') {
       const cps = this.route.checkpoints;
