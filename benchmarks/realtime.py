@@ -124,6 +124,7 @@ def live_run(sc, scenario_dir, ticks: int | None, out: Path) -> dict:
     s = run_scenario(sc, scenario_dir, opt).summary
     publisher.close()
     s["frames_sent"] = publisher.frames_sent
+    s["observer_s"] = publisher.observer_s
     return s
 
 
@@ -160,7 +161,7 @@ def main() -> int:
               f"{live['real_time_factor']:.0f} against {plain['real_time_factor']:.0f} without --live "
               f"(ratio {live['real_time_factor'] / plain['real_time_factor']:.2f}); "
               f"loop wall time {live['wall_time_s']:.2f} s against {plain['wall_time_s']:.2f} s; "
-              f"{live['frames_sent']} frames sent")
+              f"{live['frames_sent']} frames sent; {1e6 * live['observer_s'] / live['ticks']:.1f} us per tick in the observer")
     print(f"scenario {sc.name}: real-time factor (ratio to in-process without traffic)")
     print(f"{'transport':10} {'traffic':>16} {'ticks':>6} {'tick_us':>8} {'RTF':>7} {'ratio':>6} {'target':>7}  end")
     for (transport, traffic), s in results.items():

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -137,7 +138,12 @@ class LivePublisher:
         self._path_sent_tick = -10**9
         self._pace_origin: tuple[float, int] | None = None
         self.frames_sent = 0
+        #: wall time spent in the observer (publishing, and pacing when a viewer asked for it)
+        self.observer_s = 0.0
         self.bus: LiveBus | None = None
+        self._ready = threading.Event()
+        self._opener_thread: threading.Thread | None = None
+        self.open_error: BaseException | None = None
 
     # -- the bus ------------------------------------------------------------
     def _open(self) -> None:
@@ -166,6 +172,13 @@ class LivePublisher:
         tmp = self.out_dir / (LIVE_FILE_NAME + ".tmp")
         tmp.write_text(json.dumps(self.bus.to_json(), indent=1))
         tmp.replace(self.out_dir / LIVE_FILE_NAME)
+        self._ready.set()
+
+    def _open_guarded(self) -> None:
+        try:
+            self._open()
+        except BaseException as e:  # noqa: BLE001 - the run goes on unwatched; close() reports it
+            self.open_error = e
 
     def _watched(self) -> bool:
         try:
@@ -199,12 +212,22 @@ class LivePublisher:
     def __call__(self, master, tick: int, phase: str) -> None:
         if phase != "end":
             return
-        if self._pub is None:
-            self._open()
-            end = time.monotonic() + self.wait_for_viewer_s
-            while time.monotonic() < end and not self._watched():
-                time.sleep(0.02)
-        if self._watched():
+        t0 = time.perf_counter()
+        try:
+            self._observe(master, tick)
+        finally:
+            self.observer_s += time.perf_counter() - t0
+
+    def _observe(self, master, tick: int) -> None:
+        if self._opener_thread is None:  # the bus opens beside the loop (a Zenoh session takes ~20 ms)
+            self._opener_thread = threading.Thread(target=self._open_guarded, name="live-bus-open", daemon=True)
+            self._opener_thread.start()
+            if self.wait_for_viewer_s > 0:
+                end = time.monotonic() + self.wait_for_viewer_s
+                self._ready.wait(self.wait_for_viewer_s)
+                while time.monotonic() < end and self._ready.is_set() and not self._watched():
+                    time.sleep(0.02)
+        if self._ready.is_set() and self._watched():
             paths = master.record.paths
             version = len(paths) - 1
             if version != self._path_version or tick - self._path_sent_tick >= PATH_EVERY_TICKS:
@@ -234,7 +257,11 @@ class LivePublisher:
 
     def close(self, result: dict[str, Any] | None = None) -> None:
         """Say the run is over (its end reason), close the bus, remove live.json and the secret it made."""
-        if self._pub is not None:
+        if self._opener_thread is not None:
+            self._opener_thread.join(10)
+        if self.open_error is not None:
+            print(f"warning: the live bus did not open: {self.open_error}", file=sys.stderr, flush=True)
+        if self._ready.is_set():
             try:
                 self._send({"kind": "end", **(result or {})})
                 time.sleep(0.05)  # let Zenoh flush the last frame
