@@ -164,3 +164,8 @@ def test_loopback_by_default_and_a_warning_elsewhere(capsys, monkeypatch, root):
     out = capsys.readouterr()
     assert "warning: cosim studio listens on 0.0.0.0, reachable from other machines" in out.err
     assert not serve.browser_available()
+    from cosim.studio.guard import server_names
+    origins, hosts = server_names("127.0.0.1", 8799)
+    assert hosts == {"127.0.0.1:8799", "localhost:8799"} and "http://localhost:8799" in origins
+    import socket
+    assert f"{socket.gethostname()}:8799" in server_names("0.0.0.0", 8799)[1]  # reached by the machine's name

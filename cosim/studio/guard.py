@@ -40,6 +40,14 @@ def server_names(host: str, port: int) -> tuple[set[str], set[str]]:
     names = {host}
     if host in ("127.0.0.1", "localhost", "::1"):
         names |= {"127.0.0.1", "localhost"}
+    if host in ("0.0.0.0", "::", "[::]"):  # every address: the names other machines reach this one by
+        import socket
+        hostname = socket.gethostname()
+        names |= {"127.0.0.1", "localhost", hostname, socket.getfqdn()}
+        try:
+            names |= {info[4][0] for info in socket.getaddrinfo(hostname, None)}
+        except OSError:
+            pass
     hosts = {f"{n}:{port}" for n in names} | {f"[{n}]:{port}" for n in names if ":" in n}
     origins = {f"http://{h}" for h in hosts}
     return origins, hosts
