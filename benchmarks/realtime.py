@@ -1,6 +1,6 @@
 """Real-time factor of the default scenario: in-process and over Zenoh, without traffic and with 50 + 50.
 
-    .venv/bin/python benchmarks/realtime.py [--scenario NAME] [--ticks N] [--skip-zenoh] [--auth-pairs N]
+    .venv/bin/python benchmarks/realtime.py [--scenario NAME] [--ticks N] [--skip-zenoh] [--auth-pairs N] [--live]
 
 Prints one line per configuration (real-time factor, mean tick, ratio to the
 in-process run without traffic measured first in this process) and, per
@@ -197,6 +197,21 @@ def pair_member(scenario: str, ticks: int, auth: str, out: Path) -> int:
     return 0
 
 
+def live_run(sc, scenario_dir, ticks: int | None, out: Path) -> dict:
+    """An in-process run with the --live publisher as its tick observer and nobody subscribed."""
+    from cosim.bus.live import LivePublisher
+
+    sc = dataclasses.replace(sc, traffic=dataclasses.replace(sc.traffic, vehicles_per_hour=0.0, persons_per_hour=0.0))
+    publisher = LivePublisher(out, sc.simulation.dt_s)
+    opt = RunOptions(transport="inprocess", out=out, progress=False, plots=False, animation=False, max_ticks=ticks,
+                     tick_observer=publisher, stop_when_lost=False)
+    s = run_scenario(sc, scenario_dir, opt).summary
+    publisher.close()
+    s["frames_sent"] = publisher.frames_sent
+    s["observer_s"] = publisher.observer_s
+    return s
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scenario", default=DEFAULT_SCENARIO)
@@ -207,6 +222,10 @@ def main() -> int:
                          "at the same time (default 3)")
     ap.add_argument("--pair-member", choices=["on", "off"], help=argparse.SUPPRESS)
     ap.add_argument("--pair-out", type=Path, help=argparse.SUPPRESS)
+
+
+    ap.add_argument("--live", action="store_true", help="also run in process with `cosim run --live`'s publisher "
+                                                         "and no viewer: what publishing costs when nobody watches")
     args = ap.parse_args()
     if args.pair_member:
         return pair_member(args.scenario, args.ticks, args.pair_member, args.pair_out)
@@ -224,7 +243,22 @@ def main() -> int:
                                                     Path(tmp) / f"run{i}")
         pairs = [run_pair(args.scenario, args.ticks, Path(tmp) / f"pair{i}")
                  for i in range(0 if args.skip_zenoh else args.auth_pairs)]
+
+
+        if args.live:  # alternated with plain runs, best of 3 each: a shared machine's noise hits both alike
+            lives, plains = [], []
+            for k in range(3):
+                plains.append(one_run(sc, scenario_dir, "inprocess", False, args.ticks or None, Path(tmp) / f"p{k}"))
+                lives.append(live_run(sc, scenario_dir, args.ticks or None, Path(tmp) / f"live{k}"))
+            live = max(lives, key=lambda s: s["real_time_factor"])
+            plain = max(plains, key=lambda s: s["real_time_factor"])
     base = results[("inprocess", False)]["real_time_factor"]
+    if args.live:
+        print(f"--live, no viewer (best of 3, alternated): {live['ticks']} ticks, real-time factor "
+              f"{live['real_time_factor']:.0f} against {plain['real_time_factor']:.0f} without --live "
+              f"(ratio {live['real_time_factor'] / plain['real_time_factor']:.2f}); "
+              f"loop wall time {live['wall_time_s']:.2f} s against {plain['wall_time_s']:.2f} s; "
+              f"{live['frames_sent']} frames sent; {1e6 * live['observer_s'] / live['ticks']:.1f} us per tick in the observer")
     print(f"scenario {sc.name}: real-time factor (ratio to in-process without traffic)")
     print(f"{'transport':10} {'traffic':>16} {'ticks':>6} {'tick_us':>8} {'RTF':>7} {'ratio':>6} {'target':>7}  end")
     for (transport, traffic), s in results.items():
