@@ -10,7 +10,7 @@ import numpy as np
 from cosim.master import RunOptions, run_scenario
 from cosim.report.runlog import read_log
 from cosim.scenario import load_scenario, scenario_folder
-from cosim.traffic.bridge import EGO_ID
+from cosim.traffic.sumo_types import EGO_ID
 
 LEADER = "leader"
 AHEAD_M = 30.0          # the leader's front this far ahead of the ego's front on the ego's lane

@@ -11,7 +11,7 @@ from cosim.control import synthetic as sy
 from cosim.navigation import CarGeometry, SensorSuite
 from cosim.navigation.suite import vehicle_ahead
 from cosim.scenario import scenario_from_dict
-from cosim.traffic.bridge import footprints_from_front
+from cosim.traffic.sumo_frames import footprints_from_front
 from cosim.world.grid import OccupancyGrid
 from cosim.world.state import TrafficSnapshot, VehicleState
 

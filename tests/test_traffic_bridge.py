@@ -10,7 +10,8 @@ import pytest
 from cosim.errors import MissingPartError
 from cosim.scenario import scenario_from_dict
 from cosim.traffic import SumoBridge, SumoError
-from cosim.traffic.bridge import LIGHT_COLOUR, footprints_from_front, heading_to_sumo_angle, sumo_angle_to_heading
+from cosim.traffic.snapshot import LIGHT_COLOUR
+from cosim.traffic.sumo_frames import footprints_from_front, heading_to_sumo_angle, sumo_angle_to_heading
 from cosim.world.codes import Code
 from cosim.world.dynamic import paint_dynamic_layer
 from cosim.world.grid import OccupancyGrid
@@ -362,7 +363,7 @@ def test_an_orphaned_libsumo_is_closed_by_the_next_bridge(crossroads):
 def test_gui_uses_sumo_gui_over_traci_when_a_display_exists(crossroads, monkeypatch):
     net_file, grid = crossroads
     monkeypatch.setenv("DISPLAY", ":99")
-    monkeypatch.setattr("cosim.traffic.bridge.x_display_answers", lambda display: True)
+    monkeypatch.setattr("cosim.traffic.display.x_display_answers", lambda display: True)
     b = SumoBridge(net_file, grid, _scenario(), gui=True)
     cmd = b._sumo_command()
     assert cmd[0].endswith("sumo-gui") and "--start" in cmd and "--quit-on-end" in cmd

@@ -46,11 +46,11 @@ def virtual_display(monkeypatch):
 def test_sumo_gui_runs_with_the_ego_highlighted_and_tracked(virtual_display, tmp_path):
     from cosim.scenario import scenario_from_dict
     from cosim.traffic import SumoBridge, require_display
-    from cosim.traffic.bridge import EGO_ID
+    from cosim.traffic.sumo_types import EGO_ID
     from cosim.world.grid import OccupancyGrid
     from cosim.world.state import VehicleState
 
-    from cosim.traffic.bridge import x_display_answers
+    from cosim.traffic.display import x_display_answers
 
     assert x_display_answers(virtual_display)
     require_display()

@@ -1,0 +1,105 @@
+"""The ego car as a SUMO vehicle: its route, its insertion, and its pose put there each tick.
+
+It rides a route along the planned path and is moved to the FMU pose each tick (``moveToXY``
+keepRoute=2 with its real speed), so SUMO traffic follows it, yields to it at junctions and sees it
+at lights; off the network it stays in SUMO (remote-controlled, off-road).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from cosim.traffic.sumo_command import SumoError
+from cosim.traffic.sumo_frames import heading_to_sumo_angle, sumo_angle_to_heading
+from cosim.traffic.sumo_types import EGO_ID, EGO_TYPE, traci_exception
+from cosim.world.net_lanes import LaneMatcher
+from cosim.world.state import VehicleState
+
+#: the ego is mapped onto a lane only this close to it; farther it is off-road (no phantom on a far lane)
+EGO_MATCH_M = 4.0
+
+
+class EgoInSumo:
+    """The ego's SUMO vehicle in one running SUMO."""
+
+    def __init__(self, api: Any, matcher: LaneMatcher, *, front_offset_m: float, fallback_edges: list[str],
+                 net_name: str):
+        self.api = api
+        self.matcher = matcher
+        self.front_offset_m = front_offset_m
+        self.fallback_edges = fallback_edges
+        self.net_name = net_name
+        self.in_sumo = False
+        self.route_n = 0
+        self.edges: list[str] = []
+
+    def route_along(self, path_xy: np.ndarray, state: VehicleState) -> list[str]:
+        """A connected SUMO route following the planned path (gaps filled by SUMO's router)."""
+        api = self.api
+        seq = self.matcher.edge_sequence(path_xy) if len(path_xy) else []
+        if not seq:
+            seq = [e for e in self.matcher.match(np.array([[state.x, state.y]]), np.array([state.theta])) if e]
+        if not seq:  # nowhere near a lane in the right direction: take the nearest car edge of any direction
+            try:
+                edge, _, _ = api.simulation.convertRoad(state.x, state.y, False, "passenger")
+                seq = [edge] if edge and not edge.startswith(":") else []
+            except Exception:  # noqa: BLE001
+                seq = []
+        if not seq:
+            seq = self.fallback_edges[:1]
+        if not seq:
+            raise SumoError(f"{self.net_name} has no edge a car may use: cannot place the ego")
+        route = [seq[0]]
+        for e in seq[1:]:
+            if e == route[-1]:
+                continue
+            try:
+                r = api.simulation.findRoute(route[-1], e, vType=EGO_TYPE)
+                edges = list(r.edges)
+            except Exception:  # noqa: BLE001 - no route: keep the edges we have
+                edges = []
+            if len(edges) >= 2 and edges[0] == route[-1] and edges[-1] == e:
+                route.extend(edges[1:])
+            # an unreachable edge (e.g. a path shortcut off the net) is skipped; moveToXY still follows the car
+        return route
+
+    def front_xy(self, state: VehicleState) -> tuple[float, float]:
+        return (state.x + self.front_offset_m * math.cos(state.theta),
+                state.y + self.front_offset_m * math.sin(state.theta))
+
+    def insert(self, state: VehicleState) -> None:
+        api = self.api
+        self.route_n += 1
+        rid = f"ego_route_{self.route_n}"
+        api.route.add(rid, self.edges)
+        api.vehicle.add(EGO_ID, rid, typeID=EGO_TYPE, depart="now", departSpeed="0")
+        api.vehicle.setSpeedMode(EGO_ID, 0)
+        api.vehicle.setLaneChangeMode(EGO_ID, 0)
+        self.in_sumo = True
+        self._move_raw(state)
+
+    def _move_raw(self, state: VehicleState) -> None:
+        x, y = self.front_xy(state)
+        self.api.vehicle.moveToXY(EGO_ID, "", -1, x, y, heading_to_sumo_angle(state.theta), keepRoute=2,
+                                  matchThreshold=EGO_MATCH_M)
+        self.api.vehicle.setPreviousSpeed(EGO_ID, max(0.0, float(state.v)))
+
+    def move(self, state: VehicleState) -> None:
+        """Put the ego at the FMU pose (rear axle) with its real speed; re-inserts it if SUMO dropped it."""
+        if not self.in_sumo:
+            self.insert(state)
+            return
+        try:
+            self._move_raw(state)
+        except traci_exception(self.api):
+            self.in_sumo = False
+            self.insert(state)
+
+    def pose(self) -> tuple[float, float, float]:
+        """SUMO's view of the ego: rear-axle (x, y, heading rad) in our frame (per-call getters; for tests)."""
+        fx, fy = self.api.vehicle.getPosition(EGO_ID)
+        th = sumo_angle_to_heading(self.api.vehicle.getAngle(EGO_ID))
+        return (fx - self.front_offset_m * math.cos(th), fy - self.front_offset_m * math.sin(th), th)
