@@ -255,7 +255,7 @@ class Master:
         if self.net_file is not None:
             self.bridge = SumoBridge(self.net_file, self.grid, sc, scenario_dir=self.scenario_dir,
                                      out_dir=self.out_dir / "sumo", gui=self.opt.gui)
-            self.bridge.start(path.xy, self.state)
+            self.bridge.start(path.xy, self.state, route_edges=plan.route_edges)
         else:
             rec.warnings.append(f"map {sc.map!r} has no SUMO net (sumo_nets/{Path(sc.map).name}/): "
                                 "no traffic, lights follow the seed's cycle")
@@ -361,6 +361,8 @@ class Master:
         self._last_est_xy = (est.x, est.y)
         self._remaining_checkpoints = np.asarray(remaining, float)
         self._checkpoint_index = self._checkpoint_indices(reply.path, self._remaining_checkpoints)
+        if self.bridge is not None and reply.route_edges:
+            self.bridge.replace_ego_route(reply.route_edges)
         upd = PathUpdate(path=reply.path)
         for name in ("sensors", "navigation", "control"):
             self.transport.call(name, "replace_path", upd, tick)

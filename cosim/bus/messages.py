@@ -17,7 +17,8 @@ from cosim.control import ControllerState
 from cosim.navigation import CameraDetection, LidarReturns, SensorReadings
 from cosim.world.grid import OccupancyGrid, Zone
 from cosim.world.lane_network import LaneNetwork
-from cosim.world.state import ControlCommand, Estimate, EventFlags, ReferencePath, TrafficSnapshot, VehicleState
+from cosim.world.state import (ControlCommand, Estimate, EventFlags, JunctionFoe, LinkFacts, ReferencePath,
+                               TrafficSnapshot, VehicleState)
 
 #: Version of the envelope protocol; a node of another version refuses to serve.
 PROTOCOL_VERSION = 1
@@ -34,7 +35,7 @@ ERROR = "error"      # node -> master: the call raised
 
 #: the parts' own types that travel in messages (navigation may not import the bus, so they are registered here)
 for _cls in (LaneNetwork, VehicleState, ReferencePath, TrafficSnapshot, EventFlags, Estimate, ControlCommand, Zone,
-             SensorReadings, CameraDetection, LidarReturns, ControllerState):
+             SensorReadings, CameraDetection, LidarReturns, ControllerState, LinkFacts, JunctionFoe):
     register_type(_cls)
 
 
@@ -158,12 +159,14 @@ class PlanRequest:
 class PlanReply:
     """Guidance output."""
 
-    SCHEMA_VERSION = 1
+    SCHEMA_VERSION = 2  # 2: route_edges
 
     path: ReferencePath
     metrics: dict
     warnings: list = field(default_factory=list)
     checkpoints_skipped: list = field(default_factory=list)
+    #: lanes mode: the net's edges the path drives, in order (the ego's SUMO route); [] in grid modes
+    route_edges: list = field(default_factory=list)
 
 
 @register_type

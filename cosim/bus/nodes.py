@@ -43,7 +43,8 @@ class GuidanceNode(Node):
                                         float(inputs.start_heading_rad), float(inputs.end_heading_rad),
                                         self.scenario.planner, self.scenario.vehicle, lanes=self.lanes)
         return PlanReply(path=res.path, metrics=res.metrics.to_json(), warnings=[str(w) for w in res.warnings],
-                         checkpoints_skipped=[int(i) for i in res.checkpoints_skipped])
+                         checkpoints_skipped=[int(i) for i in res.checkpoints_skipped],
+                         route_edges=[str(e) for e in res.extras.get("edges", [])])
 
 
 class SensorsNode(Node):

@@ -30,13 +30,15 @@ import math
 from dataclasses import dataclass
 
 from cosim.control import _core
+from cosim.control.right_of_way import RightOfWayParams, right_of_way
 from cosim.world.state import EventFlags
 
 #: a standstill this close to (or past) the stop-sign stop point counts as the sign's full stop
 STOP_SIGN_REACHED_M = 1.0
 
 #: when two limits are equal, the earlier reason is the one reported
-REASON_PRIORITY = ("energy_empty", "off_path", "person", "red_light", "stop_sign", "goal", "vehicle_ahead",
+REASON_PRIORITY = ("energy_empty", "off_path", "person", "red_light", "stop_sign", "stop_link", "yield",
+                   "crossing_person", "goal", "vehicle_ahead",
                    "inherent_collision",
                    "crosswalk", "speed_limit", "energy_cap", "curve", "cruise")
 
@@ -84,6 +86,8 @@ class TrafficRules:
     def forget_signs(self) -> None:
         """Forget the sign and light memory (positions refer to a path that was replaced)."""
         self.red_light_stopping = False
+        self.full_stop_link = ""          # the SUMO link a full stop was made for (right of way)
+        self.waiting_for: tuple[str, ...] = ()
         self._forget_stop_sign()
 
     def _forget_stop_sign(self) -> None:
@@ -147,6 +151,13 @@ class TrafficRules:
         lim = self._stop_sign(time_s, flags, s_car_m, v_mps, v_prev_cmd_mps, stop_at)
         if lim is not None:
             out.append(lim)
+
+        link = getattr(flags, "link", None)
+        if link is not None or self.full_stop_link:
+            row = right_of_way(link, v_mps, decel_plan_mps2, self.full_stop_link, RightOfWayParams(p.stop_margin_m))
+            self.full_stop_link, self.waiting_for = row.full_stop_link, row.waiting_for
+            if math.isfinite(row.stop_distance_m):
+                out.append(SpeedLimit(stop_at(row.stop_distance_m), row.reason))
 
         if flags.crosswalk:
             d = flags.crosswalk_distance_m

@@ -410,6 +410,7 @@ class SensorSuite:
         flags.inherent_collision = (inherent_collision(lidar.points_car, float(true_state.v), self.dt_s)
                                     or self._persons_collision(snap, x, y, th, float(true_state.v)))
         flags.gps_lost = self.gps.in_breakup
+        flags.link = snapshot.ego_link     # SUMO's right of way for the next link, judged by control
         if len(snap.vehicle_footprints) and self._path is not None:
             ahead = vehicles_ahead(self._path_xy, self._path_s, self._path_heading,
                                    self._path_index(x, y, teleported), self.car.front_offset_m,

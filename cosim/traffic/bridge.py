@@ -20,6 +20,7 @@ from cosim.scenario import Scenario
 from cosim.traffic.demand import crossing_walks
 from cosim.traffic.display import require_display
 from cosim.traffic.ego_in_sumo import EgoInSumo
+from cosim.traffic.link_facts import LinkWatch
 from cosim.traffic.scripted_walkers import ScriptedWalkers
 from cosim.traffic.snapshot import TrafficWatch
 from cosim.traffic.sumo_command import SumoError, sumo_command
@@ -67,6 +68,7 @@ class SumoBridge:
         self._watch: TrafficWatch | None = None
         self._demand: SumoDemand | None = None
         self._ego: EgoInSumo | None = None
+        self._links: LinkWatch | None = None
         v = scenario.vehicle
         self.ego_length_m = v.length_m
         self.ego_front_offset_m = v.front_offset_m
@@ -92,8 +94,12 @@ class SumoBridge:
             raise missing_package("libsumo", "SUMO traffic") from None
         return libsumo
 
-    def start(self, ego_path_xy: np.ndarray, ego_state: VehicleState) -> None:
-        """Start SUMO, add the demand, warm up, and insert the ego on a route along ``ego_path_xy``."""
+    def start(self, ego_path_xy: np.ndarray, ego_state: VehicleState, route_edges: list[str] | None = None) -> None:
+        """Start SUMO, add the demand, warm up, and insert the ego.
+
+        Its SUMO route is ``route_edges`` (the planned lane route) when given, else edges matched along
+        ``ego_path_xy`` (grid plans).
+        """
         if SumoBridge._active is not None and SumoBridge._active is not self:
             raise SumoError("another SumoBridge is running in this process (libsumo runs one SUMO per "
                             "process): close() it first")
@@ -112,12 +118,12 @@ class SumoBridge:
         self.api = api
         self._running = True
         try:
-            self._setup(np.asarray(ego_path_xy, float).reshape(-1, 2), ego_state)
+            self._setup(np.asarray(ego_path_xy, float).reshape(-1, 2), ego_state, list(route_edges or []))
         except Exception:
             self.close()
             raise
 
-    def _setup(self, ego_path_xy: np.ndarray, ego_state: VehicleState) -> None:
+    def _setup(self, ego_path_xy: np.ndarray, ego_state: VehicleState, route_edges: list[str]) -> None:
         api = self.api
         rng = np.random.default_rng(self.seed)
         self._check_frames()
@@ -143,7 +149,8 @@ class SumoBridge:
         self._time_offset_s = api.simulation.getTime()
         self._ego = EgoInSumo(api, LaneMatcher(self._net), front_offset_m=self.ego_front_offset_m,
                               fallback_edges=trip_edges, net_name=str(self.net_file))
-        self._ego.edges = self._ego.route_along(ego_path_xy, ego_state)
+        self._ego.edges = self._ego.route_of_plan(route_edges) or self._ego.route_along(ego_path_xy, ego_state)
+        self._links = LinkWatch(api, self._net)
         self._ego.insert(ego_state)
         if self.gui:
             try:
@@ -180,6 +187,11 @@ class SumoBridge:
         """SUMO's view of the ego: rear-axle (x, y, heading rad) in our frame (per-call getters; for tests)."""
         self._check_running()
         return self._ego.pose()
+
+    def replace_ego_route(self, route_edges: list[str]) -> bool:
+        """A replan's lane route becomes the ego's SUMO route (False: SUMO refused it, the old one stays)."""
+        self._check_running()
+        return self._ego.replace_route(list(route_edges))
 
     @property
     def ego_route(self) -> list[str]:
@@ -230,7 +242,10 @@ class SumoBridge:
             raise SumoError(f"SUMO failed stepping to t = {t_next:.2f} s on {self.net_file}: {e}") from e
         self._track_departures()
         t_run = self.time_s
-        return self._watch.snapshot(t_run, self._walkers.arrays(t_run))
+        snap = self._watch.snapshot(t_run, self._walkers.arrays(t_run))
+        if self._ego.in_sumo:
+            snap.ego_link = self._links.facts()
+        return snap
 
     # ------------------------------------------------------------------ close
     def close(self) -> None:

@@ -1,6 +1,6 @@
 """The ego car as a SUMO vehicle: its route, its insertion, and its pose put there each tick.
 
-It rides a route along the planned path and is moved to the FMU pose each tick (``moveToXY``
+It rides the planned lane route (the plan's edges; grid plans: a route matched along the path) and is moved to the FMU pose each tick (``moveToXY``
 keepRoute=2 with its real speed), so SUMO traffic follows it, yields to it at junctions and sees it
 at lights; off the network it stays in SUMO (remote-controlled, off-road).
 """
@@ -65,6 +65,39 @@ class EgoInSumo:
                 route.extend(edges[1:])
             # an unreachable edge (e.g. a path shortcut off the net) is skipped; moveToXY still follows the car
         return route
+
+    def route_of_plan(self, edges: list[str]) -> list[str]:
+        """The planned lane route's edges as a SUMO route: repeats dropped, any gap filled by SUMO's router.
+
+        This is the route the ego drives, so SUMO knows its approach to every junction on it and its traffic
+        yields at the ego's priority links ([] when ``edges`` is empty).
+        """
+        route: list[str] = []
+        for e in edges:
+            if e.startswith(":") or (route and e == route[-1]):
+                continue
+            if route:
+                try:
+                    fill = list(self.api.simulation.findRoute(route[-1], e, vType=EGO_TYPE).edges)
+                except traci_exception(self.api):
+                    fill = []
+                if len(fill) >= 2 and fill[0] == route[-1] and fill[-1] == e:
+                    route.extend(fill[1:])
+                    continue
+            route.append(e)
+        return route
+
+    def replace_route(self, edges: list[str]) -> bool:
+        """After a replan: drive the new plan's edges from here (False when SUMO refuses them; the old stays)."""
+        route = self.route_of_plan(edges)
+        if not route or not self.in_sumo:
+            return False
+        try:
+            self.api.vehicle.setRoute(EGO_ID, route)
+        except traci_exception(self.api):
+            return False
+        self.edges = route
+        return True
 
     def front_xy(self, state: VehicleState) -> tuple[float, float]:
         return (state.x + self.front_offset_m * math.cos(state.theta),

@@ -74,8 +74,48 @@ class ReferencePath:
 
 
 @dataclass
+class JunctionFoe:
+    """A vehicle whose way crosses the ego's at the next junction, as SUMO's link logic sees it.
+
+    Distances are metres along each one's route to the conflict area (entry) and past it (exit); negative
+    entry = already in it. ``ego_must_yield`` is SUMO's answer to "must the ego respond to this foe".
+    """
+
+    foe_id: str
+    ego_distance_m: float
+    foe_distance_m: float
+    ego_exit_distance_m: float
+    foe_exit_distance_m: float
+    foe_speed_mps: float
+    ego_must_yield: bool
+
+
+@dataclass
+class LinkFacts:
+    """SUMO's link logic for the ego's next link: what the traffic layer gathers, what control judges.
+
+    ``state`` is SUMO's link state letter: 'M' major (priority), 'm' minor (yield), 's' stop, '=' all-way
+    stop, 'Z' zipper, 'G'/'g' green (major/minor), 'y'/'Y' amber, 'r'/'u' red, 'o'/'O' off.
+    """
+
+    SCHEMA_VERSION = 1
+
+    state: str = ""
+    #: from the car's front to the link's stop line, metres along the route (SUMO's own figure)
+    distance_m: float = float("inf")
+    #: the junction the link crosses and the internal lane it uses (ids as SUMO names them)
+    junction_id: str = ""
+    via_lane: str = ""
+    foes: tuple[JunctionFoe, ...] = ()
+    #: persons on, or stepping onto, a crossing the ego's way through the junction passes over
+    crossing_person_ids: tuple[str, ...] = ()
+
+
+@dataclass
 class TrafficSnapshot:
     """What SUMO shows at one tick, produced by the traffic bridge."""
+
+    SCHEMA_VERSION = 2  # 2: ego_link
 
     time_s: float = 0.0
     #: light colour per grid light-zone index: 'r', 'y' or 'g' (SUMO's state letter, lower-cased)
@@ -88,14 +128,16 @@ class TrafficSnapshot:
     #: (V, 4, 2) corners of each other vehicle's footprint, world metres
     vehicle_footprints: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 2)))
     vehicle_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: SUMO's link logic for the ego's next link (None: no link ahead, on a junction already, or no SUMO)
+    ego_link: LinkFacts | None = None
 
 
 @dataclass
 class EventFlags:
     """Flags and distances the sensors raise for control (distances in metres ahead, inf = none)."""
 
-    #: layout version on the bus (2: vehicle_ahead fields; 3: vehicles_ahead)
-    SCHEMA_VERSION = 3
+    #: layout version on the bus (2: vehicle_ahead fields; 3: vehicles_ahead; 4: link)
+    SCHEMA_VERSION = 4
 
     red_light: bool = False
     red_light_distance_m: float = float("inf")
@@ -121,6 +163,8 @@ class EventFlags:
     #: every vehicle in that corridor, nearest first: ((distance m, speed along the path m/s), ...); the nearest
     #: alone is not enough (a fast one passing alongside at distance 0 would hide a standing one just beyond)
     vehicles_ahead: tuple[tuple[float, float], ...] = ()
+    #: SUMO's link logic for the next link on the route (right of way; None: nothing to judge)
+    link: LinkFacts | None = None
 
 
 @dataclass

@@ -1,0 +1,111 @@
+"""SUMO's link logic for the ego's next link, gathered each tick into :class:`~cosim.world.state.LinkFacts`.
+
+SUMO knows the ego's approach because its route is the planned lane route (``ego_in_sumo.py``), so
+``vehicle.getNextLinks`` names the link it is about to use (state letter, distance, internal lane) and
+``vehicle.getJunctionFoes`` the vehicles whose way crosses it there, with SUMO's verdict of who
+responds to whom. Persons are gathered from the crossings the link's internal lane passes over
+(found once per internal lane from the net's shapes): on the crossing, or walking on a walking area
+beside it with the crossing as their next edge. No rule is applied here: control judges the facts.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from cosim.traffic.sumo_types import EGO_ID, traci_exception
+from cosim.world.state import JunctionFoe, LinkFacts
+
+#: links and foes are gathered this far ahead of the ego's front (m)
+LINK_LOOKAHEAD_M = 60.0
+#: a person beside a crossing counts as stepping onto it only when walking faster than this (m/s)
+PERSON_WALKING_MPS = 0.2
+
+
+def _segments_cross(a: np.ndarray, b: np.ndarray) -> bool:
+    """Do two polylines ((N, 2), (M, 2)) cross or touch (proper segment intersection test)?"""
+    p, r = a[:-1], a[1:] - a[:-1]
+    q, s = b[:-1], b[1:] - b[:-1]
+    if not len(p) or not len(q):
+        return False
+    d = q[None, :, :] - p[:, None, :]
+    den = r[:, None, 0] * s[None, :, 1] - r[:, None, 1] * s[None, :, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (d[..., 0] * s[None, :, 1] - d[..., 1] * s[None, :, 0]) / den
+        u = (d[..., 0] * r[:, None, 1] - d[..., 1] * r[:, None, 0]) / den
+    return bool(np.any((den != 0) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)))
+
+
+class LinkWatch:
+    """Gathers the ego's next-link facts from a running SUMO and its sumolib net."""
+
+    def __init__(self, api: Any, net):
+        self.api = api
+        self.net = net
+        self._crossings_of_via: dict[str, tuple[tuple[str, tuple[str, ...]], ...]] = {}
+
+    def _crossings(self, via_lane: str) -> tuple[tuple[str, tuple[str, ...]], ...]:
+        """(crossing edge, walking areas beside it) for every crossing the internal lane passes over (cached)."""
+        if via_lane in self._crossings_of_via:
+            return self._crossings_of_via[via_lane]
+        out = []
+        try:
+            lane = self.net.getLane(via_lane)
+            junction = lane.getEdge().getFromNode()
+            shape = np.asarray(lane.getShape(), float)
+            for e in sorted(self.net.getEdges(withInternal=True), key=lambda e: e.getID()):
+                if e.getFunction() != "crossing" or e.getFromNode() is not junction:
+                    continue
+                if _segments_cross(shape, np.asarray(e.getLanes()[0].getShape(), float)):
+                    beside = tuple(sorted({w.getID() for w in list(e.getIncoming()) + list(e.getOutgoing())
+                                           if w.getFunction() == "walkingarea"}))
+                    out.append((e.getID(), beside))
+        except (KeyError, AttributeError, IndexError):
+            out = []
+        self._crossings_of_via[via_lane] = tuple(out)
+        return self._crossings_of_via[via_lane]
+
+    def _crossing_persons(self, via_lane: str) -> tuple[str, ...]:
+        api, ids = self.api, []
+        for crossing, beside in self._crossings(via_lane):
+            ids += list(api.edge.getLastStepPersonIDs(crossing))
+            for w in beside:
+                for pid in api.edge.getLastStepPersonIDs(w):
+                    try:
+                        # walking up to it; one standing at the kerb waits for the cars (SUMO's crossing
+                        # without priority) and is passed, else the two would wait for each other
+                        if api.person.getNextEdge(pid) == crossing and api.person.getSpeed(pid) > PERSON_WALKING_MPS:
+                            ids.append(pid)
+                    except traci_exception(api):
+                        continue
+        return tuple(sorted(set(ids)))
+
+    def facts(self) -> LinkFacts | None:
+        """The ego's next link within :data:`LINK_LOOKAHEAD_M` (None: none, or the ego is on a junction)."""
+        api = self.api
+        try:
+            lane = api.vehicle.getLaneID(EGO_ID)
+            if not lane or lane.startswith(":"):
+                return None            # off the net, or on the junction: committed
+            links = api.vehicle.getNextLinks(EGO_ID)
+            # the first link leaves the ego's lane at its end (the tuple's last figure is the link's own length)
+            distance_m = api.lane.getLength(lane) - api.vehicle.getLanePosition(EGO_ID)
+        except traci_exception(api):
+            return None
+        if not links:
+            return None
+        _lane, _prio, _open, _foe, via, state, _direction, _link_length_m = links[0]
+        if distance_m > LINK_LOOKAHEAD_M or not via:
+            return None
+        junction = api.lane.getEdgeID(via)[1:].rsplit("_", 1)[0]
+        prefix = f":{junction}_"
+        foes = []
+        for (foe_id, ego_d, foe_d, ego_exit, foe_exit, ego_lane, _foe_lane, ego_resp, _foe_resp) in \
+                api.vehicle.getJunctionFoes(EGO_ID, distance_m + 30.0):
+            if not ego_lane.startswith(prefix) or foe_exit <= 0.0:
+                continue
+            foes.append(JunctionFoe(str(foe_id), float(ego_d), float(foe_d), float(ego_exit), float(foe_exit),
+                                    float(api.vehicle.getSpeed(foe_id)), bool(ego_resp)))
+        return LinkFacts(state=str(state), distance_m=float(distance_m), junction_id=junction, via_lane=str(via),
+                         foes=tuple(foes), crossing_person_ids=self._crossing_persons(via))
