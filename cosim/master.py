@@ -45,7 +45,7 @@ from cosim.run_identity import compute_run_id, package_versions
 from cosim.scenario import (Scenario, ScenarioError, resolve_map_dir, resolve_net_file, scenario_to_dict,
                             write_scenario_toml)
 from cosim.stp_cache import tuned_stp
-from cosim.tick_rules import EndRules, TickRecord, front_zone, log_row, mu_at
+from cosim.tick_rules import EndRules, TickRecord, WaitWatch, front_zone, log_row, mu_at
 from cosim.traffic import SumoBridge
 from cosim.vehicle import open_vehicle, resolve_fmu_path
 from cosim.vehicle.fmu import sweep_stale_unzip_dirs
@@ -155,6 +155,7 @@ class Master:
                                 timings={c: [] for c in COMPONENTS})
         self.end_rules = EndRules(dt_s=self.dt, end_time_s=scenario.simulation.end_time_s,
                                   stop_when_lost=self.opt.stop_when_lost, max_ticks=self.opt.max_ticks)
+        self._waits = WaitWatch(self.dt)
         # the world (set up by _load_world)
         self.map_dir: Path | None = None
         self.grid: OccupancyGrid | None = None
@@ -304,6 +305,13 @@ class Master:
             self.opt.tick_observer(self, k, "end")
         end = self.end_rules.end_reason(k, cmd.done, self.state, self.record.paths[-1][1].xy[-1],
                                         readings.contact_ticks)
+        blocked = self._waits.update(float(sensed.v), cmd.reason, self.snapshot.ego_leader_id)
+        if blocked is not None:  # standing behind a leader that does not move (issue 12: no deadlock)
+            self.record.events.append({"tick": k, "time_s": t, "event": blocked[0], "leader": blocked[1]})
+            self.record.warnings.append(f"blocked at tick {k}: standing behind {blocked[1]}, which does not move"
+                                        + (" (the run ends)" if blocked[0] == "blocked_end" else ""))
+            if blocked[0] == "blocked_end" and end is None:
+                end = "blocked"
         if end is not None:
             self.record.end_reason = end
             return False

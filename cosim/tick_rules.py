@@ -129,3 +129,53 @@ def log_row(rec: TickRecord) -> LogRow:
         rec.n_vehicles, rec.n_persons, int(f.vehicle_ahead),
         str(cmd.reason), rec.front.light, rec.event,
     )
+
+
+#: speed-law reasons that mean the car waits for another road user (a red light is not one)
+WAIT_REASONS = frozenset({"vehicle_ahead", "yield", "crossing_person", "person", "stop_link"})
+#: standing behind the same standing leader this long: the car is blocked (logged with the leader's id)
+BLOCKED_LOG_S = 20.0
+#: ... and this long: the run ends as ``blocked``
+BLOCKED_END_S = 120.0
+
+
+@dataclass
+class WaitWatch:
+    """How long the car has stood waiting for another road user, and when waiting behind a leader is a block.
+
+    ``update`` is called once per tick with the car's speed, the speed law's reason and SUMO's leader of
+    the ego; it returns ``("blocked", leader)`` on the tick the wait behind a leader passes
+    :data:`BLOCKED_LOG_S`, ``("blocked_end", leader)`` when it passes :data:`BLOCKED_END_S`, else None.
+    """
+
+    dt_s: float
+    standing_mps: float = 0.05
+    wait_s: float = 0.0
+    wait_reason: str = ""
+    longest_wait_s: float = 0.0
+    longest_wait_reason: str = ""
+    behind_s: float = 0.0
+    behind_leader: str = ""
+    logged: bool = False
+
+    def update(self, v_mps: float, reason: str, leader_id: str) -> tuple[str, str] | None:
+        standing = abs(v_mps) < self.standing_mps
+        if standing and reason in WAIT_REASONS:
+            self.wait_s = self.wait_s + self.dt_s if self.wait_reason else self.dt_s
+            self.wait_reason = self.wait_reason or reason
+            if self.wait_s > self.longest_wait_s:
+                self.longest_wait_s, self.longest_wait_reason = self.wait_s, self.wait_reason
+        else:
+            self.wait_s, self.wait_reason = 0.0, ""
+        if standing and reason == "vehicle_ahead" and leader_id:
+            if leader_id != self.behind_leader:
+                self.behind_s, self.behind_leader, self.logged = 0.0, leader_id, False
+            self.behind_s += self.dt_s
+            if self.behind_s >= BLOCKED_END_S - 1e-9:
+                return ("blocked_end", leader_id)
+            if self.behind_s >= BLOCKED_LOG_S - 1e-9 and not self.logged:
+                self.logged = True
+                return ("blocked", leader_id)
+        elif not standing:
+            self.behind_s, self.behind_leader, self.logged = 0.0, "", False
+        return None

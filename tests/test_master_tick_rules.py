@@ -122,3 +122,23 @@ def test_the_log_row_names_every_value_by_its_column():
     no_fix = log_row(TickRecord(7, 0.7, sensed, dataclasses.replace(readings, gps_xy=None), est, cmd, 0.5,
                                 FrontZone(0, int(Code.ROAD), ""), 0, 0, ""))
     assert no_fix.gps_fix == 0 and math.isnan(no_fix.gps_x_m) and math.isnan(no_fix.gps_y_m)
+
+
+def test_wait_watch_times_waits_and_declares_a_block():
+    from cosim.tick_rules import BLOCKED_END_S, BLOCKED_LOG_S, WaitWatch
+
+    w = WaitWatch(dt_s=0.1)
+    for _ in range(30):
+        assert w.update(0.0, "yield", "") is None
+    assert w.update(2.0, "cruise", "") is None and w.longest_wait_s == pytest.approx(3.0)
+    assert w.longest_wait_reason == "yield"
+    assert w.update(0.0, "red_light", "") is None and w.wait_s == 0.0       # a red light is no road user
+    out = [w.update(0.0, "vehicle_ahead", "car7") for _ in range(int(BLOCKED_END_S / 0.1))]
+    hits = [(i, o) for i, o in enumerate(out) if o is not None]
+    assert hits[0] == (int(round(BLOCKED_LOG_S / 0.1)) - 1, ("blocked", "car7"))
+    assert hits[-1] == (len(out) - 1, ("blocked_end", "car7"))
+    assert len(hits) == 2
+    w2 = WaitWatch(dt_s=0.1)
+    for i in range(150):   # the leader drives off and another stands: the count starts again
+        w2.update(0.0, "vehicle_ahead", "a" if i < 100 else "b")
+    assert w2.behind_leader == "b" and w2.behind_s == pytest.approx(5.0)

@@ -111,3 +111,30 @@ def test_the_ego_yields_entering_the_roundabout_and_leaves_by_the_east_arm(tmp_p
     assert any(f is not None and f.state == "m" and f.foes for f in w.links)
     assert float(np.sum(log["reason"] == "yield")) * 0.1 > 1.0     # held at the ring's edge for the cars in it
     assert log["x_m"][-1] > 290.0
+
+
+def test_behind_a_car_that_never_moves_the_run_logs_blocked_and_ends_blocked(tmp_path):
+    """junction_standing_car with the car standing for good: one lane each way, no lane to pass by."""
+    import tomllib
+
+    import tomli_w
+
+    from cosim import paths
+
+    routes = (paths.SCENARIOS_DIR / "routes" / "junctions_standing.rou.xml").read_text()
+    (tmp_path / "forever.rou.xml").write_text(routes.replace('duration="45"', 'duration="10000"'))
+    data = tomllib.loads((paths.SCENARIOS_DIR / "junction_standing_car.toml").read_text())
+    data["map"] = str(paths.MAPS_DIR / "junctions")
+    data["traffic"]["route_file"] = str(tmp_path / "forever.rou.xml")
+    data["simulation"]["end_time_s"] = 400.0
+    (tmp_path / "blocked.toml").write_text(tomli_w.dumps(data))
+    res = run_scenario(load_scenario(tmp_path / "blocked.toml"), tmp_path,
+                       RunOptions(transport="inprocess", out=tmp_path / "run", progress=False, plots=False,
+                                  animation=False))
+    s = res.summary
+    assert s["end_reason"] == "blocked" and not s["reached_goal"] and s["contacts"] == []
+    events = [e for e in s["events"] if e["event"].startswith("blocked")]
+    assert [e["event"] for e in events] == ["blocked", "blocked_end"]
+    assert {e["leader"] for e in events} == {"standing"}
+    assert events[1]["time_s"] - events[0]["time_s"] == pytest.approx(100.0, abs=0.2)
+    assert any("blocked" in w and "standing" in w for w in s["warnings"])

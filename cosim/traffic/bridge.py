@@ -245,6 +245,7 @@ class SumoBridge:
         snap = self._watch.snapshot(t_run, self._walkers.arrays(t_run))
         if self._ego.in_sumo:
             snap.ego_link = self._links.facts()
+            snap.ego_leader_id = self._links.leader_id()
         return snap
 
     # ------------------------------------------------------------------ close

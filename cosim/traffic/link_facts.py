@@ -19,6 +19,8 @@ from cosim.world.state import JunctionFoe, LinkFacts
 
 #: links and foes are gathered this far ahead of the ego's front (m)
 LINK_LOOKAHEAD_M = 60.0
+#: the ego's leader is looked for this far ahead (m)
+LEADER_LOOKAHEAD_M = 50.0
 #: a person beside a crossing counts as stepping onto it only when walking faster than this (m/s)
 PERSON_WALKING_MPS = 0.2
 
@@ -80,6 +82,14 @@ class LinkWatch:
                     except traci_exception(api):
                         continue
         return tuple(sorted(set(ids)))
+
+    def leader_id(self) -> str:
+        """SUMO's leader of the ego on its route within :data:`LEADER_LOOKAHEAD_M` ('' when none)."""
+        try:
+            found = self.api.vehicle.getLeader(EGO_ID, LEADER_LOOKAHEAD_M)
+        except traci_exception(self.api):
+            return ""
+        return str(found[0]) if found and found[0] else ""
 
     def facts(self) -> LinkFacts | None:
         """The ego's next link within :data:`LINK_LOOKAHEAD_M` (None: none, or the ego is on a junction)."""

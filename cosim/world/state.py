@@ -115,7 +115,7 @@ class LinkFacts:
 class TrafficSnapshot:
     """What SUMO shows at one tick, produced by the traffic bridge."""
 
-    SCHEMA_VERSION = 2  # 2: ego_link
+    SCHEMA_VERSION = 2  # 2: ego_link, ego_leader_id
 
     time_s: float = 0.0
     #: light colour per grid light-zone index: 'r', 'y' or 'g' (SUMO's state letter, lower-cased)
@@ -130,6 +130,8 @@ class TrafficSnapshot:
     vehicle_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: SUMO's link logic for the ego's next link (None: no link ahead, on a junction already, or no SUMO)
     ego_link: LinkFacts | None = None
+    #: SUMO's leader of the ego on its route ('' when none within 50 m)
+    ego_leader_id: str = ""
 
 
 @dataclass
