@@ -74,3 +74,25 @@ def test_a_car_on_an_internal_lane_s_centre_is_on_the_road(tmp_path, osm_dir):
                 assert (grid.lookup(mid + side * half * normal) != 0).all(), lane.getID()
             n += 1
     assert n > 50
+
+
+def test_bend_sweeps_band_the_sharp_bends_of_a_lane_and_its_exit_only():
+    from cosim.world.lane_widening import DEFAULT_FRONT_OFFSET_M, bend_sweeps
+    from cosim.world.polyline import arc_length
+
+    straight = np.array([[0.0, 0.0], [10.0, 0.0], [20.0, 0.0], [30.0, 0.0]])
+    assert bend_sweeps(straight, 3.2, 0.2) == []
+    angles = np.radians(np.arange(0, 91, 10))
+    gentle = np.c_[30.0 * np.sin(angles), 30.0 - 30.0 * np.cos(angles)]      # radius 30 m
+    assert bend_sweeps(gentle, 3.2, 0.2) == []
+    # a 3.2 m lane of the Quito campus (359888828#0_0) turning 70 deg in 5 m: the body came 1.6 m out
+    quito = np.array([[576.0, 623.23], [575.07, 625.5], [573.02, 626.8], [570.93, 626.84], [564.3, 625.43]])
+    bands = bend_sweeps(quito, 3.2, 0.2)
+    assert len(bands) == 2
+    for band_xy, width_m in bands:
+        assert width_m == pytest.approx(3.2 + 0.4, abs=0.05)          # the sweep is about the lane: + a cell each side
+    # the second band (about the vertex at 573.02) runs the front overhang past the next vertex, and no further
+    s_next = arc_length(quito)[3]
+    band_xy, _ = bands[1]
+    assert float(arc_length(band_xy)[-1]) == pytest.approx(
+        s_next + DEFAULT_FRONT_OFFSET_M - arc_length(quito)[1], abs=1e-6)

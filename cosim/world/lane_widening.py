@@ -11,6 +11,13 @@ width where the lane turns: the front corner on the outside of the turn runs
 on a circle of radius sqrt((r + w/2)^2 + F^2) around the turn centre
 (r = the lane's turning radius, F = rear axle to front bumper).
 :func:`swept_width_m` is the band the raster paints along internal lanes.
+A normal lane can bend as tightly inside an edge (a geometry point of the OSM
+way, no junction): where its sweep comes within a raster cell of the lane's
+edge on either side (a thick polyline is rasterised up to a cell narrower than
+its width, and the smoothed path takes the bend a little tighter than the lane's
+vertices), :func:`bend_sweeps` gives the raster a band from the segment before
+that vertex to a front overhang past the one after: the larger of sweep and lane
+width, one cell more each side.
 """
 
 from __future__ import annotations
@@ -20,6 +27,7 @@ import math
 import numpy as np
 
 from cosim.world.net_lanes import car_edges, is_car_lane
+from cosim.world.polyline import arc_length, point_at_arc_length
 
 #: room to steer in on top of the car's width and the collision threshold on both sides (m)
 STEERING_ROOM_M = 0.6
@@ -88,3 +96,25 @@ def swept_width_m(turn_radius_m: float, car_width_m: float = DEFAULT_CAR_WIDTH_M
     r = max(turn_radius_m, min_turn_radius_m)
     outer = math.hypot(r + half, front_offset_m) - r
     return 2.0 * max(half, outer)
+
+
+def bend_sweeps(shape_xy: np.ndarray, lane_width_m: float, resolution_m: float,
+                front_offset_m: float = DEFAULT_FRONT_OFFSET_M) -> list[tuple[np.ndarray, float]]:
+    """(polyline, band width) around every vertex where the car's sweep nears the lane's edge.
+
+    Near: the sweep at the vertex's circumradius is wider than the lane less a raster cell each side. The
+    band runs from the vertex before to ``front_offset_m`` past the vertex after (the front, still yawed
+    from the bend, overhangs the lane beyond it); its width is the larger of sweep and lane width plus
+    one raster cell on each side.
+    """
+    p = np.asarray(shape_xy, float)
+    s = arc_length(p) if len(p) else np.zeros(0)
+    out = []
+    for i in range(1, len(p) - 1):
+        swept = swept_width_m(min_turn_radius_of(p[i - 1:i + 2]))
+        if swept > lane_width_m - 2.0 * resolution_m:
+            s_end = min(float(s[i + 1]) + front_offset_m, float(s[-1]))
+            inner = [q for q, sq in zip(p[i - 1:], s[i - 1:]) if sq < s_end]
+            band_xy = np.vstack(inner + [point_at_arc_length(p, s_end)])
+            out.append((band_xy, max(swept, lane_width_m) + 2.0 * resolution_m))
+    return out

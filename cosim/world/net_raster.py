@@ -26,7 +26,7 @@ from cosim.errors import CosimError
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid, Zone
 from cosim.world.net_lanes import GRID_MARGIN_M, car_edge_bounds, car_edges, is_car_lane, net_georeference, read_net
-from cosim.world.lane_widening import min_turn_radius_of, swept_width_m
+from cosim.world.lane_widening import bend_sweeps, min_turn_radius_of, swept_width_m
 from cosim.world.polyline import polyline_outline, polyline_tail
 
 #: Default length of the light / stop zone painted before a stop line.
@@ -188,6 +188,10 @@ def rasterise_net(net, options: RasterOptions | None = None, *, name: str = "",
         if lane.getEdge().getFunction() == "internal":
             # through a junction: the band a car's body sweeps with its rear axle on the lane's centre
             width = max(width, swept_width_m(min_turn_radius_of(shp[:, :2])))
+        else:
+            # a bend inside an edge tighter than the lane leaves the body room for: that band at the bend
+            for band_xy, band_m in bend_sweeps(shp[:, :2], width, res):
+                paint.polyline(band_xy, band_m, Code.ROAD)
         paint.polyline(shp, width, Code.ROAD)
     # crossings over road
     n_crossings = 0
