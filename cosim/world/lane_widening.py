@@ -10,7 +10,10 @@ Through a junction a car on an internal lane's centre sweeps wider than its
 width where the lane turns: the front corner on the outside of the turn runs
 on a circle of radius sqrt((r + w/2)^2 + F^2) around the turn centre
 (r = the lane's turning radius, F = rear axle to front bumper).
-:func:`swept_width_m` is the band the raster paints along internal lanes.
+:func:`swept_width_m` is the band the raster paints along internal lanes
+(:func:`raster_band_m`: a cell more each side where the sweep nears the lane's
+edge), and over the first front overhang of the lane each leads to, where the
+front, still yawed from the turn, overhangs it.
 A normal lane can bend as tightly inside an edge (a geometry point of the OSM
 way, no junction): where its sweep comes within a raster cell of the lane's
 edge on either side (a thick polyline is rasterised up to a cell narrower than
@@ -98,6 +101,15 @@ def swept_width_m(turn_radius_m: float, car_width_m: float = DEFAULT_CAR_WIDTH_M
     return 2.0 * max(half, outer)
 
 
+def raster_band_m(swept_m: float, lane_width_m: float, resolution_m: float) -> float:
+    """The width the raster paints for a lane whose car sweeps ``swept_m``: the lane's own width, or, where the
+    sweep comes within a cell of its edge, the larger of the two plus one cell each side (a thick polyline
+    is rasterised up to a cell narrower than its width)."""
+    if swept_m > lane_width_m - 2.0 * resolution_m:
+        return max(swept_m, lane_width_m) + 2.0 * resolution_m
+    return lane_width_m
+
+
 def bend_sweeps(shape_xy: np.ndarray, lane_width_m: float, resolution_m: float,
                 front_offset_m: float = DEFAULT_FRONT_OFFSET_M) -> list[tuple[np.ndarray, float]]:
     """(polyline, band width) around every vertex where the car's sweep nears the lane's edge.
@@ -111,10 +123,10 @@ def bend_sweeps(shape_xy: np.ndarray, lane_width_m: float, resolution_m: float,
     s = arc_length(p) if len(p) else np.zeros(0)
     out = []
     for i in range(1, len(p) - 1):
-        swept = swept_width_m(min_turn_radius_of(p[i - 1:i + 2]))
-        if swept > lane_width_m - 2.0 * resolution_m:
+        band_m = raster_band_m(swept_width_m(min_turn_radius_of(p[i - 1:i + 2])), lane_width_m, resolution_m)
+        if band_m > lane_width_m:
             s_end = min(float(s[i + 1]) + front_offset_m, float(s[-1]))
             inner = [q for q, sq in zip(p[i - 1:], s[i - 1:]) if sq < s_end]
             band_xy = np.vstack(inner + [point_at_arc_length(p, s_end)])
-            out.append((band_xy, max(swept, lane_width_m) + 2.0 * resolution_m))
+            out.append((band_xy, band_m))
     return out

@@ -26,7 +26,8 @@ from cosim.errors import CosimError
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid, Zone
 from cosim.world.net_lanes import GRID_MARGIN_M, car_edge_bounds, car_edges, is_car_lane, net_georeference, read_net
-from cosim.world.lane_widening import bend_sweeps, min_turn_radius_of, swept_width_m
+from cosim.world.lane_widening import (DEFAULT_FRONT_OFFSET_M, bend_sweeps, min_turn_radius_of, raster_band_m,
+                                       swept_width_m)
 from cosim.world.polyline import polyline_outline, polyline_tail
 
 #: Default length of the light / stop zone painted before a stop line.
@@ -182,12 +183,19 @@ def rasterise_net(net, options: RasterOptions | None = None, *, name: str = "",
                     paint.fill_polygon(shp, Code.OFF_ROAD)
     # vehicle lanes, normal and internal
     car_lanes = [l for e in car_edges(net, internal=True) for l in e.getLanes() if is_car_lane(l)]
+    leads_to = {c.getViaLaneID(): c.getToLane() for e in car_edges(net) for l in e.getLanes() if is_car_lane(l)
+                for c in l.getOutgoing() if c.getViaLaneID()}
     for lane in car_lanes:
         shp = np.asarray(lane.getShape())
         width = lane.getWidth()
         if lane.getEdge().getFunction() == "internal":
             # through a junction: the band a car's body sweeps with its rear axle on the lane's centre
-            width = max(width, swept_width_m(min_turn_radius_of(shp[:, :2])))
+            width = raster_band_m(swept_width_m(min_turn_radius_of(shp[:, :2])), width, res)
+            after = leads_to.get(lane.getID())
+            if after is not None and width > after.getWidth():
+                # the front, still yawed from the turn, overhangs the first metres of the lane it leads to
+                head = polyline_tail(np.asarray(after.getShape())[::-1, :2], DEFAULT_FRONT_OFFSET_M)[::-1]
+                paint.polyline(head, width, Code.ROAD)
         else:
             # a bend inside an edge tighter than the lane leaves the body room for: that band at the bend
             for band_xy, band_m in bend_sweeps(shp[:, :2], width, res):
