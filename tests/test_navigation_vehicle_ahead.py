@@ -152,7 +152,7 @@ def test_the_vehicle_ahead_fields_cross_the_bus():
     back = decode(encode(f))
     assert back == f and type(back) is EventFlags
     assert decode(encode(EventFlags())).vehicle_ahead_distance_m == math.inf
-    assert schema_version(EventFlags) == 3
+    assert schema_version(EventFlags) == 4
 
 
 def test_a_fast_vehicle_alongside_does_not_hide_a_standing_one_just_ahead():

@@ -1,5 +1,10 @@
 """The shipped campus_gps_pedestrians scenario: its two scripted pedestrians really cross in front of
-the car, which stops for each (no contact) and goes on to the goal."""
+the car, which stops for each (no contact) and goes on to the goal.
+
+The first crosses the car's lane before the central junction: the car stops before it (the camera's
+person in the corridor). The second crosses on the crosswalk beyond the junction, which the car's way
+through the junction passes over: the car yields to it at the junction's stop line (SUMO's right of
+way: a person on a crossing of the ego's way) until it is over, then drives through."""
 
 from __future__ import annotations
 
@@ -17,14 +22,19 @@ def test_the_car_stops_for_each_scripted_pedestrian(tmp_path):
                                                            out=tmp_path / "run", transport="inprocess"))
     assert res.reached_goal and res.summary["collisions"] == 0
     log = read_log(tmp_path / "run" / "log.csv")
-    person = np.asarray(log["person"], float) > 0
     t = np.asarray(log["time_s"], float)
     v = np.asarray(log["v_mps"], float)
     y = np.asarray(log["y_m"], float)
-    starts = np.flatnonzero(person & ~np.r_[False, person[:-1]])
-    ends = np.flatnonzero(person & ~np.r_[person[1:], False])
+    reason = np.asarray(log["reason"])
+    stands_for_person = (v < 0.05) & np.isin(reason, ["person", "crossing_person"])
+    starts = np.flatnonzero(stands_for_person & ~np.r_[False, stands_for_person[:-1]])
+    ends = np.flatnonzero(stands_for_person & ~np.r_[stands_for_person[1:], False])
     assert len(starts) == 2, list(zip(t[starts], t[ends]))
-    for (i, j), crosswalk_y in zip(zip(starts, ends), (140.0, 160.0)):
-        assert v[i:j + 1].min() < 0.05                     # a full stop while the person is ahead
-        assert crosswalk_y - 6.0 < y[j] < crosswalk_y      # before that crosswalk (rear axle)
-        assert v[j + 1:j + 40].max() > 1.0                 # and on again once the lane is clear
+    (i1, j1), (i2, j2) = zip(starts, ends)
+    assert set(reason[i1:j1 + 1]) == {"person"} and 140.0 - 6.0 < y[j1] < 140.0   # before the first crosswalk
+    assert set(reason[i2:j2 + 1]) == {"crossing_person"}
+    assert y[j2] < 160.0 - 15.0                           # at the junction's line, not on the junction
+    walk2 = (29.3, 29.3 + 10.0)                           # the second pedestrian on its crosswalk
+    assert t[i2] < walk2[1] and t[j2] > walk2[0] + 5.0
+    for j in (j1, j2):
+        assert v[j + 1:j + 40].max() > 1.0                # and on again once the way is clear
