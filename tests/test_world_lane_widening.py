@@ -91,8 +91,14 @@ def test_bend_sweeps_band_the_sharp_bends_of_a_lane_and_its_exit_only():
     assert len(bands) == 2
     for band_xy, width_m in bands:
         assert width_m == pytest.approx(3.2 + 0.4, abs=0.05)          # the sweep is about the lane: + a cell each side
-    # the second band (about the vertex at 573.02) runs the front overhang past the next vertex, and no further
-    s_next = arc_length(quito)[3]
+    # the second band (about the vertex at 573.02) runs on past the next vertex, where the front overhung
     band_xy, _ = bands[1]
-    assert float(arc_length(band_xy)[-1]) == pytest.approx(
-        s_next + DEFAULT_FRONT_OFFSET_M - arc_length(quito)[1], abs=1e-6)
+    s_quito = arc_length(quito)
+    end_s = s_quito[2] + float(np.hypot(*(band_xy[-1] - quito[2])))
+    assert end_s > s_quito[3] + 1.0
+    # a right-angle corner between long legs (Montgomery's 576874878#2_0): a band near the corner only
+    corner = np.array([[1523.0, 740.9], [1476.5, 728.2], [1506.2, 617.5]])
+    (band_xy, width_m), = bend_sweeps(corner, 3.2, 0.2)
+    assert width_m == pytest.approx(swept_width_m(2.2) + 0.4, abs=0.05)   # at the car's tightest turn
+    assert float(arc_length(band_xy)[-1]) < 15.0 < float(arc_length(corner)[-1])
+    assert DEFAULT_FRONT_OFFSET_M < float(arc_length(band_xy)[-1])

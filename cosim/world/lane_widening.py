@@ -110,23 +110,46 @@ def raster_band_m(swept_m: float, lane_width_m: float, resolution_m: float) -> f
     return lane_width_m
 
 
+def vertex_turn_radius_m(a: np.ndarray, b: np.ndarray, c: np.ndarray, lane_width_m: float) -> float:
+    """The widest turn a path inside the lane can take at vertex ``b`` of a lane's polyline (a, b, c).
+
+    The smaller of the vertices' circumradius and the radius of the arc tangent to both legs whose middle
+    cuts the corner by a quarter of the lane's width, r = (w/4) / (sec(turn/2) - 1) (the smoothed paths
+    cut corners by 0.47-0.73 m in 3.2 m lanes), never below the car's minimum turning radius: at a corner
+    between long straight legs the circumradius is large, but the path turns about that tightly.
+    """
+    d1, d2 = b - a, c - b
+    turn = abs(math.atan2(d1[0] * d2[1] - d1[1] * d2[0], float(d1 @ d2)))
+    r_circ = min_turn_radius_of(np.array([a, b, c]))
+    if turn < 1e-6:
+        return r_circ
+    r_cut = 0.25 * lane_width_m / (1.0 / math.cos(0.5 * turn) - 1.0) if turn < math.pi - 1e-6 else 0.0
+    return max(min(r_circ, r_cut), DEFAULT_MIN_TURN_RADIUS_M)
+
+
 def bend_sweeps(shape_xy: np.ndarray, lane_width_m: float, resolution_m: float,
                 front_offset_m: float = DEFAULT_FRONT_OFFSET_M) -> list[tuple[np.ndarray, float]]:
     """(polyline, band width) around every vertex where the car's sweep nears the lane's edge.
 
-    Near: the sweep at the vertex's circumradius is wider than the lane less a raster cell each side. The
-    band runs from the vertex before to ``front_offset_m`` past the vertex after (the front, still yawed
-    from the bend, overhangs the lane beyond it); its width is the larger of sweep and lane width plus
-    one raster cell on each side.
+    Near: the sweep at the vertex's turn radius (:func:`vertex_turn_radius_m`) is wider than the lane less
+    a raster cell each side. The band runs over the turn (the arc's tangent length each side of the vertex)
+    and on for the front overhang and a metre (the front, still yawed from the bend, overhangs the lane
+    beyond it), a metre before; its width is the larger of sweep and lane width plus a raster cell each side.
     """
     p = np.asarray(shape_xy, float)
     s = arc_length(p) if len(p) else np.zeros(0)
     out = []
     for i in range(1, len(p) - 1):
-        band_m = raster_band_m(swept_width_m(min_turn_radius_of(p[i - 1:i + 2])), lane_width_m, resolution_m)
-        if band_m > lane_width_m:
-            s_end = min(float(s[i + 1]) + front_offset_m, float(s[-1]))
-            inner = [q for q, sq in zip(p[i - 1:], s[i - 1:]) if sq < s_end]
-            band_xy = np.vstack(inner + [point_at_arc_length(p, s_end)])
-            out.append((band_xy, band_m))
+        r = vertex_turn_radius_m(p[i - 1], p[i], p[i + 1], lane_width_m)
+        band_m = raster_band_m(swept_width_m(r), lane_width_m, resolution_m)
+        if band_m <= lane_width_m:
+            continue
+        d1, d2 = p[i] - p[i - 1], p[i + 1] - p[i]
+        turn = abs(math.atan2(d1[0] * d2[1] - d1[1] * d2[0], float(d1 @ d2)))
+        tangent_m = r * math.tan(0.5 * min(turn, math.pi - 1e-3))
+        s0 = max(0.0, float(s[i]) - tangent_m - 1.0)
+        s1 = min(float(s[-1]), float(s[i]) + tangent_m + front_offset_m + 1.0)
+        inner = [q for q, sq in zip(p, s) if s0 < sq < s1]
+        band_xy = np.vstack([point_at_arc_length(p, s0)] + inner + [point_at_arc_length(p, s1)])
+        out.append((band_xy, band_m))
     return out
