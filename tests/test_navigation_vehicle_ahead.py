@@ -11,7 +11,7 @@ from cosim.control import synthetic as sy
 from cosim.navigation import CarGeometry, SensorSuite
 from cosim.navigation.suite import vehicle_ahead
 from cosim.scenario import scenario_from_dict
-from cosim.traffic.bridge import footprints_from_front
+from cosim.traffic.sumo_frames import footprints_from_front
 from cosim.world.grid import OccupancyGrid
 from cosim.world.state import TrafficSnapshot, VehicleState
 
@@ -152,7 +152,7 @@ def test_the_vehicle_ahead_fields_cross_the_bus():
     back = decode(encode(f))
     assert back == f and type(back) is EventFlags
     assert decode(encode(EventFlags())).vehicle_ahead_distance_m == math.inf
-    assert schema_version(EventFlags) == 3
+    assert schema_version(EventFlags) == 4
 
 
 def test_a_fast_vehicle_alongside_does_not_hide_a_standing_one_just_ahead():

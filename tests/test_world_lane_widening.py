@@ -74,3 +74,31 @@ def test_a_car_on_an_internal_lane_s_centre_is_on_the_road(tmp_path, osm_dir):
                 assert (grid.lookup(mid + side * half * normal) != 0).all(), lane.getID()
             n += 1
     assert n > 50
+
+
+def test_bend_sweeps_band_the_sharp_bends_of_a_lane_and_its_exit_only():
+    from cosim.world.lane_widening import DEFAULT_FRONT_OFFSET_M, bend_sweeps
+    from cosim.world.polyline import arc_length
+
+    straight = np.array([[0.0, 0.0], [10.0, 0.0], [20.0, 0.0], [30.0, 0.0]])
+    assert bend_sweeps(straight, 3.2, 0.2) == []
+    angles = np.radians(np.arange(0, 91, 10))
+    gentle = np.c_[30.0 * np.sin(angles), 30.0 - 30.0 * np.cos(angles)]      # radius 30 m
+    assert bend_sweeps(gentle, 3.2, 0.2) == []
+    # a 3.2 m lane of the Quito campus (359888828#0_0) turning 70 deg in 5 m: the body came 1.6 m out
+    quito = np.array([[576.0, 623.23], [575.07, 625.5], [573.02, 626.8], [570.93, 626.84], [564.3, 625.43]])
+    bands = bend_sweeps(quito, 3.2, 0.2)
+    assert len(bands) == 2
+    for band_xy, width_m in bands:
+        assert width_m == pytest.approx(3.2 + 0.4, abs=0.05)          # the sweep is about the lane: + a cell each side
+    # the second band (about the vertex at 573.02) runs on past the next vertex, where the front overhung
+    band_xy, _ = bands[1]
+    s_quito = arc_length(quito)
+    end_s = s_quito[2] + float(np.hypot(*(band_xy[-1] - quito[2])))
+    assert end_s > s_quito[3] + 1.0
+    # a right-angle corner between long legs (Montgomery's 576874878#2_0): a band near the corner only
+    corner = np.array([[1523.0, 740.9], [1476.5, 728.2], [1506.2, 617.5]])
+    (band_xy, width_m), = bend_sweeps(corner, 3.2, 0.2)
+    assert width_m == pytest.approx(swept_width_m(2.2) + 0.4, abs=0.05)   # at the car's tightest turn
+    assert float(arc_length(band_xy)[-1]) < 15.0 < float(arc_length(corner)[-1])
+    assert DEFAULT_FRONT_OFFSET_M < float(arc_length(band_xy)[-1])
