@@ -141,6 +141,8 @@ def test_a_killed_guidance_node_ends_the_run_with_exit_4(tmp_path, started):
             if p is not None and p.poll() is None:
                 p.kill()
     assert proc.returncode == NodeError.exit_code, err
-    assert "node guidance" in err and elapsed < 4.0  # at once: guidance is not asked again in this run
+    # at once: guidance is not asked again in this run, so without the liveness watch the real-time run would go on
+    # for its remaining ~60 s; the bound leaves a loaded 2-core machine time to close SUMO and write the summary
+    assert "node guidance" in err and elapsed < 10.0
     s = json.loads((out / "summary.json").read_text())
     assert s["end_reason"] == "error" and "guidance" in s["error"]

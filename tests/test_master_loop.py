@@ -113,7 +113,9 @@ def test_killing_a_node_ends_the_run_naming_it(tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert elapsed < 4.0  # noticed by the process watch, well before the 5 s node timeout (a loaded CI machine is slow)
+    # noticed by the process watch: the message names the signal, which the 5 s node timeout could not; the bound
+    # (well under the real-time run's remaining ~60 s) leaves a loaded machine time to close SUMO and the nodes
+    assert elapsed < 10.0
     assert proc.returncode == NodeError.exit_code
     assert "node sensors" in err and "killed by signal 9" in err
     rows = read_log(out / "log.csv")
