@@ -233,9 +233,10 @@ class Master:
         zi = self.grid.zone_at(np.asarray(path.xy, float))
         self._route_zones = frozenset(int(v) for v in np.unique(zi) if v)
 
-    def _plan(self, tick: int, checkpoints_xy: np.ndarray, start_heading: float) -> PlanReply:
+    def _plan(self, tick: int, checkpoints_xy: np.ndarray, start_heading: float,
+              blocked_lane_ids: list[str] | None = None) -> PlanReply:
         req = PlanRequest(checkpoints_xy=np.asarray(checkpoints_xy, float), start_heading_rad=float(start_heading),
-                          end_heading_rad=self.sc.route.end_heading_rad)
+                          end_heading_rad=self.sc.route.end_heading_rad, blocked_lane_ids=list(blocked_lane_ids or []))
         # planning takes longer than a tick: it gets the start-up timeout
         reply = self.transport.step("guidance", tick, req, timeout_s=max(self.sc.transport.node_timeout_s,
                                                                           self.sc.transport.startup_timeout_s))
@@ -346,6 +347,8 @@ class Master:
                                         + (" (the run ends)" if blocked[0] == "blocked_end" else ""))
             if blocked[0] == "blocked_end" and end is None:
                 end = "blocked"
+            elif blocked[0] == "blocked" and end is None:
+                self._pass(k, t, est, blocked[1])
         if end is not None:
             self.record.end_reason = end
             return False
@@ -384,8 +387,21 @@ class Master:
         self._replan(k, est)
         return True
 
-    def _replan(self, tick: int, est: Estimate) -> None:
-        """A new path from the estimate through the checkpoints not yet passed, sent to the nodes that follow it."""
+    def _pass(self, k: int, t: float, est: Estimate, leader_id: str) -> None:
+        """Behind a leader that does not move: replan out of its lane where SUMO allows a change to a
+        neighbouring lane of its edge (the lanes planner changes lane at once); else the car keeps waiting."""
+        if self.bridge is None:
+            return
+        lane, neighbours = self.bridge.lane_to_pass(leader_id)
+        if not neighbours:
+            return
+        self.record.events.append({"tick": k, "time_s": t, "event": "pass", "leader": leader_id, "lane": lane,
+                                   "to_lanes": neighbours})
+        self._replan(k, est, blocked_lane_ids=[lane])
+
+    def _replan(self, tick: int, est: Estimate, blocked_lane_ids: list[str] | None = None) -> None:
+        """A new path from the estimate through the checkpoints not yet passed, sent to the nodes that follow it
+        (``blocked_lane_ids``: lanes the new path leaves at once, see :meth:`_pass`)."""
         rec = self.record
         passed = self._progress.index if self._progress else 0
         remaining = [cp for cp, i in zip(self._remaining_checkpoints, self._checkpoint_index) if i > passed]
@@ -393,7 +409,7 @@ class Master:
             remaining = [self._remaining_checkpoints[-1]]
         cps = np.vstack([[est.x, est.y], np.asarray(remaining, float)])
         try:
-            reply = self._plan(tick, cps, est.theta)
+            reply = self._plan(tick, cps, est.theta, blocked_lane_ids or [])
         except CosimError as e:
             self.transport.check_alive()  # a guidance node that died is the run's failure, not a failed replan
             rec.warnings.append(f"replan at tick {tick} failed ({e}); keeping the old path")

@@ -165,11 +165,14 @@ class NodeSetup:
 class PlanRequest:
     """Guidance input: plan through the checkpoints from a start pose."""
 
-    SCHEMA_VERSION = 1
+    SCHEMA_VERSION = 2  # 2: blocked_lane_ids
 
     checkpoints_xy: np.ndarray          # (K, 2), the first one is the start
     start_heading_rad: float
     end_heading_rad: float
+    #: lanes mode: lane ids the start may not stay in (a standing leader there): the plan changes to a
+    #: neighbouring lane of the start's edge, or fails; [] = none
+    blocked_lane_ids: list = field(default_factory=list)
 
 
 @register_type

@@ -50,7 +50,8 @@ class GuidanceNode(Node):
     def step(self, tick: int, inputs: PlanRequest) -> PlanReply:
         res = plan_route(self.grid, np.asarray(inputs.checkpoints_xy, float),
                                         float(inputs.start_heading_rad), float(inputs.end_heading_rad),
-                                        self.scenario.planner, self.scenario.vehicle, lanes=self.lanes)
+                                        self.scenario.planner, self.scenario.vehicle, lanes=self.lanes,
+                                        blocked_lane_ids=tuple(inputs.blocked_lane_ids))
         return PlanReply(path=res.path, metrics=res.metrics.to_json(), warnings=[str(w) for w in res.warnings],
                          checkpoints_skipped=[int(i) for i in res.checkpoints_skipped],
                          route_edges=[str(e) for e in res.extras.get("edges", [])])

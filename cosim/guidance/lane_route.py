@@ -36,6 +36,9 @@ SNAP_MAX_DISTANCE_M = 5.0
 SNAP_HEADING_TOLERANCE_RAD = math.radians(60.0)
 #: length of a planned lane change (m), shorter where the edge is
 LANE_CHANGE_M = 12.0
+#: a lane change to pass a standing car is as short as the car's radius allows, by this factor: a smoothstep
+#: blend of length L across lanes d apart curves at most 6 d / L^2, so L = factor * sqrt(6 d R)
+PASS_CHANGE_FACTOR = 1.0
 #: point spacing along a lane change (m)
 LANE_CHANGE_STEP_M = 0.5
 
@@ -170,8 +173,13 @@ class LaneGraph:
         edges = route_edges(self.net, ea, eb, self._sumo_pos(a.lane, a.s_m), self._sumo_pos(b.lane, b.s_m))
         return None if edges is None else [ln.edge_row(e) for e in edges]
 
-    def leg_geometry(self, edges: list[int], a: LaneSnap, b: LaneSnap) -> tuple[list[np.ndarray], list[np.ndarray], list[int], int]:
-        """Pieces of polyline, the lane rows of their points, the lanes taken, and the number of lane changes."""
+    def leg_geometry(self, edges: list[int], a: LaneSnap, b: LaneSnap,
+                     blocked: frozenset[int] = frozenset()) -> tuple[list[np.ndarray], list[np.ndarray], list[int], int]:
+        """Pieces of polyline, the lane rows of their points, the lanes taken, and the number of lane changes.
+
+        ``blocked``: lane rows the start may not stay in: when the start's lane is one, the first edge
+        changes at once to a neighbouring lane that reaches the next edge (a LaneRouteError when none does).
+        """
         ln = self.lanes
         n = len(edges) - 1
         # exit lanes per edge: those with a connection to the next edge, refined backwards to those
@@ -188,6 +196,15 @@ class LaneGraph:
         pieces, owners, lanes_taken = [], [], []
         changes = 0
         entry = a.lane
+        passing = a.lane in blocked
+        if passing:  # a neighbour of the start's lane that leads on (to the next edge, or is the goal's lane)
+            exits[0] = {int(l) for l in ln.lanes_of_edge(edges[0])
+                        if int(l) not in blocked and abs(int(ln.lane_index[l]) - int(ln.lane_index[a.lane])) == 1
+                        and (int(l) == b.lane if n == 0 else
+                             any(ln.lane_edge[ln.conn_to_lane[c]] == edges[1] for c in self.conns_from.get(int(l), [])))}
+            if not exits[0]:
+                raise LaneRouteError(f"no lane beside the blocked lane {ln.lane_ids[a.lane]!r} on its edge "
+                                     "leads on along the route: nothing to pass by", checkpoint=0)
         for i, er in enumerate(edges):
             exit_lane = entry if entry in exits[i] else min(
                 exits[i], key=lambda l: (abs(int(ln.lane_index[l]) - int(ln.lane_index[entry])), l))
@@ -195,8 +212,15 @@ class LaneGraph:
             s1 = b.s_m if i == n else self.shape_length_m[exit_lane]
             if exit_lane != entry:
                 changes += 1
-                # on the goal's edge early, so the car arrives along the goal's lane; elsewhere centred
-                xy, own = self._lane_change(entry, exit_lane, s0, s1, 0.1 if (i == n and n > 0) else 0.5)
+                # passing a blocked lane: at once; on the goal's edge early, so the car arrives along the
+                # goal's lane; elsewhere centred
+                place = 0.0 if (i == 0 and passing) else 0.1 if (i == n and n > 0) else 0.5
+                length = LANE_CHANGE_M
+                if i == 0 and passing:  # the leader stands a few metres ahead: out of its lane quickly
+                    apart = float(np.hypot(*(_points_at(ln.shape(entry), np.array([s0]))[0]
+                                             - _points_at(ln.shape(exit_lane), np.array([s0]))[0])))
+                    length = min(LANE_CHANGE_M, PASS_CHANGE_FACTOR * math.sqrt(6.0 * apart * self.min_turn_radius_m))
+                xy, own = self._lane_change(entry, exit_lane, s0, s1, place, length)
                 lanes_taken += [entry, exit_lane]
             else:
                 xy = _lane_piece(ln.shape(entry), s0, s1)
@@ -218,14 +242,14 @@ class LaneGraph:
         return pieces, owners, lanes_taken, changes
 
     def _lane_change(self, lane_a: int, lane_b: int, s0: float, s1: float,
-                     place: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
-        """From lane a to lane b between arc lengths s0 and s1 (of lane b): a smoothstep blend of LANE_CHANGE_M.
+                     place: float = 0.5, length_m: float = LANE_CHANGE_M) -> tuple[np.ndarray, np.ndarray]:
+        """From lane a to lane b between arc lengths s0 and s1 (of lane b): a smoothstep blend of ``length_m``.
 
         ``place``: where the blend sits in the room left, 0 = as early as possible, 0.5 = centred.
         """
         ln = self.lanes
         span = max(s1 - s0, 1e-6)
-        lc = min(LANE_CHANGE_M, 0.8 * span)
+        lc = min(length_m, 0.8 * span)
         c0 = s0 + place * (span - lc)
         s = np.unique(np.concatenate([[s0, s1], np.arange(c0, c0 + lc, LANE_CHANGE_STEP_M), [c0 + lc]]))
         fa = self.shape_length_m[lane_a] / max(self.shape_length_m[lane_b], 1e-9)
@@ -236,8 +260,15 @@ class LaneGraph:
         xy = (1.0 - w) * pa + w * pb
         return xy, np.where(w[:, 0] < 0.5, lane_a, lane_b)
 
-    def route(self, checkpoints_xy: np.ndarray, start_heading_rad: float, end_heading_rad: float) -> LaneRoute:
-        """The lane route through the checkpoints (skipping rules as the grid planner's)."""
+    def route(self, checkpoints_xy: np.ndarray, start_heading_rad: float, end_heading_rad: float,
+              blocked_lane_ids: tuple[str, ...] = ()) -> LaneRoute:
+        """The lane route through the checkpoints (skipping rules as the grid planner's).
+
+        ``blocked_lane_ids``: lanes the start may not stay in (a standing leader there): the route leaves
+        the start's lane at once for a neighbour on the same edge (see :meth:`leg_geometry`).
+        """
+        rows = {k for k, lid in enumerate(self.lanes.lane_ids) if lid in set(blocked_lane_ids)}
+        blocked = frozenset(rows)
         cps = np.asarray(checkpoints_xy, float)
         K = len(cps)
         snaps = [self.snap(i, cps[i], start_heading_rad if i == 0 else end_heading_rad if i == K - 1 else None)
@@ -265,7 +296,7 @@ class LaneGraph:
                     f"on the net for a passenger car (lane {self.lanes.lane_ids[a.lane]!r} to lane "
                     f"{self.lanes.lane_ids[b.lane]!r}): check that a road joins them and that their headings "
                     "follow its lanes, or move it in route.checkpoints", checkpoint=j)
-            p, o, lt, ch = self.leg_geometry(edges, a, b)
+            p, o, lt, ch = self.leg_geometry(edges, a, b, blocked if len(kept) == 1 else frozenset())
             pieces += p
             owners += o
             lanes_taken += lt

@@ -76,13 +76,14 @@ def min_turn_radius_m(vehicle) -> float:
     return vehicle.wheelbase_m / math.tan(vehicle.max_steer_rad)
 
 
-def plan_lanes(req: PlanRequest, lanes: LaneNetwork) -> PlanResult:
-    """The lanes mode's plan through the request's checkpoints."""
+def plan_lanes(req: PlanRequest, lanes: LaneNetwork, blocked_lane_ids: tuple[str, ...] = ()) -> PlanResult:
+    """The lanes mode's plan through the request's checkpoints (the start leaving ``blocked_lane_ids``)."""
     t0 = time.perf_counter()
     radius = min_turn_radius_m(req.vehicle)
     graph = lane_graph(lanes, radius)
     try:
-        route = graph.route(req.checkpoints_xy, req.start_heading_rad, req.end_heading_rad)
+        route = graph.route(req.checkpoints_xy, req.start_heading_rad, req.end_heading_rad,
+                            blocked_lane_ids)
     except LaneRouteError as e:
         raise PlanningError(str(e) + _off_road_note(req, e.checkpoint)) from None
     warnings = list(route.warnings)

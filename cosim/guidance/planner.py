@@ -55,10 +55,12 @@ SEED_FORBIDDEN_DISTANCE_M = 1.0
 
 
 def plan_route(grid: OccupancyGrid, checkpoints_xy: np.ndarray, start_heading_rad: float, end_heading_rad: float,
-               planner: PlannerConfig, vehicle: VehicleConfig, lanes: LaneNetwork | None = None) -> PlanResult:
+               planner: PlannerConfig, vehicle: VehicleConfig, lanes: LaneNetwork | None = None,
+               blocked_lane_ids: tuple[str, ...] = ()) -> PlanResult:
     """Plan, smooth and measure a route through ``checkpoints_xy`` (world m, start first).
 
     ``lanes``: the map's car lanes, needed by lanes mode (see :func:`planner_mode`).
+    ``blocked_lane_ids`` (lanes mode): lanes the start may not stay in (see :meth:`.lane_route.LaneGraph.route`).
     """
     t0 = time.perf_counter()
     mode = planner_mode(planner, lanes is not None)
@@ -77,7 +79,7 @@ def plan_route(grid: OccupancyGrid, checkpoints_xy: np.ndarray, start_heading_ra
                       vehicle=vehicle, forbidden_distance_m=forbidden_distance_m(planner, vehicle),
                       node_gap_cells=grid_gap_cells(grid, planner))
     if mode == "lanes":
-        result = plan_lanes(req, lanes)
+        result = plan_lanes(req, lanes, blocked_lane_ids)
     else:
         result = plan_seed(req) if mode == "seed" else plan_default(req)
     result.metrics.plan_time_s = time.perf_counter() - t0

@@ -25,7 +25,7 @@ from cosim.traffic.scripted_walkers import ScriptedWalkers
 from cosim.traffic.snapshot import TrafficWatch
 from cosim.traffic.sumo_command import SumoError, sumo_command
 from cosim.traffic.sumo_demand import SumoDemand
-from cosim.traffic.sumo_types import EGO_ID, add_vehicle_types
+from cosim.traffic.sumo_types import EGO_ID, add_vehicle_types, traci_exception
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
 from cosim.world.net_lanes import LaneMatcher, largest_component_edges, read_net
@@ -195,6 +195,28 @@ class SumoBridge:
         """A replan's lane route becomes the ego's SUMO route (False: SUMO refused it, the old one stays)."""
         self._check_running()
         return self._ego.replace_route(list(route_edges))
+
+    def lane_to_pass(self, vehicle_id: str) -> tuple[str, list[str]]:
+        """The lane ``vehicle_id`` stands in and its neighbours on the edge that a passenger car may change
+        to from it by SUMO's rules (the lane's allowed classes and its changeLeft/changeRight permissions);
+        ('', []) when SUMO does not know the vehicle or it is on a junction."""
+        self._check_running()
+        api = self.api
+        try:
+            lane = api.vehicle.getLaneID(vehicle_id)
+            if not lane or lane.startswith(":"):
+                return "", []
+            edge, index = api.lane.getEdgeID(lane), api.vehicle.getLaneIndex(vehicle_id)
+            n = api.edge.getLaneNumber(edge)
+            out = []
+            for direction in (1, -1):  # SUMO's: 1 = to the left, -1 = to the right
+                other = f"{edge}_{index + direction}"
+                if (0 <= index + direction < n and "passenger" in api.lane.getChangePermissions(lane, direction)
+                        and "passenger" in api.lane.getAllowed(other)):
+                    out.append(other)
+            return lane, out
+        except traci_exception(api):
+            return "", []
 
     @property
     def ego_route(self) -> list[str]:
