@@ -247,6 +247,7 @@ class SumoBridge:
         t_run = self.time_s
         snap = self._watch.snapshot(t_run, self._walkers.arrays(t_run))
         if self._ego.in_sumo:
+            self._links.count_road_users()
             snap.ego_link = self._links.facts()
             snap.ego_leader_id = self._links.leader_id()
         return snap

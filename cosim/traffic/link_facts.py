@@ -46,6 +46,35 @@ class LinkWatch:
         self.api = api
         self.net = net
         self._crossings_of_via: dict[str, tuple[tuple[str, tuple[str, ...]], ...]] = {}
+        self._lane_length_m: dict[str, float] = {}
+        self._junction_of_via: dict[str, str] = {}
+        #: this step: SUMO runs a vehicle besides the ego / has any person (no: no leader, foe or walker to ask for)
+        self._others_driving = True
+        self._persons_walking = True
+
+    def count_road_users(self) -> None:
+        """Count this step's vehicles and persons in SUMO (two cheap calls after each step, before the facts).
+
+        A leader or junction foe is a running vehicle and a person on a crossing a running person, so when
+        the ego drives alone (or no one walks) those queries are skipped: their answer is known to be empty.
+        """
+        api = self.api
+        self._others_driving = api.vehicle.getIDCount() > 1
+        self._persons_walking = api.person.getIDCount() > 0
+
+    def _lane_length(self, lane: str) -> float:
+        """SUMO's length of a lane (cached: lane lengths do not change during a run)."""
+        length = self._lane_length_m.get(lane)
+        if length is None:
+            length = self._lane_length_m[lane] = self.api.lane.getLength(lane)
+        return length
+
+    def _junction(self, via_lane: str) -> str:
+        """The junction an internal lane belongs to (cached)."""
+        junction = self._junction_of_via.get(via_lane)
+        if junction is None:
+            junction = self._junction_of_via[via_lane] = self.api.lane.getEdgeID(via_lane)[1:].rsplit("_", 1)[0]
+        return junction
 
     def _crossings(self, via_lane: str) -> tuple[tuple[str, tuple[str, ...]], ...]:
         """(crossing edge, walking areas beside it) for every crossing the internal lane passes over (cached)."""
@@ -69,6 +98,8 @@ class LinkWatch:
         return self._crossings_of_via[via_lane]
 
     def _crossing_persons(self, via_lane: str) -> tuple[str, ...]:
+        if not self._persons_walking:
+            return ()
         api, ids = self.api, []
         for crossing, beside in self._crossings(via_lane):
             ids += list(api.edge.getLastStepPersonIDs(crossing))
@@ -85,6 +116,8 @@ class LinkWatch:
 
     def leader_id(self) -> str:
         """SUMO's leader of the ego on its route within :data:`LEADER_LOOKAHEAD_M` ('' when none)."""
+        if not self._others_driving:
+            return ""
         try:
             found = self.api.vehicle.getLeader(EGO_ID, LEADER_LOOKAHEAD_M)
         except traci_exception(self.api):
@@ -98,21 +131,23 @@ class LinkWatch:
             lane = api.vehicle.getLaneID(EGO_ID)
             if not lane or lane.startswith(":"):
                 return None            # off the net, or on the junction: committed
-            links = api.vehicle.getNextLinks(EGO_ID)
             # the first link leaves the ego's lane at its end (the tuple's last figure is the link's own length)
-            distance_m = api.lane.getLength(lane) - api.vehicle.getLanePosition(EGO_ID)
+            distance_m = self._lane_length(lane) - api.vehicle.getLanePosition(EGO_ID)
+            if distance_m > LINK_LOOKAHEAD_M:
+                return None            # too far for any link to matter: its list is not asked for
+            links = api.vehicle.getNextLinks(EGO_ID)
         except traci_exception(api):
             return None
         if not links:
             return None
         _lane, _prio, _open, _foe, via, state, _direction, _link_length_m = links[0]
-        if distance_m > LINK_LOOKAHEAD_M or not via:
+        if not via:
             return None
-        junction = api.lane.getEdgeID(via)[1:].rsplit("_", 1)[0]
+        junction = self._junction(via)
         prefix = f":{junction}_"
         foes = []
         for (foe_id, ego_d, foe_d, ego_exit, foe_exit, ego_lane, _foe_lane, ego_resp, _foe_resp) in \
-                api.vehicle.getJunctionFoes(EGO_ID, distance_m + 30.0):
+                (api.vehicle.getJunctionFoes(EGO_ID, distance_m + 30.0) if self._others_driving else ()):
             if not ego_lane.startswith(prefix) or foe_exit <= 0.0:
                 continue
             foes.append(JunctionFoe(str(foe_id), float(ego_d), float(foe_d), float(ego_exit), float(foe_exit),
