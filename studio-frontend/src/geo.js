@@ -4,13 +4,22 @@ import L from 'leaflet';
 export const pxToLL = ([c, r]) => L.latLng(-r, c);
 export const llToPx = (ll) => [Math.round(ll.lng * 10) / 10, Math.round(-ll.lat * 10) / 10];
 
+// Metres per pixel of a two-point scale: haversine distance / pixel distance (cosim.world.georef's rule).
+export function twoPointsMpp([a, b]) {
+  const R = 6371000, r = (d) => (d * Math.PI) / 180;
+  const h = Math.sin(r(b.lat_deg - a.lat_deg) / 2) ** 2
+    + Math.cos(r(a.lat_deg)) * Math.cos(r(b.lat_deg)) * Math.sin(r(b.lon_deg - a.lon_deg) / 2) ** 2;
+  return (2 * R * Math.asin(Math.sqrt(h))) / Math.hypot(b.px[0] - a.px[0], b.px[1] - a.px[1]);
+}
+
 // A map frame: resolution r (m per pixel) and the world position of pixel (0, 0)'s centre.
 export class Frame {
   constructor(width, height, resolution, origin) {
     this.width = width; this.height = height; this.r = resolution; this.origin = origin;
   }
   static ofDrawing(d) {
-    const s = d.scale && d.scale.metres_per_pixel ? d.scale.metres_per_pixel : (d._mpp || 0.1);
+    const sc = d.scale || {};
+    const s = sc.metres_per_pixel || (sc.two_points ? twoPointsMpp(sc.two_points) : 0.1);
     return new Frame(d.size_px.width, d.size_px.height, s, [0, (d.size_px.height - 1) * s]);
   }
   static ofGrid(g) { return new Frame(g.width, g.height, g.resolution_m, g.origin_xy_m); }

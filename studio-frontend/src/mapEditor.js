@@ -36,7 +36,8 @@ export class MapEditor {
       this.adopt(e.layer, { cls, id: this.newId(cls), limit_kmh: cls === 'speed_limits' ? parseFloat($('limit-kmh').value) || 10 : undefined });
       this.changed();
     });
-    this.map.on('pm:remove', (e) => { if (e.layer.cosim) this.changed(); });
+    // Geoman takes the layer off the map only: the drawing is what this.layers holds
+    this.map.on('pm:remove', (e) => { if (e.layer.cosim) { this.layers.removeLayer(e.layer); this.changed(); } });
     this.map.on('click', (e) => this.onClick(e));
   }
 
@@ -208,7 +209,8 @@ export class MapEditor {
       const v = ['lat1', 'lon1', 'lat2', 'lon2'].map((id) => parseFloat($(id).value));
       if (v.some((x) => !Number.isFinite(x))) { toast('type both points\' lat/lon, then pick them again', 'error'); return; }
       this.drawing.scale = { two_points: [{ px: a, lat_deg: v[0], lon_deg: v[1] }, { px: b, lat_deg: v[2], lon_deg: v[3] }] };
-      this.frame = Frame.ofDrawing({ ...this.drawing, _mpp: this.frame.r });
+      this.frame = Frame.ofDrawing(this.drawing);
+      this.s.current.frame = this.frame;
       this.changed();
       this.showScale();
     }
@@ -227,7 +229,7 @@ export class MapEditor {
     const sc = this.drawing ? this.drawing.scale : null;
     let text = `${this.frame.r} m per pixel (grid)`;
     if (sc && sc.metres_per_pixel) text = `${sc.metres_per_pixel} m per pixel`;
-    else if (sc && sc.two_points) text = 'two points with lat/lon';
+    else if (sc && sc.two_points) text = `two points with lat/lon: ${this.frame.r.toFixed(4)} m per pixel`;
     $('scale-now').textContent = text;
     setStatus(`scale: ${text}`);
   }

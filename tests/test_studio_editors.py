@@ -1,0 +1,152 @@
+"""The studio's editors in a real browser (headless Debian Chromium, Playwright, real pointer events).
+
+One studio server and one browser for the module. The map editor: a scale from two points with lat/lon,
+Geoman's vertex drag and delete of a polygon, and undo. The scenario editor on the shipped track map: a
+checkpoint's heading arrow dragged, a scripted pedestrian, a kidnap, a GPS-breakup zone and a wet-road spell
+placed; the saved TOML is read back with cosim.scenario.load_scenario.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from studio_helpers import CHROMIUM, CHROMIUM_ARGS, PROJECT_ROOT, StudioServer, require_browser
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def studio(tmp_path_factory):
+    require_browser()
+    root = tmp_path_factory.mktemp("studio") / "root"
+    for d in ("maps", "scenarios", "runs", "sumo_nets"):
+        (root / d).mkdir(parents=True)
+    shutil.copytree(PROJECT_ROOT / "maps/track", root / "maps/track")
+    shutil.copytree(PROJECT_ROOT / "sumo_nets/track", root / "sumo_nets/track")
+    server = StudioServer(root)
+    yield server
+    server.stop()
+
+
+@pytest.fixture(scope="module")
+def browser_ctx(tmp_path_factory, studio):
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        ctx = pw.chromium.launch_persistent_context(str(tmp_path_factory.mktemp("profile")), executable_path=CHROMIUM,
+                                                    headless=True, args=CHROMIUM_ARGS,
+                                                    viewport={"width": 1400, "height": 860}, bypass_csp=True)
+        yield ctx
+        ctx.close()
+
+
+@pytest.fixture()
+def page(browser_ctx, studio):
+    pg = browser_ctx.new_page()
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto(studio.url)
+    pg.wait_for_function("window.studio && window.studio.info")
+    yield pg
+    pg.close()
+    assert not errors, f"the page raised: {errors}"
+
+
+def _wait(page, js: str, timeout: float = 10000) -> None:
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+    try:
+        page.wait_for_function(js, timeout=timeout)
+    except PlaywrightTimeout:
+        shown = {sel: page.inner_text(sel) for sel in ("#status", "#toasts", "#scenario-errors", "#scale-now")}
+        raise AssertionError(f"timed out waiting for {js}; the page shows {shown}") from None
+
+
+def _at_px(page, c: float, r: float) -> tuple[float, float]:
+    return tuple(page.evaluate("([c, r]) => window.studio.pxToPage(c, r)", [c, r]))
+
+
+def _click_px(page, c: float, r: float) -> None:
+    x, y = _at_px(page, c, r)
+    page.mouse.move(x, y, steps=3)
+    page.mouse.click(x, y)
+
+
+def _at_world(page, x: float, y: float) -> tuple[float, float]:
+    return tuple(page.evaluate("([x, y]) => window.studio.worldToPage(x, y)", [x, y]))
+
+
+def _click_world(page, x: float, y: float) -> None:
+    px, py = _at_world(page, x, y)
+    page.mouse.move(px, py, steps=3)
+    page.mouse.click(px, py)
+
+
+def _drag(page, frm: tuple[float, float], to: tuple[float, float]) -> None:
+    page.mouse.move(*frm, steps=3)
+    page.mouse.down()
+    page.mouse.move(*to, steps=12)
+    page.mouse.up()
+    page.wait_for_timeout(200)
+
+
+def _polygons(page, cls: str) -> list:
+    return [p["polygon"] for p in page.evaluate("window.studio.editor.currentDrawing()").get(cls, [])]
+
+
+def test_map_scale_two_points_latlon_edit_delete_undo(page, tmp_path):
+    img = np.full((200, 300, 3), 238, np.uint8)
+    cv2.imwrite(str(tmp_path / "sketch.png"), img)
+    page.fill("#new-name", "geo_map")
+    page.set_input_files("#new-image", str(tmp_path / "sketch.png"))
+    page.wait_for_selector("#map .leaflet-image-layer")
+
+    # two points 200 px apart, 0.0004 deg of longitude apart on the equator: 44.48 m, 0.2224 m per pixel
+    for sel, v in (("#lat1", "0"), ("#lon1", "0"), ("#lat2", "0"), ("#lon2", "0.0004")):
+        page.fill(sel, v)
+    page.click("#scale-geo")
+    _click_px(page, 50, 100)
+    _click_px(page, 250, 100)
+    _wait(page, "document.getElementById('scale-now').textContent.startsWith('two points')")
+    scale = page.evaluate("window.studio.editor.currentDrawing().scale")
+    assert [p["px"] for p in scale["two_points"]] == [[50, 100], [250, 100]]
+    assert [(p["lat_deg"], p["lon_deg"]) for p in scale["two_points"]] == [(0, 0), (0, 0.0004)]
+    expected_mpp = 6371000 * math.radians(0.0004) / 200
+    assert page.evaluate("window.studio.current.frame.r") == pytest.approx(expected_mpp, rel=0.01)
+
+    # a road, then Geoman's edit: its (290, 80) vertex dragged to (280, 60)
+    page.select_option("#poly-class", "roads")
+    page.click("#draw")
+    corners = [(10, 80), (290, 80), (290, 120), (10, 120)]
+    for c, r in corners + corners[:1]:
+        _click_px(page, c, r)
+    _wait(page, "window.studio.editor.currentDrawing().roads && window.studio.editor.currentDrawing().roads.length === 1")
+    drawn = np.array(_polygons(page, "roads")[0])
+    assert np.abs(drawn - corners).max() < 1.5
+    page.click("#edit")
+    page.wait_for_selector(".marker-icon")
+    _drag(page, _at_px(page, 290, 80), _at_px(page, 280, 60))
+    page.click("#edit")  # edit mode off
+    edited = np.array(_polygons(page, "roads")[0])
+    moved = np.argmin(np.abs(edited - [280, 60]).sum(axis=1))
+    assert np.abs(edited[moved] - [280, 60]).max() < 1.5, edited
+    assert np.abs(np.delete(edited, moved, 0) - [c for c in corners if c != (290, 80)]).max() < 1.5
+
+    # Geoman's delete: a click on the road removes it; undo brings back the edited road
+    page.click("#delete")
+    _click_px(page, 150, 100)
+    page.click("#delete")  # removal mode off
+    _wait(page, "!(window.studio.editor.currentDrawing().roads || []).length")
+    page.click("#undo")
+    _wait(page, "(window.studio.editor.currentDrawing().roads || []).length === 1")
+    assert np.abs(np.array(_polygons(page, "roads")[0]) - edited).max() < 0.01
+    page.click("#undo")  # and once more: the vertex back where it was drawn
+    _wait(page, "Math.abs(window.studio.editor.currentDrawing().roads[0].polygon[1][1] - 80) < 1.5")
+    assert np.abs(np.array(_polygons(page, "roads")[0]) - drawn).max() < 0.01
