@@ -150,3 +150,68 @@ def test_map_scale_two_points_latlon_edit_delete_undo(page, tmp_path):
     page.click("#undo")  # and once more: the vertex back where it was drawn
     _wait(page, "Math.abs(window.studio.editor.currentDrawing().roads[0].polygon[1][1] - 80) < 1.5")
     assert np.abs(np.array(_polygons(page, "roads")[0]) - drawn).max() < 0.01
+
+
+def _open_track(page) -> None:
+    page.select_option("#map-list", label="track (net) (drawing)")
+    page.click("#map-open")
+    _wait(page, "window.studio.current && window.studio.current.name === 'track' && window.studio.scenario.mapRef")
+    page.click("#tab-scenario")
+
+
+def test_scenario_heading_arrow_and_events_saved(page, studio):
+    from cosim.scenario import load_scenario
+
+    _open_track(page)
+    page.fill("#scenario-name", "pw_events")
+    for n, xy in enumerate(((16.7, 60.0), (100.0, 236.7)), start=1):  # on lanes (the first: northbound)
+        _click_world(page, *xy)
+        _wait(page, f"window.studio.scenario.route.checkpoints.length === {n}")
+    route = page.evaluate("window.studio.scenario.route")
+    assert route["start_heading_deg"] == pytest.approx(90, abs=3)  # snapped: north along the west straight
+    start = route["checkpoints"][0]
+
+    # the start arrow's handle (the first arrow drawn) dragged to 30 deg from the start checkpoint
+    handle = page.locator(".arrow-handle").first.bounding_box()
+    grab = (handle["x"] + handle["width"] / 2, handle["y"] + handle["height"] / 2)
+    aim = math.radians(30)
+    _drag(page, grab, _at_world(page, start[0] + 20 * math.cos(aim), start[1] + 20 * math.sin(aim)))
+    _wait(page, "Math.abs(window.studio.scenario.route.start_heading_deg - 30) < 2")
+
+    # a scripted pedestrian, a kidnap, a GPS-breakup zone drawn with Geoman, a wet-road spell
+    page.check("input[name=tool][value=pedestrian]")
+    _click_world(page, 20.0, 120.0)
+    _wait(page, "window.studio.scenario.events.pedestrians.length === 1")
+    page.check("input[name=tool][value=kidnap]")
+    _click_world(page, 15.0, 160.0)
+    _wait(page, "window.studio.scenario.events.kidnap.length === 1")
+    page.check("input[name=tool][value=breakup]")
+    corners = [(5.0, 90.0), (25.0, 90.0), (25.0, 110.0), (5.0, 110.0)]
+    for xy in corners + corners[:1]:
+        _click_world(page, *xy)
+    _wait(page, "window.studio.scenario.events.gps_breakup_zones.length === 1")
+    page.check("input[name=tool][value=checkpoint]")
+    page.click("#add-wet")
+    for key, value in (("start_time_s", "5"), ("end_time_s", "40"), ("mu", "0.35")):
+        field = page.locator(f"input.ev[data-list=wet_road][data-key={key}]")
+        field.fill(value)
+        field.press("Tab")
+    field = page.locator("input.ev[data-list=pedestrians][data-key=start_time_s]")
+    field.fill("12")
+    field.press("Tab")
+    _wait(page, "window.studio.scenario.events.wet_road[0].mu === 0.35 && "
+                "window.studio.scenario.events.pedestrians[0].start_time_s === 12")
+
+    page.click("#scenario-save")
+    _wait(page, "document.getElementById('status').textContent.includes('saved scenarios/pw_events.toml')")
+    sc = load_scenario(studio.root / "scenarios/pw_events.toml")
+    assert sc.route.start_heading_deg == pytest.approx(30, abs=2)
+    assert np.allclose(sc.route.checkpoints[0], start)
+    (ped,) = sc.events.pedestrians
+    assert np.allclose(ped.start, (20, 120), atol=0.3) and ped.start_time_s == 12 and ped.heading_deg == 180
+    (kid,) = sc.events.kidnap
+    assert np.allclose(kid.to, (15, 160), atol=0.3) and kid.time_s == 20
+    (zone,) = sc.events.gps_breakup_zones
+    assert np.abs(np.array(zone, float) - corners).max() < 0.3
+    (wet,) = sc.events.wet_road
+    assert (wet.start_time_s, wet.end_time_s, wet.mu) == (5, 40, 0.35)

@@ -161,8 +161,8 @@ export class ScenarioEditor {
     const xy = this.w(e.latlng), t = this.tool();
     if (t === 'checkpoint') {
       const cps = this.route.checkpoints;
-      const heading = cps.length === 0 ? this.route.start_heading_deg : null;
-      const r = await post('/api/scenario/snap', { data: this.data(), xy, heading_deg: heading });
+      // no heading asked for: the nearest lane gives it (the default 0 deg refused every lane not running east)
+      const r = await post('/api/scenario/snap', { data: this.data(), xy, heading_deg: null });
       if (r.error) toast(r.error, 'error');
       cps.push(r.xy);
       if (r.snapped) {
