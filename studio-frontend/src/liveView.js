@@ -99,9 +99,11 @@ export class LiveView {
   init() {
     $('run-start').onclick = () => this.start();
     $('run-attach').onclick = () => this.attach($('live-list').value);
-    $('ctl-pause').onclick = () => this.send({ mode: 'pause' });
-    $('ctl-realtime').onclick = () => this.send({ mode: 'realtime' });
-    $('ctl-fast').onclick = () => this.send({ mode: 'fast' });
+    // the pace clicked last is also asked of the next run attached to (Pause, then Run: it holds at its first ticks)
+    const pace = (mode) => { this.mode = mode; this.send({ mode }); };
+    $('ctl-pause').onclick = () => pace('pause');
+    $('ctl-realtime').onclick = () => pace('realtime');
+    $('ctl-fast').onclick = () => pace('fast');
     $('ctl-step').onclick = () => this.send({ step: 1 });
   }
   fill(info) {
@@ -122,7 +124,10 @@ export class LiveView {
     $('events').innerHTML = ''; this.prev = null; this.run = run;
     $('run-status').textContent = `${run}: waiting for its live bus ...`;
     this.ws = liveSocket(run);
-    this.ws.onmessage = (m) => this.onMessage(JSON.parse(m.data));
+    // one message after the other: 'attached' opens the map (awaits), and must not overwrite the ticks after it
+    this.queue = Promise.resolve();
+    const ws = this.ws;
+    ws.onmessage = (m) => { this.queue = this.queue.then(() => ws === this.ws && this.onMessage(JSON.parse(m.data))).catch((e) => toast(e.message, 'error')); };
     this.ws.onclose = () => { if (!/ended|goal/.test($('run-status').textContent)) $('run-status').textContent += ' (disconnected)'; };
   }
   event(text, kind = 'info') {
@@ -134,6 +139,7 @@ export class LiveView {
   async onMessage(m) {
     if (m.kind === 'waiting') return;
     if (m.kind === 'attached') {
+      if (this.mode) this.send({ mode: this.mode });
       const st = await get('/api/runs/status', { run: this.run });
       if (st.map && (!this.s.current || this.s.current.path !== st.map)) await this.s.editor.open(st.map);
       this.painter.setZones(this.s.current.zones);

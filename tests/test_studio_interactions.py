@@ -1,9 +1,11 @@
-"""The studio's editors in a real browser (headless Debian Chromium, Playwright, real pointer events).
+"""The studio's editors and live controls in a real browser (headless Debian Chromium, Playwright, real pointer
+events and keys).
 
 One studio server and one browser for the module. The map editor: a scale from two points with lat/lon,
 Geoman's vertex drag and delete of a polygon, and undo. The scenario editor on the shipped track map: a
 checkpoint's heading arrow dragged, a scripted pedestrian, a kidnap, a GPS-breakup zone and a wet-road spell
-placed; the saved TOML is read back with cosim.scenario.load_scenario.
+placed; the saved TOML is read back with cosim.scenario.load_scenario. The live view: Pause, Step (one tick
+each), Real time and Fast on a run the studio started, and attaching to a run started as `cosim run --live`.
 """
 
 from __future__ import annotations
@@ -11,6 +13,9 @@ from __future__ import annotations
 import json
 import math
 import shutil
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import cv2
@@ -30,6 +35,7 @@ def studio(tmp_path_factory):
         (root / d).mkdir(parents=True)
     shutil.copytree(PROJECT_ROOT / "maps/track", root / "maps/track")
     shutil.copytree(PROJECT_ROOT / "sumo_nets/track", root / "sumo_nets/track")
+    shutil.copy(PROJECT_ROOT / "scenarios/track_basic.toml", root / "scenarios/track_basic.toml")
     server = StudioServer(root)
     yield server
     server.stop()
@@ -215,3 +221,88 @@ def test_scenario_heading_arrow_and_events_saved(page, studio):
     assert np.abs(np.array(zone, float) - corners).max() < 0.3
     (wet,) = sc.events.wet_road
     assert (wet.start_time_s, wet.end_time_s, wet.mu) == (5, 40, 0.35)
+
+
+def _tick(page) -> int:
+    """The tick the live view shows last ("RUN: t 1.2 s, tick 12")."""
+    text = page.inner_text("#run-status")
+    assert ", tick " in text, text
+    return int(text.rsplit(", tick ", 1)[1].split()[0])
+
+
+def _ticks_per_s(page, wall_s: float) -> float:
+    t0, n0 = time.monotonic(), _tick(page)
+    page.wait_for_timeout(wall_s * 1000)
+    return (_tick(page) - n0) / (time.monotonic() - t0)
+
+
+def _paused_at(page) -> int:
+    """Pause clicked: the tick shown stops (the run may finish the tick it was in)."""
+    page.click("#ctl-pause")
+    page.wait_for_timeout(500)
+    n = _tick(page)
+    page.wait_for_timeout(1000)
+    assert _tick(page) == n, "the run went on after Pause"
+    return n
+
+
+def test_live_pause_step_realtime_fast(page, studio):
+    page.click("#tab-run")
+    page.select_option("#run-scenario", "scenarios/track_basic.toml")
+    page.click("#ctl-pause")  # asked of the run as it is attached to: it holds within its first ticks
+    page.click("#run-start")
+    _wait(page, "document.getElementById('run-status').textContent.includes(', tick ')", timeout=90000)
+    n = _paused_at(page)
+    page.click("#ctl-step")
+    _wait(page, f"document.getElementById('run-status').textContent.includes(', tick {n + 1}')")
+    page.wait_for_timeout(1000)
+    assert _tick(page) == n + 1, "Step advanced more than one tick"
+    page.focus("#ctl-step")
+    page.keyboard.press("Enter")  # Step from the keyboard
+    _wait(page, f"document.getElementById('run-status').textContent.includes(', tick {n + 2}')")
+    page.wait_for_timeout(1000)
+    assert _tick(page) == n + 2
+
+    page.click("#ctl-realtime")
+    _wait(page, f"!document.getElementById('run-status').textContent.includes(', tick {n + 2}')")
+    realtime = _ticks_per_s(page, 3.0)
+    assert 5 < realtime < 12, f"{realtime:.1f} ticks per s in real time (dt 0.1 s: 10)"
+    # Fast: the rest of the run (to the goal, ~70 s of simulated time) at the loop's own pace
+    n_fast, t_fast = _tick(page), time.monotonic()
+    page.click("#ctl-fast")
+    _wait(page, "document.getElementById('run-status').textContent.includes('goal reached at t ')")
+    wall_s = time.monotonic() - t_fast
+    goal_tick = round(float(page.inner_text("#run-status").rsplit("goal reached at t ", 1)[1].split()[0]) / 0.1)
+    fast = (goal_tick - n_fast) / wall_s
+    assert fast > 2 * realtime, f"Fast: {fast:.1f} ticks per s, real time {realtime:.1f}"
+    print(f"live pacing: real time {realtime:.1f} ticks/s, fast {fast:.1f} ticks/s")
+
+
+def test_attach_to_a_terminal_run(page, studio):
+    out = studio.root / "runs/terminal_run"
+    log = open(studio.root / "terminal_run.log", "w")
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(studio.root / "scenarios/track_basic.toml"),
+                             "--live", "--live-wait", "60", "--out", str(out), "--no-animation", "--no-progress"],
+                            stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=PROJECT_ROOT,
+                            env={**__import__("os").environ, "PYTHONPATH": str(PROJECT_ROOT)})
+    try:
+        end = time.monotonic() + 90
+        while time.monotonic() < end and not (out / "live.json").is_file():
+            assert proc.poll() is None, (studio.root / "terminal_run.log").read_text()
+            time.sleep(0.2)
+        assert (out / "live.json").is_file() and (out / "bus.secret").is_file()
+        page.click("#tab-run")
+        _wait(page, "[...document.querySelectorAll('#live-list option')].some((o) => o.value === 'runs/terminal_run')")
+        page.select_option("#live-list", "runs/terminal_run")
+        page.click("#ctl-pause")
+        page.click("#run-attach")
+        _wait(page, "document.getElementById('run-status').textContent.includes(', tick ')", timeout=30000)
+        n = _paused_at(page)  # the viewer's requests reach the terminal's run too
+        page.click("#ctl-step")
+        _wait(page, f"document.getElementById('run-status').textContent.includes(', tick {n + 1}')")
+        assert _tick(page) == n + 1
+        assert proc.poll() is None
+    finally:
+        proc.terminate()
+        proc.wait(15)
+        log.close()
