@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -101,6 +102,16 @@ def _drag(page, frm: tuple[float, float], to: tuple[float, float]) -> None:
     page.mouse.move(*to, steps=12)
     page.mouse.up()
     page.wait_for_timeout(200)
+
+
+def _shot(page, tmp_path: Path, name: str) -> Path:
+    out = tmp_path / f"{name}.png"
+    page.screenshot(path=str(out))
+    keep = os.environ.get("COSIM_STUDIO_SHOTS")
+    if keep:
+        Path(keep).mkdir(parents=True, exist_ok=True)
+        shutil.copy(out, Path(keep) / out.name)
+    return out
 
 
 def _polygons(page, cls: str) -> list:
@@ -278,13 +289,13 @@ def test_live_pause_step_realtime_fast(page, studio):
     print(f"live pacing: real time {realtime:.1f} ticks/s, fast {fast:.1f} ticks/s")
 
 
-def test_attach_to_a_terminal_run(page, studio):
+def test_attach_to_a_terminal_run_and_replay_its_lights(page, studio, tmp_path):
     out = studio.root / "runs/terminal_run"
     log = open(studio.root / "terminal_run.log", "w")
     proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(studio.root / "scenarios/track_basic.toml"),
-                             "--live", "--live-wait", "60", "--out", str(out), "--no-animation", "--no-progress"],
+                             "--live", "--live-wait", "60", "--out", str(out), "--no-plots", "--no-progress"],
                             stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=PROJECT_ROOT,
-                            env={**__import__("os").environ, "PYTHONPATH": str(PROJECT_ROOT)})
+                            env={**os.environ, "PYTHONPATH": str(PROJECT_ROOT)})
     try:
         end = time.monotonic() + 90
         while time.monotonic() < end and not (out / "live.json").is_file():
@@ -302,7 +313,36 @@ def test_attach_to_a_terminal_run(page, studio):
         _wait(page, f"document.getElementById('run-status').textContent.includes(', tick {n + 1}')")
         assert _tick(page) == n + 1
         assert proc.poll() is None
+        page.click("#ctl-fast")  # to the end: the terminal's run keeps its traffic and lights (traffic.npz)
+        assert proc.wait(90) == 0, (studio.root / "terminal_run.log").read_text()
     finally:
-        proc.terminate()
-        proc.wait(15)
+        if proc.poll() is None:
+            proc.terminate()
+            proc.wait(15)
         log.close()
+
+    # its replay shows the light colours SUMO showed, tick by tick
+    from cosim.report.run_files import read_light_states
+
+    lights = read_light_states(out)
+    assert lights, "the run kept no light states"
+    ticks = sorted(lights)
+    page.click("#tab-replay")
+    page.select_option("#replay-a", "runs/terminal_run")
+    page.select_option("#replay-b", "")
+    page.click("#replay-load")
+    _wait(page, "document.getElementById('replay-info').textContent.includes('terminal_run')")
+    colours = {"r": "#ff2020", "y": "#ffd000", "g": "#20d040"}
+
+    def shown() -> list[str]:
+        return page.evaluate("""[...document.querySelectorAll('#map path')].map((p) => p.getAttribute('fill'))
+                                .filter((f) => ['#ff2020', '#ffd000', '#20d040'].includes(f))""")
+
+    assert sorted(shown()) == sorted(colours[c] for c in lights[ticks[0]].values())
+    page.focus("#replay-slider")
+    page.keyboard.press("End")
+    page.wait_for_timeout(300)
+    assert sorted(shown()) == sorted(colours[c] for c in lights[ticks[-1]].values())
+    reds = [t for t in ticks if "r" in lights[t].values()]
+    assert reds, "no red light in the run"
+    _shot(page, tmp_path, "studio_replay_lights")

@@ -128,7 +128,7 @@ def _num(v: Any) -> Any:
 
 def replay(roots: DataRoots, rel: str) -> dict[str, Any]:
     """A run folder as the replay view needs it: the log's columns, the paths, the traffic, the summary."""
-    from cosim.report.run_files import read_paths, read_traffic
+    from cosim.report.run_files import read_light_states, read_paths, read_traffic
     from cosim.report.runlog import read_log
 
     out = roots.resolve(rel)
@@ -143,6 +143,12 @@ def replay(roots: DataRoots, rel: str) -> dict[str, Any]:
     traffic = read_traffic(out)
     frames = {str(t): {"vehicles": np.round(v, 2).tolist(), "persons": np.round(p, 2).tolist()}
               for t, (v, p) in traffic.items() if len(v) or len(p)}
+    # the lights' colours where they change (the replay holds each until the next): the log does not keep them
+    lights, shown = {}, None
+    for t, states in sorted(read_light_states(out).items()):
+        if states != shown:
+            lights[str(t)] = {str(z): c for z, c in states.items()}
+            shown = states
     summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").is_file() else {}
     scen = (out / "scenario.toml").read_text() if (out / "scenario.toml").is_file() else ""
     import tomllib
@@ -150,7 +156,7 @@ def replay(roots: DataRoots, rel: str) -> dict[str, Any]:
     map_dir = _map_of_run(roots, sc)
     return {"run": rel, "log": cols, "paths": [{"tick": t, "xy": np.round(xy[::10], 2).tolist()}
                                                for t, xy in read_paths(out)],
-            "traffic": frames, "summary": {k: _num(v) for k, v in summary.items() if not isinstance(v, (dict, list))},
+            "traffic": frames, "lights": lights, "summary": {k: _num(v) for k, v in summary.items() if not isinstance(v, (dict, list))},
             "map": map_dir, "vehicle": sc.get("vehicle", {})}
 
 

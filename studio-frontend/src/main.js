@@ -46,6 +46,10 @@ class Studio {
     document.querySelectorAll('.tab').forEach((b) => b.classList.toggle('active', b.dataset.tab === t));
     document.querySelectorAll('[data-panel]').forEach((p) => { p.hidden = p.dataset.panel !== t; });
     if (t !== 'replay') { document.getElementById('map-b').hidden = true; this.map.invalidateSize(); }
+    // the live run's drawing on the run tab only, the replayed one on the replay tab only (else both show, stale)
+    const show = (painter, on) => { if (painter) { if (on) painter.g.addTo(this.map); else painter.g.remove(); } };
+    show(this.live && this.live.painter, t === 'run');
+    show(this.replay && this.replay.pa, t === 'replay');
     if (t === 'run' || t === 'replay') this.refresh();
   }
   showImage(rel, frame) {

@@ -14,9 +14,17 @@ function frameAt(run, i) {
     tick, t: lg.time_s[i], pose: [lg.x_m[i], lg.y_m[i], lg.theta_rad[i]], v: lg.v_mps[i],
     est: [lg.est_x_m[i], lg.est_y_m[i]], cov_xy: [[lg.cov_xx[i], 0], [0, lg.cov_yy[i]]],
     energy_J: lg.energy_J[i], energy0_J: lg.energy_J[0], reason: lg.reason[i], zone_max_kmh: v.max_speed_kmh || 20,
-    vehicles: tr.vehicles, persons: tr.persons, lights: {},
+    vehicles: tr.vehicles, persons: tr.persons, lights: lightsAt(run, tick),
     car: { wheelbase_m: v.wheelbase_m || 2.2, rear_m: v.rear_overhang_m || 0.566, front_m: v.front_overhang_m || 0.566, width_m: v.width_m || 1.508 },
   };
+}
+
+// The lights' colours at a tick: the last change at or before it (the run folder keeps them where they change).
+function lightsAt(run, tick) {
+  if (!run.lightTicks) run.lightTicks = Object.keys(run.lights || {}).map(Number).sort((a, b) => a - b);
+  let shown = {};
+  for (const t of run.lightTicks) { if (t > tick) break; shown = run.lights[String(t)]; }
+  return shown;
 }
 
 function pathAt(run, tick) {
@@ -42,6 +50,7 @@ export class Replay {
       this.a = await get('/api/replay', { run: $('replay-a').value });
       if (this.a.map) await this.s.editor.open(this.a.map);
       this.pa = this.pa || new RunPainter(this.s.map, () => this.s.current.frame);
+      this.pa.setZones(this.s.current.zones);
       const bRun = $('replay-b').value;
       this.b = bRun ? await get('/api/replay', { run: bRun }) : null;
       $('map-b').hidden = !this.b;
@@ -64,6 +73,7 @@ export class Replay {
     this.mapB.fitBounds(frame.bounds());
     this.frameB = frame;
     this.pb = this.pb || new RunPainter(this.mapB, () => this.frameB);
+    this.pb.setZones(info.zones);
   }
   show(i) {
     const fa = frameAt(this.a, i);
