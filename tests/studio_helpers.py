@@ -86,3 +86,25 @@ def version_drift(playwright_version: str, chromium_version: str) -> str | None:
             f"{PINNED_CHROMIUM_MAJOR}, but found Playwright {playwright_version} and Chromium {chromium_version}; "
             "if a browser test fails, suspect the pair first (pin them again in pyproject.toml and "
             "tests/studio_helpers.py once checked)")
+
+
+def wait_page(page, js: str, timeout: float, shown: tuple[str, ...]) -> None:
+    """page.wait_for_function, failing with what the page shows in the `shown` elements when it times out."""
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+    try:
+        page.wait_for_function(js, timeout=timeout)
+    except PlaywrightTimeout:
+        texts = {sel: page.inner_text(sel) for sel in shown}
+        raise AssertionError(f"timed out waiting for {js}; the page shows {texts}") from None
+
+
+def screenshot(page, folder: Path, name: str) -> Path:
+    """folder/name.png; COSIM_STUDIO_SHOTS=DIR keeps a copy there too."""
+    out = folder / f"{name}.png"
+    page.screenshot(path=str(out))
+    keep = os.environ.get("COSIM_STUDIO_SHOTS")
+    if keep:
+        Path(keep).mkdir(parents=True, exist_ok=True)
+        shutil.copy(out, Path(keep) / out.name)
+    return out

@@ -10,8 +10,6 @@ followed until the car reaches the goal. The files written are checked; screensh
 from __future__ import annotations
 
 import json
-import os
-import shutil
 import tomllib
 import warnings
 from importlib.metadata import version
@@ -21,7 +19,8 @@ import cv2
 import numpy as np
 import pytest
 
-from studio_helpers import CHROMIUM, CHROMIUM_ARGS, StudioServer, require_browser, version_drift
+from studio_helpers import (CHROMIUM, CHROMIUM_ARGS, StudioServer, require_browser, screenshot, version_drift,
+                            wait_page)
 
 pytestmark = pytest.mark.slow
 
@@ -68,25 +67,12 @@ def page(tmp_path, studio):
 
 
 def _wait(page, js: str, timeout: float = 30000) -> None:
-    """page.wait_for_function, failing with what the page shows (status, errors, plan, run) when it times out."""
-    from playwright.sync_api import TimeoutError as PlaywrightTimeout
-
-    try:
-        page.wait_for_function(js, timeout=timeout)
-    except PlaywrightTimeout:
-        shown = {sel: page.inner_text(sel) for sel in ("#status", "#toasts", "#scenario-errors", "#plan-table",
-                                                        "#run-status", "#lint", "#mark-flags")}
-        raise AssertionError(f"timed out waiting for {js}; the page shows {shown}") from None
+    wait_page(page, js, timeout, ("#status", "#toasts", "#scenario-errors", "#plan-table", "#run-status", "#lint",
+                                  "#mark-flags"))
 
 
 def _shot(page, tmp_path: Path, name: str) -> Path:
-    out = tmp_path / f"{name}.png"
-    page.screenshot(path=str(out))
-    keep = os.environ.get("COSIM_STUDIO_SHOTS")
-    if keep:
-        Path(keep).mkdir(parents=True, exist_ok=True)
-        shutil.copy(out, Path(keep) / out.name)
-    return out
+    return screenshot(page, tmp_path, name)
 
 
 def _click_px(page, c: float, r: float) -> None:

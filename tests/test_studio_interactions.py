@@ -5,25 +5,24 @@ One studio server and one browser for the module. The map editor: a scale from t
 Geoman's vertex drag and delete of a polygon, and undo. The scenario editor on the shipped track map: a
 checkpoint's heading arrow dragged, a scripted pedestrian, a kidnap, a GPS-breakup zone and a wet-road spell
 placed; the saved TOML is read back with cosim.scenario.load_scenario. The live view: Pause, Step (one tick
-each), Real time and Fast on a run the studio started, and attaching to a run started as `cosim run --live`.
+each), Real time and Fast on a run the studio started; attaching to a run started as `cosim run --live`, and
+that run's replay showing the light colours its traffic.npz kept.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import shutil
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 
-from studio_helpers import CHROMIUM, CHROMIUM_ARGS, PROJECT_ROOT, StudioServer, require_browser
+from studio_helpers import CHROMIUM, CHROMIUM_ARGS, PROJECT_ROOT, StudioServer, require_browser, screenshot, wait_page
 
 pytestmark = pytest.mark.slow
 
@@ -67,33 +66,28 @@ def page(browser_ctx, studio):
 
 
 def _wait(page, js: str, timeout: float = 10000) -> None:
-    from playwright.sync_api import TimeoutError as PlaywrightTimeout
-
-    try:
-        page.wait_for_function(js, timeout=timeout)
-    except PlaywrightTimeout:
-        shown = {sel: page.inner_text(sel) for sel in ("#status", "#toasts", "#scenario-errors", "#scale-now")}
-        raise AssertionError(f"timed out waiting for {js}; the page shows {shown}") from None
+    wait_page(page, js, timeout, ("#status", "#toasts", "#scenario-errors", "#scale-now", "#run-status"))
 
 
 def _at_px(page, c: float, r: float) -> tuple[float, float]:
     return tuple(page.evaluate("([c, r]) => window.studio.pxToPage(c, r)", [c, r]))
 
 
-def _click_px(page, c: float, r: float) -> None:
-    x, y = _at_px(page, c, r)
-    page.mouse.move(x, y, steps=3)
-    page.mouse.click(x, y)
-
-
 def _at_world(page, x: float, y: float) -> tuple[float, float]:
     return tuple(page.evaluate("([x, y]) => window.studio.worldToPage(x, y)", [x, y]))
 
 
+def _click_at(page, at: tuple[float, float]) -> None:
+    page.mouse.move(*at, steps=3)
+    page.mouse.click(*at)
+
+
+def _click_px(page, c: float, r: float) -> None:
+    _click_at(page, _at_px(page, c, r))
+
+
 def _click_world(page, x: float, y: float) -> None:
-    px, py = _at_world(page, x, y)
-    page.mouse.move(px, py, steps=3)
-    page.mouse.click(px, py)
+    _click_at(page, _at_world(page, x, y))
 
 
 def _drag(page, frm: tuple[float, float], to: tuple[float, float]) -> None:
@@ -102,16 +96,6 @@ def _drag(page, frm: tuple[float, float], to: tuple[float, float]) -> None:
     page.mouse.move(*to, steps=12)
     page.mouse.up()
     page.wait_for_timeout(200)
-
-
-def _shot(page, tmp_path: Path, name: str) -> Path:
-    out = tmp_path / f"{name}.png"
-    page.screenshot(path=str(out))
-    keep = os.environ.get("COSIM_STUDIO_SHOTS")
-    if keep:
-        Path(keep).mkdir(parents=True, exist_ok=True)
-        shutil.copy(out, Path(keep) / out.name)
-    return out
 
 
 def _polygons(page, cls: str) -> list:
@@ -345,4 +329,4 @@ def test_attach_to_a_terminal_run_and_replay_its_lights(page, studio, tmp_path):
     assert sorted(shown()) == sorted(colours[c] for c in lights[ticks[-1]].values())
     reds = [t for t in ticks if "r" in lights[t].values()]
     assert reds, "no red light in the run"
-    _shot(page, tmp_path, "studio_replay_lights")
+    screenshot(page, tmp_path, "studio_replay_lights")
