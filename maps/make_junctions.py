@@ -23,10 +23,6 @@ LAT0, LON0 = 38.7368, -9.1398
 RADIUS_M, CENTRE = 20.0, (200.0, 160.0)
 
 
-def latlon(x: float, y: float) -> tuple[float, float]:
-    return LAT0 + y / 111320.0, LON0 + x / (111320.0 * math.cos(math.radians(LAT0)))
-
-
 def nodes_and_ways():
     nodes = {1: (0, 0, {}), 2: (100, 0, {"highway": "crossing", "crossing": "zebra"}), 3: (200, 0, {}),
              4: (400, 0, {}), 5: (200, -150, {}), 6: (200, 110, {}),
@@ -47,19 +43,10 @@ def nodes_and_ways():
 
 
 def osm_text() -> str:
+    from cosim.world.osm_writer import osm_xml
+
     nodes, ways = nodes_and_ways()
-    ll = {i: latlon(x, y) for i, (x, y, _) in nodes.items()}
-    lats, lons = [v[0] for v in ll.values()], [v[1] for v in ll.values()]
-    out = ['<?xml version="1.0" encoding="UTF-8"?>', '<osm version="0.6" generator="gnc-cosim maps/make_junctions.py">',
-           f'<bounds minlat="{min(lats):.7f}" minlon="{min(lons):.7f}" maxlat="{max(lats):.7f}" maxlon="{max(lons):.7f}"/>']
-    for i, (_, _, tags) in nodes.items():
-        t = "".join(f'<tag k="{k}" v="{v}"/>' for k, v in tags.items())
-        out.append(f'<node id="{i}" version="1" lat="{ll[i][0]:.8f}" lon="{ll[i][1]:.8f}">{t}</node>')
-    for i, nds, tags in ways:
-        body = "".join(f'<nd ref="{n}"/>' for n in nds) + "".join(f'<tag k="{k}" v="{v}"/>' for k, v in tags.items())
-        out.append(f'<way id="{i}" version="1">{body}</way>')
-    out.append("</osm>")
-    return "\n".join(out) + "\n"
+    return osm_xml(nodes, ways, (LAT0, LON0), generator="gnc-cosim maps/make_junctions.py")
 
 
 #: the zebra at node 2 (both directions of the crossing): persons have priority over cars there

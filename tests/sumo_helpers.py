@@ -7,14 +7,15 @@ by a stop sign at node 9, and a 10 km/h service road through node 6.
 
 from __future__ import annotations
 
-import math
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 
-LAT0, LON0 = 38.7368, -9.1398
+from cosim.world.osm_writer import DEFAULT_ORIGIN_LATLON, local_to_latlon, osm_xml  # noqa: F401 (re-exported for the tests)
+
+LAT0, LON0 = DEFAULT_ORIGIN_LATLON
 
 #: node id -> (x east m, y north m, tags), metres from (LAT0, LON0) on a local tangent plane
 CROSSROADS_NODES: dict[int, tuple[float, float, dict[str, str]]] = {
@@ -30,31 +31,6 @@ CROSSROADS_WAYS: list[tuple[int, list[int], dict[str, str]]] = [
     (102, [5, 1, 4], {"highway": "residential", "sidewalk": "both"}),
     (103, [8, 6, 7], {"highway": "service", "maxspeed": "10"}),
 ]
-
-
-def local_to_latlon(x: float, y: float, origin: tuple[float, float] = (LAT0, LON0)) -> tuple[float, float]:
-    lat0, lon0 = origin
-    lat = lat0 + y / 111320.0
-    lon = lon0 + x / (111320.0 * math.cos(math.radians(lat0)))
-    return lat, lon
-
-
-def osm_xml(nodes: dict[int, tuple[float, float, dict[str, str]]], ways,
-            origin: tuple[float, float] = (LAT0, LON0)) -> str:
-    lat_lon = {i: local_to_latlon(x, y, origin) for i, (x, y, _) in nodes.items()}
-    lats = [v[0] for v in lat_lon.values()]
-    lons = [v[1] for v in lat_lon.values()]
-    out = ['<?xml version="1.0" encoding="UTF-8"?>', '<osm version="0.6" generator="gnc-cosim tests">',
-           f'<bounds minlat="{min(lats):.7f}" minlon="{min(lons):.7f}" maxlat="{max(lats):.7f}" maxlon="{max(lons):.7f}"/>']
-    for i, (_, _, tags) in nodes.items():
-        la, lo = lat_lon[i]
-        t = "".join(f'<tag k="{k}" v="{v}"/>' for k, v in tags.items())
-        out.append(f'<node id="{i}" version="1" lat="{la:.8f}" lon="{lo:.8f}">{t}</node>')
-    for i, nds, tags in ways:
-        body = "".join(f'<nd ref="{n}"/>' for n in nds) + "".join(f'<tag k="{k}" v="{v}"/>' for k, v in tags.items())
-        out.append(f'<way id="{i}" version="1">{body}</way>')
-    out.append("</osm>")
-    return "\n".join(out) + "\n"
 
 
 def write_crossroads_osm(folder: Path, name: str = "crossroads.osm") -> Path:
