@@ -45,6 +45,7 @@ def main(mode: str, endpoint: str, node: str, seconds: float) -> int:
     last_reply: dict[str, bytes] = {}
     recorded: list[tuple[str, bytes]] = []
     seen = {"req": 0, "rep": 0}
+    answered = threading.Event()
 
     def put(topic: str, data: bytes) -> None:
         session.put(topic, data)
@@ -66,6 +67,9 @@ def main(mode: str, endpoint: str, node: str, seconds: float) -> int:
             if env.kind == PING:
                 send_both(rep, Envelope(kind=PONG, node=key, run_id=env.run_id, instance="000000000000",
                                         payload=Pong(instance="000000000000", pid=1, host="impostor")))
+                if not answered.is_set():
+                    answered.set()
+                    print(f"answered a ping of run {env.run_id}", flush=True)
             elif env.instance == "000000000000":
                 send_both(rep, Envelope(kind=REPLY, node=key, run_id=env.run_id, tick=env.tick, seq=env.seq,
                                         instance=env.instance, payload=None))

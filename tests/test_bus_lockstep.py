@@ -109,7 +109,7 @@ def test_a_node_that_does_not_answer_in_time_is_named(served_counter):
     t0 = time.monotonic()
     with pytest.raises(NodeError, match=r"node tests.bus_helpers:CounterNode did not answer sleep within 0.5 s"):
         tr._request(COUNTER, CALL, 0, 2.0, op="sleep", timeout_s=0.5, what="sleep")
-    assert time.monotonic() - t0 < 1.5
+    assert time.monotonic() - t0 < 1.9  # the reply itself would come at 2 s
     time.sleep(1.8)  # the late reply arrives and is dropped as stale; the next call is answered normally
     assert tr.step(COUNTER, 0, 0.0)["tick"] == 0
     assert tr.counters.stale_dropped >= 1

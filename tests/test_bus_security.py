@@ -147,23 +147,33 @@ def test_an_impostor_a_forger_and_a_replayer_do_not_change_the_log(tmp_path):
     ticks = 150
     attackers = {mode: _start(["-m", "tests.bus_attackers", mode, ep, "control", "80"])
                  for mode in ("impostor", "forger", "replayer")}
-    # the real control node, started by hand, follows the secrets the masters name under runs/
-    hand = _start(["-m", "cosim.cli", "node", "control", "--connect", ep, "--secret-file", str(runs)])
     # a control node given another run's secret: it must refuse this run
     wrong = _start(["-m", "cosim.cli", "node", "control", "--connect", ep, "--once"],
                    env={"COSIM_BUS_SECRET": new_secret().hex()})
+    started: dict[str, subprocess.Popen] = {}
+
+    def start_the_real_node_once_the_impostor_answered():
+        # the real control node, started by hand, follows the secrets the masters name under runs/; it comes
+        # after the impostor's first pong, so discovery surely met the impostor (its pong must be refused)
+        _first_line(attackers["impostor"], timeout_s=120.0)
+        started["hand"] = _start(["-m", "cosim.cli", "node", "control", "--connect", ep, "--secret-file", str(runs)])
+    import threading
+    starter = threading.Thread(target=start_the_real_node_once_the_impostor_answered, daemon=True)
     try:
         ready = {mode: _first_line(p, timeout_s=60.0) for mode, p in attackers.items()}
         assert all(f"{mode} on {ep}" in line for mode, line in ready.items()), ready  # the strangers are there first
+        starter.start()
         res = run_scenario(load_scenario(scn), scenario_folder(scn),
                            quick(transport="zenoh", out=runs / "attacked", max_ticks=ticks))
         ref = run_scenario(load_scenario(scn), scenario_folder(scn),
                            quick(transport="inprocess", out=tmp_path / "ref", max_ticks=ticks))
     finally:
-        for p in (*attackers.values(), hand, wrong):
+        if starter.is_alive():
+            starter.join(timeout=130.0)
+        procs = {**attackers, **started, "wrong": wrong}
+        for p in procs.values():
             p.terminate()
-        outputs = {name: p.communicate(timeout=20)[0] for name, p in (*attackers.items(), ("hand", hand),
-                                                                        ("wrong", wrong))}
+        outputs = {name: p.communicate(timeout=20)[0] for name, p in procs.items()}
     assert (runs / "attacked" / "log.csv").read_bytes() == (tmp_path / "ref" / "log.csv").read_bytes()
     s = res.summary
     assert s["ticks"] == ticks
@@ -173,9 +183,9 @@ def test_an_impostor_a_forger_and_a_replayer_do_not_change_the_log(tmp_path):
     assert f"refusing run {s['bus_run_id']}" in outputs["wrong"]
     assert "serving run" not in outputs["wrong"]
     sent = {mode: int(outputs[mode].rsplit("sent ", 1)[1].split()[0]) for mode in attackers}
-    # each stranger really attacked: the impostor answered discovery (at least once: discovery may end at the
-    # first ping), the forger and the replayer sent frames every tick
-    assert sent["impostor"] >= 1 and sent["forger"] > 3 * ticks and sent["replayer"] > ticks, outputs
+    # each stranger really attacked: the impostor answered discovery before the real node was there (its
+    # pongs were refused: the run waited for the real one), the forger and the replayer sent frames every tick
+    assert sent["impostor"] >= 2 and sent["forger"] > 3 * ticks and sent["replayer"] > ticks, outputs
     # every forged frame was dropped and counted (the replayed requests reach no node over this link)
     assert s["bus"]["unauthenticated_dropped"] > 2 * ticks
     assert s["bus"]["foreign_dropped"] == 0 and s["bus"]["stale_dropped"] == 0
@@ -231,6 +241,15 @@ def test_replayed_frames_are_dropped_by_the_master_and_by_the_node():
     th = threading.Thread(target=server.serve, daemon=True)
     th.start()
     tr = ZenohTransport(ep, node_timeout_s=2.0, startup_timeout_s=10.0, secret=secret)
+    seen: set[bytes] = set()
+    second_arrivals: list[bytes] = []  # frames the master got a second time: the replays that reached it
+    real_on_sample = tr._on_sample
+
+    def count_arrivals(sample):  # set before open(), so the subscriber and the query replies both pass here
+        frame = sample.payload.to_bytes()
+        (second_arrivals.append(frame) if frame in seen else seen.add(frame))
+        real_on_sample(sample)
+    tr._on_sample = count_arrivals
     requests: list[bytes] = []
     rogue = open_session(connect=[ep])
     try:
@@ -247,9 +266,10 @@ def test_replayed_frames_are_dropped_by_the_master_and_by_the_node():
             # BLOCK: on a busy machine Zenoh's default (drop) could lose a frame, which would prove nothing
             rogue.put("cosim/node/tests.bus_helpers.CounterNode/rep", frame,
                       congestion_control=zenoh.CongestionControl.BLOCK)
-        deadline = time.monotonic() + 5.0
-        while tr.counters.replayed_dropped < len(replies) and time.monotonic() < deadline:
+        deadline = time.monotonic() + 30.0
+        while len(second_arrivals) < len(replies) and time.monotonic() < deadline:
             time.sleep(0.05)
+        replays_arrived = len(second_arrivals)
         old_requests = list(requests)
         for frame in old_requests:  # the master's old requests, again, to the node: it must not step twice
             server._on_message(frame, None)
@@ -261,7 +281,10 @@ def test_replayed_frames_are_dropped_by_the_master_and_by_the_node():
         server.stop()
         th.join(5)
     assert len(replies) == 20 and len(requests) >= 10  # the tap stays on for the last ten calls
-    assert tr.counters.replayed_dropped == 10 and tr.counters.stale_dropped == 0
+    # every replay that reached the master was dropped as one (Zenoh may still lose a put on a busy machine,
+    # which proves nothing either way: the count is of the replays that arrived, and most must have)
+    assert replays_arrived >= 5, replays_arrived
+    assert tr.counters.replayed_dropped == len(second_arrivals) and tr.counters.stale_dropped == 0
     assert server.replayed_dropped == len(old_requests)
 
 

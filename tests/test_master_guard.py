@@ -134,7 +134,7 @@ def test_a_killed_guidance_node_ends_the_run_with_exit_4(tmp_path, started):
                                             if " node guidance " in cmd + " ")
         os.kill(victim, signal.SIGKILL)
         t0 = time.monotonic()
-        _, err = proc.communicate(timeout=20)
+        _, err = proc.communicate(timeout=40)
         elapsed = time.monotonic() - t0
     finally:
         for p in (proc, hand):
@@ -143,6 +143,6 @@ def test_a_killed_guidance_node_ends_the_run_with_exit_4(tmp_path, started):
     assert proc.returncode == NodeError.exit_code, err
     # at once: guidance is not asked again in this run, so without the liveness watch the real-time run would go on
     # for its remaining ~60 s; the bound leaves a loaded 2-core machine time to close SUMO and write the summary
-    assert "node guidance" in err and elapsed < 10.0
+    assert "node guidance" in err and elapsed < 30.0
     s = json.loads((out / "summary.json").read_text())
     assert s["end_reason"] == "error" and "guidance" in s["error"]

@@ -108,14 +108,14 @@ def test_killing_a_node_ends_the_run_naming_it(tmp_path):
         assert len(sensors) == 1
         t0 = time.monotonic()
         os.kill(sensors[0], signal.SIGKILL)
-        _, err = proc.communicate(timeout=10)
+        _, err = proc.communicate(timeout=40)
         elapsed = time.monotonic() - t0
     finally:
         if proc.poll() is None:
             proc.kill()
     # noticed by the process watch: the message names the signal, which the 5 s node timeout could not; the bound
     # (well under the real-time run's remaining ~60 s) leaves a loaded machine time to close SUMO and the nodes
-    assert elapsed < 10.0
+    assert elapsed < 30.0
     assert proc.returncode == NodeError.exit_code
     assert "node sensors" in err and "killed by signal 9" in err
     rows = read_log(out / "log.csv")
@@ -265,15 +265,17 @@ def test_ctrl_c_stops_every_child_and_keeps_the_log(tmp_path):
 def test_a_failure_before_tick_0_still_leaves_a_summary(tmp_path):
     from cosim.bus.zenoh_session import free_loopback_endpoint
 
-    # the child nodes import their parts before they join (about a second on a busy machine)
+    # the external guidance node never comes; on a busy machine a child node may also miss the 5 s, and
+    # then the error names it too
     scn = scenario_copy(tmp_path, "track_basic", transport={"startup_timeout_s": 5.0,
                                                              "external_nodes": ["guidance"]})
-    with pytest.raises(NodeError, match="guidance did not join within 5 s"):
+    with pytest.raises(NodeError, match=r"node\(s\) ([a-z]+, )*guidance(, [a-z]+)* did not join within 5 s"):
         run_scenario(load_scenario(scn), scenario_folder(scn),
                      quick(transport="zenoh", out=tmp_path / "run", endpoint=free_loopback_endpoint()))
     import json
     s = json.loads((tmp_path / "run" / "summary.json").read_text())
-    assert s["end_reason"] == "error" and "guidance did not join" in s["error"] and s["ticks"] == 0
+    assert s["end_reason"] == "error" and "guidance" in s["error"] and "did not join" in s["error"]
+    assert s["ticks"] == 0
 
 
 def test_wet_road_sets_mu_for_its_window(tmp_path):

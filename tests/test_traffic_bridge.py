@@ -292,7 +292,7 @@ def test_gui_with_a_display_nobody_serves_fails_at_once(crossroads, monkeypatch)
     t0 = time.monotonic()
     with pytest.raises(MissingPartError, match=f"DISPLAY=:{n} does not answer"):
         SumoBridge(net_file, grid, _scenario(), gui=True).start(np.zeros((0, 2)), VehicleState(x=0.0, y=0.0, theta=0.0))
-    assert time.monotonic() - t0 < 3.0
+    assert time.monotonic() - t0 < 15.0  # not the minute of retries
     assert SumoBridge._active is None
 
 

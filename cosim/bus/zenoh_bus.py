@@ -336,6 +336,9 @@ class ZenohTransport(Transport):
                              what="setup")
 
     def step(self, name: str, tick: int, inputs: Any, timeout_s: float | None = None) -> Any:
+        if tick == 0 and timeout_s is None:
+            # a node's first step may compile its numba kernels (seconds on a cold cache and a busy machine)
+            timeout_s = max(self.node_timeout_s, self.startup_timeout_s)
         return self._request(name, STEP, tick, inputs, what=tick_label(tick), timeout_s=timeout_s)
 
     def call(self, name: str, op: str, payload: Any, tick: int = -1) -> Any:
