@@ -81,9 +81,16 @@ def test_foreign_and_stale_replies_are_dropped_and_counted(served_counter):
     rogue = open_session(connect=[ep])
     sealer = Sealer(SECRET, REPLIES)
     try:
-        time.sleep(0.3)
         key = f"cosim/node/{node_key(COUNTER)}/rep"
         instance = tr.describe()["instances"][COUNTER]
+        probe = sealer.seal(codec.encode(Envelope(kind=REPLY, node=node_key(COUNTER), run_id="run-B", tick=0,
+                                                  seq=0, instance=instance, payload=None)))
+        deadline = time.monotonic() + 30.0
+        while tr.counters.foreign_dropped == 0 and time.monotonic() < deadline:  # the rogue's link is up
+            rogue.put(key, probe)
+            time.sleep(0.1)
+        foreign0, stale0 = tr.counters.foreign_dropped, tr.counters.stale_dropped
+        assert foreign0 > 0
         for k in range(10):
             # a reply of another run, and a late duplicate of this run's previous call, both with plausible seqs
             # and sealed with the run's secret (a node of the run that misbehaves)
@@ -95,11 +102,14 @@ def test_foreign_and_stale_replies_are_dropped_and_counted(served_counter):
                                                              payload={"total": -2.0}))))
             time.sleep(0.01)
             assert tr.step(COUNTER, k, float(k))["total"] == ref[k]
-        time.sleep(0.2)
+        deadline = time.monotonic() + 30.0
+        while (tr.counters.foreign_dropped - foreign0 < 10 or tr.counters.stale_dropped - stale0 < 9) \
+                and time.monotonic() < deadline:
+            time.sleep(0.05)
     finally:
         rogue.close()
-    assert tr.counters.foreign_dropped >= 10
-    assert tr.counters.stale_dropped >= 9
+    assert tr.counters.foreign_dropped - foreign0 >= 10
+    assert tr.counters.stale_dropped - stale0 >= 9
 
 
 @pytest.mark.slow
