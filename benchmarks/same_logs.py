@@ -79,8 +79,9 @@ def run_all(tree: Path, scenarios: list[str], transport: str, out_root: Path) ->
         raise SystemExit(f"building the FMUs in {tree} failed:\n{built.stderr}")
     for name in scenarios:
         out = out_root / name
-        if (out / "summary.json").is_file():
-            continue
+        summary = out / "summary.json"
+        if summary.is_file() and json.loads(summary.read_text()).get("end_reason") != "error":
+            continue  # a finished run of this tree; one that failed is run again
         if out.exists():
             shutil.rmtree(out)
         r = cosim(tree, "run", name, "--transport", transport, "--no-plots", "--no-animation", "--no-progress",
