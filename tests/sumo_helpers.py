@@ -171,3 +171,34 @@ def write_grid_net_map(root: Path, name: str, blocks: int, block_m: float, resol
     grid = rasterise_net(net_file, RasterOptions(resolution_m=resolution_m), name=name, tiles_dir=map_dir)
     grid.save(map_dir)
     return map_dir
+
+
+# --------------------------------------------------------------------------- drawn maps
+def write_rect_drawing(folder: Path, size_m: float, roads: dict[str, tuple[float, float, float, float]],
+                       resolution_m: float = 0.2, **marks) -> Path:
+    """``folder/drawing.json``: a drawn map ``size_m`` square whose roads (and ``marks``: kind -> list of
+    {"id", "rect", ...} entries, e.g. traffic_lights) are axis-aligned rectangles (x0, y0, x1, y1) in world
+    metres. ``marks`` may also give ``two_points`` (a georeference: [(x, y, lat, lon), (x, y, lat, lon)])."""
+    import json
+
+    h = int(round(size_m / resolution_m))
+
+    def px(x, y):
+        return [x / resolution_m, h - 1 - y / resolution_m]
+
+    def rect(x0, y0, x1, y1):
+        return [px(x0, y0), px(x1, y0), px(x1, y1), px(x0, y1)]
+
+    scale: dict = {"metres_per_pixel": resolution_m}
+    two_points = marks.pop("two_points", None)
+    if two_points:
+        scale["two_points"] = [{"px": px(x, y), "lat_deg": lat, "lon_deg": lon} for x, y, lat, lon in two_points]
+    d = {"format": "gnc-cosim-drawing", "format_version": 1, "name": Path(folder).name,
+         "size_px": {"width": h, "height": h}, "scale": scale,
+         "roads": [{"id": k, "polygon": rect(*r)} for k, r in roads.items()]}
+    for kind, entries in marks.items():
+        d[kind] = [{**{k: v for k, v in e.items() if k != "rect"}, "polygon": rect(*e["rect"])} for e in entries]
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "drawing.json").write_text(json.dumps(d))
+    return folder

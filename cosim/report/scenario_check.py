@@ -25,6 +25,7 @@ from cosim.scenario import (Scenario, ScenarioError, VehicleConfig, load_scenari
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
 from cosim.world.polyline import polyline_length
+from cosim.world.sumo_material import load_sumo_material
 
 #: Third-party packages a run imports only when it gets to them (the others load with cosim itself):
 #: import name -> (package to install, what needs it).
@@ -352,13 +353,35 @@ def _check_plan(sc: Scenario, grid: OccupancyGrid, rep: CheckReport, lanes=None)
                        f"{m.mean_velocity_kmh:.1f} km/h mean, on road: {'yes' if m.on_road else 'NO'}"
                        + (f", checkpoints skipped: {list(m.checkpoints_skipped)}" if m.checkpoints_skipped else ""))
     if not m.on_road:
-        xy = result.path.xy
-        off = np.flatnonzero(grid.lookup(xy) == Code.OFF_ROAD)
-        at = (f"; it first leaves the road at {_fmt(xy[off[0]])}, {result.path.s_m[off[0]]:.1f} m along it"
-              if len(off) else "; it passes closer to the road edge than the car's half width")
-        fix = ("move the checkpoints onto lane centres (`cosim scenario new` places them there)" if lanes is not None
-               else "move the checkpoints to the middle of the road, away from its edges")
-        rep.errors.append(f"{rep.where}: plan: the planned path is not on the road{at}: {fix}")
+        rep.errors.append(f"{rep.where}: plan: the planned path is not on the road{_where_off_road(sc, grid, result)}: "
+                          + ("the car lanes there run closer to the road's edge than the car needs (a road drawn "
+                             "narrower than the car, or lanes outside the road): widen the road in the map's source "
+                             "and re-import the map, or choose a route that avoids it" if lanes is not None
+                             else "move the checkpoints to the middle of the road, away from its edges"))
+
+
+def _where_off_road(sc: Scenario, grid: OccupancyGrid, result) -> str:
+    """'; it first leaves the road at ...' or '; it first comes 0.80 m from the road's edge at ..., where the car
+    needs 0.95 m (...)': the first sample of a path the planner found off the road, and why."""
+    from cosim.guidance import forbidden_distance_m
+
+    xy, s_m = result.path.xy, result.path.s_m
+    off = np.flatnonzero(grid.lookup(xy) == Code.OFF_ROAD)
+    if len(off):
+        return f"; it first leaves the road at {_fmt(xy[off[0]])}, {s_m[off[0]]:.1f} m along it"
+    need = forbidden_distance_m(sc.planner, sc.vehicle)
+    near = grid.around(xy, need + 2.0)  # the path's box: what the clearance needs, not the whole map
+    rc = np.clip(near.world_to_cell(xy), 0, np.array(near.shape) - 1)
+    clear = road_clearance_m(near)[rc[:, 0], rc[:, 1]]
+    close = np.flatnonzero(clear < need - 1e-6)
+    if not len(close):
+        return f"; it passes closer to the road's edge than the {need:.2f} m the car needs"
+    i = int(close[0])
+    why = ("planner.forbidden_distance_m" if sc.planner.forbidden_distance_m is not None else
+           f"half its width {0.5 * sc.vehicle.width_m:.2f} m + planner.position_margin_m "
+           f"{sc.planner.position_margin_m:.2f} m")
+    return (f"; it first comes {clear[i]:.2f} m from the road's edge at {_fmt(xy[i])}, {s_m[i]:.1f} m along it, "
+            f"where the car needs {need:.2f} m ({why}; narrowest {clear.min():.2f} m)")
 
 
 def _check_files(sc: Scenario, scenario_dir: Path, rep: CheckReport, vehicle_check: VehicleCheck | None) -> None:
@@ -367,9 +390,15 @@ def _check_files(sc: Scenario, scenario_dir: Path, rep: CheckReport, vehicle_che
     net = resolve_net_file(sc, scenario_dir)
     rep.net_file = net
     map_name = Path(sc.map).name
+    material = None
     if net is None:
         rep.errors.append(f"{where}: {missing_net_message(sc, rep.map_dir)}")
-    elif rep.grid is not None:
+    else:
+        try:  # the map's own route and additional files: the check the run makes when it loads the world
+            material = load_sumo_material(net)
+        except CosimError as e:
+            rep.errors.append(f"{where}: map {map_name!r}: {e}")
+    if net is not None and rep.grid is not None:
         unlinked = [z.name for z in rep.grid.zones if z.code == Code.TRAFFIC_LIGHT and not z.tls_id]
         if unlinked:
             rep.warnings.append(
@@ -395,7 +424,9 @@ def _check_files(sc: Scenario, scenario_dir: Path, rep: CheckReport, vehicle_che
     t = sc.traffic
     rep.summary.append(f"traffic:   {t.vehicles_per_hour:g} vehicles/h, {t.persons_per_hour:g} persons/h"
                        + (f", route file {t.route_file}" if t.route_file else "")
-                       + f"; SUMO net: {net if net else 'missing'}")
+                       + f"; SUMO net: {net if net else 'missing'}"
+                       + (f"; the map's SUMO material: {len(material.route_files)} route file(s), "
+                          f"{len(material.additional_files)} additional file(s)" if material is not None else ""))
     v = sc.vehicle
     rep.summary.append(f"vehicle:   FMU {v.fmu} (FMI {v.fmi_version}): {fmu_state}")
     rep.summary.append(f"           max {v.max_speed_kmh:g} km/h, energy {v.energy_J:g} J, "

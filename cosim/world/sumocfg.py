@@ -60,14 +60,17 @@ class SumoConfig:
                                          if k in REPLACED_BY_SCENARIO}}
 
 
-def check_xml(path: Path, what: str) -> None:
-    """Refuse a file that is missing or not well-formed XML (gzip allowed), naming ``what`` it is."""
+def check_xml(path: Path, what: str, handler: xml.sax.ContentHandler | None = None) -> None:
+    """Refuse a file that is missing or not well-formed XML (gzip allowed), naming ``what`` it is.
+
+    ``handler`` sees the parse (to read something from the file on the way); a plain one by default.
+    """
     if not path.is_file():
         raise SumoConfigError(f"{what} {path} not found")
     opener = gzip.open if path.name.endswith(".gz") else open
     try:
         with opener(path, "rb") as f:
-            xml.sax.parse(f, xml.sax.ContentHandler())
+            xml.sax.parse(f, handler or xml.sax.ContentHandler())
     except xml.sax.SAXParseException as e:
         raise SumoConfigError(f"{what} {path}: not well-formed XML (line {e.getLineNumber()}, column "
                               f"{e.getColumnNumber()}: {e.getMessage()}); fix or re-export the file") from None
