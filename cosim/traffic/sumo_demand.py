@@ -1,14 +1,50 @@
-"""Other traffic put into a running SUMO: seeded random trips and crossing persons, and single vehicles."""
+"""Other traffic put into a running SUMO: seeded random trips and crossing persons, and single vehicles.
+
+The trips are named ``veh0, veh1, ...`` and the persons ``ped0, ped1, ...``, unless a file SUMO
+loaded (a map's route files from `cosim import sumocfg`, the scenario's ``traffic.route_file``)
+names one of its own objects that way: then the prefix is another that none of them uses.
+"""
 
 from __future__ import annotations
 
-from typing import Any
+import re
+from typing import Any, Iterable
 
 import numpy as np
 
 from cosim.scenario import TrafficConfig
 from cosim.traffic.demand import CrossingWalk, PoissonArrivals
 from cosim.traffic.sumo_types import TRAFFIC_TYPE, traci_exception
+from cosim.world.sumo_material import sumo_object_ids
+
+#: SUMO's options naming the files whose objects the generated ids must not meet
+LOADED_FILE_OPTIONS = ("additional-files", "route-files")
+
+
+def loaded_object_ids(api: Any) -> frozenset[str]:
+    """The ids of the vehicles, persons and routes in the files the running SUMO was started with."""
+    files: list[str] = []
+    for option in LOADED_FILE_OPTIONS:
+        try:
+            value = api.simulation.getOption(option)
+        except traci_exception(api):
+            value = ""
+        files += [f.strip() for f in str(value).split(",") if f.strip()]
+    return sumo_object_ids(files, "a file SUMO loaded")
+
+
+def free_id_prefix(base: str, taken_ids: Iterable[str]) -> str:
+    """``base``, or the first of ``cosim_base``, ``cosim2_base``, ... such that no id of ``taken_ids`` is the
+    prefix followed by digits, nor its route ``r_`` + that (the ids and route ids this module makes)."""
+    taken = frozenset(taken_ids)
+    k = 1
+    prefix = base
+    while True:
+        pattern = re.compile(rf"(r_)?{re.escape(prefix)}\d+")
+        if not any(pattern.fullmatch(i) for i in taken):
+            return prefix
+        k += 1
+        prefix = f"cosim_{base}" if k == 2 else f"cosim{k - 1}_{base}"
 
 
 class SumoDemand:
@@ -17,6 +53,10 @@ class SumoDemand:
     def __init__(self, api: Any, rng: np.random.Generator, trip_edges: list[str], trip_lengths_m: np.ndarray,
                  walks: list[CrossingWalk], traffic: TrafficConfig):
         self.api = api
+        taken = loaded_object_ids(api)
+        #: the prefixes of the trips' and persons' ids: clear of every id in the files SUMO loaded
+        self.vehicle_prefix = free_id_prefix("veh", taken)
+        self.person_prefix = free_id_prefix("ped", taken)
         self.rng = rng
         self.trip_edges = trip_edges
         lengths = np.asarray(trip_lengths_m, float)
@@ -48,7 +88,7 @@ class SumoDemand:
             except traci_exception(api):
                 edges = []
             if len(edges) >= 2:
-                vid = f"veh{self.n_vehicles_added}"
+                vid = f"{self.vehicle_prefix}{self.n_vehicles_added}"
                 self.n_vehicles_added += 1
                 self.add_vehicle(vid, edges, depart_pos_m=depart_pos, depart_speed="0")
                 return True
@@ -59,7 +99,7 @@ class SumoDemand:
             return False
         api, rng = self.api, self.rng
         w = self.walks[int(rng.integers(len(self.walks)))]
-        pid = f"ped{self.n_persons_added}"
+        pid = f"{self.person_prefix}{self.n_persons_added}"
         self.n_persons_added += 1
         pos = max(0.0, w.from_length_m - float(rng.uniform(2.0, 15.0)))
         arrive = min(w.to_length_m, float(rng.uniform(2.0, 15.0)))
