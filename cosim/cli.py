@@ -318,6 +318,12 @@ LEFTHAND_HELP = ("build a left-hand (--lefthand, netconvert's lefthand option) o
                  "cosim/world/data/lefthand_countries.json; a net that is already left-hand stays so)")
 
 
+#: the same flag of the imports of drawn maps (drawing, seed), which have a location only when georeferenced
+LEFTHAND_DRAWN_HELP = ("build a left-hand (--lefthand) or right-hand net; default: right-hand, unless the drawing is "
+                       "georeferenced (a two_points scale or an anchor) inside a left-hand-traffic country of "
+                       "cosim/world/data/lefthand_countries.json")
+
+
 IMPORT_NET_HELP = (
     "An existing SUMO net -> sumo_nets/NAME (the net as it is) and maps/NAME (rasterised grid, lint).\n\n"
     "The net is copied unchanged unless it must go to the other side of the road or has car lanes too narrow "
@@ -375,12 +381,13 @@ def import_drawing(
     name: Annotated[str, typer.Option(help="name of the map")],
     out_root: Annotated[Optional[Path], typer.Option(help="write DIR/sumo_nets/NAME and DIR/maps/NAME (default: the project)")] = None,
     force: Annotated[bool, typer.Option(help="replace an existing map (and net) of that name")] = False,
+    lefthand: Annotated[Optional[bool], typer.Option("--lefthand/--righthand", help=LEFTHAND_DRAWN_HELP)] = None,
 ) -> None:
     """Drawn map (image + annotation polygons) -> grid + SUMO net (into the drawing's own folder: rebuilt in place)."""
     from cosim.world.drawing_import import import_drawing as build
 
     _refuse_overwrite(name, out_root, force, source=folder)
-    result = build(folder, name, out_root=out_root)
+    result = build(folder, name, out_root=out_root, lefthand=lefthand)
     for line in result.report_lines():
         typer.echo(line)
 
@@ -394,6 +401,7 @@ def import_seed(
         help="write DIR/maps/NAME, DIR/sumo_nets/NAME and DIR/scenarios/NAME.toml instead of the project's")] = None,
     net: Annotated[bool, typer.Option(help="also build the SUMO net from the seed's road polygons")] = True,
     force: Annotated[bool, typer.Option(help="replace an existing map, net and scenario of that name")] = False,
+    lefthand: Annotated[Optional[bool], typer.Option("--lefthand/--righthand", help=LEFTHAND_DRAWN_HELP)] = None,
 ) -> None:
     """A seed simulator map folder -> grid (+ SUMO net, + scenario replaying its route)."""
     from cosim import paths
@@ -403,7 +411,7 @@ def import_seed(
 
     maps_dir = out_dir / "maps" if out_dir else paths.MAPS_DIR
     scenarios_dir = out_dir / "scenarios" if out_dir else paths.SCENARIOS_DIR
-    seed, map_dir, scen_path = run_import(folder, name, maps_dir, scenarios_dir, build_net=net)
+    seed, map_dir, scen_path = run_import(folder, name, maps_dir, scenarios_dir, build_net=net, lefthand=lefthand)
     g = seed.grid
     typer.echo(f"map {map_dir}: {g.extent_m[0]:.1f} m x {g.extent_m[1]:.1f} m, {g.width} x {g.height} cells at "
                f"{g.resolution_m} m, {len(g.zones)} zones, georeference {'yes' if g.georeference else 'no'}")
@@ -412,6 +420,7 @@ def import_seed(
         linked = [f"{z.name} -> {z.tls_id}:{z.link_index}" for z in g.zones if z.tls_id]
         typer.echo(f"SUMO net: {maps_dir.parent / 'sumo_nets' / name / (name + '.net.xml')}; light zones: "
                    + (", ".join(linked) or "none linked"))
+        typer.echo(seed.traffic_side.report_line())
     else:
         typer.echo(f"SUMO net: not built; `cosim import drawing {map_dir} --name {name}` builds it from the seed's "
                    "polygons (and re-rasterises them), or rerun this with --net")

@@ -139,3 +139,41 @@ def test_on_a_two_lane_left_hand_road_the_car_changes_to_the_inner_lane_for_the_
     assert y_at(85.0) == pytest.approx(101.6, abs=0.2)   # in the inner lane before the right turn
     south = (log["x_m"] > 100.0) & (log["y_m"] < 80.0)
     assert np.all(log["x_m"][south] > 100.5)              # southbound on the east side: the left of its way
+
+
+def test_a_drawn_map_imported_left_hand_is_driven_on_the_left_by_sumo_and_the_car(tmp_path):
+    """A drawn plus (7 m roads) imported with --lefthand: east on the left of the axis (y = 101.75), the
+    far-side turn (right, across the oncoming lane) at the centre, south on the east side (x = 101.75)."""
+    from cosim.world.drawing_import import import_drawing
+    from sumo_helpers import write_rect_drawing
+
+    src = write_rect_drawing(tmp_path / "plus", 200.0, {"ew": (0.0, 96.5, 200.0, 103.5),
+                                                        "ns": (96.5, 0.0, 103.5, 200.0)})
+    m = import_drawing(src, "plus_left", out_root=tmp_path / "out", lefthand=True)
+    assert m.traffic_side.lefthand and m.lanes_on_road > 0.9
+    sc = scenario(m.map_dir, [[20.0, 101.75], [101.75, 20.0]], 0.0, -90.0,
+                  traffic={"vehicles_per_hour": 900.0}, simulation={"seed": 3})
+    others: list[tuple[float, float, float, float]] = []
+
+    def watch(master, tick, phase):
+        snap = master.snapshot
+        if phase == "traffic" and len(snap.vehicle_ids):
+            fp = np.asarray(snap.vehicle_footprints)
+            front, rear = 0.5 * (fp[:, 0] + fp[:, 1]), 0.5 * (fp[:, 2] + fp[:, 3])
+            mid, d = 0.5 * (front + rear), front - rear
+            others.extend(zip(mid[:, 0], mid[:, 1], np.arctan2(d[:, 1], d[:, 0]), snap.vehicle_speed))
+
+    res = run_scenario(sc, tmp_path, quick(tmp_path / "run", tick_observer=watch))
+    s = res.summary
+    assert res.reached_goal and s["collisions"] == 0 and s["contacts"] == [], s["contacts"]
+    # the turn through the drawn junction's corner costs most of it (0.34 m rms in its right-hand mirror too)
+    assert s["lane_offset_rms_m"] < 0.45
+    log = np.genfromtxt(tmp_path / "run" / "log.csv", delimiter=",", names=True, usecols=(2, 3, 4, 6))
+    side = side_offsets_m(m.net_file, np.column_stack([log["x_m"], log["y_m"]]), log["theta_rad"], log["v_mps"])
+    assert len(side) > 100 and np.all(side > 1.0) and np.all(side < 2.5)  # the car: left of the axis, in lane
+    assert abs(float(np.median(side)) - 1.75) < 0.1
+    o = np.asarray(others[::5], float)
+    traffic_side = side_offsets_m(m.net_file, o[:, :2], o[:, 2], o[:, 3])
+    assert len(traffic_side) > 50, len(traffic_side)
+    assert np.median(traffic_side) == pytest.approx(1.75, abs=0.15) and np.mean(traffic_side > 1.0) > 0.95
+    shutil.rmtree(tmp_path / "run")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -277,3 +278,65 @@ def test_the_seed_ist_campus_drawing_becomes_a_drivable_net(seed_maps_dir, tmp_p
             seen = max(seen, len(snap.vehicle_ids))
             assert light.index in snap.light_states
     assert seen >= 3
+
+
+#: a 200 m plus: two 7 m roads crossing at (100, 100) (one 3.5 m lane each way)
+PLUS_ROADS = {"ew": (0.0, 96.5, 200.0, 103.5), "ns": (96.5, 0.0, 103.5, 200.0)}
+
+
+def _car_lane_y(net, edge_id: str) -> float:
+    lane = next(l for l in net.getEdge(edge_id).getLanes() if l.allows("passenger"))
+    return float(np.mean(np.asarray(lane.getShape())[:, 1]))
+
+
+def _eastbound_edge(net) -> str:
+    """The edge running east into the centre junction from the west end."""
+    return next(e.getID() for e in net.getEdges() if not e.getFunction()
+                and e.getToNode().getCoord()[0] > 90.0 and e.getFromNode().getCoord()[0] < 1.0)
+
+
+def test_a_drawing_imports_left_hand_when_asked_and_its_light_stands_on_the_left(tmp_path, monkeypatch, capsys):
+    from conftest import run_cli
+    from cosim.world.traffic_side import net_is_lefthand
+    from sumo_helpers import write_rect_drawing
+
+    # the light of the eastbound approach, drawn on its near side: north of the axis on a left-hand road
+    src = write_rect_drawing(tmp_path / "plus", 200.0, PLUS_ROADS,
+                             traffic_lights=[{"id": "tl_east", "rect": (86.0, 100.0, 94.0, 103.5)}])
+    code, out, err = run_cli(monkeypatch, capsys, "import", "drawing", str(src), "--name", "plus_left",
+                             "--out-root", str(tmp_path / "out"), "--lefthand")
+    assert code == 0, err
+    assert "traffic: left-hand (--lefthand given)" in out
+    net_file = tmp_path / "out" / "sumo_nets" / "plus_left" / "plus_left.net.xml"
+    assert net_is_lefthand(net_file)
+    net = read_net(net_file)
+    east = _eastbound_edge(net)
+    assert _car_lane_y(net, east) == pytest.approx(101.75, abs=0.1)  # left of the axis y = 100
+    record = json.loads((net_file.parent / "import.json").read_text())
+    assert record["traffic_side"] == {"lefthand": True, "reason": "--lefthand given"}
+    (zone,) = [z for z in OccupancyGrid.load(tmp_path / "out" / "maps" / "plus_left").zones
+               if z.code == Code.TRAFFIC_LIGHT]
+    (in_lane,) = {c[0] for c in net.getTLS(zone.tls_id).getConnections() if c[2] == zone.link_index}
+    assert in_lane.getEdge().getID() == east                         # it signals the eastbound approach
+    # the same drawing without the flag has no location: right-hand, the default, and the lane south
+    r = import_drawing(write_rect_drawing(tmp_path / "plain", 200.0, PLUS_ROADS), "plus_plain",
+                       out_root=tmp_path / "out")
+    assert not r.traffic_side.lefthand and "the map has no location" in r.traffic_side.reason
+    net = read_net(r.net_file)
+    assert not net_is_lefthand(r.net_file) and _car_lane_y(net, _eastbound_edge(net)) == pytest.approx(98.25, abs=0.1)
+
+
+def test_a_georeferenced_drawing_takes_its_side_from_the_table_of_countries(tmp_path):
+    from cosim.world.osm_writer import local_to_latlon
+    from cosim.world.traffic_side import net_is_lefthand
+    from sumo_helpers import write_rect_drawing
+
+    for place, origin, lefthand in (("london", (51.5246, -0.1340), True), ("lisbon", (38.7368, -9.1398), False)):
+        two_points = [(x, y, *local_to_latlon(x, y, origin)) for x, y in ((10.0, 10.0), (190.0, 190.0))]
+        src = write_rect_drawing(tmp_path / place, 200.0, PLUS_ROADS, two_points=two_points)
+        r = import_drawing(src, place, out_root=tmp_path / "out")
+        assert r.traffic_side.lefthand is lefthand and net_is_lefthand(r.net_file) is lefthand, r.traffic_side
+        assert ("United Kingdom" in r.traffic_side.reason) is lefthand
+        assert "the map's bounding box" in r.traffic_side.reason
+    r = import_drawing(tmp_path / "london", "london_right", out_root=tmp_path / "out", lefthand=False)
+    assert not r.traffic_side.lefthand and r.traffic_side.reason == "--righthand given"

@@ -138,3 +138,41 @@ def test_import_with_the_net_keeps_the_seed_grid_and_links_the_light(tmp_path):
     # the light's SUMO junction is in the net
     import sumolib
     assert light[0].tls_id in {t.getID() for t in sumolib.net.readNet(str(net)).getTrafficLights()}
+
+
+def _write_plus_seed_folder(folder):
+    """A seed map folder of a 100 m plus at 0.5 m: two 7 m roads crossing at (50, 50), their road polygons,
+    a route east along the road from x = 10 m to 90 m (1-based seed pixels [col, row])."""
+    n, s = 200, 0.5
+    occ = np.zeros((n, n))
+    occ[92:107, :] = 1   # y 46.5..53.5 m: rows H - y/s (1-based) = 93..107
+    occ[:, 93:107] = 1   # x 46.5..53.5 m: cols x/s + 1 = 94..108
+    roads = np.empty((1, 2), dtype=object)
+    roads[0, 0] = np.array([[1, 93], [200, 93], [200, 107], [1, 107]], float)
+    roads[0, 1] = np.array([[94, 1], [108, 1], [108, 200], [94, 200]], float)
+    folder.mkdir(parents=True)
+    scipy.io.savemat(folder / "occupancy_matrix.mat", {"occupancy_matrix": occ})
+    scipy.io.savemat(folder / "map_information.mat", {"meters_from_MAP": s})
+    scipy.io.savemat(folder / "roads.mat", {"roads": roads})
+    scipy.io.savemat(folder / "path_points.mat", {"path_points": np.array([[21.0, 96.5], [181.0, 96.5]])})
+    scipy.io.savemat(folder / "path_orientation.mat", {"path_orientation": np.array([[0.0], [0.0]])})
+    return folder
+
+
+def test_import_seed_builds_a_left_hand_net_when_asked(tmp_path, monkeypatch, capsys):
+    from conftest import run_cli
+    from cosim.world.traffic_side import net_is_lefthand
+
+    folder = _write_plus_seed_folder(tmp_path / "plus_seed")
+    for flag, lefthand, reason in (("--lefthand", True, "left-hand (--lefthand given)"),
+                                   (None, False, "right-hand (the map has no location")):
+        name = "left" if lefthand else "plain"
+        code, out, err = run_cli(monkeypatch, capsys, "import", "seed", str(folder), "--name", name,
+                                 "--out-dir", str(tmp_path / "out"), *([flag] if flag else []))
+        assert code == 0, err
+        assert f"traffic: {reason}" in out
+        net_file = tmp_path / "out" / "sumo_nets" / name / f"{name}.net.xml"
+        assert net_is_lefthand(net_file) is lefthand
+        # the grid stays the seed's matrix, cell for cell, either way
+        occ = scipy.io.loadmat(str(folder / "occupancy_matrix.mat"))["occupancy_matrix"]
+        assert np.array_equal(OccupancyGrid.load(tmp_path / "out" / "maps" / name).codes, occ.astype(np.uint8))

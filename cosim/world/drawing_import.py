@@ -4,7 +4,9 @@ The grid is the drawing's own raster (cosim.world.drawn); the net comes from the
 centre lines (road_skeleton), with the drawing's crossings, lights, stop signs and speed zones
 placed on them (road_marks), written as plain XML and built by netconvert (road_plain_xml). The
 grid's light zones are then linked to the net's signals, and the lane coverage measured.
-Built aside and published like every import (import_staging).
+Built aside and published like every import (import_staging). The side of the road is chosen as
+every import chooses it (:mod:`.traffic_side`): the flag, else the drawing's location when it is
+georeferenced (right-hand when it has no location); a left-hand net is netconvert's ``--lefthand``.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from cosim.world.road_marks import place_marks
 from cosim.world.road_plain_xml import NETCONVERT_PLAIN_OPTIONS, link_light_zones, write_plain_xml
 from cosim.world.road_skeleton import road_graph_from_mask
 from cosim.world.sumo_tools import run_netconvert
+from cosim.world.traffic_side import TrafficSide, choose_traffic_side, georeferenced_box
 
 
 @dataclass
@@ -46,6 +49,7 @@ class DrawingImportResult:
     graph_roads: int
     netconvert_s: float
     total_s: float
+    traffic_side: TrafficSide | None = None
 
     def report_lines(self) -> list[str]:
         g = self.grid
@@ -54,6 +58,7 @@ class DrawingImportResult:
             f"grid: {self.map_dir}  {g.width} x {g.height} cells at {g.resolution_m} m, {len(g.zones)} zones",
             f"net:  {self.net_file}  ({self.graph_nodes} nodes, {self.graph_roads} two-way roads; "
             f"netconvert {self.netconvert_s:.2f} s)",
+            *([self.traffic_side.report_line()] if self.traffic_side else []),
             "light zones: " + (", ".join(f"{z.name} -> {z.tls_id}:{z.link_index}" for z in lights) or "none"),
             f"lane coverage: {100 * self.lane_coverage:.1f} % of road cells within a lane width of a lane centre "
             f"({100 * self.lane_surface_coverage:.1f} % on a lane's surface); "
@@ -74,10 +79,13 @@ class _MarkedGraph:
 
 
 def import_drawing(folder: str | Path, name: str, *, out_root: str | Path | None = None,
-                   maps_dir: str | Path | None = None, nets_dir: str | Path | None = None) -> DrawingImportResult:
+                   maps_dir: str | Path | None = None, nets_dir: str | Path | None = None,
+                   lefthand: bool | None = None) -> DrawingImportResult:
     """Drawn map (``folder/drawing.json`` + image) -> ``<root>/maps/NAME`` grid and ``<root>/sumo_nets/NAME`` net.
 
     ``out_root`` defaults to the project root; ``maps_dir`` / ``nets_dir`` override its two folders.
+    ``lefthand``: True / False builds a left- / right-hand net; None chooses from the drawing's location
+    (right-hand when it is not georeferenced).
 
     The grid is the drawing's own raster (cosim.world.drawn); the net comes from the road region's
     centre lines. Light zones of the grid are linked to the net's signals and grid.json re-saved.
@@ -89,19 +97,21 @@ def import_drawing(folder: str | Path, name: str, *, out_root: str | Path | None
     grid = rasterise_drawing(drawing)
     grid.name = name
     road = grid.codes != Code.OFF_ROAD
-    marked = _marked_graph(drawing, grid, road)
+    side = choose_traffic_side(lefthand, georeferenced_box(grid.georeference, grid.bounds_xy_m))
+    marked = _marked_graph(drawing, grid, road, side.lefthand)
     with staged_build(targets) as build:
         write_plain_xml(marked.graph, build.net_dir)  # kept next to the net: the editable source of it
         t_nc = time.perf_counter()
         log = run_netconvert(["--node-files", str(build.net_dir / "net.nod.xml"),
                               "--edge-files", str(build.net_dir / "net.edg.xml"),
-                              "--connection-files", str(build.net_dir / "net.con.xml"), *NETCONVERT_PLAIN_OPTIONS],
+                              "--connection-files", str(build.net_dir / "net.con.xml"), *NETCONVERT_PLAIN_OPTIONS,
+                              *(["--lefthand", "true"] if side.lefthand else [])],
                              build.net_file, what=f"net of the drawing {folder}")
         netconvert_s = time.perf_counter() - t_nc
         build.write_netconvert_log(log)
         net = read_net(build.net_file)
         by_name = {z.name: z for z in grid.zones}
-        linked = link_light_zones(net, [by_name[n] for n in marked.light_names], marked.light_edges)
+        linked = link_light_zones(net, [by_name[n] for n in marked.light_names], marked.light_edges, side.lefthand)
         linked_by_index = {z.index: z for z in linked}
         grid.zones = [linked_by_index.get(z.index, z) for z in grid.zones]
         coverage = lane_coverage(grid, net, road_mask=road)
@@ -112,7 +122,7 @@ def import_drawing(folder: str | Path, name: str, *, out_root: str | Path | None
         lint = record_lint(grid, net)
         build.write_record({
             "source": _project_relative(folder), "lane_coverage": coverage, "lane_surface_coverage": surface,
-            "lanes_on_road": on_road, "lint": lint.to_json(),
+            "lanes_on_road": on_road, "lint": lint.to_json(), "traffic_side": side.to_json(),
             "nodes": len(marked.graph.nodes), "roads": len(marked.graph.segments)})
         in_place = targets.map_dir.resolve() == folder.resolve()
         _stage_map(build, folder, drawing, grid, in_place)
@@ -121,11 +131,12 @@ def import_drawing(folder: str | Path, name: str, *, out_root: str | Path | None
                                lint=lint, lane_coverage=coverage, lane_surface_coverage=surface, lanes_on_road=on_road,
                                graph_nodes=len(marked.graph.nodes),
                                graph_roads=len(marked.graph.segments), netconvert_s=netconvert_s,
-                               total_s=time.perf_counter() - t0)
+                               total_s=time.perf_counter() - t0, traffic_side=side)
 
 
-def _marked_graph(drawing: Drawing, grid: OccupancyGrid, road: np.ndarray) -> _MarkedGraph:
-    """The road graph of the drawing's road region, its named junctions named and its marks placed."""
+def _marked_graph(drawing: Drawing, grid: OccupancyGrid, road: np.ndarray, lefthand: bool) -> _MarkedGraph:
+    """The road graph of the drawing's road region, its named junctions named and its marks placed (on the
+    near side of their traffic: left when ``lefthand``)."""
     names = {j["id"]: drawing.pixel_to_world(np.array(j["px"], float)) for j in drawing.junctions}
     graph = road_graph_from_mask(grid, road, junction_names=names)
 
@@ -141,7 +152,7 @@ def _marked_graph(drawing: Drawing, grid: OccupancyGrid, road: np.ndarray) -> _M
         graph, [world(p) for p in drawing.crosswalks],
         [(world(p), heading(p), p.extra.get("junction")) for p in light_polys],
         [(world(p), heading(p), p.extra.get("junction")) for p in drawing.stop_signs],
-        [(world(p), p.limit_kmh) for p in drawing.speed_limits])
+        [(world(p), p.limit_kmh) for p in drawing.speed_limits], lefthand=lefthand)
     return _MarkedGraph(graph, [p.id for p in light_polys], light_edges)
 
 

@@ -75,7 +75,7 @@ class NetImportResult:
         counts = g.code_counts()
         kinds = {3: "light", 4: "stop", 7: "speed"}
         zone_counts = ", ".join(f"{sum(1 for z in g.zones if z.code == c)} {n}" for c, n in kinds.items())
-        side = [f"traffic: {self.traffic_side.name}-hand ({self.traffic_side.reason})"] if self.traffic_side else []
+        side = [self.traffic_side.report_line()] if self.traffic_side else []
         return [
             f"net:  {self.net_file}  (netconvert {self.netconvert_s:.2f} s, {self.netconvert_warnings} warnings)",
             *side,

@@ -2,7 +2,8 @@
 
 A mark near a junction goes to it; a farther one gets a split node of its own (a mid-block
 crossing, or a signal / stop line just past the mark). Speed zones split their road where they
-begin and end; long roads are cut into pieces. Right-hand traffic throughout.
+begin and end; long roads are cut into pieces. A mark stands on the near side of the traffic
+it is for: the right of the direction of travel, or the left on a left-hand map (``lefthand``).
 """
 
 from __future__ import annotations
@@ -37,12 +38,18 @@ def _nearest_segment(graph: RoadGraph, p: np.ndarray) -> tuple[RoadSegment, floa
     return best
 
 
+def _near_side(tangent: np.ndarray, lefthand: bool) -> np.ndarray:
+    """Unit normal of a road direction towards the side its traffic keeps to (right, or left)."""
+    right = np.array([tangent[1], -tangent[0]])
+    return -right if lefthand else right
+
+
 def _approach(graph: RoadGraph, polygon_xy: np.ndarray, heading_deg: float | None,
-              junction: str | None) -> tuple[RoadSegment, str, bool]:
+              junction: str | None, lefthand: bool = False) -> tuple[RoadSegment, str, bool]:
     """The road a light/stop polygon lies on, the node it approaches, and whether that is u -> v.
 
-    Right-hand traffic: the polygon lies on the right of the direction of travel. ``heading_deg``
-    (the approach direction, CCW from +x) overrides that guess when given.
+    The polygon lies on the near side of the direction of travel (right; left when ``lefthand``).
+    ``heading_deg`` (the approach direction, CCW from +x) overrides that guess when given.
     """
     c = np.asarray(polygon_xy, float).mean(axis=0)
     seg, _, s, foot = _nearest_segment(graph, c)
@@ -53,8 +60,7 @@ def _approach(graph: RoadGraph, polygon_xy: np.ndarray, heading_deg: float | Non
         h = math.radians(heading_deg)
         forward = float(np.dot(tangent, [math.cos(h), math.sin(h)])) > 0
     else:
-        right = np.array([tangent[1], -tangent[0]])
-        forward = float(np.dot(c - foot, right)) > 0
+        forward = float(np.dot(c - foot, _near_side(tangent, lefthand))) > 0
     target = seg.v if forward else seg.u
     if junction and junction in graph.nodes and junction in (seg.u, seg.v):
         target = junction
@@ -64,17 +70,18 @@ def _approach(graph: RoadGraph, polygon_xy: np.ndarray, heading_deg: float | Non
 
 def place_marks(graph: RoadGraph, crosswalks: Sequence[np.ndarray], lights: Sequence[tuple[np.ndarray, float | None, str | None]],
                 stops: Sequence[tuple[np.ndarray, float | None, str | None]],
-                speed_zones: Sequence[tuple[np.ndarray, float]] = ()) -> list[tuple[str, str]]:
+                speed_zones: Sequence[tuple[np.ndarray, float]] = (), lefthand: bool = False) -> list[tuple[str, str]]:
     """Put crossings, signals, stop signs and speed zones on the graph; returns (node, directed edge) per light.
 
     A speed zone splits its road where the zone begins and ends; the piece between gets the limit.
 
     A mark within :data:`MARK_JUNCTION_REACH_M` of a junction goes to it; a farther one gets a split
-    node (a mid-block crossing, or a signal / stop line just past the mark).
+    node (a mid-block crossing, or a signal / stop line just past the mark). ``lefthand``: the map
+    drives on the left (a light or stop polygon stands left of its traffic).
     """
     def place(poly: np.ndarray, heading: float | None, junction: str | None) -> tuple[str, np.ndarray]:
         poly = np.asarray(poly, float)
-        seg, node, forward = _approach(graph, poly, heading, junction)
+        seg, node, forward = _approach(graph, poly, heading, junction, lefthand)
         named = junction is not None and node == junction
         if not named and (graph.nodes[node].kind == "end"
                           or _distance_along_to_node(seg, poly, node) > MARK_JUNCTION_REACH_M):
@@ -141,10 +148,10 @@ def place_marks(graph: RoadGraph, crosswalks: Sequence[np.ndarray], lights: Sequ
             piece = f"{piece}b"
     # edge ids only now: later splits rename roads
     for node, c, width in cross_at:
-        graph.crossings.append((node, _edge_into(graph, node, c).lstrip("-"), width))
+        graph.crossings.append((node, _edge_into(graph, node, c, lefthand).lstrip("-"), width))
     for node, c in stop_nodes:
-        graph.stop_edges.add(_edge_into(graph, node, c))
-    return [(node, _edge_into(graph, node, c)) for node, c in light_nodes]
+        graph.stop_edges.add(_edge_into(graph, node, c, lefthand))
+    return [(node, _edge_into(graph, node, c, lefthand)) for node, c in light_nodes]
 
 
 def _tangent_at(graph: RoadGraph, node: str, near_xy: np.ndarray) -> np.ndarray:
@@ -154,8 +161,9 @@ def _tangent_at(graph: RoadGraph, node: str, near_xy: np.ndarray) -> np.ndarray:
     return d / max(float(np.linalg.norm(d)), 1e-9)
 
 
-def _edge_into(graph: RoadGraph, node: str, near_xy: np.ndarray) -> str:
-    """The directed SUMO edge id entering ``node`` on the road nearest ``near_xy`` (right-hand traffic)."""
+def _edge_into(graph: RoadGraph, node: str, near_xy: np.ndarray, lefthand: bool = False) -> str:
+    """The directed SUMO edge id entering ``node`` on the road nearest ``near_xy`` (a loop's: the direction
+    whose near side, right or left with ``lefthand``, ``near_xy`` is on)."""
     best = None
     for seg in graph.segments.values():
         if node not in (seg.u, seg.v):
@@ -163,10 +171,9 @@ def _edge_into(graph: RoadGraph, node: str, near_xy: np.ndarray) -> str:
         d, _, i, foot = project_point(seg.xy, near_xy)
         if best is None or d < best[0]:
             tangent = seg.xy[i + 1] - seg.xy[i]
-            right = np.array([tangent[1], -tangent[0]])
-            on_right = float(np.dot(near_xy - foot, right)) >= 0  # right of u -> v
+            near_side = float(np.dot(near_xy - foot, _near_side(tangent, lefthand))) >= 0  # of u -> v
             if seg.u == seg.v:
-                eid = seg.id if on_right else f"-{seg.id}"
+                eid = seg.id if near_side else f"-{seg.id}"
             else:
                 eid = seg.id if seg.v == node else f"-{seg.id}"
             best = (d, eid)

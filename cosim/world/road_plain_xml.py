@@ -71,9 +71,11 @@ NETCONVERT_PLAIN_OPTIONS = (
 )
 
 
-def link_light_zones(net, zones: Sequence[Zone], light_edges: Sequence[tuple[str, str]]) -> list[Zone]:
-    """Light zones with tls id and link index filled in (zone k of ``zones`` goes with ``light_edges[k]``)."""
-    lights = light_links(net)
+def link_light_zones(net, zones: Sequence[Zone], light_edges: Sequence[tuple[str, str]],
+                     lefthand: bool = False) -> list[Zone]:
+    """Light zones with tls id and link index filled in (zone k of ``zones`` goes with ``light_edges[k]``;
+    ``lefthand``: a lane with no straight link follows the near-side turn, left)."""
+    lights = light_links(net, lefthand)
     out = []
     for z, (node, edge_id) in zip(zones, light_edges):
         try:

@@ -34,6 +34,7 @@ from cosim.world.georef import two_points_georeference
 from cosim.world.grid import OccupancyGrid, Zone
 from cosim.world.import_staging import check_import_name
 from cosim.world.raster import polygon_mask
+from cosim.world.traffic_side import TrafficSide
 
 #: Mark files in the seed's paint order: (file stem, variable, our class, code).
 SEED_MARK_FILES: tuple[tuple[str, str, str, Code], ...] = (
@@ -74,6 +75,8 @@ class SeedMap:
     forbidden_distance_m: float = SEED_FORBIDDEN_DISTANCE_M
     speed_limit_kmh: float = SEED_SPEED_LIMIT_KMH
     source_folder: str = ""
+    #: the side of the road its SUMO net was built for (None until one is built)
+    traffic_side: TrafficSide | None = None
 
 
 def _loadmat(folder: Path, stem: str, required: bool = True) -> dict[str, Any] | None:
@@ -272,15 +275,16 @@ def seed_drawing_dict(seed: SeedMap) -> dict[str, Any]:
     return ann
 
 
-def build_seed_net(seed: SeedMap, map_dir: Path) -> Any:
+def build_seed_net(seed: SeedMap, map_dir: Path, lefthand: bool | None = None) -> Any:
     """Build the SUMO net of an imported seed map from its polygons (``drawing.json`` in ``map_dir``).
 
     The net builder (cosim.world.drawing_import.import_drawing) writes ``<root>/sumo_nets/NAME`` and
     re-rasterises the drawing into the map folder; the seed's own matrix is then saved back over
     it, keeping only the light links (by zone name) and the net's provenance, so the grid stays
-    the seed's cell for cell. Returns the net builder's result.
+    the seed's cell for cell. ``lefthand``: the side of the road, as for a drawing (None: from the seed
+    map's georeference, right-hand without one). Returns the net builder's result.
     """
-    result = import_drawing(map_dir, seed.name, out_root=map_dir.parent.parent)
+    result = import_drawing(map_dir, seed.name, out_root=map_dir.parent.parent, lefthand=lefthand)
     links = {z.name: z for z in result.grid.zones if z.tls_id is not None}
     seed.grid.zones = [dataclasses.replace(z, tls_id=links[z.name].tls_id, link_index=links[z.name].link_index)
                        if z.name in links else z for z in seed.grid.zones]
@@ -290,10 +294,12 @@ def build_seed_net(seed: SeedMap, map_dir: Path) -> Any:
 
 
 def import_seed(folder: str | Path, name: str, maps_dir: str | Path, scenarios_dir: str | Path,
-                overwrite: bool = True, build_net: bool = False) -> tuple[SeedMap, Path, Path]:
+                overwrite: bool = True, build_net: bool = False,
+                lefthand: bool | None = None) -> tuple[SeedMap, Path, Path]:
     """Write maps_dir/NAME (grid + drawing.json) and scenarios_dir/NAME.toml; returns (seed, map dir, scenario).
 
-    ``build_net`` also builds the SUMO net into ``maps_dir/../sumo_nets/NAME`` (see :func:`build_seed_net`).
+    ``build_net`` also builds the SUMO net into ``maps_dir/../sumo_nets/NAME`` (see :func:`build_seed_net`;
+    ``lefthand`` chooses its side of the road).
     """
     import tomli_w
 
@@ -306,7 +312,7 @@ def import_seed(folder: str | Path, name: str, maps_dir: str | Path, scenarios_d
     seed.grid.save(map_dir)
     (map_dir / "drawing.json").write_text(json.dumps(seed_drawing_dict(seed), indent=1) + "\n")
     if build_net:
-        build_seed_net(seed, map_dir)
+        seed.traffic_side = build_seed_net(seed, map_dir, lefthand).traffic_side
     scen_path.parent.mkdir(parents=True, exist_ok=True)
     # a map outside maps/ is referred to by its path relative to the scenario
     if map_dir.resolve().parent == paths.MAPS_DIR.resolve():

@@ -18,7 +18,10 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+import numpy as np
+
 from cosim.errors import CosimError
+from cosim.world.georef import world_to_latlon
 
 #: the table of left-hand-traffic countries' bounding boxes (see its "source" and "coarse" notes)
 LEFTHAND_TABLE = Path(__file__).resolve().parent / "data" / "lefthand_countries.json"
@@ -40,6 +43,10 @@ class TrafficSide:
 
     def to_json(self) -> dict:
         return {"lefthand": self.lefthand, "reason": self.reason}
+
+    def report_line(self) -> str:
+        """The import's line saying the side and why."""
+        return f"traffic: {self.name}-hand ({self.reason})"
 
 
 @lru_cache(maxsize=1)
@@ -80,6 +87,17 @@ def lefthand_country_of(bbox: LonLatBox) -> str | None:
             if best is None or near < best[0]:
                 best = (near, country)
     return None if best is None else best[1]
+
+
+def georeferenced_box(georeference: dict | None, bounds_xy_m: tuple[float, float, float, float]) -> LonLatBox | None:
+    """(west, south, east, north) of a map's world box through its georeference (a drawing's two points or
+    anchor, a net's projection); None for a map with no georeference (no location)."""
+    if not georeference:
+        return None
+    x0, y0, x1, y1 = bounds_xy_m
+    latlon = world_to_latlon(georeference, np.array([[x0, y0], [x0, y1], [x1, y0], [x1, y1]], float))
+    lat, lon = latlon[:, 0], latlon[:, 1]
+    return float(lon.min()), float(lat.min()), float(lon.max()), float(lat.max())
 
 
 def choose_traffic_side(requested: bool | None, bbox: LonLatBox | None) -> TrafficSide:
