@@ -20,6 +20,19 @@ def quick(out, **kw) -> RunOptions:
     return RunOptions(transport="inprocess", out=out, progress=False, plots=False, animation=False, **kw)
 
 
+def traffic_poses(others: list):
+    """A tick observer appending (x, y, heading, speed) of every SUMO vehicle, each tick, to ``others``."""
+
+    def watch(master, tick, phase):
+        snap = master.snapshot
+        if phase == "traffic" and len(snap.vehicle_ids):
+            fp = np.asarray(snap.vehicle_footprints)
+            front, rear = 0.5 * (fp[:, 0] + fp[:, 1]), 0.5 * (fp[:, 2] + fp[:, 3])
+            mid, d = 0.5 * (front + rear), front - rear
+            others.extend(zip(mid[:, 0], mid[:, 1], np.arctan2(d[:, 1], d[:, 0]), snap.vehicle_speed))
+    return watch
+
+
 def scenario(map_dir, checkpoints, start_deg, end_deg, **sections):
     return scenario_from_dict({"name": "sumo_material", "map": str(map_dir),
                                "route": {"checkpoints": checkpoints, "start_heading_deg": start_deg,
@@ -97,16 +110,7 @@ def test_a_left_hand_net_is_driven_on_the_left_in_lane_through_both_turns(left_m
     sc = scenario(left_map.map_dir, [[20.0, 101.6], [101.6, 50.0], [180.0, 1.6]], 0.0, 0.0,
                   traffic={"vehicles_per_hour": 300.0, "persons_per_hour": 200.0})
     others: list[tuple[float, float, float, float]] = []  # SUMO vehicles: x, y, heading, speed
-
-    def watch(master, tick, phase):
-        snap = master.snapshot
-        if phase == "traffic" and len(snap.vehicle_ids):
-            fp = np.asarray(snap.vehicle_footprints)
-            front, rear = 0.5 * (fp[:, 0] + fp[:, 1]), 0.5 * (fp[:, 2] + fp[:, 3])
-            mid, d = 0.5 * (front + rear), front - rear
-            others.extend(zip(mid[:, 0], mid[:, 1], np.arctan2(d[:, 1], d[:, 0]), snap.vehicle_speed))
-
-    res = run_scenario(sc, tmp_path, quick(tmp_path / "run", tick_observer=watch))
+    res = run_scenario(sc, tmp_path, quick(tmp_path / "run", tick_observer=traffic_poses(others)))
     s = res.summary
     assert res.reached_goal and s["collisions"] == 0 and s["contacts"] == [], s["contacts"]
     assert s["lane_offset_rms_m"] < 0.15 and s["lane_offset_max_m"] < 0.5
@@ -154,16 +158,7 @@ def test_a_drawn_map_imported_left_hand_is_driven_on_the_left_by_sumo_and_the_ca
     sc = scenario(m.map_dir, [[20.0, 101.75], [101.75, 20.0]], 0.0, -90.0,
                   traffic={"vehicles_per_hour": 900.0}, simulation={"seed": 3})
     others: list[tuple[float, float, float, float]] = []
-
-    def watch(master, tick, phase):
-        snap = master.snapshot
-        if phase == "traffic" and len(snap.vehicle_ids):
-            fp = np.asarray(snap.vehicle_footprints)
-            front, rear = 0.5 * (fp[:, 0] + fp[:, 1]), 0.5 * (fp[:, 2] + fp[:, 3])
-            mid, d = 0.5 * (front + rear), front - rear
-            others.extend(zip(mid[:, 0], mid[:, 1], np.arctan2(d[:, 1], d[:, 0]), snap.vehicle_speed))
-
-    res = run_scenario(sc, tmp_path, quick(tmp_path / "run", tick_observer=watch))
+    res = run_scenario(sc, tmp_path, quick(tmp_path / "run", tick_observer=traffic_poses(others)))
     s = res.summary
     assert res.reached_goal and s["collisions"] == 0 and s["contacts"] == [], s["contacts"]
     # the turn through the drawn junction's corner costs most of it (0.34 m rms in its right-hand mirror too)
