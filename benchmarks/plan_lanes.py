@@ -3,8 +3,9 @@
 Imports the campus into a temporary folder (as `cosim import osm ... --out-root DIR`), picks seeded
 routes of 900-1100 m of SUMO route between random car lanes (benchmarks/lane_routes.py) and times
 the complete plan (snapping, sumolib's route, lanes, grid window and safety layers, smoothing, speed
-profile, on-road check), median of 7 per route. The lane network is built once (the guidance node's
-setup). Goal: <= 50 ms for a 1 km route.
+profile, on-road check), median of 7 per route, in wall time and in the thread's CPU time (on a shared
+machine the wall time counts the other processes' turns too). The lane network is built once (the
+guidance node's setup). Goal: <= 50 ms for a 1 km route.
 
     .venv/bin/python benchmarks/plan_lanes.py [--routes 5] [--keep DIR]
 """
@@ -12,6 +13,7 @@ setup). Goal: <= 50 ms for a 1 km route.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import tempfile
@@ -57,21 +59,25 @@ def main() -> int:
               f"{len(lanes.conn_dir)} connections; import {t1 - t0:.1f} s, net read + lane network {t2 - t1:.2f} s, "
               f"routing graph {1e3 * (t3 - t2):.0f} ms")
         routes = pick_routes(lanes, graph, args.seed, args.routes, 900.0, 1100.0)
-        print("| route | SUMO route m | planned m | lane changes | on road | max curvature 1/m | plan ms (median of 7) |")
-        print("|---|---|---|---|---|---|---|")
-        worst = 0.0
+        print("| route | SUMO route m | planned m | lane changes | on road | max curvature 1/m | plan ms (median of 7) "
+              "| CPU ms (median of 7) |")
+        print("|---|---|---|---|---|---|---|---|")
+        worst = worst_cpu = 0.0
         for i, r in enumerate(routes):
             cps = np.array([r.start_xy, r.goal_xy])
-            times = []
+            times, cpu = [], []
             for _ in range(7):
+                c0 = time.thread_time()
                 res = plan_route(grid, cps, r.start_heading_rad, r.goal_heading_rad, planner, vehicle, lanes=lanes)
+                cpu.append(time.thread_time() - c0)
                 times.append(res.metrics.plan_time_s)
-            med = statistics.median(times)
-            worst = max(worst, med)
+            med, med_cpu = statistics.median(times), statistics.median(cpu)
+            worst, worst_cpu = max(worst, med), max(worst_cpu, med_cpu)
             print(f"| {i} {r.start_lane} -> {r.goal_lane} | {r.route_m:.0f} | {res.metrics.distance_m:.0f} | "
                   f"{res.extras['lane_changes']} | {res.metrics.on_road} | {res.extras['max_curvature_per_m']:.3f} | "
-                  f"{1e3 * med:.1f} |")
-        print(f"worst median {1e3 * worst:.1f} ms (goal <= {1e3 * GOAL_S:.0f} ms): {'ok' if worst <= GOAL_S else 'MISSED'}")
+                  f"{1e3 * med:.1f} | {1e3 * med_cpu:.1f} |")
+        print(f"worst median {1e3 * worst:.1f} ms, CPU {1e3 * worst_cpu:.1f} ms (goal <= {1e3 * GOAL_S:.0f} ms): "
+              f"{'ok' if worst <= GOAL_S else 'MISSED'}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     return 0  # a figure, not a gate (`make bench` runs every script)
 
 

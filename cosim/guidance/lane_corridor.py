@@ -3,9 +3,9 @@
 Safety layers of the whole map would cost more than the whole plan (an OSM
 campus is 30 M cells); the route needs them only near its centre line. So the
 centre line is cut into pieces of :data:`CHUNK_M`, each gets a small window of
-the grid with one distance transform to off-road (admissible = farther than
-the forbidden distance, as :func:`.safety.safety_layers`) and one to the
-centre line. The results go into tiles of :data:`TILE` x :data:`TILE` cells
+the grid with one erosion of the road (admissible = farther than the
+forbidden distance, :func:`.safety.safety_layers` to the bit) and one distance
+transform to the centre line. The results go into tiles (one bit per layer) of :data:`TILE` x :data:`TILE` cells
 that exist only near the route; a lookup is a plain cell read, and a cell in
 no tile is not admissible.
 """
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from cosim.guidance.safety import safety_layers
+from cosim.guidance.safety import admissible_by_erosion
 from cosim.world.grid import OccupancyGrid
 
 #: length of centre line per window (m)
@@ -28,24 +28,23 @@ TILE = 64
 
 
 @dataclass
-class TiledMask:
-    """A boolean layer of a grid's shape held as the tiles that have a True cell (others all False)."""
+class TiledBits:
+    """Up to 8 boolean layers of a grid's shape, one bit each, held as the tiles that have a set bit (others 0)."""
 
     shape: tuple[int, int]
     slot: np.ndarray                # (ceil(H/TILE), ceil(W/TILE)) int32, -1 = no tile
-    tiles: np.ndarray               # (n, TILE, TILE) bool
+    tiles: np.ndarray               # (n, TILE, TILE) uint8
 
-    def at(self, rc: np.ndarray) -> np.ndarray:
-        """Values at fractional (row, col) cells (nearest cell), False off the grid."""
-        idx = np.floor(np.asarray(rc, float) + 0.5).astype(np.int64)
+    def at(self, rows: np.ndarray, cols: np.ndarray, bit: int) -> np.ndarray:
+        """Layer ``bit`` at integer cells, False off the grid."""
         h, w = self.shape
-        ok = (idx[:, 0] >= 0) & (idx[:, 0] < h) & (idx[:, 1] >= 0) & (idx[:, 1] < w)
-        out = np.zeros(len(idx), bool)
-        r, c = idx[ok, 0], idx[ok, 1]
+        ok = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
+        out = np.zeros(len(rows), bool)
+        r, c = rows[ok], cols[ok]
         slot = self.slot[r // TILE, c // TILE]
         has = slot >= 0
         vals = np.zeros(len(r), bool)
-        vals[has] = self.tiles[slot[has], r[has] % TILE, c[has] % TILE]
+        vals[has] = (self.tiles[slot[has], r[has] % TILE, c[has] % TILE] & np.uint8(1 << bit)) != 0
         out[ok] = vals
         return out
 
@@ -56,23 +55,23 @@ class _TileWriter:
         self.slot = np.full((-(-shape[0] // TILE), -(-shape[1] // TILE)), -1, np.int32)
         self.tiles: list[np.ndarray] = []
 
-    def or_window(self, r0: int, c0: int, mask: np.ndarray) -> None:
-        r1, c1 = r0 + mask.shape[0], c0 + mask.shape[1]
+    def or_window(self, r0: int, c0: int, bits: np.ndarray) -> None:
+        r1, c1 = r0 + bits.shape[0], c0 + bits.shape[1]
         for tr in range(r0 // TILE, (r1 - 1) // TILE + 1):
             for tc in range(c0 // TILE, (c1 - 1) // TILE + 1):
                 a0, a1 = max(r0, tr * TILE), min(r1, (tr + 1) * TILE)
                 b0, b1 = max(c0, tc * TILE), min(c1, (tc + 1) * TILE)
-                part = mask[a0 - r0:a1 - r0, b0 - c0:b1 - c0]
+                part = bits[a0 - r0:a1 - r0, b0 - c0:b1 - c0]
                 if self.slot[tr, tc] < 0:
                     if not part.any():
                         continue
                     self.slot[tr, tc] = len(self.tiles)
-                    self.tiles.append(np.zeros((TILE, TILE), bool))
+                    self.tiles.append(np.zeros((TILE, TILE), np.uint8))
                 self.tiles[self.slot[tr, tc]][a0 - tr * TILE:a1 - tr * TILE, b0 - tc * TILE:b1 - tc * TILE] |= part
 
-    def done(self) -> TiledMask:
-        tiles = np.stack(self.tiles) if self.tiles else np.zeros((0, TILE, TILE), bool)
-        return TiledMask(shape=self.shape, slot=self.slot, tiles=tiles)
+    def done(self) -> TiledBits:
+        tiles = np.stack(self.tiles) if self.tiles else np.zeros((0, TILE, TILE), np.uint8)
+        return TiledBits(shape=self.shape, slot=self.slot, tiles=tiles)
 
 
 @dataclass
@@ -80,20 +79,25 @@ class LaneCorridor:
     """Admissible road near the route, and that within each corridor of the centre line."""
 
     grid: OccupancyGrid
-    road_admissible: TiledMask
-    within: list[TiledMask]
+    layers: TiledBits               # bit 0: admissible road; bit 1 + k: that within corridor k
+
+    def _at(self, xy: np.ndarray, bit: int) -> np.ndarray:
+        # the grid's world_to_cell (the same arithmetic), without stacking rows and columns
+        x0, y0 = self.grid.origin_xy_m
+        res = self.grid.resolution_m
+        cols = np.floor((xy[:, 0] - x0) / res + 0.5).astype(np.int64)
+        rows = np.floor((y0 - xy[:, 1]) / res + 0.5).astype(np.int64)
+        return self.layers.at(rows, cols, bit)
 
     def admissible_of(self, corridor: int):
         """``admissible_of(xy) -> bool array`` for corridor number ``corridor``."""
-        mask = self.within[corridor]
-
         def check(xy: np.ndarray) -> np.ndarray:
-            return mask.at(self.grid.world_to_cell_float(xy))
+            return self._at(np.asarray(xy, float), 1 + corridor)
         return check
 
     def on_road(self, xy: np.ndarray) -> np.ndarray:
         """Per point: on admissible road (farther than the forbidden distance from off-road)."""
-        return self.road_admissible.at(self.grid.world_to_cell_float(xy))
+        return self._at(np.asarray(xy, float), 0)
 
 
 def lane_corridor(grid: OccupancyGrid, centre_xy: np.ndarray, corridors_m: list[np.ndarray],
@@ -101,8 +105,9 @@ def lane_corridor(grid: OccupancyGrid, centre_xy: np.ndarray, corridors_m: list[
     """The layers for a dense centre line (points <= a cell apart) and per-point corridor half-widths."""
     res = grid.resolution_m
     h, w = grid.shape
-    road = _TileWriter((h, w))
-    within = [_TileWriter((h, w)) for _ in corridors_m]
+    if len(corridors_m) > 7:
+        raise ValueError(f"lane_corridor: at most 7 corridors fit the layer bits, got {len(corridors_m)}")
+    layers = _TileWriter((h, w))
     reach_m = max(float(c.max()) for c in corridors_m)
     margin = int(math.ceil((reach_m + forbidden_distance_m) / res)) + 3
     rc_all = grid.world_to_cell(centre_xy)
@@ -111,24 +116,29 @@ def lane_corridor(grid: OccupancyGrid, centre_xy: np.ndarray, corridors_m: list[
     bounds = np.searchsorted(s, np.linspace(0.0, s[-1], n_chunks + 1))
     spans = [(int(bounds[k]), int(max(bounds[k + 1], bounds[k] + 1))) for k in range(n_chunks)]
     # each chunk's cell box: a window looks for centre-line cells only in the chunks whose box meets it
-    boxes = np.array([[rc_all[i0:i1 + 1, 0].min(), rc_all[i0:i1 + 1, 0].max(),
-                       rc_all[i0:i1 + 1, 1].min(), rc_all[i0:i1 + 1, 1].max()] for i0, i1 in spans])
+    # (reduceat over the pairs start, end + 1; one row more so that an end + 1 past the last point is an index)
+    pairs = np.array(spans).ravel() + np.tile([0, 1], n_chunks)
+    padded = np.vstack([rc_all, rc_all[-1:]])
+    lo, hi = np.minimum.reduceat(padded, pairs)[::2], np.maximum.reduceat(padded, pairs)[::2]
+    boxes = np.column_stack([lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1]])
     for k, (i0, i1) in enumerate(spans):
         r0, r1 = max(0, int(boxes[k, 0]) - margin), min(h, int(boxes[k, 1]) + margin + 1)
         c0, c1 = max(0, int(boxes[k, 2]) - margin), min(w, int(boxes[k, 3]) + margin + 1)
         if r0 >= r1 or c0 >= c1:
             continue
-        adm = safety_layers(grid.codes[r0:r1, c0:c1], res, 0.0, forbidden_distance_m).admissible
+        adm = admissible_by_erosion(grid.codes[r0:r1, c0:c1], res, forbidden_distance_m)
         # the centre line's cells in the window (all of the route's, so pieces that pass by count too)
         near = np.nonzero((boxes[:, 1] >= r0) & (boxes[:, 0] < r1) & (boxes[:, 3] >= c0) & (boxes[:, 2] < c1))[0]
-        cand = rc_all[np.unique(np.concatenate([np.arange(spans[j][0], spans[j][1] + 1) for j in near]))] \
+        # (a cell listed twice is cleared twice: no need to make the indices unique)
+        cand = rc_all[np.concatenate([np.arange(spans[j][0], spans[j][1] + 1) for j in near])] \
             if len(near) else rc_all[:0]
         inside = (cand[:, 0] >= r0) & (cand[:, 0] < r1) & (cand[:, 1] >= c0) & (cand[:, 1] < c1)
         line = np.ones((r1 - r0, c1 - c0), np.uint8)
         line[cand[inside, 0] - r0, cand[inside, 1] - c0] = 0
         # a 5x5 mask is within 2 % of the exact distance: enough for a corridor of tenths of a metre
         d_centre = cv2.distanceTransform(line, cv2.DIST_L2, cv2.DIST_MASK_5) * np.float32(res)
-        road.or_window(r0, c0, adm)
-        for writer, corridor in zip(within, corridors_m):
-            writer.or_window(r0, c0, adm & (d_centre <= np.float32(corridor[i0:i1 + 1].max())))
-    return LaneCorridor(grid=grid, road_admissible=road.done(), within=[m.done() for m in within])
+        bits = adm.astype(np.uint8)
+        for k, corridor in enumerate(corridors_m):
+            bits |= (adm & (d_centre <= np.float32(corridor[i0:i1 + 1].max()))).astype(np.uint8) << np.uint8(1 + k)
+        layers.or_window(r0, c0, bits)
+    return LaneCorridor(grid=grid, layers=layers.done())

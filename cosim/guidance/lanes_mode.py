@@ -45,6 +45,11 @@ WIDE_CORRIDOR_SHARES = (0.45, 0.75)
 LANE_AWARE_DISTANCE_M = 4.0
 #: spline evaluation step while trying fits (m): the grid's cell, the accepted fit is checked at the sample spacing
 TRIAL_STEP_M = 0.2
+#: a cluster no fit of the ladder keeps within the car's radius tries its polygon with even legs of these (m):
+#: a junction's internal lane is a curve of short legs between long straight ones (see smoothing._subdivide)
+EVEN_LEGS_M = (3.0, 2.0)
+#: the samples' nearest centre-line point is looked for within this first (m)
+NEAREST_BOUND_M = 1.0
 #: the lane polyline's vertices closer than this to a straight line are dropped before smoothing (m)
 SIMPLIFY_TOLERANCE_M = 0.05
 
@@ -69,6 +74,20 @@ def _off_road_note(req: PlanRequest, checkpoint: int | None) -> str:
     if req.grid.contains(p)[0] and req.grid.lookup(p)[0] != 0:
         return ""
     return f" (it is off the road on map {req.grid.name!r}: `cosim show` draws the map)"
+
+
+def _nearest_index(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
+    """Index of the nearest of ``points`` per query; the search bounded to :data:`NEAREST_BOUND_M` first.
+
+    Most samples lie within a metre of the centre line, so the bound prunes the tree walk;
+    a query with nothing within it is asked again without the bound (the same answer as one query).
+    """
+    tree = cKDTree(points, leafsize=32, balanced_tree=False)
+    dist, idx = tree.query(queries, distance_upper_bound=NEAREST_BOUND_M)
+    far = ~np.isfinite(dist)
+    if far.any():
+        idx[far] = tree.query(queries[far])[1]
+    return idx
 
 
 def min_turn_radius_m(vehicle) -> float:
@@ -106,13 +125,13 @@ def plan_lanes(req: PlanRequest, lanes: LaneNetwork, blocked_lane_ids: tuple[str
                                               min(req.planner.aware_distance_m, LANE_AWARE_DISTANCE_M), (),
                                               1.0 / radius,
                                               dense_step_m=req.planner.sample_spacing_m,
-                                              trial_step_m=TRIAL_STEP_M)
+                                              trial_step_m=TRIAL_STEP_M, least_curved=True,
+                                              even_legs_m=EVEN_LEGS_M)
     xy, s_m, heading, curvature, warning = sample_smoothed(smoothed, req.planner.sample_spacing_m, too_curved,
                                                            radius, "where the lanes leave no room for a wider one")
     if warning:
         warnings.append(warning)
-    _, nearest = cKDTree(dense).query(xy)
-    lane_of_sample = dense_lane[nearest]
+    lane_of_sample = dense_lane[_nearest_index(dense, xy)]
     v_max = vehicle.max_speed_mps
     lane_speed = lanes.lane_speed_mps[lane_of_sample]
     zone = zone_speed_limits_mps(grid, xy)

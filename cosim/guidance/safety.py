@@ -17,7 +17,9 @@ care which one made them.
 
 from __future__ import annotations
 
+import functools
 import math
+
 import cv2
 import numpy as np
 from scipy import ndimage
@@ -140,6 +142,38 @@ def _edt_m(mask: np.ndarray, resolution_m: float) -> np.ndarray:
     d = d[1:-1, 1:-1]
     d *= np.float32(resolution_m)
     return d
+
+
+#: a forbidden distance within this share of a cell distance (sqrt of an integer, in cells) is decided by the
+#: exact transform itself: there, its float32 rounding (which depends on the neighbourhood) picks the side
+ERODE_AMBIGUITY = 1e-4
+
+
+@functools.lru_cache(maxsize=16)
+def _forbidden_disk(resolution_m: float, forbidden_distance_m: float) -> np.ndarray | None:
+    """The cell offsets not beyond the forbidden distance; None where a cell distance lies on it (ambiguous)."""
+    ratio = forbidden_distance_m / resolution_m
+    nearest_sq = round(ratio * ratio)
+    if abs(math.sqrt(nearest_sq) - ratio) <= ERODE_AMBIGUITY * max(ratio, 1.0):
+        return None
+    r = int(math.floor(ratio)) + 1
+    yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
+    return (np.sqrt(yy * yy + xx * xx) <= ratio).astype(np.uint8)
+
+
+def admissible_by_erosion(occupancy: np.ndarray, resolution_m: float, forbidden_distance_m: float) -> np.ndarray:
+    """``safety_layers(...).admissible`` to the bit, by one erosion instead of a distance transform.
+
+    Admissible = no off-road cell (nor the grid's outside) within the forbidden distance: an erosion
+    of the road by the disk of those offsets. Several times faster than the exact transform on the
+    small windows of lanes mode. A forbidden distance on a cell distance (:data:`ERODE_AMBIGUITY`)
+    takes the transform.
+    """
+    disk = _forbidden_disk(float(resolution_m), float(forbidden_distance_m))
+    if disk is None:
+        return safety_layers(occupancy, resolution_m, 0.0, forbidden_distance_m).admissible
+    road = (occupancy != 0).astype(np.uint8)
+    return cv2.erode(road, disk, borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
 
 
 def layers_from_safe(safe: np.ndarray, forbidden_distance_m: float, safe_distance_m: float) -> SafetyLayers:

@@ -47,31 +47,55 @@ def _cross(a: np.ndarray, b: np.ndarray) -> float:
     return float(a[0] * b[1] - a[1] * b[0])
 
 
-def _clamped_spline_points(ctrl: np.ndarray, step_m: float) -> tuple[np.ndarray, float]:
-    """Clamped B-spline (cubic, or lower with few points) through the first and last control points.
-
-    Returns the points every ~``step_m`` and the largest curvature along the curve (1/m).
+class _SplineSamples:
+    """Clamped B-spline (cubic, or lower with few points) through the first and last control points,
+    sampled every ~``step_m``: its points and its largest curvature (1/m), each computed when first asked.
     """
-    m = len(ctrl)
-    if m <= 2:
-        return _dense_line(ctrl, step_m), 0.0
-    k = min(3, m - 1)
-    # chord-length-averaged interior knots keep the parameter speed even on long and short legs
-    legs = segment_lengths(ctrl)
-    u = np.concatenate([[0.0], np.cumsum(legs)])   # arc_length(ctrl), without measuring the legs twice
-    u /= u[-1]
-    inner = [np.mean(u[j:j + k]) for j in range(1, m - k)]
-    knots = np.concatenate([np.zeros(k + 1), inner, np.ones(k + 1)])
-    spl = BSpline(knots, ctrl, k)
-    n = max(8, int(math.ceil(legs.sum() / step_m)) + 1)
-    tt = np.linspace(0.0, 1.0, n)
-    d1 = spl(tt, 1)   # derivatives evaluated in place: no derivative spline objects per trial
-    d2 = spl(tt, 2)
-    speed = np.hypot(d1[:, 0], d1[:, 1])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        kappa = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / speed ** 3
-    kappa = kappa[np.isfinite(kappa)]
-    return spl(tt), float(kappa.max()) if kappa.size else 0.0
+
+    def __init__(self, ctrl: np.ndarray, step_m: float):
+        m = len(ctrl)
+        self._points: np.ndarray | None = None
+        self._kappa: float | None = None
+        if m <= 2:
+            self._points, self._kappa = _dense_line(ctrl, step_m), 0.0
+            return
+        k = min(3, m - 1)
+        # chord-length-averaged interior knots keep the parameter speed even on long and short legs
+        legs = segment_lengths(ctrl)
+        u = np.concatenate([[0.0], np.cumsum(legs)])   # arc_length(ctrl), without measuring the legs twice
+        u /= u[-1]
+        # inner knot j = mean(u[j:j + k]), j = 1 .. m-k-1: the k terms summed in order, then divided (np.mean's bits)
+        total = u[1:m - k].copy()
+        for i in range(1, k):
+            total += u[1 + i:m - k + i]
+        knots = np.concatenate([np.zeros(k + 1), total / k, np.ones(k + 1)])
+        self._spl = BSpline.construct_fast(knots, ctrl, k)   # valid knots by construction: skip the checks
+        n = max(8, int(math.ceil(legs.sum() / step_m)) + 1)
+        self._tt = np.linspace(0.0, 1.0, n)
+
+    @property
+    def points(self) -> np.ndarray:
+        if self._points is None:
+            self._points = self._spl(self._tt)
+        return self._points
+
+    @property
+    def max_curvature(self) -> float:
+        if self._kappa is None:
+            d1 = self._spl(self._tt, 1)   # derivatives evaluated in place: no derivative spline objects
+            d2 = self._spl(self._tt, 2)
+            speed = np.hypot(d1[:, 0], d1[:, 1])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                kappa = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / speed ** 3
+            kappa = kappa[np.isfinite(kappa)]
+            self._kappa = float(kappa.max()) if kappa.size else 0.0
+        return self._kappa
+
+
+def _clamped_spline_points(ctrl: np.ndarray, step_m: float) -> tuple[np.ndarray, float]:
+    """Clamped B-spline through the first and last control points: points every ~``step_m``, largest curvature."""
+    spline = _SplineSamples(ctrl, step_m)
+    return spline.points, spline.max_curvature
 
 
 def _dense_line(poly: np.ndarray, step_m: float) -> np.ndarray:
@@ -135,11 +159,27 @@ def _merge_corners(ctrl: np.ndarray, merge_m: float) -> np.ndarray:
     return np.array(out)
 
 
-def _candidates(ctrl: np.ndarray):
-    """The control polygons :func:`_fit_cluster` tries, loose to tight, each once (made as they are tried)."""
-    merged = _merge_corners(ctrl, MERGE_DISTANCE_M)
+def _subdivide(ctrl: np.ndarray, leg_m: float) -> np.ndarray:
+    """The control polygon with every leg cut into equal legs of at most ``leg_m``.
+
+    Evenly spaced control points make the spline follow a curved lane polyline with about its own
+    curvature; a polygon of short legs in a curve between long straight ones bends sharply at the join.
+    """
+    out = [ctrl[:1]]
+    for a, b in zip(ctrl[:-1], ctrl[1:]):
+        n = max(1, int(math.ceil(math.hypot(*(b - a)) / leg_m)))
+        out.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
+    return np.vstack(out)
+
+
+def _candidates(ctrl: np.ndarray, even_legs_m: tuple[float, ...] = ()):
+    """The control polygons :func:`_fit_cluster` tries, loose to tight, each once (made as they are tried).
+
+    Last, the polygon with even legs of each of ``even_legs_m``.
+    """
     seen = {(ctrl.shape, ctrl.tobytes())}
     yield ctrl
+    merged = _merge_corners(ctrl, MERGE_DISTANCE_M)   # after the first: most clusters need no other
     for leg in TIGHTEN_STEPS_M:
         for base in (merged, ctrl):
             c = _tighten(base, leg)
@@ -147,40 +187,94 @@ def _candidates(ctrl: np.ndarray):
             if key not in seen:
                 seen.add(key)
                 yield c
+    for leg in even_legs_m:
+        c = _subdivide(ctrl, leg)
+        key = (c.shape, c.tobytes())
+        if key not in seen:
+            seen.add(key)
+            yield c
+
+
+class _Ladder:
+    """A cluster's candidate fits (:func:`_candidates`), each spline evaluated once (trial and dense) for all checks.
+
+    Made lazily, as they are tried: most clusters take the first one.
+    """
+
+    def __init__(self, ctrl: np.ndarray, dense_step_m: float, trial_step_m: float,
+                 even_legs_m: tuple[float, ...] = ()):
+        self._made = _candidates(ctrl, even_legs_m)
+        self._ctrl: list[np.ndarray] = []
+        self._trial: dict[int, _SplineSamples] = {}
+        self._dense: dict[int, _SplineSamples] = {}
+        self.dense_step_m, self.trial_step_m = dense_step_m, trial_step_m
+
+    def __iter__(self):
+        i = 0
+        while True:
+            if i == len(self._ctrl):
+                c = next(self._made, None)
+                if c is None:
+                    return
+                self._ctrl.append(c)
+            yield i
+            i += 1
+
+    def trial(self, i: int) -> _SplineSamples:
+        if i not in self._trial:
+            self._trial[i] = _SplineSamples(self._ctrl[i], self.trial_step_m)
+        return self._trial[i]
+
+    def dense(self, i: int) -> _SplineSamples:
+        if i not in self._dense:
+            self._dense[i] = _SplineSamples(self._ctrl[i], self.dense_step_m)
+        return self._dense[i]
 
 
 def _fit_cluster(ctrl: np.ndarray, admissible_of, max_curvature: float, dense_step_m: float = DENSE_STEP_M,
-                 trial_step_m: float = TRIAL_STEP_M) -> tuple[np.ndarray, bool] | None:
-    """The loosest fit that stays admissible and within max_curvature: (points, too curved) or None.
+                 trial_step_m: float = TRIAL_STEP_M, ladder: _Ladder | None = None,
+                 least_curved: bool = False) -> tuple[np.ndarray, bool, float] | None:
+    """The loosest fit that stays admissible and within max_curvature: (points, too curved, curvature) or None.
 
     Candidates from loose to tight: the control polygon as it is, then at each
     leg length of :data:`TIGHTEN_STEPS_M` with its corners merged, then as it
     is. The first admissible one within the bound wins; else the first
-    admissible one (flagged too curved); None when none is admissible.
+    admissible one (flagged too curved), or with ``least_curved`` the least
+    curved admissible one; None when none is admissible. ``ladder`` carries the
+    evaluated splines from one check to the next.
     """
-    first_admissible = None
-    for c in _candidates(ctrl):
-        trial, kappa = _clamped_spline_points(c, trial_step_m)
-        if not admissible_of(trial).all() or (first_admissible is not None and kappa > max_curvature):
+    if ladder is None:
+        ladder = _Ladder(ctrl, dense_step_m, trial_step_m)
+    fallback = None
+    for i in ladder:
+        trial = ladder.trial(i)
+        # with a fallback in hand only a fit within the bound can win (least_curved: or a less curved one)
+        if fallback is not None and trial.max_curvature > max_curvature and (
+                not least_curved or trial.max_curvature >= fallback[3]):
             continue
-        dense, kappa = _clamped_spline_points(c, dense_step_m)
-        if not admissible_of(dense).all():
+        if not admissible_of(trial.points).all():
             continue
-        if kappa <= max_curvature:
-            return dense, False
-        if first_admissible is None:
-            first_admissible = (dense, True)
-    return first_admissible
+        dense = ladder.dense(i)
+        if not admissible_of(dense.points).all():
+            continue
+        if dense.max_curvature <= max_curvature:
+            return dense.points, False, dense.max_curvature
+        if fallback is None or (least_curved and dense.max_curvature < fallback[2]):
+            fallback = (dense.points, True, dense.max_curvature, trial.max_curvature)
+    return None if fallback is None else fallback[:3]
 
 
 def smooth_polyline(poly_xy: np.ndarray, admissible_of, aware_distance_m: float,
                     fixed_indices: tuple[int, ...] = (), max_curvature: float = math.inf,
-                    dense_step_m: float = DENSE_STEP_M, trial_step_m: float = TRIAL_STEP_M
-                    ) -> tuple[np.ndarray, int, int]:
+                    dense_step_m: float = DENSE_STEP_M, trial_step_m: float = TRIAL_STEP_M,
+                    least_curved: bool = False, even_legs_m: tuple[float, ...] = ()) -> tuple[np.ndarray, int, int]:
     """Dense smoothed curve through ``poly_xy`` (world m).
 
     ``admissible_of(xy) -> bool array`` says which points may be driven; a list of them is tried in
     order for each cluster, the next only where the fit within the previous is too curved.
+    A cluster no check fits within ``max_curvature`` takes the first check's loosest admissible fit,
+    or with ``least_curved`` the least curved admissible fit of any check. ``even_legs_m`` adds the
+    candidates with even legs (:func:`_subdivide`) at the end of each cluster's ladder.
     ``fixed_indices`` are vertices the curve must pass through (cluster
     boundaries with the straight piece's tangent); the polyline ends always are.
     Returns (points, clusters not fitted by the loosest spline, clusters left
@@ -196,7 +290,7 @@ def smooth_polyline(poly_xy: np.ndarray, admissible_of, aware_distance_m: float,
     refits = too_curved = 0
     for a, b in zip(fixed[:-1], fixed[1:]):
         dense, n, c = _smooth_piece(poly[a:b + 1], admissible_of, aware_distance_m, max_curvature,
-                                    dense_step_m, trial_step_m)
+                                    dense_step_m, trial_step_m, least_curved, even_legs_m)
         refits += n
         too_curved += c
         out.append(dense[1:])
@@ -204,7 +298,8 @@ def smooth_polyline(poly_xy: np.ndarray, admissible_of, aware_distance_m: float,
 
 
 def _smooth_piece(piece: np.ndarray, admissible_of, aware_distance_m: float, max_curvature: float,
-                  dense_step_m: float, trial_step_m: float) -> tuple[np.ndarray, int, int]:
+                  dense_step_m: float, trial_step_m: float, least_curved: bool,
+                  even_legs_m: tuple[float, ...]) -> tuple[np.ndarray, int, int]:
     cidx = change_point_indices(piece)
     cpts = piece[cidx]
     gaps = segment_lengths(cpts)
@@ -222,9 +317,10 @@ def _smooth_piece(piece: np.ndarray, admissible_of, aware_distance_m: float, max
                                and np.hypot(*(p - bounds[gi + 1])) > 1e-9] + [bounds[gi + 1]]
         ctrl = np.array(ctrl)
         fit = None
+        ladder = _Ladder(ctrl, dense_step_m, trial_step_m, even_legs_m)
         for check in checks:  # a wider check only for a cluster the narrower one leaves too curved
-            trial = _fit_cluster(ctrl, check, max_curvature, dense_step_m, trial_step_m)
-            if trial is not None and (fit is None or not trial[1]):
+            trial = _fit_cluster(ctrl, check, max_curvature, dense_step_m, trial_step_m, ladder, least_curved)
+            if trial is not None and (fit is None or not trial[1] or (least_curved and trial[2] < fit[2])):
                 fit = trial
             if fit is not None and not fit[1]:
                 break
@@ -233,7 +329,7 @@ def _smooth_piece(piece: np.ndarray, admissible_of, aware_distance_m: float, max
             too_curved += 1
             dense = _dense_line(ctrl, dense_step_m)
         else:
-            dense, curved = fit
+            dense, curved, _ = fit
             too_curved += int(curved)
         out.append(dense[1:])
     return np.vstack(out), refits, too_curved

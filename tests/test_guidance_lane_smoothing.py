@@ -1,0 +1,82 @@
+"""Lanes mode's smoothing and corridor: a junction's internal lane (a curve of short legs between long
+straight ones) is smoothed within the car's turning radius, and the corridor's erosion is the exact
+distance transform's admissible layer to the bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cosim.guidance.lanes_mode import EVEN_LEGS_M
+from cosim.guidance.safety import _forbidden_disk, admissible_by_erosion, safety_layers
+from cosim.guidance.smoothing import heading_and_curvature, resample, smooth_polyline
+
+#: a right turn through a junction on the Montgomery College campus (route 1 of benchmarks/plan_lanes.py):
+#: the smoothing cluster of internal lane :2418257023_3_0 between its two edges, world metres less an offset
+TURN_XY = np.array([[960.66, 431.30], [970.64, 436.91], [972.89, 437.92], [974.74, 438.18], [976.21, 437.71],
+                    [977.28, 436.50], [1020.22, 359.46]]) - [950.0, 330.0]
+#: the car's minimum turning radius (L / tan(max steer) of the default car)
+RADIUS_M = 2.2
+
+
+def _within_of(poly: np.ndarray, half_width_m: float):
+    """Points within ``half_width_m`` of a polyline (a lane corridor without a map)."""
+    a, b = poly[:-1], poly[1:]
+
+    def check(xy: np.ndarray) -> np.ndarray:
+        d = b - a
+        t = np.clip(np.einsum("pkj,kj->pk", xy[:, None, :] - a[None], d) / np.sum(d * d, axis=1), 0.0, 1.0)
+        near = a[None] + t[..., None] * d[None]
+        return np.min(np.hypot(*(xy[:, None, :] - near).transpose(2, 0, 1)), axis=1) <= half_width_m
+    return check
+
+
+def _max_curvature(dense: np.ndarray) -> float:
+    xy, s_m = resample(dense, 0.05)
+    return float(np.abs(heading_and_curvature(xy, s_m)[1]).max())
+
+
+def test_a_junction_turn_of_short_legs_between_long_ones_is_smoothed_within_the_car_radius():
+    """The ladder's fits of the polygon as it is bend sharply where the short legs meet the long one, and
+    its merged corners leave the lane: no fit within 2.2 m. With even legs the spline follows the lane."""
+    checks = [_within_of(TURN_XY, 0.35)]   # the lane's corridor
+    old, _, curved = smooth_polyline(TURN_XY, checks, 4.0, (), 1.0 / RADIUS_M, dense_step_m=0.05, trial_step_m=0.2)
+    assert curved == 1 and _max_curvature(old) > 1.0 / RADIUS_M + 0.03
+    new, _, curved = smooth_polyline(TURN_XY, checks, 4.0, (), 1.0 / RADIUS_M, dense_step_m=0.05,
+                                     trial_step_m=0.2, least_curved=True, even_legs_m=EVEN_LEGS_M)
+    assert curved == 0 and _max_curvature(new) <= 1.0 / RADIUS_M
+    assert checks[0](new).all()
+    assert np.allclose(new[0], TURN_XY[0]) and np.allclose(new[-1], TURN_XY[-1])
+
+
+def test_with_no_fit_within_the_bound_the_least_curved_admissible_fit_of_any_corridor_is_kept():
+    """No fit meets the bound: grid mode keeps the first corridor's first (loosest) admissible fit, lanes
+    mode (``least_curved``) the least curved admissible fit of all corridors."""
+    def anywhere(xy):
+        return np.ones(len(xy), bool)
+    checks = [_within_of(TURN_XY, 0.35), anywhere]
+    bound = 0.05   # the turn cannot be driven this wide: every fit is too curved
+    first, _, c1 = smooth_polyline(TURN_XY, checks, 4.0, (), bound, dense_step_m=0.05, trial_step_m=0.2)
+    least, _, c2 = smooth_polyline(TURN_XY, checks, 4.0, (), bound, dense_step_m=0.05, trial_step_m=0.2,
+                                   least_curved=True)
+    assert c1 == c2 == 1
+    assert checks[0](first).all() and not checks[0](least).all()   # the least curved one is in the wide one
+    assert _max_curvature(least) < 0.5 * _max_curvature(first)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_corridor_erosion_is_the_exact_distance_transform_admissible_layer(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(200):
+        h, w = (int(v) for v in rng.integers(1, 120, 2))
+        codes = (rng.random((h, w)) > rng.uniform(0.0, 0.3)).astype(np.uint8) * rng.integers(1, 5)
+        res = float(rng.choice([0.05, 0.1, 0.2, 0.25]))
+        for forbidden in (float(rng.uniform(0.0, 1.5)), 0.954):
+            exact = safety_layers(codes, res, 0.0, forbidden).admissible
+            assert np.array_equal(admissible_by_erosion(codes, res, forbidden), exact), (h, w, res, forbidden)
+    # a forbidden distance on a cell distance (k cells, k cells diagonally) is left to the transform: there its
+    # float32 rounding decides, and that is not the same from one call to the next
+    for k in range(1, 8):
+        for forbidden in (k * 0.2, float(np.sqrt(2.0) * k * 0.2), float(np.sqrt(5.0) * k * 0.2)):
+            assert _forbidden_disk(0.2, forbidden) is None
+    assert _forbidden_disk(0.2, 0.954) is not None
