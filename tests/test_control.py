@@ -179,7 +179,8 @@ def test_make_controller_kinds_and_stp_handling():
 
 def test_state_is_logged_and_replace_path_follows_the_new_path():
     path = sy.straight_path(30.0)
-    ctrl = make_controller(SC, path, stp=0.05)
+    fixed = dataclasses.replace(SC, controller=dataclasses.replace(SC.controller, stp=0.05))
+    ctrl = make_controller(fixed, path)
     car = KinematicCar.on_path_start(path)
     for k in range(50):
         x_seen, v_seen = car.x, car.v
@@ -198,6 +199,36 @@ def test_state_is_logged_and_replace_path_follows_the_new_path():
     log = run_closed_loop(ctrl, car, max_time_s=60)
     assert log.done
     assert car.x == pytest.approx(new.xy[-1, 0], abs=0.5) and car.y == pytest.approx(10.0, abs=0.05)
+
+
+def test_an_auto_look_ahead_is_tuned_again_for_each_new_path_once_and_a_fixed_one_is_kept(monkeypatch):
+    """stp "auto": the first path's look-ahead comes from the caller, each replanned path gets its own
+    (tune_stp's choice for that path), tuned once per path; a scenario's number stays through a replan."""
+    from cosim.control import factory
+    tunings = []
+    real_tune = factory.tune_stp
+
+    def counted(path, scenario):
+        tunings.append(path_hash(path))
+        return real_tune(path, scenario, workers=1, candidates=[0.01, 0.02, 0.05, 0.1])
+    monkeypatch.setattr(factory, "tune_stp", counted)
+    monkeypatch.setattr(factory, "_TUNED", factory.OrderedDict())
+    straight = sy.straight_path(30.0)
+    ctrl = make_controller(SC, straight, stp=0.006)
+    assert ctrl.stp == 0.006 and tunings == []
+    # a lane change (two opposite 15 deg arcs of 12 m radius)
+    change = sy.path_from_pieces([sy.line(5.0), sy.arc(12.0, math.radians(15)), sy.arc(12.0, -math.radians(15)),
+                                  sy.line(10.0)])
+    ctrl.replace_path(change)
+    expected = real_tune(change, SC, workers=1, candidates=[0.01, 0.02, 0.05, 0.1]).stp
+    assert ctrl.stp == expected != 0.006 and tunings == [path_hash(change)]
+    ctrl.replace_path(straight)
+    ctrl.replace_path(change)   # seen before: no second tuning
+    assert ctrl.stp == expected and len(tunings) == 2
+    fixed = dataclasses.replace(SC, controller=dataclasses.replace(SC.controller, stp=0.05))
+    kept = make_controller(fixed, straight)
+    kept.replace_path(change)
+    assert kept.stp == 0.05 and len(tunings) == 2
 
 
 def test_path_hash_is_stable_and_geometry_sensitive():

@@ -29,8 +29,6 @@ STANDING_ROUTES = """<routes>
 
 
 LEADER_REAR_X_M, LEADER_FRONT_X_M = 55.9, 60.4
-#: the avatar steps ceil(1/stp) samples ahead
-STP = 0.1
 
 
 def pass_scenario(map_dir, routes):
@@ -38,9 +36,8 @@ def pass_scenario(map_dir, routes):
         "name": "pass_standing", "map": str(map_dir),
         "route": {"checkpoints": [[15.0, 95.2], [180.0, 95.2]], "start_heading_deg": 0.0, "end_heading_deg": 0.0},
         "vehicle": {"max_speed_kmh": 20.0},
-        # a short look-ahead: the tuner picks its look-ahead on the first (straight) path, and the pass is a
-        # lane change of a few metres
-        "controller": {"stp": STP},
+        # controller.stp is the default "auto": tuned on the first (straight) path, and again on the pass's
+        # path (a lane change of a few metres, which the straight road's long look-ahead would smooth away)
         "traffic": {"vehicles_per_hour": 0.0, "persons_per_hour": 0.0, "route_file": str(routes)},
         "simulation": {"seed": 1, "end_time_s": 200.0}})
 

@@ -3,7 +3,7 @@
     ctrl = make_controller(scenario, path, stp)        # scenario.controller.kind
     cmd = ctrl.step(time_s, estimate, flags, v_mps, phi_rad, mu)
     ctrl.state                                         # ControllerState, for the log
-    ctrl.replace_path(new_path)                        # after a replan
+    ctrl.replace_path(new_path)                        # after a replan ("auto": its own look-ahead)
     tuning = tune_stp(path, scenario)                  # the seed's stp search; cache by tuning_key()
 
 Event-flag distances are read as metres from the car's front (the sensor
@@ -28,8 +28,8 @@ Where this departs from the seed (../shared/reference/seed-algorithms.md C, X):
   noise realisations per candidate, compiled and spread over processes.
 """
 
-from cosim.control.controller import (ControlError, Controller, ControllerState, control_params,
-                                      make_controller)
+from cosim.control.controller import ControlError, Controller, ControllerState, control_params
+from cosim.control.factory import make_controller, stp_for_path
 from cosim.control.kinematic import KinematicCar
 from cosim.control.rules import RuleParams, SpeedLimit, TrafficRules
 from cosim.control.tuning import StpTrial, StpTuning, path_hash, seed_candidates, tune_stp, tuning_key
@@ -37,5 +37,5 @@ from cosim.control.tuning import StpTrial, StpTuning, path_hash, seed_candidates
 __all__ = [
     "ControlError", "Controller", "ControllerState", "KinematicCar", "RuleParams", "SpeedLimit",
     "StpTrial", "StpTuning", "TrafficRules", "control_params", "make_controller", "path_hash",
-    "seed_candidates", "tune_stp", "tuning_key",
+    "seed_candidates", "stp_for_path", "tune_stp", "tuning_key",
 ]

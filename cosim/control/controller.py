@@ -22,6 +22,7 @@ within goal_tolerance_m of the goal, or stands with the battery empty.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,7 +30,7 @@ import numpy as np
 from cosim.control import _core
 from cosim.control.rules import RuleParams, SpeedLimit, TrafficRules, pick_limit
 from cosim.errors import CosimError
-from cosim.scenario import ControllerConfig, Scenario, VehicleConfig
+from cosim.scenario import ControllerConfig, VehicleConfig
 from cosim.world.state import ControlCommand, EventFlags, Estimate, ReferencePath, wrap_angle
 
 #: the seed's stp grid (C6): 0.001 ... 0.1
@@ -121,7 +122,7 @@ class Controller:
     """Follows a reference path and obeys the traffic rules; see the module docstring."""
 
     def __init__(self, kind: str, path: ReferencePath, vehicle: VehicleConfig, config: ControllerConfig,
-                 dt_s: float, stp: float = STP_MAX):
+                 dt_s: float, stp: float = STP_MAX, retune_stp: Callable[[ReferencePath], float] | None = None):
         if kind not in _core.KIND_CODES:
             raise ControlError(f"controller.kind: {kind!r} is not one of {sorted(_core.KIND_CODES)}")
         self.kind = kind
@@ -139,12 +140,21 @@ class Controller:
             follow_standstill_gap_m=config.follow_standstill_gap_m, follow_headway_s=config.follow_headway_s))
         self._v_cmd = 0.0
         self._done = False
+        self._retune_stp = None
         self.replace_path(path)
+        #: the look-ahead of each later path (a replan), when stp is tuned per path ("auto"); None: stp is kept
+        self._retune_stp = retune_stp
 
     # ------------------------------------------------------------------ path
     def replace_path(self, path: ReferencePath) -> None:
-        """Follow a new path (replanning): progress restarts at the sample nearest the car."""
+        """Follow a new path (replanning): progress restarts at the sample nearest the car.
+
+        With a look-ahead tuned per path (``retune_stp``), the new path gets its own (a pass's short
+        lane change needs a shorter one than the straight road it was tuned on).
+        """
         xy, heading, s_m = path_arrays(path)
+        if self._retune_stp is not None:
+            self.stp = check_stp(self._retune_stp(path))
         self.path = path
         self._xy, self._heading, self._s = xy, heading, s_m
         spacing = float(s_m[-1]) / (len(s_m) - 1) if s_m[-1] > 0 else path.sample_spacing_m
@@ -255,19 +265,3 @@ def _limit_drops(path: ReferencePath) -> tuple[np.ndarray, np.ndarray] | None:
     lim = np.asarray(lim, float)
     starts = np.concatenate([[0], np.nonzero(np.diff(lim) != 0)[0] + 1])
     return np.asarray(path.s_m, float)[starts], lim[starts]
-
-
-def make_controller(scenario: Scenario, path: ReferencePath, stp: float | None = None) -> Controller:
-    """The controller the scenario asks for (controller.kind), following ``path``.
-
-    ``stp`` overrides scenario.controller.stp; when the scenario says "auto" the
-    caller tunes first (:func:`cosim.control.tune_stp`) and passes the result.
-    Stanley and pure pursuit do not use stp.
-    """
-    cfg = scenario.controller
-    if stp is None:
-        if cfg.kind == "avatar" and cfg.stp == "auto":
-            raise ControlError("controller.stp is \"auto\": tune it first with "
-                               "cosim.control.tune_stp(path, scenario) and pass stp=result.stp")
-        stp = STP_MAX if cfg.stp == "auto" else cfg.stp
-    return Controller(cfg.kind, path, scenario.vehicle, cfg, scenario.simulation.dt_s, stp=stp)
