@@ -87,6 +87,9 @@ class TrafficRules:
         """Forget the sign and light memory (positions refer to a path that was replaced)."""
         self.red_light_stopping = False
         self.full_stop_link = ""          # the SUMO link a full stop was made for (right of way)
+        self.arrived_link = ""            # the all-way stop the ego's arrival was noted for, when, and who
+        self.arrived_time_s = math.nan    # was there first
+        self.arrived_first: tuple[str, ...] = ()
         self.waiting_for: tuple[str, ...] = ()
         self._forget_stop_sign()
 
@@ -154,8 +157,13 @@ class TrafficRules:
 
         link = getattr(flags, "link", None)
         if link is not None or self.full_stop_link:
-            row = right_of_way(link, v_mps, decel_plan_mps2, self.full_stop_link, RightOfWayParams(p.stop_margin_m))
+            since = time_s - self.arrived_time_s if math.isfinite(self.arrived_time_s) else 0.0
+            row = right_of_way(link, v_mps, decel_plan_mps2, self.full_stop_link, RightOfWayParams(p.stop_margin_m),
+                               self.arrived_link, self.arrived_first, since)
+            if row.arrived_link != self.arrived_link:
+                self.arrived_time_s = time_s if row.arrived_link else math.nan
             self.full_stop_link, self.waiting_for = row.full_stop_link, row.waiting_for
+            self.arrived_link, self.arrived_first = row.arrived_link, row.arrived_first
             if math.isfinite(row.stop_distance_m):
                 out.append(SpeedLimit(stop_at(row.stop_distance_m), row.reason))
 
