@@ -48,19 +48,25 @@ class LinkWatch:
         self._crossings_of_via: dict[str, tuple[tuple[str, tuple[str, ...]], ...]] = {}
         self._lane_length_m: dict[str, float] = {}
         self._junction_of_via: dict[str, str] = {}
-        #: this step: SUMO runs a vehicle besides the ego / has any person (no: no leader, foe or walker to ask for)
+        #: this step: SUMO runs a vehicle besides the ego / has any person (no: no leader, foe or walker to ask
+        #: for); the persons are counted when first asked (None: not yet this step)
         self._others_driving = True
-        self._persons_walking = True
+        self._persons_walking: bool | None = None
 
     def count_road_users(self) -> None:
-        """Count this step's vehicles and persons in SUMO (two cheap calls after each step, before the facts).
+        """Count this step's vehicles in SUMO (one cheap call after each step, before the facts); the persons
+        are counted only when a link in reach asks for its crossings (most ticks have none).
 
         A leader or junction foe is a running vehicle and a person on a crossing a running person, so when
         the ego drives alone (or no one walks) those queries are skipped: their answer is known to be empty.
         """
-        api = self.api
-        self._others_driving = api.vehicle.getIDCount() > 1
-        self._persons_walking = api.person.getIDCount() > 0
+        self._others_driving = self.api.vehicle.getIDCount() > 1
+        self._persons_walking = None
+
+    def _anyone_walking(self) -> bool:
+        if self._persons_walking is None:
+            self._persons_walking = self.api.person.getIDCount() > 0
+        return self._persons_walking
 
     def _lane_length(self, lane: str) -> float:
         """SUMO's length of a lane (cached: lane lengths do not change during a run)."""
@@ -98,7 +104,7 @@ class LinkWatch:
         return self._crossings_of_via[via_lane]
 
     def _crossing_persons(self, via_lane: str) -> tuple[str, ...]:
-        if not self._persons_walking:
+        if not self._crossings(via_lane) or not self._anyone_walking():
             return ()
         api, ids = self.api, []
         for crossing, beside in self._crossings(via_lane):
