@@ -94,8 +94,8 @@ class JunctionFoe:
 class LinkFacts:
     """SUMO's link logic for the ego's next link: what the traffic layer gathers, what control judges.
 
-    ``state`` is SUMO's link state letter: 'M' major (priority), 'm' minor (yield), 's' stop, '=' all-way
-    stop, 'Z' zipper, 'G'/'g' green (major/minor), 'y'/'Y' amber, 'r'/'u' red, 'o'/'O' off.
+    ``state`` is SUMO's link state letter: 'M' major (priority), 'm' minor (yield), 's' stop, 'w' all-way
+    stop, '=' right before left, 'Z' zipper, 'G'/'g' green (major/minor), 'y'/'Y' amber, 'r'/'u' red, 'o'/'O' off.
     """
 
     SCHEMA_VERSION = 1
