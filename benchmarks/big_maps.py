@@ -1,6 +1,6 @@
 """Maps whose size does not matter: import, plan, set-up and peak memory on a 5 km grid net and an OSM campus.
 
-    .venv/bin/python benchmarks/big_maps.py [--work DIR] [--maps grid5km,montgomery] [--resolution 0.2]
+    .venv/bin/python benchmarks/big_maps.py [--work DIR [--reuse]] [--maps grid5km,montgomery] [--resolution 0.2]
 
 Two maps, both made here under --work (a temporary folder by default):
 
@@ -217,8 +217,14 @@ def step_run(scenario_file: Path, transport: str, out: Path) -> dict:
 
 
 # ----------------------------------------------------------------------------- the table
-def bench_map(work: Path, name: str, resolution_m: float) -> dict:
-    r = {"import": child("import", str(work), name, str(resolution_m))}
+def bench_map(work: Path, name: str, resolution_m: float, reuse: bool = False) -> dict:
+    done = work / "imports" / f"{name}.json"
+    if reuse and done.is_file():  # the map made by an earlier run of this script in the same --work
+        r = {"import": json.loads(done.read_text())}
+    else:
+        r = {"import": child("import", str(work), name, str(resolution_m))}
+        done.parent.mkdir(parents=True, exist_ok=True)
+        done.write_text(json.dumps(r["import"]))
     net_file = work / "sumo_nets" / name / f"{name}.net.xml"
     r["libsumo"] = child("libsumo", str(net_file))
     r["route"] = child("route", str(work), name)
@@ -261,6 +267,8 @@ def main() -> int:
     ap.add_argument("--work", type=Path, default=None, help="folder for the maps and runs (default: a temporary one)")
     ap.add_argument("--maps", default="grid5km,montgomery")
     ap.add_argument("--resolution", type=float, default=0.2)
+    ap.add_argument("--reuse", action="store_true",
+                    help="keep the maps an earlier run imported into --work (and report that run's import figures)")
     ap.add_argument("--step", default=None, help=argparse.SUPPRESS)
     ap.add_argument("args", nargs="*", help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -277,7 +285,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="big_maps-") as tmp:
         work = a.work or Path(tmp)
         work.mkdir(parents=True, exist_ok=True)
-        results = {name: bench_map(work, name, a.resolution) for name in a.maps.split(",")}
+        results = {name: bench_map(work, name, a.resolution, a.reuse) for name in a.maps.split(",")}
     print_table(results)
     print(json.dumps(results), file=sys.stderr)
     return 0

@@ -21,7 +21,6 @@ import datetime as _dt
 import sys
 import time
 import uuid
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -54,7 +53,6 @@ from cosim.traffic import SumoBridge
 from cosim.vehicle import open_vehicle, resolve_fmu_path
 from cosim.vehicle.fmu import sweep_stale_unzip_dirs
 from cosim.world.grid import OccupancyGrid, shared_grid
-from cosim.world.net_lanes import read_net
 from cosim.world.sumo_material import SumoMaterial, load_sumo_material
 from cosim.world.state import ControlCommand, Estimate, ReferencePath, TrafficSnapshot, VehicleState
 
@@ -171,7 +169,6 @@ class Master:
         self.map_dir: Path | None = None
         self.grid: OccupancyGrid | None = None
         self.net_file: Path | None = None
-        self._net_reader: ThreadPoolExecutor | None = None
         self.fmu_file: Path | None = None
         self._lanes = None  # the net's LaneNetwork when resolving the route needed it already
         #: the map's own SUMO route and additional files (`cosim import sumocfg`), loaded on top of the scenario's
@@ -254,9 +251,6 @@ class Master:
     def setup(self) -> None:
         self._load_world()
         sc, rec = self.sc, self.record  # the scenario with its route resolved
-        # SUMO's net for the bridge, read while the master waits for the nodes and the plan (seconds on a big net)
-        self._net_reader = ThreadPoolExecutor(1, thread_name_prefix="read-net") if self.net_file is not None else None
-        net_future = self._net_reader.submit(read_net, self.net_file) if self._net_reader is not None else None
         self.out_dir.mkdir(parents=True, exist_ok=True)
         write_scenario_toml(sc, self.scenario_dir, self.out_dir / "scenario.toml")
         # the bus tells runs apart by run id plus a random suffix: two runs of one scenario are still two runs
@@ -286,9 +280,8 @@ class Master:
         self.state = self.vehicle.state
         rec.initial_energy_J = float(self.state.energy_J)
         if self.net_file is not None:
-            net = net_future.result()
             self.bridge = SumoBridge(self.net_file, self.grid, sc, scenario_dir=self.scenario_dir,
-                                     out_dir=self.out_dir / "sumo", gui=self.opt.gui, net=net,
+                                     out_dir=self.out_dir / "sumo", gui=self.opt.gui, lanes=rec.lanes,
                                      extra_sumo_args=tuple(self.sumo_material.sumo_args() if self.sumo_material
                                                            else ()))
             self.bridge.start(path.xy, self.state, route_edges=plan.route_edges)
@@ -475,7 +468,6 @@ class Master:
                    self._write_traffic,
                    lambda: self.transport.close(),
                    lambda: self.bridge and self.bridge.close(),
-                   lambda: self._net_reader and self._net_reader.shutdown(wait=False, cancel_futures=True),
                    lambda: self.vehicle and self.vehicle.close()):
             try:
                 fn()

@@ -16,8 +16,8 @@ from typing import Any, ClassVar
 import numpy as np
 
 from cosim.errors import missing_package
+from cosim.lane_cache import cached_lane_network
 from cosim.scenario import Scenario
-from cosim.traffic.demand import crossing_walks
 from cosim.traffic.display import require_display
 from cosim.traffic.ego_in_sumo import EgoInSumo
 from cosim.traffic.link_facts import LinkWatch
@@ -25,10 +25,11 @@ from cosim.traffic.scripted_walkers import ScriptedWalkers
 from cosim.traffic.snapshot import TrafficWatch
 from cosim.traffic.sumo_command import SumoError, sumo_command
 from cosim.traffic.sumo_demand import SumoDemand
+from cosim.traffic.sumo_net_facts import CrossingsView, car_lane_midpoints, lane_matcher, trip_edges
 from cosim.traffic.sumo_types import EGO_ID, add_vehicle_types, traci_exception
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
-from cosim.world.net_lanes import LaneMatcher, largest_component_edges, read_net
+from cosim.world.lane_network import LaneNetwork
 from cosim.world.state import TrafficSnapshot, VehicleState
 
 #: below this share of car lanes on drivable grid cells, grid and net are from different maps
@@ -42,8 +43,13 @@ class SumoBridge:
 
     def __init__(self, net_file: str | Path, grid: OccupancyGrid, scenario: Scenario, *,
                  scenario_dir: Path | None = None, out_dir: Path | None = None, gui: bool = False,
-                 use_subscriptions: bool = True, extra_sumo_args: tuple[str, ...] = (), net: Any = None):
-        """``net``: the sumolib net of ``net_file`` when the caller has read it already (e.g. while waiting)."""
+                 use_subscriptions: bool = True, extra_sumo_args: tuple[str, ...] = (),
+                 lanes: LaneNetwork | None = None):
+        """``lanes``: the car lanes of ``net_file`` when the caller has them (else from the lane cache).
+
+        The net itself is not parsed here: what the bridge needs of it beyond the car lanes is asked of
+        the running SUMO (``sumo_net_facts.py``), which holds the net already.
+        """
         self.net_file = Path(net_file)
         if not self.net_file.is_file():
             raise SumoError(f"SUMO net {self.net_file} not found: build it with `cosim import osm|drawing`")
@@ -59,8 +65,7 @@ class SumoBridge:
         self.seed = int(scenario.simulation.seed)
         self.api: Any = None
         self._running = False
-        self._net = None
-        self._given_net = net
+        self._lanes = lanes
         self._time_offset_s = 0.0
         # light zones: grid zone index -> (tls id, link index)
         self.light_links: dict[int, tuple[str, int]] = {
@@ -110,8 +115,8 @@ class SumoBridge:
         api = self._open_api()
         if api.__name__ == "libsumo" and SumoBridge._active is None and api.simulation.isLoaded():
             api.close()  # an orphan left by code that never closed its SUMO: no bridge owns it
-        self._net = self._given_net if self._given_net is not None else read_net(self.net_file)
-        self._given_net = None
+        if self._lanes is None:
+            self._lanes = cached_lane_network(self.net_file)
         cmd = self._sumo_command()
         try:
             api.start(cmd)
@@ -136,11 +141,10 @@ class SumoBridge:
                 raise SumoError(f"grid light zone {zi} names traffic light {tls!r}, which {self.net_file} "
                                 "does not have: re-import the map so grid and net match")
         add_vehicle_types(api, ego_length_m=self.ego_length_m, ego_width_m=self.ego_width_m)
-        big = largest_component_edges(self._net)
-        trip_edges = [e.getID() for e in big]
-        self._demand = SumoDemand(api, rng, trip_edges, np.array([e.getLength() for e in big], float),
-                                  crossing_walks(self._net), self.scenario.traffic)
-        self._walkers.attach(api, trip_edges[0] if trip_edges else "")
+        trips, trip_lengths_m = trip_edges(api, self._lanes)
+        crossings = CrossingsView(api)
+        self._demand = SumoDemand(api, rng, trips, trip_lengths_m, crossings.crossing_walks(), self.scenario.traffic)
+        self._walkers.attach(api, trips[0] if trips else "")
         self._watch = TrafficWatch(api, self.light_links, self.use_subscriptions)
         self._watch.subscribe()
         # warm-up: other traffic first, then the ego at run time 0
@@ -150,10 +154,10 @@ class SumoBridge:
             api.simulation.step()
             self._track_departures()
         self._time_offset_s = api.simulation.getTime()
-        self._ego = EgoInSumo(api, LaneMatcher(self._net), front_offset_m=self.ego_front_offset_m,
-                              fallback_edges=trip_edges, net_name=str(self.net_file))
+        self._ego = EgoInSumo(api, lane_matcher(self._lanes), front_offset_m=self.ego_front_offset_m,
+                              fallback_edges=trips, net_name=str(self.net_file))
         self._ego.edges = self._ego.route_of_plan(route_edges) or self._ego.route_along(ego_path_xy, ego_state)
-        self._links = LinkWatch(api, self._net)
+        self._links = LinkWatch(api, crossings)
         self._ego.insert(ego_state)
         if self.gui:
             try:
@@ -164,15 +168,10 @@ class SumoBridge:
 
     def _check_frames(self) -> None:
         """Grid and net must share one frame: most car lanes run over drivable cells."""
-        mids = []
-        for e in self._net.getEdges():
-            for lane in e.getLanes():
-                if lane.allows("passenger"):
-                    shp = np.asarray(lane.getShape(), float)
-                    mids.append(shp[len(shp) // 2] if len(shp) > 2 else shp.mean(axis=0))
-        if not mids:
+        mids = car_lane_midpoints(self._lanes)
+        if not len(mids):
             raise SumoError(f"{self.net_file} has no lane a passenger car may use")
-        mids = np.asarray(mids)[:: max(1, len(mids) // 300)]
+        mids = mids[:: max(1, len(mids) // 300)]
         on_road = float(np.mean(self.grid.lookup(mids) != Code.OFF_ROAD))
         if on_road < MIN_LANES_ON_GRID_ROAD:
             raise SumoError(

@@ -67,9 +67,6 @@ def car_edge_bounds(net, margin_m: float = GRID_MARGIN_M) -> tuple[float, float,
 
 def largest_component_edges(net) -> list:
     """Vehicle edges of the largest strongly connected set (by length): where random trips can run."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     edges = car_edges(net)
     if not edges:
         return []
@@ -81,12 +78,19 @@ def largest_component_edges(net) -> list:
                                                 for c in conns):
                 rows.append(index[e.getID()])
                 cols.append(index[to_edge.getID()])
-    n = len(edges)
+    keep = largest_strong_component(len(edges), rows, cols, np.array([e.getLength() for e in edges]))
+    return [e for e, k in zip(edges, keep) if k]
+
+
+def largest_strong_component(n: int, rows: list[int], cols: list[int], weights: np.ndarray) -> np.ndarray:
+    """(n,) bool: the nodes of the strongly connected set of largest total weight (edges rows[i] -> cols[i])."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
     adj = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n)).tocsr()
     _, labels = connected_components(adj, directed=True, connection="strong")
-    lengths = np.array([e.getLength() for e in edges])
-    best = int(np.argmax(np.bincount(labels, weights=lengths)))
-    return [e for e, lab in zip(edges, labels) if lab == best]
+    best = int(np.argmax(np.bincount(labels, weights=np.asarray(weights, float))))
+    return labels == best
 
 
 def net_georeference(net) -> dict[str, Any] | None:
@@ -114,18 +118,31 @@ class LaneMatcher:
     """
 
     def __init__(self, net, max_heading_error_rad: float = 1.0, max_distance_m: float = 8.0):
+        self._build([(e.getID(), [np.asarray(lane.getShape(), dtype=float) for lane in e.getLanes()
+                                  if is_car_lane(lane)]) for e in car_edges(net, internal=False)],
+                    max_heading_error_rad, max_distance_m)
+
+    @classmethod
+    def from_shapes(cls, edges: list[tuple[str, list[np.ndarray]]], max_heading_error_rad: float = 1.0,
+                    max_distance_m: float = 8.0) -> "LaneMatcher":
+        """From (edge id, its car lanes' centre lines) in the net's order, e.g. the cached LaneNetwork's."""
+        matcher = cls.__new__(cls)
+        matcher._build(edges, max_heading_error_rad, max_distance_m)
+        return matcher
+
+    def _build(self, edges: list[tuple[str, list[np.ndarray]]], max_heading_error_rad: float,
+               max_distance_m: float) -> None:
         starts, ends, owner = [], [], []
         self.edge_ids: list[str] = []
-        for e in car_edges(net, internal=False):
+        for edge_id, shapes in edges:
             k = len(self.edge_ids)
-            self.edge_ids.append(e.getID())
-            for lane in e.getLanes():
-                if is_car_lane(lane):
-                    shp = np.asarray(lane.getShape(), dtype=float)
-                    if len(shp) >= 2:
-                        starts.append(shp[:-1])
-                        ends.append(shp[1:])
-                        owner.append(np.full(len(shp) - 1, k))
+            self.edge_ids.append(edge_id)
+            for shp in shapes:
+                shp = np.asarray(shp, dtype=float)[:, :2]
+                if len(shp) >= 2:
+                    starts.append(shp[:-1])
+                    ends.append(shp[1:])
+                    owner.append(np.full(len(shp) - 1, k))
         if not starts:
             raise CosimError("the SUMO net has no car lanes to match a path onto")
         self.a = np.concatenate(starts)
