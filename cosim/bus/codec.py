@@ -29,6 +29,8 @@ _EXT_TUPLE = 3
 _EXT_NPSCALAR = 4
 
 _REGISTRY: dict[str, type] = {}
+#: types registered by name, imported when a message first carries one (a node loads only the parts it runs)
+_LAZY: dict[str, tuple[str, str]] = {}
 
 
 class CodecError(CosimError):
@@ -53,7 +55,28 @@ def register_type(cls: type) -> type:
     return cls
 
 
+def register_lazy(module: str, qualname: str) -> None:
+    """Allow ``module.qualname`` over the bus without importing its module now: it is imported (and
+    registered) when a message first carries that type. Only names registered here are ever imported."""
+    _LAZY[f"{module}.{qualname}"] = (module, qualname)
+
+
+def _registered(key: str) -> type | None:
+    cls = _REGISTRY.get(key)
+    if cls is None and key in _LAZY:
+        import importlib
+
+        module, qualname = _LAZY[key]
+        obj: Any = importlib.import_module(module)
+        for part in qualname.split("."):
+            obj = getattr(obj, part)
+        cls = register_type(obj)
+    return cls
+
+
 def registered_types() -> dict[str, type]:
+    for key in list(_LAZY):
+        _registered(key)
     return dict(_REGISTRY)
 
 
@@ -100,7 +123,7 @@ def _info(cls: type) -> _ClassInfo:
     info = _INFO.get(cls)
     if info is None:
         key = type_key(cls)
-        if _REGISTRY.get(key) is not cls:
+        if _registered(key) is not cls:
             raise CodecError(f"type {key} is not registered for the bus (cosim.bus.codec.register_type)")
         info = _INFO[cls] = _ClassInfo(cls)
     return info
@@ -179,7 +202,7 @@ def _marker(data: bytes) -> _Marker:
         key, version, signature = data.decode().split(";")
     except ValueError:
         raise CodecError("corrupt message (bad type marker)") from None
-    cls = _REGISTRY.get(key)
+    cls = _registered(key)
     if cls is None:
         raise CodecError(f"received unknown message type {key}: the sender runs other code "
                          "(update both sides to the same gnc-cosim version)")

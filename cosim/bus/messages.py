@@ -12,9 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.bus.codec import register_type
-from cosim.control import ControllerState
-from cosim.navigation import CameraDetection, LidarReturns, SensorReadings
+from cosim.bus.codec import register_lazy, register_type
 from cosim.world.grid import OccupancyGrid, Zone
 from cosim.world.lane_network import LaneNetwork
 from cosim.world.state import (ControlCommand, Estimate, EventFlags, JunctionFoe, LinkFacts, ReferencePath,
@@ -35,8 +33,12 @@ ERROR = "error"      # node -> master: the call raised
 
 #: the parts' own types that travel in messages (navigation may not import the bus, so they are registered here)
 for _cls in (LaneNetwork, VehicleState, ReferencePath, TrafficSnapshot, EventFlags, Estimate, ControlCommand, Zone,
-             SensorReadings, CameraDetection, LidarReturns, ControllerState, LinkFacts, JunctionFoe):
+             LinkFacts, JunctionFoe):
     register_type(_cls)
+#: ... and the types of navigation and control by name: a node imports only the part it runs
+for _module, _name in (("cosim.navigation.suite", "SensorReadings"), ("cosim.navigation.grid_sensors", "CameraDetection"),
+                       ("cosim.navigation.grid_sensors", "LidarReturns"), ("cosim.control.controller", "ControllerState")):
+    register_lazy(_module, _name)
 
 
 @register_type

@@ -17,11 +17,11 @@ import numpy as np
 
 from cosim.bus.messages import ControlInput, NodeSetup, PathUpdate, PlanReply, PlanRequest, PoseReset, SensorsInput
 from cosim.bus.node import EchoNode, Node
-from cosim.control import make_controller
 from cosim.errors import CosimError
-from cosim.guidance import plan_route
-from cosim.navigation import SensorSuite, make_estimator
 from cosim.scenario import Scenario, scenario_from_dict
+
+# Each node imports its part when it is set up (not here): a node process loads the part it runs and
+# not the other three (numba, scipy.stats, sumolib are tens of MB each).
 
 
 def grid_of(setup: NodeSetup, node: str):
@@ -42,13 +42,16 @@ class GuidanceNode(Node):
     name = "guidance"
 
     def setup(self, config: NodeSetup) -> Any:
+        from cosim.guidance import plan_route
+
+        self._plan_route = plan_route
         self.scenario = scenario_of(config)
         self.grid = grid_of(config, self.name)
         self.lanes = config.lanes
         return None
 
     def step(self, tick: int, inputs: PlanRequest) -> PlanReply:
-        res = plan_route(self.grid, np.asarray(inputs.checkpoints_xy, float),
+        res = self._plan_route(self.grid, np.asarray(inputs.checkpoints_xy, float),
                                         float(inputs.start_heading_rad), float(inputs.end_heading_rad),
                                         self.scenario.planner, self.scenario.vehicle, lanes=self.lanes,
                                         blocked_lane_ids=tuple(inputs.blocked_lane_ids))
@@ -63,6 +66,8 @@ class SensorsNode(Node):
     name = "sensors"
 
     def setup(self, config: NodeSetup) -> Any:
+        from cosim.navigation.suite import SensorSuite
+
         self.suite = SensorSuite(grid_of(config, self.name), scenario_of(config), path=config.path)
         return None
 
@@ -84,6 +89,8 @@ class NavigationNode(Node):
     def setup(self, config: NodeSetup) -> Any:
         if config.initial_pose is None:
             raise CosimError("navigation node: setup needs initial_pose")
+        from cosim.navigation.estimator import make_estimator
+
         self.estimator = make_estimator(scenario_of(config), initial_pose=tuple(config.initial_pose),
                                             path=config.path)
         return None
@@ -109,6 +116,8 @@ class ControlNode(Node):
     def setup(self, config: NodeSetup) -> Any:
         if config.path is None:
             raise CosimError("control node: setup needs the reference path")
+        from cosim.control import make_controller
+
         self.controller = make_controller(scenario_of(config), config.path, config.stp)
         return None
 

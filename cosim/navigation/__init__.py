@@ -6,15 +6,31 @@
     estimate = est.step(readings)
 """
 
-from cosim.navigation.energy import PathProgress, energy_speed_cap_mps
-from cosim.navigation.estimator import FILTERS, Estimator, EstimatorError, make_estimator
-from cosim.navigation.filters import FastEKF, FilterpyEKF, FilterpyUKF
-from cosim.navigation.footprints import CarGeometry, body_points, camera_points, lidar_points
-from cosim.navigation.gps import BreakupZones, GpsFix, GpsReceiver, points_in_polygon
-from cosim.navigation.grid_sensors import (
-    CAMERA_CODES, INHERENT_THRESHOLDS_M, OBSTACLE_CODES, VEHICLE_CODE, CameraDetection, GridSampler, LidarReturns,
-    inherent_collision, moving_collision)
-from cosim.navigation.suite import SensorReadings, SensorSuite, kidnap_pose, seed_light_colour
+import importlib
+
+#: where each public name lives: a module is imported when one of its names is first asked for, so the
+#: sensors node does not load the estimator's scipy/filterpy nor the navigation node the sensors' numba
+_HOME = {
+    "PathProgress": "energy", "energy_speed_cap_mps": "energy",
+    "FILTERS": "estimator", "Estimator": "estimator", "EstimatorError": "estimator", "make_estimator": "estimator",
+    "FastEKF": "filters", "FilterpyEKF": "filters", "FilterpyUKF": "filters",
+    "CarGeometry": "footprints", "body_points": "footprints", "camera_points": "footprints",
+    "lidar_points": "footprints",
+    "BreakupZones": "gps", "GpsFix": "gps", "GpsReceiver": "gps", "points_in_polygon": "gps",
+    "CAMERA_CODES": "grid_sensors", "INHERENT_THRESHOLDS_M": "grid_sensors", "OBSTACLE_CODES": "grid_sensors",
+    "VEHICLE_CODE": "grid_sensors", "CameraDetection": "grid_sensors", "GridSampler": "grid_sensors",
+    "LidarReturns": "grid_sensors", "inherent_collision": "grid_sensors", "moving_collision": "grid_sensors",
+    "SensorReadings": "suite", "SensorSuite": "suite", "kidnap_pose": "suite", "seed_light_colour": "suite",
+}
+
+
+def __getattr__(name: str):
+    if name in _HOME:
+        value = getattr(importlib.import_module(f"cosim.navigation.{_HOME[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'cosim.navigation' has no attribute {name!r}")
+
 
 __all__ = [
     "BreakupZones", "CAMERA_CODES", "CameraDetection", "CarGeometry", "Estimator", "EstimatorError", "FILTERS",

@@ -146,6 +146,7 @@ def routing_net(lanes: LaneNetwork, connection_usable: np.ndarray | None = None)
     """A sumolib net of the normal car edges and the usable connections, for sumolib's router.
 
     ``connection_usable`` (C,) bool leaves connections out (turnarounds too tight for the car).
+    The lanes get no shapes: the router needs lengths only (shapes cost ~20 MB and 1 s on the 5 km grid).
     """
     from sumolib.net import Net
 
@@ -159,7 +160,6 @@ def routing_net(lanes: LaneNetwork, connection_usable: np.ndarray | None = None)
         for row in lanes.lanes_of_edge(er):
             lane = net.addLane(edge, float(lanes.lane_speed_mps[row]), float(lanes.lane_length_m[row]),
                                float(lanes.lane_width_m[row]), allow=CAR_VCLASS)
-            lane.setShape([tuple(p) + (0.0,) for p in lanes.shape(row)])
             lane_obj[row] = lane
     # junctions: an edge's end node is shared with the start node of every edge it connects to
     for c in np.nonzero(usable)[0]:
