@@ -65,8 +65,18 @@ PROGRESS_WINDOW_M = 20.0
 #: lanes may go around blocks) or the path (sensors), not the whole map
 REMOTE_PLAN_MARGIN_M = 300.0
 REMOTE_SENSE_MARGIN_M = 60.0
+#: ... and a new window when a replan's checkpoints come closer than this to the edge of the one it holds
+REMOTE_REPLAN_INSET_M = 150.0
 #: parts of a tick, timed: master = the loop's own work (progress, replans, zones, the log row)
 COMPONENTS = ("traffic", "sensors", "navigation", "control", "vehicle", "ego", "master")
+
+
+def window_holds(bounds_xy_m: tuple[float, float, float, float], xy: np.ndarray, inset_m: float) -> bool:
+    """Do all points lie inside the window ``bounds_xy_m`` (xmin, ymin, xmax, ymax), ``inset_m`` from its edges?"""
+    xy = np.asarray(xy, float).reshape(-1, 2)
+    x0, y0, x1, y1 = bounds_xy_m
+    return bool(np.all((xy[:, 0] >= x0 + inset_m) & (xy[:, 0] <= x1 - inset_m)
+                       & (xy[:, 1] >= y0 + inset_m) & (xy[:, 1] <= y1 - inset_m)))
 
 
 @dataclass
@@ -171,6 +181,8 @@ class Master:
         self.net_file: Path | None = None
         self.fmu_file: Path | None = None
         self._lanes = None  # the net's LaneNetwork when resolving the route needed it already
+        #: (xmin, ymin, xmax, ymax) of the map window a guidance node elsewhere holds (None: it reads the map)
+        self._guidance_window_m: tuple[float, float, float, float] | None = None
         #: the map's own SUMO route and additional files (`cosim import sumocfg`), loaded on top of the scenario's
         self.sumo_material: SumoMaterial | None = None
         # the parts in this process
@@ -220,7 +232,10 @@ class Master:
     def _grid_for(self, node: str, near_xy: np.ndarray, margin_m: float) -> GridMessage | GridFiles:
         """A node started here opens the map's files; one started elsewhere gets the window near the route."""
         if self.transport.kind == "zenoh" and node in self.sc.transport.external_nodes:
-            return GridMessage.from_grid(self.grid.around(near_xy, margin_m))
+            window = GridMessage.from_grid(self.grid.around(near_xy, margin_m))
+            if node == "guidance":
+                self._guidance_window_m = window.to_grid().bounds_xy_m
+            return window
         return GridFiles(str(self.map_dir.resolve()))
 
     def _set_path(self, tick: int, reply: PlanReply) -> None:
@@ -240,6 +255,14 @@ class Master:
         for w in reply.warnings:
             self.record.warnings.append(f"plan at tick {tick}: {w}")
         return reply
+
+    def _widen_guidance_window(self, tick: int, cps: np.ndarray) -> None:
+        """A guidance node elsewhere holds a window of the map: send it the window around a replan's
+        checkpoints when they leave the one it holds (a kidnapped car, a detour), else the plan is off its map."""
+        if self._guidance_window_m is None or window_holds(self._guidance_window_m, cps, REMOTE_REPLAN_INSET_M):
+            return
+        grid = self._grid_for("guidance", cps, REMOTE_PLAN_MARGIN_M)
+        self.transport.call("guidance", "replace_grid", grid, tick)
 
     def _checkpoint_indices(self, path: ReferencePath, checkpoints: np.ndarray) -> list[int]:
         out = []
@@ -402,6 +425,7 @@ class Master:
             remaining = [self._remaining_checkpoints[-1]]
         cps = np.vstack([[est.x, est.y], np.asarray(remaining, float)])
         try:
+            self._widen_guidance_window(tick, cps)
             reply = self._plan(tick, cps, est.theta, blocked_lane_ids or [])
         except CosimError as e:
             self.transport.check_alive()  # a guidance node that died is the run's failure, not a failed replan

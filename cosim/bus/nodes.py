@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.bus.messages import ControlInput, NodeSetup, PathUpdate, PlanReply, PlanRequest, PoseReset, SensorsInput
+from cosim.bus.messages import ControlInput, GridMessage, NodeSetup, PathUpdate, PlanReply, PlanRequest, PoseReset, SensorsInput
 from cosim.bus.node import EchoNode, Node
 from cosim.errors import CosimError
 from cosim.scenario import Scenario, scenario_from_dict
@@ -58,6 +58,13 @@ class GuidanceNode(Node):
         return PlanReply(path=res.path, metrics=res.metrics.to_json(), warnings=[str(w) for w in res.warnings],
                          checkpoints_skipped=[int(i) for i in res.checkpoints_skipped],
                          route_edges=[str(e) for e in res.extras.get("edges", [])])
+
+    def call(self, op: str, payload: Any) -> Any:
+        if op == "replace_grid" and isinstance(payload, GridMessage):
+            # a node elsewhere holds a window of the map: a replan beyond it comes with the window it needs
+            self.grid = payload.to_grid()
+            return None
+        return super().call(op, payload)
 
 
 class SensorsNode(Node):
