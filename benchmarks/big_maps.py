@@ -186,6 +186,41 @@ def step_plan(scenario_file: Path, repeats: int) -> dict:
             "distance_m": m["distance_m"], "on_road": m["on_road"], "peak_mb": vm_hwm_mb()}
 
 
+def _time_setup_parts() -> dict[str, float]:
+    """Wrap the steps of the master's set-up so each one's wall time adds up under its name (until tick 0)."""
+    import cosim.master as master_mod
+    from cosim.bus.transport import InProcessTransport
+    from cosim.bus.zenoh_bus import ZenohTransport
+    from cosim.traffic.bridge import SumoBridge
+
+    parts: dict[str, float] = {}
+    done = {"tick0": False}
+
+    def timed(label, fn, by_arg=False):
+        def wrapper(*a, **kw):
+            t = time.perf_counter()
+            try:
+                return fn(*a, **kw)
+            finally:
+                if not done["tick0"]:
+                    key = f"{label} {a[1]}" if by_arg else label
+                    parts[key] = parts.get(key, 0.0) + time.perf_counter() - t
+        return wrapper
+
+    master_mod.Master._load_world = timed("load world (grid, lanes, route)", master_mod.Master._load_world)
+    master_mod.cached_lane_network = timed("lane cache", master_mod.cached_lane_network)
+    for cls in (InProcessTransport, ZenohTransport):
+        cls.open = timed("transport open (node spawn + discovery)", cls.open)
+        cls.setup = timed("node setup", cls.setup, by_arg=True)
+    master_mod.Master._plan = timed("first plan (guidance step)", master_mod.Master._plan)
+    master_mod.tuned_stp = timed("stp tuning", master_mod.tuned_stp)
+    master_mod.open_vehicle = timed("vehicle FMU", master_mod.open_vehicle)
+    SumoBridge.start = timed("SUMO bridge start", SumoBridge.start)
+    SumoBridge._setup = timed("  of it bridge set-up (demand, ego, warm-up)", SumoBridge._setup)
+    parts["_done"] = done  # type: ignore[assignment]
+    return parts
+
+
 def step_run(scenario_file: Path, transport: str, out: Path) -> dict:
     from cosim.bus.zenoh_session import free_loopback_endpoint
     from cosim.master import RunOptions, run_scenario
@@ -194,10 +229,12 @@ def step_run(scenario_file: Path, transport: str, out: Path) -> dict:
     sc = load_scenario(scenario_file)
     marks: dict[str, float] = {}
     nodes: dict[str, float] = {}
+    parts = _time_setup_parts()
 
     def observe(master, tick, phase):
         if tick == 0 and phase == "traffic" and "tick0" not in marks:
             marks["tick0"] = time.perf_counter()
+            parts["_done"]["tick0"] = True
         if phase == "end" and tick == RUN_TICKS - 1:
             import psutil
 
@@ -213,7 +250,8 @@ def step_run(scenario_file: Path, transport: str, out: Path) -> dict:
     s = run_scenario(sc, scenario_file.parent, opt).summary
     return {"setup_s": s["setup_wall_time_s"], "to_tick0_s": marks.get("tick0", float("nan")) - t0,
             "ticks": s["ticks"], "tick_mean_us": s.get("tick_mean_us"), "master_peak_mb": vm_hwm_mb(),
-            "nodes_peak_mb": nodes, "plan_time_s": s["plan"]["plan_time_s"], "plan_distance_m": s["plan"]["distance_m"]}
+            "nodes_peak_mb": nodes, "plan_time_s": s["plan"]["plan_time_s"], "plan_distance_m": s["plan"]["distance_m"],
+            "setup_parts_s": {k: round(v, 3) for k, v in parts.items() if k != "_done"}}
 
 
 # ----------------------------------------------------------------------------- the table
@@ -257,6 +295,8 @@ def print_table(results: dict[str, dict]) -> None:
                   f"{ok(above <= GOALS['master_above_libsumo_mb'])}"
                   + (f", zenoh set-up {ok(run['setup_s'] <= GOALS['zenoh_setup_s'])} (<= 3 s)"
                      if label == "zenoh" else ""))
+        for label, run in (("in-process", ip), ("zenoh", zn)):
+            print(f"  set-up parts ({label}): " + ", ".join(f"{k} {v:.2f} s" for k, v in run["setup_parts_s"].items()))
         nodes = zn["nodes_peak_mb"]
         print("  node peaks (zenoh)      " + ", ".join(f"{k} {v:.0f} MB" for k, v in sorted(nodes.items()))
               + f"   {ok(bool(nodes) and max(nodes.values()) <= GOALS['node_mb'])} (<= 300 MB)")

@@ -40,6 +40,13 @@ extra = {"guidance": dict(grid=grid), "sensors": dict(grid=grid, path=path),
 setup = codec.roundtrip(NodeSetup(scenario=scenario_to_dict(sc), scenario_dir=str(sc_file.parent), **extra))
 node = make_node(name)
 node.setup(setup)
+if name == "navigation":  # a tick's readings, decoded as the bus hands them over, and one estimate
+    from cosim.navigation import SensorReadings
+    readings = SensorReadings(tick=0, time_s=0.0, gps_xy=xy[0].copy(), gps_time_s=0.0, compass_rad=0.0,
+                              odometry_increment_m=0.0, visual_heading_increment_rad=0.0, energy_J=1e6,
+                              speed_mps=0.0)
+    est = node.step(0, codec.decode(codec.encode(readings)))
+    assert abs(est.x - xy[0, 0]) < 5.0
 heavy = sorted({m.split(".")[0] for m in sys.modules} & set(sys.argv[2].split(",")))
 stats = "scipy.stats" in sys.modules
 hwm = int([l for l in open("/proc/self/status") if l.startswith("VmHWM")][0].split()[1]) / 1024

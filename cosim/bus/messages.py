@@ -36,8 +36,8 @@ for _cls in (LaneNetwork, VehicleState, ReferencePath, TrafficSnapshot, EventFla
              LinkFacts, JunctionFoe):
     register_type(_cls)
 #: ... and the types of navigation and control by name: a node imports only the part it runs
-for _module, _name in (("cosim.navigation.suite", "SensorReadings"), ("cosim.navigation.grid_sensors", "CameraDetection"),
-                       ("cosim.navigation.grid_sensors", "LidarReturns"), ("cosim.control.controller", "ControllerState")):
+for _module, _name in (("cosim.navigation.readings", "SensorReadings"), ("cosim.navigation.readings", "CameraDetection"),
+                       ("cosim.navigation.readings", "LidarReturns"), ("cosim.control.controller", "ControllerState")):
     register_lazy(_module, _name)
 
 

@@ -141,6 +141,33 @@ class ControlNode(Node):
         return super().call(op, payload)
 
 
+#: what each built-in node imports at set-up (see :func:`preload_part`)
+PART_MODULES: dict[str, tuple[str, ...]] = {
+    "guidance": ("cosim.guidance",), "sensors": ("cosim.navigation.suite",),
+    "navigation": ("cosim.navigation.estimator",), "control": ("cosim.control",)}
+
+
+def preload_part(name: str):
+    """Import a built-in node's part in a background thread (a node process does it at start, so the imports
+    overlap the master's set-up instead of adding to it); the thread, or None for other nodes."""
+    import threading
+
+    modules = PART_MODULES.get(name)
+    if not modules:
+        return None
+
+    def load() -> None:
+        for module in modules:
+            try:
+                importlib.import_module(module)
+            except Exception:  # noqa: BLE001 - the node's set-up imports it again and reports the error
+                return
+
+    thread = threading.Thread(target=load, name=f"preload-{name}", daemon=True)
+    thread.start()
+    return thread
+
+
 #: The built-in nodes by name.
 BUILTIN_NODES: dict[str, type[Node]] = {
     cls.name: cls for cls in (EchoNode, GuidanceNode, SensorsNode, NavigationNode, ControlNode)}

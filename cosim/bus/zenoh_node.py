@@ -26,7 +26,7 @@ from cosim.bus.auth import (REPLIES, REQUESTS, AuthClock, Opener, Replayed, Seal
 from cosim.bus.messages import (CALL, CLOSE, ERROR, PING, PONG, PROTOCOL_VERSION, REPLY, SETUP, STEP, Envelope,
                                 NodeFailure, Ping, Pong)
 from cosim.bus.node import Node
-from cosim.bus.nodes import make_node
+from cosim.bus.nodes import make_node, preload_part
 from cosim.bus.zenoh_session import node_key, open_session, zenoh_module
 from cosim.errors import CosimError, NodeError
 
@@ -342,6 +342,7 @@ def _unverified_envelope(frame: bytes) -> Envelope | None:
 def serve_node(name: str, endpoint: str, secrets: SecretSource | bytes, config_file: str | Path | None = None,
                once: bool = False, parent_pid: int | None = None, zenoh_usrpwd: bool = False) -> int:
     """Serve a node until interrupted (``cosim node NAME --connect ENDPOINT``)."""
+    preload_part(name)  # its imports run while the session opens and the master sets up
     server = NodeServer(name, endpoint, secrets, config_file=config_file, once=once, parent_pid=parent_pid,
                         zenoh_usrpwd=zenoh_usrpwd)
     try:

@@ -18,9 +18,9 @@ _HOME = {
     "lidar_points": "footprints",
     "BreakupZones": "gps", "GpsFix": "gps", "GpsReceiver": "gps", "points_in_polygon": "gps",
     "CAMERA_CODES": "grid_sensors", "INHERENT_THRESHOLDS_M": "grid_sensors", "OBSTACLE_CODES": "grid_sensors",
-    "VEHICLE_CODE": "grid_sensors", "CameraDetection": "grid_sensors", "GridSampler": "grid_sensors",
-    "LidarReturns": "grid_sensors", "inherent_collision": "grid_sensors", "moving_collision": "grid_sensors",
-    "SensorReadings": "suite", "SensorSuite": "suite", "kidnap_pose": "suite", "seed_light_colour": "suite",
+    "VEHICLE_CODE": "grid_sensors", "CameraDetection": "readings", "GridSampler": "grid_sensors",
+    "LidarReturns": "readings", "inherent_collision": "grid_sensors", "moving_collision": "grid_sensors",
+    "SensorReadings": "readings", "SensorSuite": "suite", "kidnap_pose": "suite", "seed_light_colour": "suite",
 }
 
 

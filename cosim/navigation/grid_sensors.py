@@ -11,11 +11,11 @@ detections and flags.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
 
+from cosim.navigation.readings import CameraDetection, LidarReturns  # noqa: F401 - here before readings.py
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
 
@@ -205,33 +205,6 @@ class GridSampler:
         p = self.points_car[self.slices[name]]
         c, s = np.cos(theta), np.sin(theta)
         return np.stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]], axis=-1)
-
-
-@dataclass
-class CameraDetection:
-    """The nearest point of one marked zone (or of the persons) in the camera footprint."""
-
-    code: int
-    distance_m: float          # ahead of the car's front, along the car's axis
-    lateral_m: float           # left positive
-    zone_index: int = 0        # 0 = no zone
-    light: str | None = None   # traffic lights: SUMO's colour letter, lower-cased ('r', 'y', 'g', ...)
-
-
-@dataclass
-class LidarReturns:
-    """Lidar hits this tick: per hit, the distance to the front-centre point and the code hit."""
-
-    distances_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    codes: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.uint8))
-    points_car: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # relative to the front, car frame
-
-    def nearest_m(self, *codes: int) -> float:
-        """Nearest hit among ``codes`` (all solid codes when none given); inf when none."""
-        if not len(self.distances_m):
-            return float("inf")
-        d = self.distances_m if not codes else self.distances_m[np.isin(self.codes, codes)]
-        return float(d.min()) if len(d) else float("inf")
 
 
 _PERSON, _LIGHT = int(Code.PERSON), int(Code.TRAFFIC_LIGHT)

@@ -33,13 +33,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
 
 from cosim.navigation.footprints import CarGeometry, body_points, camera_points, lidar_points
 from cosim.navigation.gps import BreakupZones, GpsReceiver
+from cosim.navigation.readings import SensorReadings
 from cosim.navigation.grid_sensors import (
     VEHICLE_CODE, CameraDetection, GridSampler, LidarReturns, any_contact, camera_detections,
     inherent_collision, lidar_returns, moving_collision)
@@ -215,41 +215,6 @@ def kidnap_pose(scenario: Scenario, tick: int) -> tuple[float, float, float] | N
         if int(round(ev.time_s / dt)) == tick:
             return float(ev.to[0]), float(ev.to[1]), float(wrap_angle(ev.heading_rad))
     return None
-
-
-@dataclass
-class SensorReadings:
-    """Everything the sensors report at one tick (SI; headings rad CCW from +x)."""
-
-    tick: int
-    time_s: float
-    #: GPS fix (x, y) delivered this tick, None when none (breakup, between fixes at a low rate, latency)
-    gps_xy: np.ndarray | None
-    #: time the delivered fix was measured (earlier than time_s under latency); nan without a fix
-    gps_time_s: float
-    compass_rad: float
-    #: length travelled since the previous tick as the wheels count it (with the seed's drift); < 0 reversing
-    odometry_increment_m: float
-    #: heading change since the previous tick from visual odometry
-    visual_heading_increment_rad: float
-    energy_J: float
-    speed_mps: float
-    camera: list[CameraDetection] = field(default_factory=list)
-    lidar: LidarReturns = field(default_factory=LidarReturns)
-    flags: EventFlags = field(default_factory=EventFlags)
-    #: contact episodes so far (a contact counts once, however many ticks it lasts)
-    collisions: int = 0
-    #: consecutive ticks of the current contact (0 when free; the seed aborts at 41)
-    contact_ticks: int = 0
-    #: what the body touches this tick: "road_edge", "vehicle" or "person" ("" when free), and the SUMO id
-    #: of the vehicle or person ("" for the road edge)
-    contact_kind: str = ""
-    contact_other_id: str = ""
-    #: the true pose jumped farther than the car can drive in a tick (a kidnap), so odometry counted nothing;
-    #: from the truth, for the log: the estimator does not read it (it detects kidnaps from the GPS)
-    teleported: bool = False
-    #: cumulative odometry position (the seed's x_odo, y_odo)
-    odometry_xy: tuple[float, float] = (0.0, 0.0)
 
 
 def contact_party(body_codes: np.ndarray, body_pts_car: np.ndarray, x: float, y: float, theta: float,
