@@ -24,6 +24,7 @@ import argparse
 import json
 import math
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -268,6 +269,8 @@ def bench_map(work: Path, name: str, resolution_m: float, reuse: bool = False) -
     r["route"] = child("route", str(work), name)
     sc_file = Path(r["route"]["scenario"])
     r["plan"] = child("plan", str(sc_file))
+    for kind in ("warmup", "inprocess", "zenoh"):  # an earlier run of this script (--reuse) left its runs there
+        shutil.rmtree(work / "runs" / f"{name}-{kind}", ignore_errors=True)
     child("run", str(sc_file), "inprocess", str(work / "runs" / f"{name}-warmup"))  # stp tuning cache, numba
     r["inprocess"] = child("run", str(sc_file), "inprocess", str(work / "runs" / f"{name}-inprocess"))
     r["zenoh"] = child("run", str(sc_file), "zenoh", str(work / "runs" / f"{name}-zenoh"))

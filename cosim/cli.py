@@ -178,6 +178,8 @@ def plan(
     """
     import json
 
+    import numpy as np
+
     from cosim.report.plan_plot import plan_scenario, plan_table, plot_plan, plot_target, write_plan_geojson
     from cosim.report.scenario_check import load_map_of, resolve_scenario_route
     from cosim.scenario import ScenarioError, load_scenario, resolve_scenario_path
@@ -211,7 +213,8 @@ def plan(
         typer.echo(plan_table(figures, f"plan {sc.name} on {grid.name} ({result.mode} mode, "
                                        f"{sc.planner.loss} loss, {len(result.path.checkpoints_xy)} checkpoints)"))
     if plot is not None:
-        out = plot_plan(grid, result, plot_target(plot, sc.name), sc.vehicle.max_speed_kmh, title=f"{sc.name}")
+        out = plot_plan(grid, result, plot_target(plot, sc.name), sc.vehicle.max_speed_kmh, title=f"{sc.name}",
+                        checkpoints_xy=np.asarray(sc.route.checkpoints, float))
         typer.secho(f"plot: {out}", err=True)
     if geojson is not None:
         typer.secho(f"geojson: {write_plan_geojson(grid, result, geojson, sc.name)}", err=True)

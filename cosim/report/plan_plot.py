@@ -27,9 +27,37 @@ def map_image(grid: OccupancyGrid, admissible: np.ndarray | None = None) -> np.n
     return img
 
 
+#: an imported (tiled) map is drawn this far around the route (m): the plot zooms on the route anyway
+PLOT_WINDOW_MARGIN_M = 60.0
+
+
+def plot_window(grid: OccupancyGrid, result: PlanResult,
+                checkpoints_xy: np.ndarray | None = None) -> tuple[OccupancyGrid, np.ndarray | None]:
+    """The grid the plot draws and the safety layer's admissible cells on it.
+
+    A tiled map is never read whole: a grid-mode plan's own search window (the planner's box around
+    ``checkpoints_xy``, where its safety layers are) or else the window around the route.
+    """
+    admissible = result.safety.admissible if result.safety is not None else None
+    if not grid.tiled:
+        return grid, admissible
+    if admissible is not None and checkpoints_xy is not None:
+        from cosim.guidance.planner import GRID_SEARCH_MARGIN_M
+
+        window = grid.around(np.asarray(checkpoints_xy, float).reshape(-1, 2), GRID_SEARCH_MARGIN_M)
+        if window.shape == admissible.shape:
+            return window, admissible
+    path = result.path
+    pts = [path.xy, result.route_xy.reshape(-1, 2)]
+    if path.checkpoints_xy is not None:
+        pts.append(np.asarray(path.checkpoints_xy, float).reshape(-1, 2))
+    return grid.around(np.concatenate(pts), PLOT_WINDOW_MARGIN_M), None
+
+
 def plot_plan(grid: OccupancyGrid, result: PlanResult, out_path: str | Path, max_speed_kmh: float,
-              title: str | None = None, dpi: int = 130) -> Path:
-    """Write the plan plot as a PNG and return its path."""
+              title: str | None = None, dpi: int = 130, checkpoints_xy: np.ndarray | None = None) -> Path:
+    """Write the plan plot as a PNG and return its path (``checkpoints_xy``: the plan's request, so that a
+    grid-mode plan on an imported map is drawn on its own search window with its safety band)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -43,9 +71,9 @@ def plot_plan(grid: OccupancyGrid, result: PlanResult, out_path: str | Path, max
     fig = plt.figure(figsize=(13, 7.5))
     gs = fig.add_gridspec(2, 2, width_ratios=[1.35, 1.0], hspace=0.3, wspace=0.18)
     ax_map = fig.add_subplot(gs[:, 0])
+    grid, admissible = plot_window(grid, result, checkpoints_xy)
     x0, y0, x1, y1 = grid.bounds_xy_m
-    ax_map.imshow(map_image(grid, result.safety.admissible if result.safety is not None else None),
-                  extent=(x0, x1, y0, y1), interpolation="nearest")
+    ax_map.imshow(map_image(grid, admissible), extent=(x0, x1, y0, y1), interpolation="nearest")
     ax_map.plot(result.route_xy[:, 0], result.route_xy[:, 1], color="white", lw=0.6, alpha=0.6,
                 label="lane centre lines" if result.mode == "lanes" else "search route")
     if len(path) > 1:
@@ -177,7 +205,7 @@ def plan_scenario(scenario, scenario_dir: Path | None,
     from cosim.guidance import plan_route
     from cosim.guidance.planner import wants_lanes
     from cosim.scenario import resolve_map_dir, resolve_net_file
-    from cosim.world.lane_network import load_lane_network
+    from cosim.lane_cache import cached_lane_network
 
     if grid is None:
         grid = OccupancyGrid.load(resolve_map_dir(scenario, scenario_dir))
@@ -186,7 +214,7 @@ def plan_scenario(scenario, scenario_dir: Path | None,
     result = plan_route(grid, np.asarray(route.checkpoints, dtype=float).reshape(-1, 2),
                         route.start_heading_rad, route.end_heading_rad,
                         scenario.planner, scenario.vehicle,
-                        lanes=load_lane_network(net_file) if net_file is not None else None)
+                        lanes=cached_lane_network(net_file) if net_file is not None else None)
     return grid, result
 
 

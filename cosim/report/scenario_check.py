@@ -138,6 +138,19 @@ def road_clearance_m(grid: OccupancyGrid) -> np.ndarray:
     return dist * grid.resolution_m
 
 
+#: on an imported (tiled) map, a checkpoint's road clearance and the nearest road point are looked for
+#: this far around it (m): the map is never read whole
+CHECK_WINDOW_MARGIN_M = 100.0
+
+
+def _clearance_near(grid: OccupancyGrid, xy: np.ndarray) -> tuple[OccupancyGrid, np.ndarray | None]:
+    """(the window of a tiled map around ``xy``, its road clearance; None if the window is empty)."""
+    area = grid.around(np.asarray(xy, float), CHECK_WINDOW_MARGIN_M)
+    if area.width == 0 or area.height == 0:
+        return area, None
+    return area, road_clearance_m(area)
+
+
 def _fmt(xy) -> str:
     return f"({float(xy[0]):.2f}, {float(xy[1]):.2f})"
 
@@ -179,22 +192,25 @@ def _check_route(sc: Scenario, grid: OccupancyGrid, rep: CheckReport, graph=None
         return
     codes = grid.lookup(cps)
     inside = grid.contains(cps)
-    clearance = road_clearance_m(grid)
     forbidden = sc.planner.forbidden_distance_m
     if forbidden is None:
         forbidden = 0.5 * sc.vehicle.width_m + sc.planner.position_margin_m
+    whole = None if grid.tiled else road_clearance_m(grid)
     for i, (xy, code, on_map) in enumerate(zip(cps, codes, inside)):
+        area, clearance = (grid, whole) if whole is not None else _clearance_near(grid, xy)
         if not on_map or code == Code.OFF_ROAD:
             if graph is not None:
                 hint = f"; {lane_centre_fix(graph, xy)}"
+            elif clearance is None:
+                hint = "; the map is farther than " + f"{CHECK_WINDOW_MARGIN_M:.0f} m"
             else:
-                near = nearest_cell_xy(grid, xy, clearance >= forbidden)  # inside the road, not at its edge
+                near = nearest_cell_xy(area, xy, clearance >= forbidden)  # inside the road, not at its edge
                 hint = (f"; nearest road point clear of the edge {_fmt(near[0])}, {near[1]:.2f} m away" if near
                         else "; the map has no road wide enough for the car")
             what = "outside the map" if not on_map else "off the road (code 0)"
             rep.errors.append(f"{where}: route.checkpoints[{i}] {_fmt(xy)} is {what}{hint}")
             continue
-        r, c = grid.world_to_cell(xy)
+        r, c = area.world_to_cell(xy)
         if clearance[r, c] < forbidden:
             rep.warnings.append(
                 f"{where}: route.checkpoints[{i}] {_fmt(xy)} is {clearance[r, c]:.2f} m from the road edge, closer "
