@@ -74,6 +74,21 @@ def _street_labels(streets: dict[str, list[str]], lanes, window) -> list[tuple[s
     return out
 
 
+def picture_grid(grid: OccupancyGrid, window: tuple[float, float, float, float] | None
+                 ) -> tuple[OccupancyGrid, tuple[float, float, float, float] | None]:
+    """(grid to draw, window left to crop): a part of an imported map too large to read whole (above
+    :data:`~cosim.world.grid_tiles.WHOLE_READ_LIMIT_CELLS`) is drawn from its overview, read band by band."""
+    from cosim.report.map_render import MAX_IMAGE_SIDE_PX
+    from cosim.world import grid_tiles
+
+    if not grid.tiled:
+        return grid, window
+    r0, r1, c0, c1 = grid.window_cells(*window) if window is not None else (0, grid.height, 0, grid.width)
+    if (r1 - r0) * (c1 - c0) <= grid_tiles.WHOLE_READ_LIMIT_CELLS:
+        return grid, window
+    return grid.overview(MAX_IMAGE_SIDE_PX, window), None
+
+
 def parse_around(around: str, radius_m: float | None) -> tuple[float, float, float, float]:
     """`--around X,Y --radius R` as a window (xmin, ymin, xmax, ymax) in world metres."""
     try:
@@ -132,8 +147,13 @@ def show(target: str, out: str | Path, around: str | None = None, radius_m: floa
             pedestrians_xy_m=np.asarray([p.start for p in sc.events.pedestrians], dtype=float).reshape(-1, 2),
             extra_breakups_xy_m=[np.asarray(z, dtype=float) for z in sc.events.gps_breakup_zones])
     title = f"map {grid.name}" + (f", scenario {sc.name}" if sc is not None else "")
+    drawn, drawn_window = picture_grid(grid, window)
+    if drawn is not grid:
+        warnings.append(f"the picture is an overview: {drawn.resolution_m:.2f} m a cell (the map's "
+                        f"{grid.resolution_m:g} m in blocks, each drawn with its largest code); "
+                        "--around X,Y --radius R shows the cells themselves")
     try:
-        img = render_map(grid, window_xy_m=window, lanes=lanes,
+        img = render_map(drawn, window_xy_m=drawn_window, lanes=lanes,
                          street_labels=_street_labels(streets, lanes, window) if lanes is not None else None,
                          title=title, **kwargs)
         path_out = write_png(out, img)

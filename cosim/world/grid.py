@@ -217,6 +217,35 @@ class OccupancyGrid:
         lo, hi = p.min(axis=0) - margin_m, p.max(axis=0) + margin_m
         return self.window(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
 
+    def overview(self, max_side_cells: int, box_xy_m: tuple[float, float, float, float] | None = None
+                 ) -> "OccupancyGrid":
+        """The grid (or its window ``box_xy_m``) at a coarser resolution, at most ``max_side_cells`` a side: a
+        picture of a large map.
+
+        Each cell is a k x k block of this grid holding the block's largest code (a road a cell wide stays in
+        the picture), with the block's transform. Read a band of k rows at a time, so a tiled map is never
+        held whole. No zone index: an overview is for drawing.
+        """
+        r0, r1, c0, c1 = (self.window_cells(*box_xy_m) if box_xy_m is not None
+                          else (0, self.height, 0, self.width))
+        rows, cols = r1 - r0, c1 - c0
+        k = max(1, math.ceil(max(rows, cols) / max(1, int(max_side_cells))))
+        if k == 1:
+            return self.cell_window(r0, r1, c0, c1)
+        h, w = math.ceil(rows / k), math.ceil(cols / k)
+        out = np.zeros((h, w), np.uint8)
+        band = np.zeros((k, w * k), np.uint8)
+        for i in range(h):
+            a, b = r0 + i * k, min(r1, r0 + (i + 1) * k)
+            band[:] = 0
+            band[:b - a, :cols] = self.codes[a:b, c0:c1]
+            out[i] = band.reshape(k, w, k).max(axis=(0, 2))
+        res = self.resolution_m
+        shift = 0.5 * (k - 1) * res
+        return OccupancyGrid(codes=out, resolution_m=k * res,
+                             origin_xy_m=(self.origin_xy_m[0] + c0 * res + shift, self.origin_xy_m[1] - r0 * res - shift),
+                             name=self.name, zones=self.zones, georeference=self.georeference, source=self.source)
+
     def code_counts(self) -> np.ndarray:
         """Cells per occupancy code (index = code, at least 8 entries)."""
         return np.bincount(np.asarray(self.codes).ravel(), minlength=8)
