@@ -21,6 +21,7 @@ import datetime as _dt
 import sys
 import time
 import uuid
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -181,6 +182,9 @@ class Master:
         self.net_file: Path | None = None
         self.fmu_file: Path | None = None
         self._lanes = None  # the net's LaneNetwork when resolving the route needed it already
+        #: SUMO's load of the net in a thread while guidance plans (Zenoh; see _load_sumo_while_planning)
+        self._sumo_loader: ThreadPoolExecutor | None = None
+        self._sumo_loading: Future | None = None
         #: (xmin, ymin, xmax, ymax) of the map window a guidance node elsewhere holds (None: it reads the map)
         self._guidance_window_m: tuple[float, float, float, float] | None = None
         #: the map's own SUMO route and additional files (`cosim import sumocfg`), loaded on top of the scenario's
@@ -256,6 +260,24 @@ class Master:
             self.record.warnings.append(f"plan at tick {tick}: {w}")
         return reply
 
+    def _load_sumo_while_planning(self) -> None:
+        """Over Zenoh, SUMO loads its net (seconds on a big one) in a thread while the guidance node plans in
+        its own process (libsumo holds the GIL while it loads: the master only waits for the plan meanwhile).
+        In process, SUMO loads when the bridge starts."""
+        if self.bridge is None or self.transport.kind != "zenoh" or self.opt.gui:
+            return
+        self._sumo_loader = ThreadPoolExecutor(1, thread_name_prefix="sumo-load")
+        self._sumo_loading = self._sumo_loader.submit(self.bridge.load)
+
+    def _wait_for_sumo(self) -> None:
+        """The SUMO load started by :meth:`_load_sumo_while_planning` is over (its error, if any, raised)."""
+        loading, self._sumo_loading = self._sumo_loading, None
+        if self._sumo_loader is not None:
+            self._sumo_loader.shutdown(wait=True)
+            self._sumo_loader = None
+        if loading is not None:
+            loading.result()
+
     def _widen_guidance_window(self, tick: int, cps: np.ndarray) -> None:
         """A guidance node elsewhere holds a window of the map: send it the window around a replan's
         checkpoints when they leave the one it holds (a kidnapped car, a detour), else the plan is off its map."""
@@ -276,15 +298,21 @@ class Master:
         sc, rec = self.sc, self.record  # the scenario with its route resolved
         self.out_dir.mkdir(parents=True, exist_ok=True)
         write_scenario_toml(sc, self.scenario_dir, self.out_dir / "scenario.toml")
-        # the bus tells runs apart by run id plus a random suffix: two runs of one scenario are still two runs
-        rec.bus_run_id = f"{rec.run_id}.{uuid.uuid4().hex[:8]}"
-        self.transport.open(rec.bus_run_id, RUN_NODES)
         # the net's car lanes: guidance plans on them (lanes mode), the summary measures the lane offset
         rec.lanes = self._lanes if self._lanes is not None else (
             cached_lane_network(self.net_file) if self.net_file is not None else None)
+        if self.net_file is not None:
+            self.bridge = SumoBridge(self.net_file, self.grid, sc, scenario_dir=self.scenario_dir,
+                                     out_dir=self.out_dir / "sumo", gui=self.opt.gui, lanes=rec.lanes,
+                                     extra_sumo_args=tuple(self.sumo_material.sumo_args() if self.sumo_material
+                                                           else ()))
+        # the bus tells runs apart by run id plus a random suffix: two runs of one scenario are still two runs
+        rec.bus_run_id = f"{rec.run_id}.{uuid.uuid4().hex[:8]}"
+        self.transport.open(rec.bus_run_id, RUN_NODES)
         cps = np.asarray(sc.route.checkpoints, float)
         self.transport.setup("guidance", self._node_setup(self._grid_for("guidance", cps, REMOTE_PLAN_MARGIN_M),
                                                           lanes=rec.lanes if wants_lanes(sc.planner) else None))
+        self._load_sumo_while_planning()
         plan = self._plan(-1, cps, sc.route.start_heading_rad)
         rec.plan_metrics = plan.metrics
         path = plan.path
@@ -302,11 +330,8 @@ class Master:
         self.vehicle = open_vehicle(sc.vehicle, x0, y0, th0, scenario_dir=self.scenario_dir)
         self.state = self.vehicle.state
         rec.initial_energy_J = float(self.state.energy_J)
-        if self.net_file is not None:
-            self.bridge = SumoBridge(self.net_file, self.grid, sc, scenario_dir=self.scenario_dir,
-                                     out_dir=self.out_dir / "sumo", gui=self.opt.gui, lanes=rec.lanes,
-                                     extra_sumo_args=tuple(self.sumo_material.sumo_args() if self.sumo_material
-                                                           else ()))
+        if self.bridge is not None:
+            self._wait_for_sumo()
             self.bridge.start(path.xy, self.state, route_edges=plan.route_edges)
         else:
             rec.warnings.append(f"map {sc.map!r} has no SUMO net (sumo_nets/{Path(sc.map).name}/): "
@@ -491,6 +516,7 @@ class Master:
                    self._write_paths,
                    self._write_traffic,
                    lambda: self.transport.close(),
+                   self._wait_for_sumo,  # a load still running ends before SUMO is closed
                    lambda: self.bridge and self.bridge.close(),
                    lambda: self.vehicle and self.vehicle.close()):
             try:

@@ -99,3 +99,31 @@ def test_starting_the_bridge_holds_no_parse_of_the_net(tmp_path, monkeypatch):
         tracemalloc.stop()
     assert parse_mb > 8.0, parse_mb                       # the parse the bridge no longer makes (~20 MB here)
     assert bridge_mb < 0.25 * parse_mb, (bridge_mb, parse_mb)
+
+
+def test_sumo_loads_first_and_the_bridge_starts_on_it(tmp_path, monkeypatch):
+    """The master loads SUMO while guidance plans (``load``), then starts the bridge on it (``start``)."""
+    from cosim.traffic import SumoError
+
+    monkeypatch.setattr(paths, "RUNS_DIR", tmp_path / "runs")
+    map_dir = write_grid_net_map(tmp_path, "streets", blocks=2, block_m=100.0, resolution_m=1.0)
+    net_file = tmp_path / "sumo_nets" / "streets" / "streets.net.xml"
+    grid, lanes = OccupancyGrid.load(map_dir), cached_lane_network(net_file)
+    start = lanes.shape(lanes.lane_ids.index("A0A1_0"))
+    state = VehicleState(x=float(start[0, 0]), y=float(start[0, 1]), theta=float(np.pi / 2))
+    bridge = SumoBridge(net_file, grid, scenario_from_dict({}), lanes=lanes)
+    try:
+        bridge.load()
+        assert bridge.api.simulation.isLoaded()
+        with pytest.raises(SumoError, match="not running"):
+            bridge.step()                      # loaded is not started: no demand, no ego yet
+        bridge.load()                          # idempotent
+        bridge.start(start, state, route_edges=["A0A1"])
+        assert bridge.ego_route[0] == "A0A1" and bridge.step().time_s == pytest.approx(0.1)
+        with pytest.raises(SumoError, match="already started"):
+            bridge.start(start, state, route_edges=["A0A1"])
+    finally:
+        bridge.close()
+    bridge.start(start, state, route_edges=["A0A1"])   # a closed bridge starts again, as before
+    assert bridge.step().time_s == pytest.approx(0.1)
+    bridge.close()

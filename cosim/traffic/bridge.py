@@ -65,6 +65,7 @@ class SumoBridge:
         self.seed = int(scenario.simulation.seed)
         self.api: Any = None
         self._running = False
+        self._started = False
         self._lanes = lanes
         self._time_offset_s = 0.0
         # light zones: grid zone index -> (tls id, link index)
@@ -101,22 +102,17 @@ class SumoBridge:
             raise missing_package("libsumo", "SUMO traffic") from None
         return libsumo
 
-    def start(self, ego_path_xy: np.ndarray, ego_state: VehicleState, route_edges: list[str] | None = None) -> None:
-        """Start SUMO, add the demand, warm up, and insert the ego.
-
-        Its SUMO route is ``route_edges`` (the planned lane route) when given, else edges matched along
-        ``ego_path_xy`` (grid plans).
-        """
+    def load(self) -> None:
+        """Start SUMO on the net (SUMO's own load of it: seconds on a big net); :meth:`start` then adds the
+        demand and the ego. The master calls it while its nodes start, so the two overlap. Idempotent."""
+        if self.api is not None:
+            return
         if SumoBridge._active is not None and SumoBridge._active is not self:
             raise SumoError("another SumoBridge is running in this process (libsumo runs one SUMO per "
                             "process): close() it first")
-        if self._running:
-            raise SumoError("this SumoBridge is already started")
         api = self._open_api()
         if api.__name__ == "libsumo" and SumoBridge._active is None and api.simulation.isLoaded():
             api.close()  # an orphan left by code that never closed its SUMO: no bridge owns it
-        if self._lanes is None:
-            self._lanes = cached_lane_network(self.net_file)
         cmd = self._sumo_command()
         try:
             api.start(cmd)
@@ -125,7 +121,20 @@ class SumoBridge:
         SumoBridge._active = self
         self.api = api
         self._running = True
+
+    def start(self, ego_path_xy: np.ndarray, ego_state: VehicleState, route_edges: list[str] | None = None) -> None:
+        """Start SUMO (unless :meth:`load` did), add the demand, warm up, and insert the ego.
+
+        Its SUMO route is ``route_edges`` (the planned lane route) when given, else edges matched along
+        ``ego_path_xy`` (grid plans).
+        """
+        if self._started:
+            raise SumoError("this SumoBridge is already started")
+        self.load()
+        self._started = True
         try:
+            if self._lanes is None:
+                self._lanes = cached_lane_network(self.net_file)
             self._setup(np.asarray(ego_path_xy, float).reshape(-1, 2), ego_state, list(route_edges or []))
         except Exception:
             self.close()
@@ -241,7 +250,7 @@ class SumoBridge:
 
     # ------------------------------------------------------------------ step
     def _check_running(self) -> None:
-        if not self._running:
+        if not (self._running and self._started):
             raise SumoError("the SumoBridge is not running: call start() first (or it was closed)")
 
     @property
@@ -282,6 +291,7 @@ class SumoBridge:
                 self.api.close()
             except Exception:  # noqa: BLE001 - closing a dead SUMO must not raise
                 pass
+        self.api, self._started = None, False  # a closed bridge may be started again
         if SumoBridge._active is self:
             SumoBridge._active = None
 
