@@ -4,24 +4,15 @@ whole grid: with the whole-read limit at zero cells (any whole read fails) they 
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
 import cv2
 import pytest
 
-from cosim.cli import main
+from conftest import run_cli
 from cosim.world import grid_tiles
 
 from sumo_helpers import write_grid_net_map
-
-
-def run_cli(monkeypatch, capsys, *args: str) -> tuple[int, str, str]:
-    monkeypatch.setattr(sys, "argv", ["cosim", *args])
-    with pytest.raises(SystemExit) as e:
-        main()
-    out = capsys.readouterr()
-    return int(e.value.code or 0), out.out, out.err
 
 
 @pytest.fixture(scope="module")
