@@ -16,7 +16,6 @@ from typing import Any, ClassVar
 import numpy as np
 
 from cosim.errors import missing_package
-from cosim.lane_cache import cached_lane_network
 from cosim.scenario import Scenario
 from cosim.traffic.display import require_display
 from cosim.traffic.ego_in_sumo import EgoInSumo
@@ -29,7 +28,7 @@ from cosim.traffic.sumo_net_facts import CrossingsView, car_lane_midpoints, lane
 from cosim.traffic.sumo_types import EGO_ID, add_vehicle_types, traci_exception
 from cosim.world.codes import Code
 from cosim.world.grid import OccupancyGrid
-from cosim.world.lane_network import LaneNetwork
+from cosim.world.lane_network import LaneNetwork, load_lane_network
 from cosim.world.state import TrafficSnapshot, VehicleState
 
 #: below this share of car lanes on drivable grid cells, grid and net are from different maps
@@ -45,7 +44,8 @@ class SumoBridge:
                  scenario_dir: Path | None = None, out_dir: Path | None = None, gui: bool = False,
                  use_subscriptions: bool = True, extra_sumo_args: tuple[str, ...] = (),
                  lanes: LaneNetwork | None = None):
-        """``lanes``: the car lanes of ``net_file`` when the caller has them (else from the lane cache).
+        """``lanes``: the car lanes of ``net_file`` when the caller has them (the master: from its lane cache;
+        else they are read from the net file).
 
         The net itself is not parsed here: what the bridge needs of it beyond the car lanes is asked of
         the running SUMO (``sumo_net_facts.py``), which holds the net already.
@@ -133,8 +133,8 @@ class SumoBridge:
         self.load()
         self._started = True
         try:
-            if self._lanes is None:
-                self._lanes = cached_lane_network(self.net_file)
+            if self._lanes is None:  # the master gives them (from its lane cache); else read from the net
+                self._lanes = load_lane_network(self.net_file)
             self._setup(np.asarray(ego_path_xy, float).reshape(-1, 2), ego_state, list(route_edges or []))
         except Exception:
             self.close()
