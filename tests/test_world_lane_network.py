@@ -45,3 +45,28 @@ def test_lane_offset_is_the_distance_to_the_lane_of_the_car_s_direction(lanes):
     assert off[0] == pytest.approx(0.0, abs=1e-9) and off[1] == pytest.approx(0.4)
     y_west = lanes.shape(lanes.lane_ids.index("-r5a_2"))[0, 1]
     assert off[2] == pytest.approx(abs(y_west - (y_east + 0.4)))
+
+
+def test_the_routing_net_shares_a_node_per_junction_and_routes_as_one_with_a_node_per_edge_end(lanes):
+    from sumolib.net import Net
+
+    from cosim.world.net_lanes import CAR_VCLASS
+
+    net = routing_net(lanes)
+    normal = [e for e, internal in zip(lanes.edge_ids, lanes.edge_internal) if not internal]
+    assert len(net.getNodes()) < len(normal)            # two nodes an edge before
+    apart = Net()                                        # every edge its own two nodes: the router ignores them
+    lane_obj = {}
+    for er, eid in enumerate(lanes.edge_ids):
+        if not lanes.edge_internal[er]:
+            edge = apart.addEdge(eid, f"from:{eid}", f"to:{eid}", 1, "", "")
+            for row in lanes.lanes_of_edge(er):
+                lane_obj[row] = apart.addLane(edge, float(lanes.lane_speed_mps[row]), float(lanes.lane_length_m[row]),
+                                              float(lanes.lane_width_m[row]), allow=CAR_VCLASS)
+    for c in range(len(lanes.conn_from_lane)):
+        a, b = lane_obj[int(lanes.conn_from_lane[c])], lane_obj[int(lanes.conn_to_lane[c])]
+        apart.addConnection(a.getEdge(), b.getEdge(), a, b, lanes.conn_dir[c], "", -1, -1, None, None, "M")
+    routes = [(route_edges(net, a, b, 1.0, 2.0), route_edges(apart, a, b, 1.0, 2.0))
+              for a in normal[::3] for b in normal[1::4]]
+    assert sum(1 for r, _ in routes if r is not None and len(r) > 2) >= 20
+    assert all(r == s for r, s in routes)

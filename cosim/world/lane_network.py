@@ -152,21 +152,41 @@ def routing_net(lanes: LaneNetwork, connection_usable: np.ndarray | None = None)
 
     net = Net()
     usable = np.ones(len(lanes.conn_from_lane), bool) if connection_usable is None else connection_usable
+    node = _junction_nodes(lanes, usable)
     lane_obj = {}
     for er, eid in enumerate(lanes.edge_ids):
         if lanes.edge_internal[er]:
             continue
-        edge = net.addEdge(eid, f"from:{eid}", f"to:{eid}", 1, "", "")
+        edge = net.addEdge(eid, f"n{node[2 * er]}", f"n{node[2 * er + 1]}", 1, "", "")
         for row in lanes.lanes_of_edge(er):
             lane = net.addLane(edge, float(lanes.lane_speed_mps[row]), float(lanes.lane_length_m[row]),
                                float(lanes.lane_width_m[row]), allow=CAR_VCLASS)
             lane_obj[row] = lane
-    # junctions: an edge's end node is shared with the start node of every edge it connects to
     for c in np.nonzero(usable)[0]:
         fl, tl = int(lanes.conn_from_lane[c]), int(lanes.conn_to_lane[c])
         a, b = lane_obj[fl], lane_obj[tl]
         net.addConnection(a.getEdge(), b.getEdge(), a, b, lanes.conn_dir[c], "", -1, -1, None, None, "M")
     return net
+
+
+def _junction_nodes(lanes: LaneNetwork, usable: np.ndarray) -> list[int]:
+    """Node number of each edge's start (2 e) and end (2 e + 1): an edge's end is the start of every edge it
+    connects to. The router follows connections only; shared nodes keep the net small (one node a
+    junction instead of two an edge: ~5 MB less on the 5 km grid)."""
+    parent = list(range(2 * len(lanes.edge_ids)))
+
+    def root(a: int) -> int:
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    for c in np.nonzero(usable)[0]:
+        a = root(2 * int(lanes.lane_edge[lanes.conn_from_lane[c]]) + 1)
+        b = root(2 * int(lanes.lane_edge[lanes.conn_to_lane[c]]))
+        if a != b:
+            parent[a] = b
+    return [root(a) for a in range(len(parent))]
 
 
 def route_edges(net, from_edge: str, to_edge: str, from_pos_m: float, to_pos_m: float) -> list[str] | None:
