@@ -1,6 +1,6 @@
 """Maps whose size does not matter: import, plan, set-up and peak memory on a 5 km grid net and an OSM campus.
 
-    .venv/bin/python benchmarks/big_maps.py [--work DIR] [--maps grid5km,montgomery] [--resolution 0.2]
+    .venv/bin/python benchmarks/big_maps.py [--work DIR [--reuse]] [--maps grid5km,montgomery] [--resolution 0.2]
 
 Two maps, both made here under --work (a temporary folder by default):
 
@@ -24,6 +24,7 @@ import argparse
 import json
 import math
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -186,6 +187,41 @@ def step_plan(scenario_file: Path, repeats: int) -> dict:
             "distance_m": m["distance_m"], "on_road": m["on_road"], "peak_mb": vm_hwm_mb()}
 
 
+def _time_setup_parts() -> dict[str, float]:
+    """Wrap the steps of the master's set-up so each one's wall time adds up under its name (until tick 0)."""
+    import cosim.master as master_mod
+    from cosim.bus.transport import InProcessTransport
+    from cosim.bus.zenoh_bus import ZenohTransport
+    from cosim.traffic.bridge import SumoBridge
+
+    parts: dict[str, float] = {}
+    done = {"tick0": False}
+
+    def timed(label, fn, by_arg=False):
+        def wrapper(*a, **kw):
+            t = time.perf_counter()
+            try:
+                return fn(*a, **kw)
+            finally:
+                if not done["tick0"]:
+                    key = f"{label} {a[1]}" if by_arg else label
+                    parts[key] = parts.get(key, 0.0) + time.perf_counter() - t
+        return wrapper
+
+    master_mod.Master._load_world = timed("load world (grid, lanes, route)", master_mod.Master._load_world)
+    master_mod.cached_lane_network = timed("lane cache", master_mod.cached_lane_network)
+    for cls in (InProcessTransport, ZenohTransport):
+        cls.open = timed("transport open (node spawn + discovery)", cls.open)
+        cls.setup = timed("node setup", cls.setup, by_arg=True)
+    master_mod.Master._plan = timed("first plan (guidance step)", master_mod.Master._plan)
+    master_mod.tuned_stp = timed("stp tuning", master_mod.tuned_stp)
+    master_mod.open_vehicle = timed("vehicle FMU", master_mod.open_vehicle)
+    SumoBridge.start = timed("SUMO bridge start", SumoBridge.start)
+    SumoBridge._setup = timed("  of it bridge set-up (demand, ego, warm-up)", SumoBridge._setup)
+    parts["_done"] = done  # type: ignore[assignment]
+    return parts
+
+
 def step_run(scenario_file: Path, transport: str, out: Path) -> dict:
     from cosim.bus.zenoh_session import free_loopback_endpoint
     from cosim.master import RunOptions, run_scenario
@@ -194,10 +230,12 @@ def step_run(scenario_file: Path, transport: str, out: Path) -> dict:
     sc = load_scenario(scenario_file)
     marks: dict[str, float] = {}
     nodes: dict[str, float] = {}
+    parts = _time_setup_parts()
 
     def observe(master, tick, phase):
         if tick == 0 and phase == "traffic" and "tick0" not in marks:
             marks["tick0"] = time.perf_counter()
+            parts["_done"]["tick0"] = True
         if phase == "end" and tick == RUN_TICKS - 1:
             import psutil
 
@@ -213,17 +251,26 @@ def step_run(scenario_file: Path, transport: str, out: Path) -> dict:
     s = run_scenario(sc, scenario_file.parent, opt).summary
     return {"setup_s": s["setup_wall_time_s"], "to_tick0_s": marks.get("tick0", float("nan")) - t0,
             "ticks": s["ticks"], "tick_mean_us": s.get("tick_mean_us"), "master_peak_mb": vm_hwm_mb(),
-            "nodes_peak_mb": nodes, "plan_time_s": s["plan"]["plan_time_s"], "plan_distance_m": s["plan"]["distance_m"]}
+            "nodes_peak_mb": nodes, "plan_time_s": s["plan"]["plan_time_s"], "plan_distance_m": s["plan"]["distance_m"],
+            "setup_parts_s": {k: round(v, 3) for k, v in parts.items() if k != "_done"}}
 
 
 # ----------------------------------------------------------------------------- the table
-def bench_map(work: Path, name: str, resolution_m: float) -> dict:
-    r = {"import": child("import", str(work), name, str(resolution_m))}
+def bench_map(work: Path, name: str, resolution_m: float, reuse: bool = False) -> dict:
+    done = work / "imports" / f"{name}.json"
+    if reuse and done.is_file():  # the map made by an earlier run of this script in the same --work
+        r = {"import": json.loads(done.read_text())}
+    else:
+        r = {"import": child("import", str(work), name, str(resolution_m))}
+        done.parent.mkdir(parents=True, exist_ok=True)
+        done.write_text(json.dumps(r["import"]))
     net_file = work / "sumo_nets" / name / f"{name}.net.xml"
     r["libsumo"] = child("libsumo", str(net_file))
     r["route"] = child("route", str(work), name)
     sc_file = Path(r["route"]["scenario"])
     r["plan"] = child("plan", str(sc_file))
+    for kind in ("warmup", "inprocess", "zenoh"):  # an earlier run of this script (--reuse) left its runs there
+        shutil.rmtree(work / "runs" / f"{name}-{kind}", ignore_errors=True)
     child("run", str(sc_file), "inprocess", str(work / "runs" / f"{name}-warmup"))  # stp tuning cache, numba
     r["inprocess"] = child("run", str(sc_file), "inprocess", str(work / "runs" / f"{name}-inprocess"))
     r["zenoh"] = child("run", str(sc_file), "zenoh", str(work / "runs" / f"{name}-zenoh"))
@@ -251,6 +298,8 @@ def print_table(results: dict[str, dict]) -> None:
                   f"{ok(above <= GOALS['master_above_libsumo_mb'])}"
                   + (f", zenoh set-up {ok(run['setup_s'] <= GOALS['zenoh_setup_s'])} (<= 3 s)"
                      if label == "zenoh" else ""))
+        for label, run in (("in-process", ip), ("zenoh", zn)):
+            print(f"  set-up parts ({label}): " + ", ".join(f"{k} {v:.2f} s" for k, v in run["setup_parts_s"].items()))
         nodes = zn["nodes_peak_mb"]
         print("  node peaks (zenoh)      " + ", ".join(f"{k} {v:.0f} MB" for k, v in sorted(nodes.items()))
               + f"   {ok(bool(nodes) and max(nodes.values()) <= GOALS['node_mb'])} (<= 300 MB)")
@@ -261,6 +310,8 @@ def main() -> int:
     ap.add_argument("--work", type=Path, default=None, help="folder for the maps and runs (default: a temporary one)")
     ap.add_argument("--maps", default="grid5km,montgomery")
     ap.add_argument("--resolution", type=float, default=0.2)
+    ap.add_argument("--reuse", action="store_true",
+                    help="keep the maps an earlier run imported into --work (and report that run's import figures)")
     ap.add_argument("--step", default=None, help=argparse.SUPPRESS)
     ap.add_argument("args", nargs="*", help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -277,7 +328,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="big_maps-") as tmp:
         work = a.work or Path(tmp)
         work.mkdir(parents=True, exist_ok=True)
-        results = {name: bench_map(work, name, a.resolution) for name in a.maps.split(",")}
+        results = {name: bench_map(work, name, a.resolution, a.reuse) for name in a.maps.split(",")}
     print_table(results)
     print(json.dumps(results), file=sys.stderr)
     return 0

@@ -21,7 +21,7 @@ import datetime as _dt
 import sys
 import time
 import uuid
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -54,7 +54,6 @@ from cosim.traffic import SumoBridge
 from cosim.vehicle import open_vehicle, resolve_fmu_path
 from cosim.vehicle.fmu import sweep_stale_unzip_dirs
 from cosim.world.grid import OccupancyGrid, shared_grid
-from cosim.world.net_lanes import read_net
 from cosim.world.sumo_material import SumoMaterial, load_sumo_material
 from cosim.world.state import ControlCommand, Estimate, ReferencePath, TrafficSnapshot, VehicleState
 
@@ -67,8 +66,18 @@ PROGRESS_WINDOW_M = 20.0
 #: lanes may go around blocks) or the path (sensors), not the whole map
 REMOTE_PLAN_MARGIN_M = 300.0
 REMOTE_SENSE_MARGIN_M = 60.0
+#: ... and a new window when a replan's checkpoints come closer than this to the edge of the one it holds
+REMOTE_REPLAN_INSET_M = 150.0
 #: parts of a tick, timed: master = the loop's own work (progress, replans, zones, the log row)
 COMPONENTS = ("traffic", "sensors", "navigation", "control", "vehicle", "ego", "master")
+
+
+def window_holds(bounds_xy_m: tuple[float, float, float, float], xy: np.ndarray, inset_m: float) -> bool:
+    """Do all points lie inside the window ``bounds_xy_m`` (xmin, ymin, xmax, ymax), ``inset_m`` from its edges?"""
+    xy = np.asarray(xy, float).reshape(-1, 2)
+    x0, y0, x1, y1 = bounds_xy_m
+    return bool(np.all((xy[:, 0] >= x0 + inset_m) & (xy[:, 0] <= x1 - inset_m)
+                       & (xy[:, 1] >= y0 + inset_m) & (xy[:, 1] <= y1 - inset_m)))
 
 
 @dataclass
@@ -171,9 +180,13 @@ class Master:
         self.map_dir: Path | None = None
         self.grid: OccupancyGrid | None = None
         self.net_file: Path | None = None
-        self._net_reader: ThreadPoolExecutor | None = None
         self.fmu_file: Path | None = None
         self._lanes = None  # the net's LaneNetwork when resolving the route needed it already
+        #: SUMO's load of the net in a thread while guidance plans (Zenoh; see _load_sumo_while_planning)
+        self._sumo_loader: ThreadPoolExecutor | None = None
+        self._sumo_loading: Future | None = None
+        #: (xmin, ymin, xmax, ymax) of the map window a guidance node elsewhere holds (None: it reads the map)
+        self._guidance_window_m: tuple[float, float, float, float] | None = None
         #: the map's own SUMO route and additional files (`cosim import sumocfg`), loaded on top of the scenario's
         self.sumo_material: SumoMaterial | None = None
         # the parts in this process
@@ -223,7 +236,10 @@ class Master:
     def _grid_for(self, node: str, near_xy: np.ndarray, margin_m: float) -> GridMessage | GridFiles:
         """A node started here opens the map's files; one started elsewhere gets the window near the route."""
         if self.transport.kind == "zenoh" and node in self.sc.transport.external_nodes:
-            return GridMessage.from_grid(self.grid.around(near_xy, margin_m))
+            window = GridMessage.from_grid(self.grid.around(near_xy, margin_m))
+            if node == "guidance":
+                self._guidance_window_m = window.to_grid().bounds_xy_m
+            return window
         return GridFiles(str(self.map_dir.resolve()))
 
     def _set_path(self, tick: int, reply: PlanReply) -> None:
@@ -244,6 +260,32 @@ class Master:
             self.record.warnings.append(f"plan at tick {tick}: {w}")
         return reply
 
+    def _load_sumo_while_planning(self) -> None:
+        """Over Zenoh, SUMO loads its net (seconds on a big one) in a thread while the guidance node plans in
+        its own process (libsumo holds the GIL while it loads: the master only waits for the plan meanwhile).
+        In process, SUMO loads when the bridge starts."""
+        if self.bridge is None or self.transport.kind != "zenoh" or self.opt.gui:
+            return
+        self._sumo_loader = ThreadPoolExecutor(1, thread_name_prefix="sumo-load")
+        self._sumo_loading = self._sumo_loader.submit(self.bridge.load)
+
+    def _wait_for_sumo(self) -> None:
+        """The SUMO load started by :meth:`_load_sumo_while_planning` is over (its error, if any, raised)."""
+        loading, self._sumo_loading = self._sumo_loading, None
+        if self._sumo_loader is not None:
+            self._sumo_loader.shutdown(wait=True)
+            self._sumo_loader = None
+        if loading is not None:
+            loading.result()
+
+    def _widen_guidance_window(self, tick: int, cps: np.ndarray) -> None:
+        """A guidance node elsewhere holds a window of the map: send it the window around a replan's
+        checkpoints when they leave the one it holds (a kidnapped car, a detour), else the plan is off its map."""
+        if self._guidance_window_m is None or window_holds(self._guidance_window_m, cps, REMOTE_REPLAN_INSET_M):
+            return
+        grid = self._grid_for("guidance", cps, REMOTE_PLAN_MARGIN_M)
+        self.transport.call("guidance", "replace_grid", grid, tick)
+
     def _checkpoint_indices(self, path: ReferencePath, checkpoints: np.ndarray) -> list[int]:
         out = []
         for cp in checkpoints:
@@ -254,20 +296,23 @@ class Master:
     def setup(self) -> None:
         self._load_world()
         sc, rec = self.sc, self.record  # the scenario with its route resolved
-        # SUMO's net for the bridge, read while the master waits for the nodes and the plan (seconds on a big net)
-        self._net_reader = ThreadPoolExecutor(1, thread_name_prefix="read-net") if self.net_file is not None else None
-        net_future = self._net_reader.submit(read_net, self.net_file) if self._net_reader is not None else None
         self.out_dir.mkdir(parents=True, exist_ok=True)
         write_scenario_toml(sc, self.scenario_dir, self.out_dir / "scenario.toml")
-        # the bus tells runs apart by run id plus a random suffix: two runs of one scenario are still two runs
-        rec.bus_run_id = f"{rec.run_id}.{uuid.uuid4().hex[:8]}"
-        self.transport.open(rec.bus_run_id, RUN_NODES)
         # the net's car lanes: guidance plans on them (lanes mode), the summary measures the lane offset
         rec.lanes = self._lanes if self._lanes is not None else (
             cached_lane_network(self.net_file) if self.net_file is not None else None)
+        if self.net_file is not None:
+            self.bridge = SumoBridge(self.net_file, self.grid, sc, scenario_dir=self.scenario_dir,
+                                     out_dir=self.out_dir / "sumo", gui=self.opt.gui, lanes=rec.lanes,
+                                     extra_sumo_args=tuple(self.sumo_material.sumo_args() if self.sumo_material
+                                                           else ()))
+        # the bus tells runs apart by run id plus a random suffix: two runs of one scenario are still two runs
+        rec.bus_run_id = f"{rec.run_id}.{uuid.uuid4().hex[:8]}"
+        self.transport.open(rec.bus_run_id, RUN_NODES)
         cps = np.asarray(sc.route.checkpoints, float)
         self.transport.setup("guidance", self._node_setup(self._grid_for("guidance", cps, REMOTE_PLAN_MARGIN_M),
                                                           lanes=rec.lanes if wants_lanes(sc.planner) else None))
+        self._load_sumo_while_planning()
         plan = self._plan(-1, cps, sc.route.start_heading_rad)
         rec.plan_metrics = plan.metrics
         path = plan.path
@@ -285,12 +330,8 @@ class Master:
         self.vehicle = open_vehicle(sc.vehicle, x0, y0, th0, scenario_dir=self.scenario_dir)
         self.state = self.vehicle.state
         rec.initial_energy_J = float(self.state.energy_J)
-        if self.net_file is not None:
-            net = net_future.result()
-            self.bridge = SumoBridge(self.net_file, self.grid, sc, scenario_dir=self.scenario_dir,
-                                     out_dir=self.out_dir / "sumo", gui=self.opt.gui, net=net,
-                                     extra_sumo_args=tuple(self.sumo_material.sumo_args() if self.sumo_material
-                                                           else ()))
+        if self.bridge is not None:
+            self._wait_for_sumo()
             self.bridge.start(path.xy, self.state, route_edges=plan.route_edges)
         else:
             rec.warnings.append(f"map {sc.map!r} has no SUMO net (sumo_nets/{Path(sc.map).name}/): "
@@ -409,6 +450,7 @@ class Master:
             remaining = [self._remaining_checkpoints[-1]]
         cps = np.vstack([[est.x, est.y], np.asarray(remaining, float)])
         try:
+            self._widen_guidance_window(tick, cps)
             reply = self._plan(tick, cps, est.theta, blocked_lane_ids or [])
         except CosimError as e:
             self.transport.check_alive()  # a guidance node that died is the run's failure, not a failed replan
@@ -474,8 +516,8 @@ class Master:
                    self._write_paths,
                    self._write_traffic,
                    lambda: self.transport.close(),
+                   self._wait_for_sumo,  # a load still running ends before SUMO is closed
                    lambda: self.bridge and self.bridge.close(),
-                   lambda: self._net_reader and self._net_reader.shutdown(wait=False, cancel_futures=True),
                    lambda: self.vehicle and self.vehicle.close()):
             try:
                 fn()

@@ -15,13 +15,13 @@ from typing import Any
 
 import numpy as np
 
-from cosim.bus.messages import ControlInput, NodeSetup, PathUpdate, PlanReply, PlanRequest, PoseReset, SensorsInput
+from cosim.bus.messages import ControlInput, GridMessage, NodeSetup, PathUpdate, PlanReply, PlanRequest, PoseReset, SensorsInput
 from cosim.bus.node import EchoNode, Node
-from cosim.control import make_controller
 from cosim.errors import CosimError
-from cosim.guidance import plan_route
-from cosim.navigation import SensorSuite, make_estimator
 from cosim.scenario import Scenario, scenario_from_dict
+
+# Each node imports its part when it is set up (not here): a node process loads the part it runs and
+# not the other three (numba, scipy.stats, sumolib are tens of MB each).
 
 
 def grid_of(setup: NodeSetup, node: str):
@@ -42,19 +42,29 @@ class GuidanceNode(Node):
     name = "guidance"
 
     def setup(self, config: NodeSetup) -> Any:
+        from cosim.guidance import plan_route
+
+        self._plan_route = plan_route
         self.scenario = scenario_of(config)
         self.grid = grid_of(config, self.name)
         self.lanes = config.lanes
         return None
 
     def step(self, tick: int, inputs: PlanRequest) -> PlanReply:
-        res = plan_route(self.grid, np.asarray(inputs.checkpoints_xy, float),
+        res = self._plan_route(self.grid, np.asarray(inputs.checkpoints_xy, float),
                                         float(inputs.start_heading_rad), float(inputs.end_heading_rad),
                                         self.scenario.planner, self.scenario.vehicle, lanes=self.lanes,
                                         blocked_lane_ids=tuple(inputs.blocked_lane_ids))
         return PlanReply(path=res.path, metrics=res.metrics.to_json(), warnings=[str(w) for w in res.warnings],
                          checkpoints_skipped=[int(i) for i in res.checkpoints_skipped],
                          route_edges=[str(e) for e in res.extras.get("edges", [])])
+
+    def call(self, op: str, payload: Any) -> Any:
+        if op == "replace_grid" and isinstance(payload, GridMessage):
+            # a node elsewhere holds a window of the map: a replan beyond it comes with the window it needs
+            self.grid = payload.to_grid()
+            return None
+        return super().call(op, payload)
 
 
 class SensorsNode(Node):
@@ -63,6 +73,8 @@ class SensorsNode(Node):
     name = "sensors"
 
     def setup(self, config: NodeSetup) -> Any:
+        from cosim.navigation.suite import SensorSuite
+
         self.suite = SensorSuite(grid_of(config, self.name), scenario_of(config), path=config.path)
         return None
 
@@ -84,6 +96,8 @@ class NavigationNode(Node):
     def setup(self, config: NodeSetup) -> Any:
         if config.initial_pose is None:
             raise CosimError("navigation node: setup needs initial_pose")
+        from cosim.navigation.estimator import make_estimator
+
         self.estimator = make_estimator(scenario_of(config), initial_pose=tuple(config.initial_pose),
                                             path=config.path)
         return None
@@ -109,6 +123,8 @@ class ControlNode(Node):
     def setup(self, config: NodeSetup) -> Any:
         if config.path is None:
             raise CosimError("control node: setup needs the reference path")
+        from cosim.control import make_controller
+
         self.controller = make_controller(scenario_of(config), config.path, config.stp)
         return None
 
@@ -123,6 +139,33 @@ class ControlNode(Node):
         if op == "state":
             return self.controller.state
         return super().call(op, payload)
+
+
+#: what each built-in node imports at set-up (see :func:`preload_part`)
+PART_MODULES: dict[str, tuple[str, ...]] = {
+    "guidance": ("cosim.guidance",), "sensors": ("cosim.navigation.suite",),
+    "navigation": ("cosim.navigation.estimator",), "control": ("cosim.control",)}
+
+
+def preload_part(name: str):
+    """Import a built-in node's part in a background thread (a node process does it at start, so the imports
+    overlap the master's set-up instead of adding to it); the thread, or None for other nodes."""
+    import threading
+
+    modules = PART_MODULES.get(name)
+    if not modules:
+        return None
+
+    def load() -> None:
+        for module in modules:
+            try:
+                importlib.import_module(module)
+            except Exception:  # noqa: BLE001 - the node's set-up imports it again and reports the error
+                return
+
+    thread = threading.Thread(target=load, name=f"preload-{name}", daemon=True)
+    thread.start()
+    return thread
 
 
 #: The built-in nodes by name.
