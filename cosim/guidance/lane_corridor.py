@@ -18,60 +18,67 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from cosim.guidance.safety import admissible_by_erosion
+from cosim.guidance.safety import admissible_u8_by_erosion
 from cosim.world.grid import OccupancyGrid
 
 #: length of centre line per window (m)
 CHUNK_M = 15.0
-#: tile side (cells)
-TILE = 64
+#: tile side (cells), a power of two
+TILE = 128
+_SHIFT = TILE.bit_length() - 1
 
 
 @dataclass
 class TiledBits:
-    """Up to 8 boolean layers of a grid's shape, one bit each, held as the tiles that have a set bit (others 0)."""
+    """Up to 8 boolean layers of a grid's shape, one bit each, held as the tiles that have a set bit (others 0).
+
+    ``slot`` has one row and one column more than the tiles of the grid, and every cell of the grid not in
+    a stored tile (and the row -1 and column -1 off it) points to the last tile of ``cells``, all zero: a
+    lookup is one gather, with no masks for cells off the grid or in no tile.
+    """
 
     shape: tuple[int, int]
-    slot: np.ndarray                # (ceil(H/TILE), ceil(W/TILE)) int32, -1 = no tile
-    tiles: np.ndarray               # (n, TILE, TILE) uint8
+    slot: np.ndarray                # (ceil(H/TILE) + 1, ceil(W/TILE) + 1) int64 tile of each block
+    cells: np.ndarray               # ((n + 1) * TILE * TILE,) uint8, the n tiles then one all-zero tile
 
     def at(self, rows: np.ndarray, cols: np.ndarray, bit: int) -> np.ndarray:
         """Layer ``bit`` at integer cells, False off the grid."""
         h, w = self.shape
-        ok = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
-        out = np.zeros(len(rows), bool)
-        r, c = rows[ok], cols[ok]
-        slot = self.slot[r // TILE, c // TILE]
-        has = slot >= 0
-        vals = np.zeros(len(r), bool)
-        vals[has] = (self.tiles[slot[has], r[has] % TILE, c[has] % TILE] & np.uint8(1 << bit)) != 0
-        out[ok] = vals
-        return out
+        # off the grid by more than a cell is the same as by one: the row -1 or h (column -1 or w) is all zero
+        r = np.clip(rows, -1, h)
+        c = np.clip(cols, -1, w)
+        flat = (self.slot[r >> _SHIFT, c >> _SHIFT] << (2 * _SHIFT)) + ((r & (TILE - 1)) << _SHIFT) + (c & (TILE - 1))
+        return (self.cells[flat] & np.uint8(1 << bit)) != 0
 
 
 class _TileWriter:
     def __init__(self, shape: tuple[int, int]):
         self.shape = shape
-        self.slot = np.full((-(-shape[0] // TILE), -(-shape[1] // TILE)), -1, np.int32)
+        self.slot = np.full((-(-shape[0] // TILE) + 1, -(-shape[1] // TILE) + 1), -1, np.int64)
         self.tiles: list[np.ndarray] = []
 
     def or_window(self, r0: int, c0: int, bits: np.ndarray) -> None:
         r1, c1 = r0 + bits.shape[0], c0 + bits.shape[1]
-        for tr in range(r0 // TILE, (r1 - 1) // TILE + 1):
-            for tc in range(c0 // TILE, (c1 - 1) // TILE + 1):
-                a0, a1 = max(r0, tr * TILE), min(r1, (tr + 1) * TILE)
+        for tr in range(r0 >> _SHIFT, ((r1 - 1) >> _SHIFT) + 1):
+            a0, a1 = max(r0, tr * TILE), min(r1, (tr + 1) * TILE)
+            rows = bits[a0 - r0:a1 - r0]
+            for tc in range(c0 >> _SHIFT, ((c1 - 1) >> _SHIFT) + 1):
                 b0, b1 = max(c0, tc * TILE), min(c1, (tc + 1) * TILE)
-                part = bits[a0 - r0:a1 - r0, b0 - c0:b1 - c0]
-                if self.slot[tr, tc] < 0:
+                part = rows[:, b0 - c0:b1 - c0]
+                k = self.slot[tr, tc]
+                if k < 0:
                     if not part.any():
                         continue
-                    self.slot[tr, tc] = len(self.tiles)
+                    k = self.slot[tr, tc] = len(self.tiles)
                     self.tiles.append(np.zeros((TILE, TILE), np.uint8))
-                self.tiles[self.slot[tr, tc]][a0 - tr * TILE:a1 - tr * TILE, b0 - tc * TILE:b1 - tc * TILE] |= part
+                tile = self.tiles[k][a0 - tr * TILE:a1 - tr * TILE, b0 - tc * TILE:b1 - tc * TILE]
+                np.bitwise_or(tile, part, out=tile)
 
     def done(self) -> TiledBits:
-        tiles = np.stack(self.tiles) if self.tiles else np.zeros((0, TILE, TILE), np.uint8)
-        return TiledBits(shape=self.shape, slot=self.slot, tiles=tiles)
+        n = len(self.tiles)
+        cells = np.concatenate([*(t.ravel() for t in self.tiles), np.zeros(TILE * TILE, np.uint8)])
+        slot = np.where(self.slot < 0, n, self.slot)
+        return TiledBits(shape=self.shape, slot=slot, cells=cells)
 
 
 @dataclass
@@ -121,24 +128,35 @@ def lane_corridor(grid: OccupancyGrid, centre_xy: np.ndarray, corridors_m: list[
     padded = np.vstack([rc_all, rc_all[-1:]])
     lo, hi = np.minimum.reduceat(padded, pairs)[::2], np.maximum.reduceat(padded, pairs)[::2]
     boxes = np.column_stack([lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1]])
-    for k, (i0, i1) in enumerate(spans):
+    # each chunk's corridor half-widths: their largest over the chunk's points, as float32 for the transform
+    per_point = np.column_stack(corridors_m)
+    widest = np.float32(np.maximum.reduceat(np.vstack([per_point, per_point[-1:]]), pairs)[::2])
+    starts = pairs[::2]
+    counts = pairs[1::2] - starts
+    for k in range(n_chunks):
         r0, r1 = max(0, int(boxes[k, 0]) - margin), min(h, int(boxes[k, 1]) + margin + 1)
         c0, c1 = max(0, int(boxes[k, 2]) - margin), min(w, int(boxes[k, 3]) + margin + 1)
         if r0 >= r1 or c0 >= c1:
             continue
-        adm = admissible_by_erosion(grid.codes[r0:r1, c0:c1], res, forbidden_distance_m)
-        # the centre line's cells in the window (all of the route's, so pieces that pass by count too)
-        near = np.nonzero((boxes[:, 1] >= r0) & (boxes[:, 0] < r1) & (boxes[:, 3] >= c0) & (boxes[:, 2] < c1))[0]
+        bits = admissible_u8_by_erosion(grid.codes[r0:r1, c0:c1], res, forbidden_distance_m)   # bit 0
+        # the centre line's cells in the window (all of the route's, so pieces that pass by count too):
+        # the points of the chunks whose box meets it, one range each
         # (a cell listed twice is cleared twice: no need to make the indices unique)
-        cand = rc_all[np.concatenate([np.arange(spans[j][0], spans[j][1] + 1) for j in near])] \
-            if len(near) else rc_all[:0]
+        near = np.nonzero((boxes[:, 1] >= r0) & (boxes[:, 0] < r1) & (boxes[:, 3] >= c0) & (boxes[:, 2] < c1))[0]
+        n_near = counts[near]
+        ends = np.cumsum(n_near)
+        cand = rc_all[np.arange(ends[-1] if len(near) else 0) + np.repeat(starts[near] - ends + n_near, n_near)]
         inside = (cand[:, 0] >= r0) & (cand[:, 0] < r1) & (cand[:, 1] >= c0) & (cand[:, 1] < c1)
         line = np.ones((r1 - r0, c1 - c0), np.uint8)
         line[cand[inside, 0] - r0, cand[inside, 1] - c0] = 0
         # a 5x5 mask is within 2 % of the exact distance: enough for a corridor of tenths of a metre
-        d_centre = cv2.distanceTransform(line, cv2.DIST_L2, cv2.DIST_MASK_5) * np.float32(res)
-        bits = adm.astype(np.uint8)
-        for k, corridor in enumerate(corridors_m):
-            bits |= (adm & (d_centre <= np.float32(corridor[i0:i1 + 1].max()))).astype(np.uint8) << np.uint8(1 + k)
+        d_centre = cv2.distanceTransform(line, cv2.DIST_L2, cv2.DIST_MASK_5)
+        d_centre *= np.float32(res)
+        adm = bits.astype(bool)
+        within = np.empty(bits.shape, bool)
+        for j in range(len(corridors_m)):
+            np.less_equal(d_centre, widest[k, j], out=within)
+            within &= adm
+            bits |= within.view(np.uint8) << np.uint8(1 + j)
         layers.or_window(r0, c0, bits)
     return LaneCorridor(grid=grid, layers=layers.done())

@@ -169,11 +169,16 @@ def admissible_by_erosion(occupancy: np.ndarray, resolution_m: float, forbidden_
     small windows of lanes mode. A forbidden distance on a cell distance (:data:`ERODE_AMBIGUITY`)
     takes the transform.
     """
+    return admissible_u8_by_erosion(occupancy, resolution_m, forbidden_distance_m).view(bool)
+
+
+def admissible_u8_by_erosion(occupancy: np.ndarray, resolution_m: float, forbidden_distance_m: float) -> np.ndarray:
+    """:func:`admissible_by_erosion` as uint8 0/1 (a layer bit as it is, no conversion)."""
     disk = _forbidden_disk(float(resolution_m), float(forbidden_distance_m))
     if disk is None:
-        return safety_layers(occupancy, resolution_m, 0.0, forbidden_distance_m).admissible
-    road = (occupancy != 0).astype(np.uint8)
-    return cv2.erode(road, disk, borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
+        return safety_layers(occupancy, resolution_m, 0.0, forbidden_distance_m).admissible.view(np.uint8)
+    road = (occupancy != 0).view(np.uint8)
+    return cv2.erode(road, disk, borderType=cv2.BORDER_CONSTANT, borderValue=0)
 
 
 def layers_from_safe(safe: np.ndarray, forbidden_distance_m: float, safe_distance_m: float) -> SafetyLayers:
