@@ -80,3 +80,23 @@ def test_the_corridor_erosion_is_the_exact_distance_transform_admissible_layer(s
         for forbidden in (k * 0.2, float(np.sqrt(2.0) * k * 0.2), float(np.sqrt(5.0) * k * 0.2)):
             assert _forbidden_disk(0.2, forbidden) is None
     assert _forbidden_disk(0.2, 0.954) is not None
+
+
+def test_the_spline_curvature_bound_is_never_below_a_sampled_curvature():
+    """A fit whose bound is within the car's limit skips evaluating its curvature: the bound must hold."""
+    from cosim.guidance.smoothing import _ClampedSpline, _SplineSamples
+
+    rng = np.random.default_rng(7)
+    finite = 0
+    for _ in range(400):
+        m = int(rng.integers(3, 12))
+        ctrl = np.cumsum(rng.normal(size=(m, 2)) * rng.uniform(0.2, 10.0), axis=0) + rng.uniform(-2000, 2000, 2)
+        spline = _ClampedSpline(ctrl)
+        bound = spline.curvature_bound()
+        assert _SplineSamples(spline, 0.002).max_curvature <= bound, ctrl
+        finite += bool(np.isfinite(bound))
+    # the junction turn: its bound is finite and within a factor of the samples' curvature
+    spline = _ClampedSpline(TURN_XY[1:6])
+    sampled = _SplineSamples(spline, 0.002).max_curvature
+    assert sampled <= spline.curvature_bound() < 20 * sampled
+    assert finite > 30   # random walks: many turn back, where no bound is finite

@@ -45,8 +45,8 @@ class TiledBits:
         """Layer ``bit`` at integer cells, False off the grid."""
         h, w = self.shape
         # off the grid by more than a cell is the same as by one: the row -1 or h (column -1 or w) is all zero
-        r = np.clip(rows, -1, h)
-        c = np.clip(cols, -1, w)
+        r = np.minimum(np.maximum(rows, -1), h)   # (np.clip's wrapper costs more than the clip here)
+        c = np.minimum(np.maximum(cols, -1), w)
         flat = (self.slot[r >> _SHIFT, c >> _SHIFT] << (2 * _SHIFT)) + ((r & (TILE - 1)) << _SHIFT) + (c & (TILE - 1))
         return (self.cells[flat] & np.uint8(1 << bit)) != 0
 

@@ -47,17 +47,18 @@ def _cross(a: np.ndarray, b: np.ndarray) -> float:
     return float(a[0] * b[1] - a[1] * b[0])
 
 
-class _SplineSamples:
-    """Clamped B-spline (cubic, or lower with few points) through the first and last control points,
-    sampled every ~``step_m``: its points and its largest curvature (1/m), each computed when first asked.
+class _ClampedSpline:
+    """Clamped B-spline (cubic, or lower with few points) through the first and last control points.
+
+    Made once per candidate and sampled at the trial and the dense step (:class:`_SplineSamples`).
     """
 
-    def __init__(self, ctrl: np.ndarray, step_m: float):
+    def __init__(self, ctrl: np.ndarray):
         m = len(ctrl)
-        self._points: np.ndarray | None = None
-        self._kappa: float | None = None
+        self.ctrl = ctrl
+        self.spl: BSpline | None = None
+        self._bound: float | None = None
         if m <= 2:
-            self._points, self._kappa = _dense_line(ctrl, step_m), 0.0
             return
         k = min(3, m - 1)
         # chord-length-averaged interior knots keep the parameter speed even on long and short legs
@@ -69,8 +70,62 @@ class _SplineSamples:
         for i in range(1, k):
             total += u[1 + i:m - k + i]
         knots = np.concatenate([np.zeros(k + 1), total / k, np.ones(k + 1)])
-        self._spl = BSpline.construct_fast(knots, ctrl, k)   # valid knots by construction: skip the checks
-        n = max(8, int(math.ceil(legs.sum() / step_m)) + 1)
+        self.spl = BSpline.construct_fast(knots, ctrl, k)   # valid knots by construction: skip the checks
+        self.length_m = float(legs.sum())
+
+    def curvature_bound(self) -> float:
+        """An upper bound of the curvature (1/m) along the whole spline, from its control points alone.
+
+        On each knot span the first derivative is a convex combination of k derivative control points
+        and the second of k - 1: |r''| is at most their largest norm, and |r'| at least their smallest
+        component along their sum; the curvature |r' x r''| / |r'|^3 is at most |r''| / |r'|^2. Inf
+        where that lower bound of |r'| is not positive.
+        """
+        if self._bound is None:
+            if self.spl is None:
+                self._bound = 0.0
+                return self._bound
+            t, c, k = self.spl.t, self.ctrl, self.spl.k
+            m = len(c)
+            n = m - k   # knot spans
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                d1 = (c[1:] - c[:-1]) * (k / (t[k + 1:m + k] - t[1:m]))[:, None]
+                d2 = (d1[1:] - d1[:-1]) * ((k - 1) / (t[k + 1:m + k - 1] - t[2:m]))[:, None]
+                # span j: first derivative within d1[j .. j+k-1], second within d2[j .. j+k-2]
+                accel = np.hypot(d2[:, 0], d2[:, 1])
+                most_accel = accel[:n].copy()
+                for a in range(1, k - 1):
+                    np.maximum(most_accel, accel[a:a + n], out=most_accel)
+                axis = d1[:n] + d1[1:n + 1]
+                for a in range(2, k):
+                    axis += d1[a:a + n]
+                least = d1[:n, 0] * axis[:, 0] + d1[:n, 1] * axis[:, 1]
+                for a in range(1, k):
+                    np.minimum(least, d1[a:a + n, 0] * axis[:, 0] + d1[a:a + n, 1] * axis[:, 1], out=least)
+                # |r'| >= least / |axis| on the span, so |r''| / |r'|^2 <= most_accel * |axis|^2 / least^2
+                if not (least > 0).all():
+                    bound = math.inf
+                else:
+                    bound = (most_accel * (axis[:, 0] ** 2 + axis[:, 1] ** 2) / least ** 2).max()
+            self._bound = float(bound) if np.isfinite(bound) else math.inf
+        return self._bound
+
+
+class _SplineSamples:
+    """A :class:`_ClampedSpline` sampled every ~``step_m``: its points and its largest curvature (1/m),
+    each computed when first asked.
+    """
+
+    def __init__(self, spline: _ClampedSpline | np.ndarray, step_m: float):
+        if not isinstance(spline, _ClampedSpline):
+            spline = _ClampedSpline(spline)
+        self._points: np.ndarray | None = None
+        self._kappa: float | None = None
+        if spline.spl is None:
+            self._points, self._kappa = _dense_line(spline.ctrl, step_m), 0.0
+            return
+        self._spl = spline.spl
+        n = max(8, int(math.ceil(spline.length_m / step_m)) + 1)
         self._tt = np.linspace(0.0, 1.0, n)
 
     @property
@@ -205,6 +260,7 @@ class _Ladder:
                  even_legs_m: tuple[float, ...] = ()):
         self._made = _candidates(ctrl, even_legs_m)
         self._ctrl: list[np.ndarray] = []
+        self._spline: dict[int, _ClampedSpline] = {}
         self._trial: dict[int, _SplineSamples] = {}
         self._dense: dict[int, _SplineSamples] = {}
         self.dense_step_m, self.trial_step_m = dense_step_m, trial_step_m
@@ -220,14 +276,24 @@ class _Ladder:
             yield i
             i += 1
 
+    def spline(self, i: int) -> _ClampedSpline:
+        if i not in self._spline:
+            self._spline[i] = _ClampedSpline(self._ctrl[i])
+        return self._spline[i]
+
+    def within(self, i: int, max_curvature: float) -> bool:
+        """Whether candidate ``i``'s curvature bound is within ``max_curvature`` (with room for the samples'
+        rounding): then its samples are too, and their curvature need not be evaluated."""
+        return self.spline(i).curvature_bound() * (1.0 + 1e-6) + 1e-9 <= max_curvature
+
     def trial(self, i: int) -> _SplineSamples:
         if i not in self._trial:
-            self._trial[i] = _SplineSamples(self._ctrl[i], self.trial_step_m)
+            self._trial[i] = _SplineSamples(self.spline(i), self.trial_step_m)
         return self._trial[i]
 
     def dense(self, i: int) -> _SplineSamples:
         if i not in self._dense:
-            self._dense[i] = _SplineSamples(self._ctrl[i], self.dense_step_m)
+            self._dense[i] = _SplineSamples(self.spline(i), self.dense_step_m)
         return self._dense[i]
 
 
@@ -235,6 +301,9 @@ def _fit_cluster(ctrl: np.ndarray, admissible_of, max_curvature: float, dense_st
                  trial_step_m: float = TRIAL_STEP_M, ladder: _Ladder | None = None,
                  least_curved: bool = False) -> tuple[np.ndarray, bool, float] | None:
     """The loosest fit that stays admissible and within max_curvature: (points, too curved, curvature) or None.
+
+    The curvature is the samples' largest, or for a fit within the bound an upper bound of it
+    (:meth:`_ClampedSpline.curvature_bound`).
 
     Candidates from loose to tight: the control polygon as it is, then at each
     leg length of :data:`TIGHTEN_STEPS_M` with its corners merged, then as it
@@ -249,14 +318,16 @@ def _fit_cluster(ctrl: np.ndarray, admissible_of, max_curvature: float, dense_st
     for i in ladder:
         trial = ladder.trial(i)
         # with a fallback in hand only a fit within the bound can win (least_curved: or a less curved one)
-        if fallback is not None and trial.max_curvature > max_curvature and (
-                not least_curved or trial.max_curvature >= fallback[3]):
+        if fallback is not None and not ladder.within(i, max_curvature) and trial.max_curvature > max_curvature \
+                and (not least_curved or trial.max_curvature >= fallback[3]):
             continue
         if not admissible_of(trial.points).all():
             continue
         dense = ladder.dense(i)
         if not admissible_of(dense.points).all():
             continue
+        if ladder.within(i, max_curvature):
+            return dense.points, False, ladder.spline(i).curvature_bound()
         if dense.max_curvature <= max_curvature:
             return dense.points, False, dense.max_curvature
         if fallback is None or (least_curved and dense.max_curvature < fallback[2]):
