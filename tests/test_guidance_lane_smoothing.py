@@ -100,3 +100,29 @@ def test_the_spline_curvature_bound_is_never_below_a_sampled_curvature():
     sampled = _SplineSamples(spline, 0.002).max_curvature
     assert sampled <= spline.curvature_bound() < 20 * sampled
     assert finite > 30   # random walks: many turn back, where no bound is finite
+
+
+@pytest.mark.parametrize("shape", [(300, 257), (256, 384)])
+def test_the_corridor_tiles_read_back_what_was_written_and_nothing_off_the_grid(shape):
+    from cosim.guidance.lane_corridor import TILE, _TileWriter
+
+    rng = np.random.default_rng(3)
+    h, w = shape
+    full = np.zeros(shape, np.uint8)
+    writer = _TileWriter(shape)
+    for _ in range(12):
+        r0, c0 = int(rng.integers(0, h - 40)), int(rng.integers(0, w - 40))
+        r1, c1 = min(h, r0 + int(rng.integers(1, 150))), min(w, c0 + int(rng.integers(1, 150)))
+        bits = rng.integers(0, 16, (r1 - r0, c1 - c0)).astype(np.uint8)
+        full[r0:r1, c0:c1] |= bits
+        writer.or_window(r0, c0, bits)
+    layers = writer.done()
+    rows = rng.integers(-3 * TILE, h + 3 * TILE, 20000)
+    cols = rng.integers(-3 * TILE, w + 3 * TILE, 20000)
+    on = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
+    for bit in range(4):
+        want = np.zeros(len(rows), bool)
+        want[on] = (full[rows[on], cols[on]] >> bit) & 1 == 1
+        assert np.array_equal(layers.at(rows, cols, bit), want)
+        inside = np.nonzero(on)[0][:500]
+        assert np.array_equal(layers.at(rows[inside], cols[inside], bit), want[inside])   # no clipping needed

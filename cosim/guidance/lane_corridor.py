@@ -32,29 +32,42 @@ _SHIFT = TILE.bit_length() - 1
 class TiledBits:
     """Up to 8 boolean layers of a grid's shape, one bit each, held as the tiles that have a set bit (others 0).
 
-    ``slot`` has one row and one column more than the tiles of the grid, and every cell of the grid not in
-    a stored tile (and the row -1 and column -1 off it) points to the last tile of ``cells``, all zero: a
-    lookup is one gather, with no masks for cells off the grid or in no tile.
+    ``slot`` is the tile table with a row and a column of padding on each side, flattened: every block of
+    the grid with no stored tile, and the blocks of the rows and columns next to the grid, point to the
+    last tile of ``cells``, all zero. A lookup is two gathers, with no masks for cells off the grid or in
+    no tile.
     """
 
     shape: tuple[int, int]
-    slot: np.ndarray                # (ceil(H/TILE) + 1, ceil(W/TILE) + 1) int64 tile of each block
+    slot: np.ndarray                # ((ceil(H/TILE) + 2) * (ceil(W/TILE) + 2),) int64 tile of each block
+    slot_cols: int                  # ceil(W/TILE) + 2, the padded table's row length
     cells: np.ndarray               # ((n + 1) * TILE * TILE,) uint8, the n tiles then one all-zero tile
 
     def at(self, rows: np.ndarray, cols: np.ndarray, bit: int) -> np.ndarray:
         """Layer ``bit`` at integer cells, False off the grid."""
         h, w = self.shape
+        r, c = rows, cols
         # off the grid by more than a cell is the same as by one: the row -1 or h (column -1 or w) is all zero
-        r = np.minimum(np.maximum(rows, -1), h)   # (np.clip's wrapper costs more than the clip here)
-        c = np.minimum(np.maximum(cols, -1), w)
-        flat = (self.slot[r >> _SHIFT, c >> _SHIFT] << (2 * _SHIFT)) + ((r & (TILE - 1)) << _SHIFT) + (c & (TILE - 1))
-        return (self.cells[flat] & np.uint8(1 << bit)) != 0
+        if len(r) and (r.min() < -1 or r.max() > h or c.min() < -1 or c.max() > w):
+            r = np.minimum(np.maximum(r, -1), h)   # (np.clip's wrapper costs more than the clip here)
+            c = np.minimum(np.maximum(c, -1), w)
+        block = r >> _SHIFT
+        block *= self.slot_cols
+        block += c >> _SHIFT
+        block += self.slot_cols + 1   # the padding row and column before the grid
+        flat = self.slot.take(block)
+        flat <<= 2 * _SHIFT
+        flat += (r & (TILE - 1)) << _SHIFT
+        flat += c & (TILE - 1)
+        vals = self.cells.take(flat)
+        vals &= np.uint8(1 << bit)
+        return vals != 0
 
 
 class _TileWriter:
     def __init__(self, shape: tuple[int, int]):
         self.shape = shape
-        self.slot = np.full((-(-shape[0] // TILE) + 1, -(-shape[1] // TILE) + 1), -1, np.int64)
+        self.slot = np.full((-(-shape[0] // TILE), -(-shape[1] // TILE)), -1, np.int64)
         self.tiles: list[np.ndarray] = []
 
     def or_window(self, r0: int, c0: int, bits: np.ndarray) -> None:
@@ -77,8 +90,10 @@ class _TileWriter:
     def done(self) -> TiledBits:
         n = len(self.tiles)
         cells = np.concatenate([*(t.ravel() for t in self.tiles), np.zeros(TILE * TILE, np.uint8)])
-        slot = np.where(self.slot < 0, n, self.slot)
-        return TiledBits(shape=self.shape, slot=slot, cells=cells)
+        rows, cols = self.slot.shape
+        slot = np.full((rows + 2, cols + 2), n, np.int64)
+        slot[1:-1, 1:-1] = np.where(self.slot < 0, n, self.slot)
+        return TiledBits(shape=self.shape, slot=slot.ravel(), slot_cols=cols + 2, cells=cells)
 
 
 @dataclass
