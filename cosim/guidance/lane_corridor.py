@@ -146,24 +146,31 @@ def lane_corridor(grid: OccupancyGrid, centre_xy: np.ndarray, corridors_m: list[
     # each chunk's corridor half-widths: their largest over the chunk's points, as float32 for the transform
     per_point = np.column_stack(corridors_m)
     widest = np.float32(np.maximum.reduceat(np.vstack([per_point, per_point[-1:]]), pairs)[::2])
-    starts = pairs[::2]
-    counts = pairs[1::2] - starts
+    # every window, and which chunks' boxes meet it: a window looks for centre-line cells in those only
+    win_r0, win_r1 = np.maximum(0, boxes[:, 0] - margin), np.minimum(h, boxes[:, 1] + margin + 1)
+    win_c0, win_c1 = np.maximum(0, boxes[:, 2] - margin), np.minimum(w, boxes[:, 3] + margin + 1)
+    meets = ((boxes[None, :, 1] >= win_r0[:, None]) & (boxes[None, :, 0] < win_r1[:, None])
+             & (boxes[None, :, 3] >= win_c0[:, None]) & (boxes[None, :, 2] < win_c1[:, None]))
+    starts, stops = pairs[::2], pairs[1::2]
     for k in range(n_chunks):
-        r0, r1 = max(0, int(boxes[k, 0]) - margin), min(h, int(boxes[k, 1]) + margin + 1)
-        c0, c1 = max(0, int(boxes[k, 2]) - margin), min(w, int(boxes[k, 3]) + margin + 1)
+        r0, r1, c0, c1 = int(win_r0[k]), int(win_r1[k]), int(win_c0[k]), int(win_c1[k])
         if r0 >= r1 or c0 >= c1:
             continue
         bits = admissible_u8_by_erosion(grid.codes[r0:r1, c0:c1], res, forbidden_distance_m)   # bit 0
         # the centre line's cells in the window (all of the route's, so pieces that pass by count too):
-        # the points of the chunks whose box meets it, one range each
+        # the points of the chunks that meet it, a slice per run of consecutive chunks
         # (a cell listed twice is cleared twice: no need to make the indices unique)
-        near = np.nonzero((boxes[:, 1] >= r0) & (boxes[:, 0] < r1) & (boxes[:, 3] >= c0) & (boxes[:, 2] < c1))[0]
-        n_near = counts[near]
-        ends = np.cumsum(n_near)
-        cand = rc_all[np.arange(ends[-1] if len(near) else 0) + np.repeat(starts[near] - ends + n_near, n_near)]
-        inside = (cand[:, 0] >= r0) & (cand[:, 0] < r1) & (cand[:, 1] >= c0) & (cand[:, 1] < c1)
+        near = np.flatnonzero(meets[k])
+        if len(near) and near[-1] - near[0] == len(near) - 1:
+            cand = rc_all[starts[near[0]]:stops[near[-1]]]
+        else:
+            runs = np.split(near, np.flatnonzero(np.diff(near) != 1) + 1) if len(near) else []
+            cand = np.concatenate([rc_all[starts[run[0]]:stops[run[-1]]] for run in runs] or [rc_all[:0]])
+        off = cand - np.array([r0, c0])
+        # a negative offset is huge as uint64
+        inside = (off.view(np.uint64) < np.array([r1 - r0, c1 - c0], np.uint64)).all(axis=1)
         line = np.ones((r1 - r0, c1 - c0), np.uint8)
-        line[cand[inside, 0] - r0, cand[inside, 1] - c0] = 0
+        line[off[inside, 0], off[inside, 1]] = 0
         # a 5x5 mask is within 2 % of the exact distance: enough for a corridor of tenths of a metre
         d_centre = cv2.distanceTransform(line, cv2.DIST_L2, cv2.DIST_MASK_5)
         d_centre *= np.float32(res)
