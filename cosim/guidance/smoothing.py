@@ -317,11 +317,12 @@ def _fit_cluster(ctrl: np.ndarray, admissible_of, max_curvature: float, dense_st
     fallback = None
     for i in ladder:
         trial = ladder.trial(i)
-        # with a fallback in hand only a fit within the bound can win (least_curved: or a less curved one)
-        if fallback is not None and not ladder.within(i, max_curvature) and trial.max_curvature > max_curvature \
-                and (not least_curved or trial.max_curvature >= fallback[3]):
-            continue
+        # (both tests skip the candidate: the map check first, it costs less than the curvature)
         if not admissible_of(trial.points).all():
+            continue
+        # with a fallback in hand only a fit within the bound can win (least_curved: or a less curved one)
+        if fallback is not None and trial.max_curvature > max_curvature and (
+                not least_curved or trial.max_curvature >= fallback[3]):
             continue
         dense = ladder.dense(i)
         if not admissible_of(dense.points).all():
