@@ -138,3 +138,28 @@ def test_turnarounds_are_routable_only_for_a_car_that_can_turn_in_them(campus):
     assert not lane_graph(lanes, min_turn_radius_m(CAR)).connection_usable[t].any()
     assert lane_graph(lanes, 0.5 * gap[t].min()).connection_usable[t].all()
     assert lane_graph(lanes, min_turn_radius_m(CAR)).connection_usable[~t].all()
+
+
+def test_the_nearest_lane_of_each_sample_is_the_lane_of_its_nearest_centre_line_point():
+    """Lane per sample by K nearest per stretch, as a nearest-point search of every sample gives it."""
+    from cosim.guidance.lanes_mode import _nearest_lane
+
+    rng = np.random.default_rng(11)
+    # out along y = 0 and back along y = 3.2 (the opposite lane), lanes of 15-40 m, points 0.1 m apart
+    out_x = np.arange(0.0, 300.0, 0.1)
+    points = np.vstack([np.column_stack([out_x, np.zeros_like(out_x)]),
+                        np.column_stack([out_x[::-1], np.full_like(out_x, 3.2)])])
+    cuts = np.cumsum(rng.uniform(150, 400, 40)).astype(int)
+    point_lane = np.searchsorted(cuts, np.arange(len(points)), side="right")
+    # samples 0.05 m apart along a path weaving up to 1.5 m off the centre line, a few far off it
+    s = np.arange(0.0, 600.0, 0.05)
+    base = np.array([np.interp(s, np.arange(len(points)) * 0.1, points[:, k]) for k in range(2)]).T
+    queries = base + rng.normal(0.0, 0.4, base.shape).clip(-1.5, 1.5)
+    queries[rng.choice(len(queries), 30, replace=False)] += [0.0, 2.5]
+    want = np.empty(len(queries), int)
+    for i0 in range(0, len(queries), 500):   # brute force in blocks
+        q = queries[i0:i0 + 500]
+        want[i0:i0 + 500] = point_lane[np.argmin(((q[:, None, :] - points[None]) ** 2).sum(axis=2), axis=1)]
+    got = _nearest_lane(points, point_lane, queries)
+    assert np.array_equal(got, want)
+    assert len(np.unique(got)) > 15

@@ -50,6 +50,9 @@ TRIAL_STEP_M = 0.2
 EVEN_LEGS_M = (3.0, 2.0)
 #: the samples' nearest centre-line point is looked for within this first (m)
 NEAREST_BOUND_M = 1.0
+#: every this many samples one asks for its this many nearest centre-line points (:func:`_nearest_lane`)
+NEAREST_STRIDE = 13
+NEAREST_K = 16
 #: the lane polyline's vertices closer than this to a straight line are dropped before smoothing (m)
 SIMPLIFY_TOLERANCE_M = 0.05
 
@@ -76,18 +79,39 @@ def _off_road_note(req: PlanRequest, checkpoint: int | None) -> str:
     return f" (it is off the road on map {req.grid.name!r}: `cosim show` draws the map)"
 
 
-def _nearest_index(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
-    """Index of the nearest of ``points`` per query; the search bounded to :data:`NEAREST_BOUND_M` first.
+def _nearest_lane(points: np.ndarray, point_lane: np.ndarray, queries: np.ndarray) -> np.ndarray:
+    """The lane of the nearest of ``points`` per query (``point_lane[nearest]``), as one query per point would give.
 
-    Most samples lie within a metre of the centre line, so the bound prunes the tree walk;
-    a query with nothing within it is asked again without the bound (the same answer as one query).
+    The queries are a path along the points. Every :data:`NEAREST_STRIDE`-th query (a centre) asks for its
+    :data:`NEAREST_K` nearest points. When they are all of one lane, every query of the centre's stretch
+    closer to it than half the gap between its nearest and its K-th nearest point has its nearest point
+    among those K (any other point is farther than the K-th less that distance), so that lane. The others
+    (near a lane's end, where the lanes meet) are asked one by one, the search bounded to
+    :data:`NEAREST_BOUND_M` first (most samples lie within a metre of the centre line).
     """
     tree = cKDTree(points, leafsize=32, balanced_tree=False)
-    dist, idx = tree.query(queries, distance_upper_bound=NEAREST_BOUND_M)
-    far = ~np.isfinite(dist)
-    if far.any():
-        idx[far] = tree.query(queries[far])[1]
-    return idx
+    n = len(queries)
+    out = np.empty(n, point_lane.dtype)
+    rest = np.arange(n)
+    centres = np.arange(NEAREST_STRIDE // 2, n, NEAREST_STRIDE)
+    if len(centres):
+        dist_k, idx_k = tree.query(queries[centres], k=NEAREST_K, distance_upper_bound=NEAREST_BOUND_M)
+        lane_k = point_lane[np.minimum(idx_k, len(points) - 1)]   # (a missing neighbour: inf, index len(points))
+        one_lane = (lane_k == lane_k[:, :1]).all(axis=1) & np.isfinite(dist_k[:, -1])
+        with np.errstate(invalid="ignore"):
+            reach = 0.5 * (dist_k[:, -1] - dist_k[:, 0]) - 1e-9   # (less a margin for rounding)
+        centre_of = np.minimum(rest // NEAREST_STRIDE, len(centres) - 1)
+        off = queries - queries[centres[centre_of]]
+        sure = one_lane[centre_of] & (np.hypot(off[:, 0], off[:, 1]) < reach[centre_of])
+        out[sure] = lane_k[centre_of[sure], 0]
+        rest = np.flatnonzero(~sure)
+    if len(rest):
+        dist, idx = tree.query(queries[rest], distance_upper_bound=NEAREST_BOUND_M)
+        far = ~np.isfinite(dist)
+        if far.any():
+            idx[far] = tree.query(queries[rest[far]])[1]
+        out[rest] = point_lane[idx]
+    return out
 
 
 def min_turn_radius_m(vehicle) -> float:
@@ -131,7 +155,7 @@ def plan_lanes(req: PlanRequest, lanes: LaneNetwork, blocked_lane_ids: tuple[str
                                                            radius, "where the lanes leave no room for a wider one")
     if warning:
         warnings.append(warning)
-    lane_of_sample = dense_lane[_nearest_index(dense, xy)]
+    lane_of_sample = _nearest_lane(dense, dense_lane, xy)
     v_max = vehicle.max_speed_mps
     lane_speed = lanes.lane_speed_mps[lane_of_sample]
     zone = zone_speed_limits_mps(grid, xy)
