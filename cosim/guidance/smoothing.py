@@ -385,9 +385,9 @@ def _smooth_piece(piece: np.ndarray, admissible_of, aware_distance_m: float, max
     refits = too_curved = 0
     checks = admissible_of if isinstance(admissible_of, (list, tuple)) else [admissible_of]
     for gi, g in enumerate(groups):
-        ctrl = [bounds[gi]] + [p for p in cpts[g] if np.hypot(*(p - bounds[gi])) > 1e-9
-                               and np.hypot(*(p - bounds[gi + 1])) > 1e-9] + [bounds[gi + 1]]
-        ctrl = np.array(ctrl)
+        inner = cpts[g]
+        apart = ((np.hypot(*(inner - bounds[gi]).T) > 1e-9) & (np.hypot(*(inner - bounds[gi + 1]).T) > 1e-9))
+        ctrl = np.vstack([bounds[gi], inner[apart], bounds[gi + 1]])
         fit = None
         ladder = _Ladder(ctrl, dense_step_m, trial_step_m, even_legs_m)
         for check in checks:  # a wider check only for a cluster the narrower one leaves too curved
@@ -446,10 +446,12 @@ def simplify_polyline(poly: np.ndarray, protected: set[int], tolerance_m: float,
 def resample(dense_xy: np.ndarray, spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
     """Points every ``spacing_m`` of arc length along a dense polyline, the last point kept exactly."""
     seg = segment_lengths(dense_xy)
-    keep = np.concatenate([[True], seg > 0])
-    dense_xy = dense_xy[keep]
+    moves = seg > 0
+    if not moves.all():   # (points repeated: dropped)
+        dense_xy = dense_xy[np.concatenate([[True], moves])]
+        seg = seg[moves]
     # the bits of arc_length(dense_xy) (the kept points), without measuring the dense path a second time
-    s = np.concatenate([[0.0], np.cumsum(seg[seg > 0])])
+    s = np.concatenate([[0.0], np.cumsum(seg)])
     total = s[-1]
     n = int(math.floor(total / spacing_m + 1e-9))
     targets = np.arange(n + 1) * spacing_m
