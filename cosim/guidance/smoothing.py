@@ -85,30 +85,41 @@ class _ClampedSpline:
             if self.spl is None:
                 self._bound = 0.0
                 return self._bound
-            t, c, k = self.spl.t, self.ctrl, self.spl.k
-            m = len(c)
-            n = m - k   # knot spans
-            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                d1 = (c[1:] - c[:-1]) * (k / (t[k + 1:m + k] - t[1:m]))[:, None]
-                d2 = (d1[1:] - d1[:-1]) * ((k - 1) / (t[k + 1:m + k - 1] - t[2:m]))[:, None]
-                # span j: first derivative within d1[j .. j+k-1], second within d2[j .. j+k-2]
-                accel = np.hypot(d2[:, 0], d2[:, 1])
-                most_accel = accel[:n].copy()
-                for a in range(1, k - 1):
-                    np.maximum(most_accel, accel[a:a + n], out=most_accel)
-                axis = d1[:n] + d1[1:n + 1]
-                for a in range(2, k):
-                    axis += d1[a:a + n]
-                least = d1[:n, 0] * axis[:, 0] + d1[:n, 1] * axis[:, 1]
-                for a in range(1, k):
-                    np.minimum(least, d1[a:a + n, 0] * axis[:, 0] + d1[a:a + n, 1] * axis[:, 1], out=least)
-                # |r'| >= least / |axis| on the span, so |r''| / |r'|^2 <= most_accel * |axis|^2 / least^2
-                if not (least > 0).all():
-                    bound = math.inf
-                else:
-                    bound = (most_accel * (axis[:, 0] ** 2 + axis[:, 1] ** 2) / least ** 2).max()
-            self._bound = float(bound) if np.isfinite(bound) else math.inf
+            self._bound = _curvature_bound(self.spl.t.tolist(), self.ctrl.tolist(), self.spl.k)
         return self._bound
+
+
+def _curvature_bound(t: list[float], c: list[list[float]], k: int) -> float:
+    """:meth:`_ClampedSpline.curvature_bound` of knots ``t``, control points ``c``, degree ``k`` >= 2.
+
+    Plain floats: a candidate has a few to a few dozen control points, where numpy's calls cost more.
+    """
+    m = len(c)
+    d1 = []   # first-derivative control points
+    for i in range(m - 1):
+        den = t[i + k + 1] - t[i + 1]
+        if not den > 0:
+            return math.inf
+        f = k / den
+        d1.append(((c[i + 1][0] - c[i][0]) * f, (c[i + 1][1] - c[i][1]) * f))
+    accel = []   # norms of the second-derivative control points
+    for i in range(m - 2):
+        den = t[i + k + 1] - t[i + 2]
+        if not den > 0:
+            return math.inf
+        f = (k - 1) / den
+        accel.append(math.hypot((d1[i + 1][0] - d1[i][0]) * f, (d1[i + 1][1] - d1[i][1]) * f))
+    bound = 0.0
+    for j in range(m - k):   # knot span j: first derivative within d1[j .. j+k-1], second within accel[j .. j+k-2]
+        span = d1[j:j + k]
+        ax = sum(p[0] for p in span)
+        ay = sum(p[1] for p in span)
+        least = min(p[0] * ax + p[1] * ay for p in span)
+        if not least > 0:
+            return math.inf
+        # |r'| >= least / |axis| on the span, so |r''| / |r'|^2 <= max |d2| * |axis|^2 / least^2
+        bound = max(bound, max(accel[j:j + k - 1]) * (ax * ax + ay * ay) / (least * least))
+    return bound if math.isfinite(bound) else math.inf
 
 
 class _SplineSamples:
