@@ -267,8 +267,8 @@ class LaneGraph:
         ``blocked_lane_ids``: lanes the start may not stay in (a standing leader there): the route leaves
         the start's lane at once for a neighbour on the same edge (see :meth:`leg_geometry`).
         """
-        rows = {k for k, lid in enumerate(self.lanes.lane_ids) if lid in set(blocked_lane_ids)}
-        blocked = frozenset(rows)
+        wanted = set(blocked_lane_ids)
+        blocked = frozenset(k for k, lid in enumerate(self.lanes.lane_ids) if lid in wanted) if wanted else frozenset()
         cps = np.asarray(checkpoints_xy, float)
         K = len(cps)
         snaps = [self.snap(i, cps[i], start_heading_rad if i == 0 else end_heading_rad if i == K - 1 else None)
@@ -328,4 +328,5 @@ def _lane_piece(shape: np.ndarray, s0: float, s1: float) -> np.ndarray:
     """The centre line between arc lengths s0 and s1 (its vertices in between kept)."""
     s = arc_length(shape)
     inner = shape[(s > s0) & (s < s1)]
-    return np.vstack([_points_at(shape, np.array([s0])), inner, _points_at(shape, np.array([s1]))])
+    ends = np.column_stack([np.interp([s0, s1], s, shape[:, 0]), np.interp([s0, s1], s, shape[:, 1])])
+    return np.vstack([ends[:1], inner, ends[1:]])
