@@ -70,6 +70,9 @@ def run(
     progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
     plots: Annotated[bool, typer.Option(help="write the plots after the run")] = True,
     animation: Annotated[bool, typer.Option(help="render the animation after the run")] = True,
+    keep_traffic: Annotated[bool, typer.Option("--keep-traffic", help="keep traffic.npz (other vehicles, persons, "
+                                               "light colours per tick) for a replay, also with --no-animation "
+                                               "(the animation keeps it anyway)")] = False,
     live: Annotated[bool, typer.Option("--live", help="publish each tick on the run's own live bus (live.json in "
                                        "the run folder) for `cosim studio` to watch and pace")] = False,
     live_wait: Annotated[float, typer.Option("--live-wait", help="with --live: hold the first tick until a viewer "
@@ -95,11 +98,11 @@ def run(
     # sumo-gui's own delay does not pace TraCI steps: unpaced, a GUI run is over before it can be watched
     run_command(scenario, transport=transport.value if transport else None, out=out, gui=gui,
                 real_time=real_time or gui, progress=progress, plots=plots, animation=animation, live=live,
-                live_wait_s=live_wait)
+                live_wait_s=live_wait, keep_traffic=keep_traffic)
 
 
 def run_command(scenario, transport=None, out=None, gui=False, real_time=False, progress=True,
-                plots=True, animation=True, live=False, live_wait_s=0.0) -> None:
+                plots=True, animation=True, live=False, live_wait_s=0.0, keep_traffic=False) -> None:
     """`cosim run` after its checks: load, run, print where the outputs are and the key figures.
 
     A failed run raises (non-zero exit) after saying where its log so far is.
@@ -110,7 +113,7 @@ def run_command(scenario, transport=None, out=None, gui=False, real_time=False, 
     scenario = scenario or DEFAULT_SCENARIO
     sc = load_scenario(scenario)
     opt = RunOptions(transport=transport, out=out, gui=gui, real_time=True if real_time else None,
-                     progress=progress, plots=plots, animation=animation)
+                     progress=progress, plots=plots, animation=animation, keep_traffic=keep_traffic or None)
     if opt.out is None:
         opt.out = default_out_dir(sc)
     publisher = None

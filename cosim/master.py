@@ -82,6 +82,9 @@ class RunOptions:
     progress: bool = True
     plots: bool = True
     animation: bool = True
+    #: keep traffic.npz (other vehicles, persons, light colours per tick) without an animation too, for a
+    #: replay (the studio's runs); None = only with the animation
+    keep_traffic: bool | None = None
     pattern: str | None = None
     endpoint: str | None = None
     #: called with (master, tick, phase) after SUMO stepped ("traffic") and at the end of each tick ("end");
@@ -186,8 +189,10 @@ class Master:
         self.tick = -1
         #: what the last tick saw and decided (tick observers read it)
         self.last_tick: TickRecord | None = None
-        #: (tick, vehicle footprints, person positions) per tick, kept for the animation when one is wanted
-        self._traffic_frames: list | None = [] if self.opt.animation else None
+        #: (tick, vehicle footprints, person positions, light states) per tick, kept for the animation or a
+        #: replay when one is wanted
+        keep = self.opt.animation if self.opt.keep_traffic is None else self.opt.keep_traffic
+        self._traffic_frames: list | None = [] if keep else None
         # the path in force, and what a replan still has to visit
         self._route_zones: frozenset[int] = frozenset()
         self._remaining_checkpoints = np.zeros((0, 2))

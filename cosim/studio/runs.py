@@ -3,6 +3,8 @@ for replay, and attach a viewer to a live run's bus (with that run's secret).
 
 A run started here is the CLI's own command in its own process (SUMO is one per process), so it is the same
 run as one started in a terminal; the studio attaches to it exactly as it attaches to one started by hand.
+It runs without the animation (that takes long) but keeps its traffic frames (--keep-traffic), so that its
+replay shows the other vehicles, the persons and the lights' colours.
 """
 
 from __future__ import annotations
@@ -65,7 +67,8 @@ class RunManager:
         log_path = out.parent / f".{out.name}.studio.log"
         cmd = [sys.executable, "-m", "cosim.cli", "run", str(scenario), "--live", "--live-wait", str(VIEWER_WAIT_S),
                "--transport", transport,
-               "--out", str(out), "--no-animation", "--no-progress"] + (["--real-time"] if real_time else [])
+               "--out", str(out), "--no-animation", "--keep-traffic", "--no-progress"]
+        cmd += ["--real-time"] if real_time else []
         with open(log_path, "w") as log:
             proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
         rel = self.roots.relative(out)
