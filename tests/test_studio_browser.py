@@ -82,12 +82,14 @@ def _click_px(page, c: float, r: float) -> None:
 
 
 def _draw(page, cls: str, corners: list[tuple[float, float]]) -> None:
+    count = f"(window.studio.editor.currentDrawing()['{cls}'] || []).length"
+    before = page.evaluate(count)
     page.select_option("#poly-class", cls)
     page.click("#draw")
     for c, r in corners:
         _click_px(page, c, r)
     _click_px(page, *corners[0])  # back on the first vertex closes the polygon
-    page.wait_for_timeout(300)
+    _wait(page, f"{count} === {before + 1}")
 
 
 def test_draw_import_plan_run_live(studio, page, tmp_path):

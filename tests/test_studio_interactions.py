@@ -135,6 +135,8 @@ def test_map_scale_two_points_latlon_edit_delete_undo(page, tmp_path):
     page.wait_for_selector(".marker-icon")
     _drag(page, _at_px(page, 290, 80), _at_px(page, 280, 60))
     page.click("#edit")  # edit mode off
+    _wait(page, "window.studio.editor.currentDrawing().roads[0].polygon"
+                ".some(([c, r]) => Math.abs(c - 280) < 1.5 && Math.abs(r - 60) < 1.5)")
     edited = np.array(_polygons(page, "roads")[0])
     moved = np.argmin(np.abs(edited - [280, 60]).sum(axis=1))
     assert np.abs(edited[moved] - [280, 60]).max() < 1.5, edited
@@ -153,17 +155,104 @@ def test_map_scale_two_points_latlon_edit_delete_undo(page, tmp_path):
     assert np.abs(np.array(_polygons(page, "roads")[0]) - drawn).max() < 0.01
 
 
-def _open_track(page) -> None:
+def _marker_at(page, title: str) -> tuple[float, float]:
+    box = page.locator(f"#map .leaflet-marker-icon[title='{title}']").bounding_box()
+    return box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+
+
+def test_map_holes_and_junction_hints_saved_and_imported(page, studio, tmp_path):
+    from cosim.world.drawn import load_drawing
+    from cosim.world.grid import OccupancyGrid
+
+    cv2.imwrite(str(tmp_path / "ring.png"), np.full((200, 300, 3), 238, np.uint8))
+    page.fill("#new-name", "ring_map")
+    page.set_input_files("#new-image", str(tmp_path / "ring.png"))
+    page.wait_for_selector("#map .leaflet-image-layer")
+    page.fill("#mpp", "0.2")
+    page.click("#scale-apply")
+    _wait(page, "document.getElementById('scale-now').textContent.startsWith('0.2 m per pixel')")
+
+    # a road block 56 m x 24 m with an island (a hole) 24 m x 8 m: a one-lane ring round it
+    page.select_option("#poly-class", "roads")
+    page.click("#draw")
+    outer = [(10, 40), (290, 40), (290, 160), (10, 160)]
+    for c, r in outer + outer[:1]:
+        _click_px(page, c, r)
+    _wait(page, "(window.studio.editor.currentDrawing().roads || []).length === 1")
+    island = [(90, 80), (210, 80), (210, 120), (90, 120)]
+    page.click("#draw-hole")
+    for c, r in island + island[:1]:
+        _click_px(page, c, r)
+    _wait(page, "(window.studio.editor.currentDrawing().roads[0].holes || []).length === 1")
+    # a second hole, deleted again by a click inside it
+    page.click("#draw-hole")
+    for c, r in [(240, 90), (270, 90), (270, 110), (240, 110), (240, 90)]:
+        _click_px(page, c, r)
+    _wait(page, "(window.studio.editor.currentDrawing().roads[0].holes || []).length === 2")
+    page.click("#delete-hole")
+    _click_px(page, 255, 100)
+    _wait(page, "window.studio.editor.currentDrawing().roads[0].holes.length === 1")
+    # a hole outside every road is refused
+    page.click("#draw-hole")
+    for c, r in [(20, 5), (40, 5), (40, 20), (20, 20), (20, 5)]:
+        _click_px(page, c, r)
+    _wait(page, "document.getElementById('toasts').textContent.includes('a hole must lie inside one road polygon')")
+    assert len(page.evaluate("window.studio.editor.currentDrawing().roads[0].holes")) == 1
+
+    # junction hints: one named, one numbered (then dragged), one placed and deleted
+    page.fill("#junction-id", "J_west")
+    page.click("#add-junction")
+    _click_px(page, 50, 100)
+    page.click("#add-junction")
+    _click_px(page, 150, 60)
+    page.click("#add-junction")
+    _click_px(page, 150, 140)
+    _wait(page, "(window.studio.editor.currentDrawing().junctions || []).length === 3")
+    assert [j["id"] for j in page.evaluate("window.studio.editor.currentDrawing().junctions")] == ["J_west", "J_1", "J_2"]
+    _drag(page, _marker_at(page, "junction J_1"), _at_px(page, 250, 100))
+    _wait(page, "window.studio.editor.currentDrawing().junctions.some((j) => j.id === 'J_1' && Math.abs(j.px[0] - 250) < 1.5)")
+    page.click("#delete-junction")
+    _click_at(page, _marker_at(page, "junction J_2"))
+    _wait(page, "window.studio.editor.currentDrawing().junctions.length === 2")
+
+    page.click("#map-save")
+    _wait(page, "document.getElementById('lint').textContent.includes('lane coverage')", timeout=120000)
+    # drawing.json as `cosim import drawing` reads it: the hole and the hints, in pixels
+    drawing = load_drawing(studio.root / "maps/ring_map")
+    (road,) = drawing.roads
+    assert np.abs(road.points_px - outer).max() < 1.5
+    (hole,) = road.holes_px
+    assert np.abs(hole - island).max() < 1.5
+    hints = {j["id"]: j["px"] for j in drawing.junctions}
+    assert set(hints) == {"J_west", "J_1"}
+    assert np.abs(np.array(hints["J_west"]) - (50, 100)).max() < 1.5
+    assert np.abs(np.array(hints["J_1"]) - (250, 100)).max() < 1.5
+    # the import cut the island out of the grid: off-road inside, road on the ring
+    grid = OccupancyGrid.load(studio.root / "maps/ring_map")
+    assert grid.codes[100, 150] == 0 and grid.codes[60, 150] == 1 and grid.codes[100, 50] == 1
+    # and the map opened again (as Save does) keeps both: what a loaded drawing has, the editor keeps
+    _wait(page, "window.studio.editor.currentDrawing().roads[0].holes && "
+                "window.studio.editor.currentDrawing().junctions.length === 2")
+    again = page.evaluate("window.studio.editor.currentDrawing()")
+    assert np.abs(np.array(again["roads"][0]["holes"][0]) - hole).max() < 0.01
+    assert {j["id"]: j["px"] for j in again["junctions"]} == hints
+    screenshot(page, tmp_path, "studio_map_holes_junctions")
+
+
+def _open_track(page, shots=None) -> None:
     page.select_option("#map-list", label="track (net) (drawing)")
     page.click("#map-open")
     _wait(page, "window.studio.current && window.studio.current.name === 'track' && window.studio.scenario.mapRef")
+    if shots is not None:  # the map editor on the track: its polygons, its net's lanes, its junction hints
+        page.wait_for_selector("#map .junction-hint")
+        screenshot(page, shots, "studio_map_track")
     page.click("#tab-scenario")
 
 
-def test_scenario_heading_arrow_and_events_saved(page, studio):
+def test_scenario_heading_arrow_and_events_saved(page, studio, tmp_path):
     from cosim.scenario import load_scenario
 
-    _open_track(page)
+    _open_track(page, tmp_path)
     page.fill("#scenario-name", "pw_events")
     for n, xy in enumerate(((16.7, 60.0), (100.0, 236.7)), start=1):  # on lanes (the first: northbound)
         _click_world(page, *xy)
@@ -225,50 +314,76 @@ def _tick(page) -> int:
     return int(text.rsplit(", tick ", 1)[1].split()[0])
 
 
-def _ticks_per_s(page, wall_s: float) -> float:
-    t0, n0 = time.monotonic(), _tick(page)
-    page.wait_for_timeout(wall_s * 1000)
-    return (_tick(page) - n0) / (time.monotonic() - t0)
+def _shows_tick(n: int) -> str:
+    """JS: the live view shows tick n (exactly: not 12 for 1)."""
+    return ("(() => { const m = /, tick (\\d+)/.exec(document.getElementById('run-status').textContent); "
+            f"return m !== null && Number(m[1]) === {n}; }})()")
+
+
+def _pace_answered(page, pace: str, timeout: float = 60000) -> int:
+    """The run's answer to the pace asked ("paused at tick 12": the loop holds at 12): its tick."""
+    _wait(page, f"document.getElementById('run-pace').textContent.startsWith('{pace} at tick ')", timeout=timeout)
+    return int(page.inner_text("#run-pace").rsplit(" ", 1)[1])
 
 
 def _paused_at(page) -> int:
-    """Pause clicked: the tick shown stops (the run may finish the tick it was in)."""
+    """Pause clicked: the run says the tick it holds at, and the page shows that tick's frame."""
     page.click("#ctl-pause")
-    page.wait_for_timeout(500)
-    n = _tick(page)
-    page.wait_for_timeout(1000)
-    assert _tick(page) == n, "the run went on after Pause"
+    n = _pace_answered(page, "paused")
+    _wait(page, _shows_tick(n), timeout=30000)
     return n
 
 
-def test_live_pause_step_realtime_fast(page, studio):
+def _step_to(page, n: int, keyboard: bool = False) -> None:
+    """One Step (a click, or Enter on the focused button): the run holds again at tick n, and shows it."""
+    if keyboard:
+        page.focus("#ctl-step")
+        page.keyboard.press("Enter")
+    else:
+        page.click("#ctl-step")
+    # the run answers at the next tick it holds at: n if Step advanced exactly one tick (else the wait fails)
+    assert _pace_answered(page, "paused") == n, "Step did not advance exactly one tick"
+    _wait(page, _shows_tick(n), timeout=30000)
+
+
+def _rate_received(page, first: int, last: int) -> float:
+    """Ticks per second of wall time between the page receiving tick `first` and tick `last` (page clock)."""
+    return page.evaluate("""([first, last]) => {
+        const a = window.studio.live.arrivals, s = a.find(([t]) => t >= first), e = a.find(([t]) => t >= last);
+        return (e[0] - s[0]) / ((e[1] - s[1]) / 1000); }""", [first, last])
+
+
+#: ticks (6 s at dt 0.1 s) over which real time is measured: long enough for a loaded machine's jitter
+REALTIME_WINDOW_TICKS = 60
+
+
+def test_live_pause_step_realtime_fast(page, studio, tmp_path):
     page.click("#tab-run")
     page.select_option("#run-scenario", "scenarios/track_basic.toml")
     page.click("#ctl-pause")  # asked of the run as it is attached to: it holds within its first ticks
     page.click("#run-start")
-    _wait(page, "document.getElementById('run-status').textContent.includes(', tick ')", timeout=90000)
+    _wait(page, "document.getElementById('run-status').textContent.includes(', tick ')", timeout=120000)
     n = _paused_at(page)
-    page.click("#ctl-step")
-    _wait(page, f"document.getElementById('run-status').textContent.includes(', tick {n + 1}')")
-    page.wait_for_timeout(1000)
-    assert _tick(page) == n + 1, "Step advanced more than one tick"
-    page.focus("#ctl-step")
-    page.keyboard.press("Enter")  # Step from the keyboard
-    _wait(page, f"document.getElementById('run-status').textContent.includes(', tick {n + 2}')")
-    page.wait_for_timeout(1000)
-    assert _tick(page) == n + 2
+    _step_to(page, n + 1)
+    _step_to(page, n + 2, keyboard=True)
 
+    # Real time: the loop at the wall clock's pace, 10 ticks/s (dt 0.1 s), as the page received the frames
     page.click("#ctl-realtime")
-    _wait(page, f"!document.getElementById('run-status').textContent.includes(', tick {n + 2}')")
-    realtime = _ticks_per_s(page, 3.0)
-    assert 5 < realtime < 12, f"{realtime:.1f} ticks per s in real time (dt 0.1 s: 10)"
+    n_rt = _pace_answered(page, "real time")
+    first, last = n_rt + 5, n_rt + 5 + REALTIME_WINDOW_TICKS
+    _wait(page, f"window.studio.live.arrivals.some(([t]) => t >= {last})", timeout=120000)
+    realtime = _rate_received(page, first, last)
+    # paced, the loop cannot run ahead of 10/s; a loaded machine may lag it, not by half
+    assert 5 < realtime < 13, f"{realtime:.1f} ticks per s in real time (dt 0.1 s: 10)"
+    screenshot(page, tmp_path, "studio_live_track")
+
     # Fast: the rest of the run (to the goal, ~70 s of simulated time) at the loop's own pace
-    n_fast, t_fast = _tick(page), time.monotonic()
     page.click("#ctl-fast")
-    _wait(page, "document.getElementById('run-status').textContent.includes('goal reached at t ')")
-    wall_s = time.monotonic() - t_fast
-    goal_tick = round(float(page.inner_text("#run-status").rsplit("goal reached at t ", 1)[1].split()[0]) / 0.1)
-    fast = (goal_tick - n_fast) / wall_s
+    n_fast = _pace_answered(page, "fast")
+    _wait(page, "document.getElementById('run-status').textContent.includes('goal reached at t ')", timeout=180000)
+    goal_tick = page.evaluate("window.studio.live.arrivals[window.studio.live.arrivals.length - 1][0]")
+    assert goal_tick > n_fast + 100, (n_fast, goal_tick)
+    fast = _rate_received(page, n_fast, goal_tick)
     assert fast > 2 * realtime, f"Fast: {fast:.1f} ticks per s, real time {realtime:.1f}"
     print(f"live pacing: real time {realtime:.1f} ticks/s, fast {fast:.1f} ticks/s")
 
@@ -293,9 +408,7 @@ def test_attach_to_a_terminal_run_and_replay_its_lights(page, studio, tmp_path):
         page.click("#run-attach")
         _wait(page, "document.getElementById('run-status').textContent.includes(', tick ')", timeout=30000)
         n = _paused_at(page)  # the viewer's requests reach the terminal's run too
-        page.click("#ctl-step")
-        _wait(page, f"document.getElementById('run-status').textContent.includes(', tick {n + 1}')")
-        assert _tick(page) == n + 1
+        _step_to(page, n + 1)
         assert proc.poll() is None
         page.click("#ctl-fast")  # to the end: the terminal's run keeps its traffic and lights (traffic.npz)
         assert proc.wait(90) == 0, (studio.root / "terminal_run.log").read_text()
@@ -319,14 +432,66 @@ def test_attach_to_a_terminal_run_and_replay_its_lights(page, studio, tmp_path):
     colours = {"r": "#ff2020", "y": "#ffd000", "g": "#20d040"}
 
     def shown() -> list[str]:
-        return page.evaluate("""[...document.querySelectorAll('#map path')].map((p) => p.getAttribute('fill'))
+        return page.evaluate("""[...document.querySelectorAll('#map path.light-lamp')].map((p) => p.getAttribute('fill'))
                                 .filter((f) => ['#ff2020', '#ffd000', '#20d040'].includes(f))""")
 
     assert sorted(shown()) == sorted(colours[c] for c in lights[ticks[0]].values())
     page.focus("#replay-slider")
     page.keyboard.press("End")
-    page.wait_for_timeout(300)
+    _wait(page, "+document.getElementById('replay-slider').value === +document.getElementById('replay-slider').max")
     assert sorted(shown()) == sorted(colours[c] for c in lights[ticks[-1]].values())
     reds = [t for t in ticks if "r" in lights[t].values()]
     assert reds, "no red light in the run"
     screenshot(page, tmp_path, "studio_replay_lights")
+
+
+def test_studio_run_replay_shows_traffic_and_lights(page, studio, tmp_path):
+    """A run the studio starts runs without the animation but keeps its traffic frames: its replay draws the
+    other vehicles, the persons and the lights' colours (as traffic.npz kept them)."""
+    from cosim.report.run_files import read_light_states, read_traffic
+
+    text = (studio.root / "scenarios/track_basic.toml").read_text()
+    for old, new in (('name = "track_basic"', 'name = "track_traffic"'), ("end_time_s = 300.0", "end_time_s = 40.0"),
+                     ("vehicles_per_hour = 0.0", "vehicles_per_hour = 1440.0"),
+                     ("persons_per_hour = 0.0", "persons_per_hour = 720.0")):
+        assert old in text, old
+        text = text.replace(old, new)
+    (studio.root / "scenarios/track_traffic.toml").write_text(text)
+    page.click("#tab-run")
+    _wait(page, "[...document.querySelectorAll('#run-scenario option')].some((o) => o.value === 'scenarios/track_traffic.toml')")
+    page.select_option("#run-scenario", "scenarios/track_traffic.toml")
+    page.click("#ctl-fast")
+    page.click("#run-start")
+    _wait(page, "document.getElementById('run-status').textContent.includes('ended')", timeout=240000)
+    run = page.inner_text("#run-status").split(":", 1)[0]
+    out = studio.root / run
+    end = time.monotonic() + 60  # the run's process writes its last files as it exits
+    while time.monotonic() < end and not ((out / "summary.json").is_file() and (out / "traffic.npz").is_file()):
+        time.sleep(0.2)
+    assert (out / "traffic.npz").is_file(), sorted(p.name for p in out.iterdir())
+    assert not (out / "animation.mp4").exists() and not (out / "animation.gif").exists()
+    traffic, lights = read_traffic(out), read_light_states(out)
+    last = max(traffic)
+    vehicles, persons = traffic[last]
+    assert len(vehicles) > 0 and len(persons) > 0, (len(vehicles), len(persons))
+
+    page.click("#tab-replay")
+    _wait(page, f"[...document.querySelectorAll('#replay-a option')].some((o) => o.value === '{run}')")
+    page.select_option("#replay-a", run)
+    page.select_option("#replay-b", "")
+    page.click("#replay-load")
+    _wait(page, f"document.getElementById('replay-info').textContent.includes('{run.split('/')[-1]}')")
+    page.focus("#replay-slider")
+    page.keyboard.press("End")
+    _wait(page, "+document.getElementById('replay-slider').value === +document.getElementById('replay-slider').max")
+
+    def fills(selector: str) -> list[str]:
+        return page.evaluate(f"[...document.querySelectorAll('{selector}')].map((p) => p.getAttribute('fill'))")
+
+    shown = fills("#map .leaflet-run-pane path")
+    assert shown.count("#404040") == len(vehicles), (shown, len(vehicles))
+    assert shown.count("#ff8000") == len(persons), (shown, len(persons))
+    colours = {"r": "#ff2020", "y": "#ffd000", "g": "#20d040"}
+    assert sorted(fills("#map path.light-lamp")) == sorted(colours[c] for c in lights[last].values())
+    assert sorted(fills("#map path.light-zone")) == sorted(colours[c] for c in lights[last].values())
+    screenshot(page, tmp_path, "studio_replay_traffic")

@@ -31,9 +31,10 @@ def _wait(pred, timeout_s=60.0):
 def test_live_frames_pause_step_and_end(tmp_path):
     out = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", "track_basic", "--transport", "inprocess",
-                             "--live", "--out", str(out), "--no-animation", "--no-plots", "--no-progress"],
-                            env={**os.environ, "PYTHONPATH": str(PROJECT)}, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+                             "--live", "--live-wait", "60", "--out", str(out), "--no-animation", "--no-plots",
+                             "--no-progress"],
+                            env={**os.environ, "PYTHONPATH": str(PROJECT)}, stdout=open(tmp_path / "run.log", "w"),
+                            stderr=subprocess.STDOUT)
     try:
         assert _wait(lambda: (out / LIVE_FILE_NAME).is_file() or proc.poll() is not None), "no live.json"
         bus = LiveBus.read(out)
@@ -43,22 +44,28 @@ def test_live_frames_pause_step_and_end(tmp_path):
         viewer = LiveViewer(bus, secret, msgs.append)
         assert viewer.wait_matched(5.0)
         viewer.control(mode="pause")
-        assert _wait(lambda: any(m["kind"] == "tick" for m in msgs))
-        time.sleep(0.5)
-        held = len([m for m in msgs if m["kind"] == "tick"])
-        time.sleep(0.7)
-        ticks = [m for m in msgs if m["kind"] == "tick"]
-        assert len(ticks) == held, "the run went on while paused"
+
+        def ticks() -> list[int]:
+            return [m["tick"] for m in msgs if m["kind"] == "tick"]
+
+        def paused_at() -> list[int]:
+            return [m["tick"] for m in msgs if m["kind"] == "pace" and m["mode"] == "pause"]
+
+        # the run says the tick it holds at, after that tick's frame
+        assert _wait(lambda: paused_at()), [m["kind"] for m in msgs]
+        held = paused_at()[0]
+        assert ticks()[-1] == held
+        time.sleep(0.5)  # (nothing must happen: a wait that cannot fail under load)
+        assert ticks()[-1] == held, "the run went on while paused"
         # a request sealed with another secret is ignored: the run stays paused
         viewer._pub.put(Sealer(new_secret(), LIVE_CONTROL).seal(msgpack.packb({"mode": "fast"})))
         time.sleep(0.5)
-        assert len([m for m in msgs if m["kind"] == "tick"]) == held
-        viewer.control(step=2)
-        _wait(lambda: len([m for m in msgs if m["kind"] == "tick"]) == held + 2, 5.0)
-        assert len([m for m in msgs if m["kind"] == "tick"]) == held + 2, (held, [m.get("tick") for m in msgs[-5:]])
+        assert ticks()[-1] == held and paused_at() == [held]
+        viewer.control(step=2)  # two ticks, then held again: the run says where
+        assert _wait(lambda: len(paused_at()) == 2), (held, ticks()[-5:], paused_at())
+        assert paused_at() == [held, held + 2] and ticks()[-3:] == [held, held + 1, held + 2]
         time.sleep(0.5)
-        ticks = [m for m in msgs if m["kind"] == "tick"]
-        assert len(ticks) == held + 2 and ticks[-1]["tick"] == ticks[-3]["tick"] + 2
+        assert ticks()[-1] == held + 2
         viewer.control(mode="fast")
         assert _wait(lambda: msgs and msgs[-1]["kind"] == "end", 120.0)
         assert msgs[-1]["reached_goal"] is True and msgs[-1]["end_reason"] == "goal"
@@ -70,7 +77,7 @@ def test_live_frames_pause_step_and_end(tmp_path):
         assert paths and len(paths[0]["xy"]) > 100 and len(paths[0]["v_hat"]) == len(paths[0]["xy"])
         assert [m["tick"] for m in ticks] == sorted(m["tick"] for m in ticks) and viewer.dropped == 0
         viewer.close()
-        assert proc.wait(60) == 0
+        assert proc.wait(60) == 0, (tmp_path / "run.log").read_text()
         assert not any((out / f).exists() for f in (LIVE_FILE_NAME, SECRET_FILE_NAME, "live_users"))
         assert (out / "summary.json").is_file()
     finally:

@@ -9,8 +9,13 @@ in-process run). Frames are msgpack maps sealed with :class:`cosim.bus.auth.Seal
 :data:`LIVE_FRAMES`; a viewer's requests are sealed in :data:`LIVE_CONTROL`. Zenoh's own user/password,
 derived from the secret, keeps strangers off the link.
 
-No viewer, no cost: a frame is built only while a subscriber matches the publisher (Zenoh's matching
-status, one attribute read per tick), and the pacing code runs only after a viewer asked for it.
+No viewer, no cost: a frame is built only while a subscriber matches the publisher. Zenoh's matching
+status is asked every :data:`MATCH_EVERY_TICKS` ticks (a call of about 2 us), so an unwatched tick counts
+down and returns; the pacing code runs only after a viewer asked for it. (Not Zenoh's matching listener:
+its callback into Python can arrive as the interpreter exits, which aborts the run's process.)
+
+A viewer is told when a pace takes hold: a ``{"kind": "pace", "mode": .., "tick": n}`` message each time
+the loop holds at tick n (pause, again after each step), and when real time or fast starts (at tick n).
 """
 
 from __future__ import annotations
@@ -42,6 +47,9 @@ LIVE_FORMAT = 1
 PATH_EVERY_TICKS = 50
 #: the path goes out with one point per this many samples (0.05 m samples -> 0.5 m)
 PATH_STRIDE = 10
+#: an unwatched run asks Zenoh whether a viewer subscribed every this many ticks (a viewer that joins
+#: misses at most these first frames; a watched run notices its viewer left as late)
+MATCH_EVERY_TICKS = 10
 #: pacing modes a viewer may ask for
 MODES = ("fast", "realtime", "pause")
 
@@ -137,6 +145,11 @@ class LivePublisher:
         self._path_version = -1
         self._path_sent_tick = -10**9
         self._pace_origin: tuple[float, int] | None = None
+        #: a subscriber matches the frames' publisher (Zenoh's matching status, asked every MATCH_EVERY_TICKS)
+        self._watched = False
+        self._match_countdown = 0
+        #: the pace last announced to the viewer (the unwatched run starts fast and says nothing)
+        self._announced = self.mode
         self.frames_sent = 0
         #: wall time spent in the observer (publishing, and pacing when a viewer asked for it)
         self.observer_s = 0.0
@@ -180,7 +193,10 @@ class LivePublisher:
         except BaseException as e:  # noqa: BLE001 - the run goes on unwatched; close() reports it
             self.open_error = e
 
-    def _watched(self) -> bool:
+    def _matched(self) -> bool:
+        """Does a viewer subscribe to the frames now? (False until the bus is open)"""
+        if not self._ready.is_set():
+            return False
         try:
             return bool(self._pub.matching_status.matching)
         except Exception:  # noqa: BLE001 - a Zenoh without matching status: publish always
@@ -202,6 +218,7 @@ class LivePublisher:
         if mode in MODES:
             self.mode = mode
             self._pace_origin = None
+            self._announced = None  # every request is answered by the pace it sets
         steps = req.get("step")
         if isinstance(steps, int) and steps > 0:
             self._steps += steps
@@ -213,10 +230,13 @@ class LivePublisher:
         if phase != "end":
             return
         t0 = time.perf_counter()
-        try:
+        self._match_countdown -= 1
+        if self._match_countdown <= 0:
+            self._match_countdown = MATCH_EVERY_TICKS
+            self._watched = self._matched()
+        if self._watched or self.mode != "fast" or self._opener_thread is None:
             self._observe(master, tick)
-        finally:
-            self.observer_s += time.perf_counter() - t0
+        self.observer_s += time.perf_counter() - t0
 
     def _observe(self, master, tick: int) -> None:
         if self._opener_thread is None:  # the bus opens beside the loop (a Zenoh session takes ~20 ms)
@@ -225,9 +245,11 @@ class LivePublisher:
             if self.wait_for_viewer_s > 0:
                 end = time.monotonic() + self.wait_for_viewer_s
                 self._ready.wait(self.wait_for_viewer_s)
-                while time.monotonic() < end and self._ready.is_set() and not self._watched():
+                while time.monotonic() < end and self._ready.is_set() and not self._matched():
                     time.sleep(0.02)
-        if self._ready.is_set() and self._watched():
+                self._watched = self._matched()
+        paced = self.mode != "fast"  # read once: the frame of a tick the loop holds at goes before its pace answer
+        if self._watched and self._ready.is_set():
             paths = master.record.paths
             version = len(paths) - 1
             if version != self._path_version or tick - self._path_sent_tick >= PATH_EVERY_TICKS:
@@ -235,21 +257,34 @@ class LivePublisher:
                     self._send(path_message(paths[-1][1], version, tick))
                 self._path_version, self._path_sent_tick = version, tick
             self._send(tick_frame(master, version))
-        if self.mode != "fast":
+        if paced:
             self._pace(tick)
+        elif self._announced != "fast":
+            self._announce("fast", tick)
+
+    def _announce(self, mode: str, tick: int) -> None:
+        """Tell the viewer the pace that holds from this tick on (what its Pause / Real time / Fast did)."""
+        self._announced = mode
+        if self._watched and self._ready.is_set():
+            self._send({"kind": "pace", "mode": mode, "tick": tick})
 
     def _pace(self, tick: int) -> None:
         """Hold the loop as the viewer asked: at the wall clock's pace, or paused (until a step or a resume)."""
+        held = False
         while self.mode == "pause":
             if self._steps > 0:
                 self._steps -= 1
                 return
+            if not held or self._announced != "pause":  # at each tick held at, and to each new request
+                self._announce("pause", tick)
+                held = True
             self._wake.wait(0.2)
             self._wake.clear()
         if self.mode == "realtime":
             now = time.perf_counter()
-            if self._pace_origin is None:
+            if self._pace_origin is None or self._announced != "realtime":
                 self._pace_origin = (now, tick)
+                self._announce("realtime", tick)
             start, tick0 = self._pace_origin
             lag = start + (tick - tick0) * self.dt_s - now
             if lag > 0:
@@ -265,6 +300,8 @@ class LivePublisher:
             try:
                 self._send({"kind": "end", **(result or {})})
                 time.sleep(0.05)  # let Zenoh flush the last frame
+                # the requests' callback goes first, here, not from a Zenoh thread as the interpreter exits
+                self._sub.undeclare()
                 self._session.close()
             except Exception:  # noqa: BLE001 - closing must not hide the run's outcome
                 pass

@@ -6,6 +6,10 @@ import { carCorners, ellipse, LIGHT_COLOURS } from './geo.js';
 
 const $ = (id) => document.getElementById(id);
 const ZOOM_HALF_M = 7;
+const ARRIVALS_KEPT = 5000;
+const LIGHT_OFF = '#808080';   // a light zone SUMO reported no state for
+const PANE_LIGHTS = 'run-lights', PANE_RUN = 'run', PANE_LAMPS = 'run-lamps';
+const PACE_TEXT = { pause: 'paused', realtime: 'real time', fast: 'fast' };
 const EVENT_TEXT = { red_light: 'Red light detected', crosswalk: 'Crosswalk detected', stop_sign: 'Stop sign detected',
   person: 'Person detected', vehicle_ahead: 'Vehicle ahead', gps_lost: 'GPS lost', energy_empty: 'Battery empty' };
 
@@ -13,22 +17,31 @@ const EVENT_TEXT = { red_light: 'Red light detected', crosswalk: 'Crosswalk dete
 export class RunPainter {
   constructor(map, getFrame) {
     this.map = map; this.getFrame = getFrame;
+    // the run's own panes, above the drawing's polygons (overlay pane, 400): light zones, the run, the lamps
+    for (const [name, z] of [[PANE_LIGHTS, 410], [PANE_RUN, 420], [PANE_LAMPS, 430]]) if (!map.getPane(name)) map.createPane(name).style.zIndex = String(z);
+    const pane = PANE_RUN;
     this.g = L.layerGroup().addTo(map);
-    this.pathLine = L.polyline([], { color: '#f0d000', weight: 3, dashArray: '8 6', interactive: false }).addTo(this.g);
-    this.car = L.polygon([], { color: '#0040ff', fillOpacity: 0.7, weight: 1, interactive: false }).addTo(this.g);
-    this.cov = L.polygon([], { color: '#ff00ff', fill: false, weight: 1, interactive: false }).addTo(this.g);
-    this.est = L.circleMarker([0, 0], { radius: 3, color: '#ff00ff', interactive: false });  // shown with the first frame
+    this.pathLine = L.polyline([], { color: '#f0d000', weight: 3, dashArray: '8 6', interactive: false, pane }).addTo(this.g);
+    this.car = L.polygon([], { color: '#0040ff', fillOpacity: 0.7, weight: 1, interactive: false, pane }).addTo(this.g);
+    this.cov = L.polygon([], { color: '#ff00ff', fill: false, weight: 1, interactive: false, pane }).addTo(this.g);
+    this.est = L.circleMarker([0, 0], { radius: 3, color: '#ff00ff', interactive: false, pane });  // shown with the first frame
     this.others = L.layerGroup().addTo(this.g);
     this.lightLayer = L.layerGroup().addTo(this.g);
     this.lightShapes = {};
     this.path = [];
   }
+  // A light zone in its state's colour, opaque (over the drawing's own orange light polygon, a translucent red
+  // read as orange), outlined in black, and a lamp (a round marker) at its centre: the state reads at any zoom.
   setZones(zones) {
     this.lightLayer.clearLayers(); this.lightShapes = {};
     const f = this.getFrame();
     for (const z of zones || []) {
       if (z.code !== 3 || !z.polygon_xy_m) continue;
-      this.lightShapes[z.index] = L.polygon(z.polygon_xy_m.map((xy) => f.worldToLL(xy)), { color: '#888', weight: 1, fillOpacity: 0.5, interactive: false }).addTo(this.lightLayer);
+      const ring = z.polygon_xy_m.map((xy) => f.worldToLL(xy));
+      const zone = L.polygon(ring, { color: '#000', weight: 2, fillColor: LIGHT_OFF, fillOpacity: 0.85, interactive: false, className: 'light-zone', pane: PANE_LIGHTS });
+      const lamp = L.circleMarker(zone.getBounds().getCenter(), { radius: 7, color: '#000', weight: 2, fillColor: LIGHT_OFF, fillOpacity: 1, interactive: false, className: 'light-lamp', pane: PANE_LAMPS });
+      zone.addTo(this.lightLayer); lamp.addTo(this.lightLayer);
+      this.lightShapes[z.index] = { zone, lamp };
     }
   }
   setPath(xy) { this.path = xy; const f = this.getFrame(); this.pathLine.setLatLngs(xy.map((p) => f.worldToLL(p))); }
@@ -41,11 +54,11 @@ export class RunPainter {
       if (fr.cov_xy) this.cov.setLatLngs(ellipse(fr.est, fr.cov_xy, 2).map(ll));
     }
     this.others.clearLayers();
-    for (const v of fr.vehicles || []) L.polygon(v.map(ll), { color: '#404040', fillOpacity: 0.7, weight: 1, interactive: false }).addTo(this.others);
-    for (const p of fr.persons || []) L.circle(ll(p), { radius: 0.4 / f.r, color: '#ff8000', fillOpacity: 0.9, interactive: false }).addTo(this.others);
-    for (const [idx, shape] of Object.entries(this.lightShapes)) {
-      const st = (fr.lights || {})[idx];
-      shape.setStyle({ color: LIGHT_COLOURS[st] || '#888', fillColor: LIGHT_COLOURS[st] || '#888' });
+    for (const v of fr.vehicles || []) L.polygon(v.map(ll), { color: '#404040', fillOpacity: 0.7, weight: 1, interactive: false, pane: PANE_RUN }).addTo(this.others);
+    for (const p of fr.persons || []) L.circle(ll(p), { radius: 0.4 / f.r, color: '#ff8000', fillOpacity: 0.9, interactive: false, pane: PANE_RUN }).addTo(this.others);
+    for (const [idx, { zone, lamp }] of Object.entries(this.lightShapes)) {
+      const colour = LIGHT_COLOURS[(fr.lights || {})[idx]] || LIGHT_OFF;
+      zone.setStyle({ fillColor: colour }); lamp.setStyle({ fillColor: colour });
     }
   }
 }
@@ -94,17 +107,18 @@ export class LiveView {
   constructor(studio) {
     this.s = studio;
     this.painter = new RunPainter(studio.map, () => this.s.current.frame);
-    this.ws = null; this.prev = null; this.latest = null; this.pending = false;
+    this.ws = null; this.prev = null; this.latest = null; this.pending = false; this.arrivals = [];
   }
   init() {
     $('run-start').onclick = () => this.start();
     $('run-attach').onclick = () => this.attach($('live-list').value);
     // the pace clicked last is also asked of the next run attached to (Pause, then Run: it holds at its first ticks)
-    const pace = (mode) => { this.mode = mode; this.send({ mode }); };
+    // (#run-pace says what was asked until the run answers with the pace it holds)
+    const pace = (mode) => { this.mode = mode; $('run-pace').textContent = `asked: ${PACE_TEXT[mode]}`; this.send({ mode }); };
     $('ctl-pause').onclick = () => pace('pause');
     $('ctl-realtime').onclick = () => pace('realtime');
     $('ctl-fast').onclick = () => pace('fast');
-    $('ctl-step').onclick = () => this.send({ step: 1 });
+    $('ctl-step').onclick = () => { $('run-pace').textContent = 'asked: one step'; this.send({ step: 1 }); };
   }
   fill(info) {
     $('run-scenario').innerHTML = info.scenarios.map((p) => `<option>${p}</option>`).join('');
@@ -121,7 +135,8 @@ export class LiveView {
   async attach(run) {
     if (!run) { toast('no live run to attach to', 'error'); return; }
     if (this.ws) this.ws.close();
-    $('events').innerHTML = ''; this.prev = null; this.run = run;
+    $('events').innerHTML = ''; this.prev = null; this.run = run; this.arrivals = [];
+    $('run-pace').textContent = this.mode ? `asked: ${PACE_TEXT[this.mode]}` : '-';
     $('run-status').textContent = `${run}: waiting for its live bus ...`;
     this.ws = liveSocket(run);
     // one message after the other: 'attached' opens the map (awaits), and must not overwrite the ticks after it
@@ -148,12 +163,16 @@ export class LiveView {
     }
     if (m.kind === 'error') { $('run-status').textContent = m.error; this.event(m.error, 'error'); return; }
     if (m.kind === 'path') { this.painter.setPath(m.xy); return; }
+    if (m.kind === 'pace') { $('run-pace').textContent = `${PACE_TEXT[m.mode] || m.mode} at tick ${m.tick}`; return; }
     if (m.kind === 'end') {
       $('run-status').textContent = `${this.run}: ended, ${m.end_reason}${m.reached_goal ? ' (goal reached)' : ''}`;
       this.event(m.reached_goal ? 'Goal reached' : `Run ended: ${m.end_reason}`, m.reached_goal ? 'info' : 'error');
       return;
     }
     if (m.kind !== 'tick') return;
+    // when each tick arrived (page clock, ms): the pace as the browser saw it, for the eye and the tests
+    this.arrivals.push([m.tick, performance.now()]);
+    if (this.arrivals.length > ARRIVALS_KEPT) this.arrivals.splice(0, this.arrivals.length - ARRIVALS_KEPT);
     this.events(m);
     this.latest = m;
     if (!this.pending) { this.pending = true; requestAnimationFrame(() => this.paint()); }

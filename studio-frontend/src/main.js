@@ -50,6 +50,8 @@ class Studio {
     const show = (painter, on) => { if (painter) { if (on) painter.g.addTo(this.map); else painter.g.remove(); } };
     show(this.live && this.live.painter, t === 'run');
     show(this.replay && this.replay.pa, t === 'replay');
+    // the junction hints on the map tab only (elsewhere they would take the clicks meant for the map)
+    if (t === 'map') this.editor.junctions.addTo(this.map); else this.editor.junctions.remove();
     if (t === 'run' || t === 'replay') this.refresh();
   }
   showImage(rel, frame) {

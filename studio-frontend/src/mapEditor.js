@@ -4,12 +4,26 @@ import { get, post, fileUrl, toast, setStatus } from './api.js';
 import { Frame, pxToLL, llToPx, CLASS_COLOURS, CODE_COLOURS } from './geo.js';
 
 const $ = (id) => document.getElementById(id);
+const HOLE_COLOUR = '#00c0c0';
+
+// Is pixel q inside the ring (crossing number; the import's own rule counts the edge in, this is for picking)?
+function insideRing([x, y], ring) {
+  let inside = false;
+  for (let i = 0, j = ring.length - 1; i < ring.length; j = i++) {
+    const [xi, yi] = ring[i], [xj, yj] = ring[j];
+    if ((yi > y) !== (yj > y) && x < ((xj - xi) * (y - yi)) / (yj - yi) + xi) inside = !inside;
+  }
+  return inside;
+}
 
 export class MapEditor {
   constructor(studio) {
     this.s = studio;
     this.map = studio.map;
     this.layers = L.featureGroup().addTo(this.map);   // the drawing's polygons
+    this.junctions = L.layerGroup().addTo(this.map);  // the drawing's junction hints (markers)
+    this.pick = null;                                   // 'hole-delete' | 'junction-add' | 'junction-delete'
+    this.drawingHole = false;                           // the polygon being drawn is a road's hole
     this.overlay = L.layerGroup().addTo(this.map);    // lanes, zones of a map without a drawing
     this.scalePick = null;                              // {mode, points: []} while picking scale points
     this.history = [];
@@ -23,6 +37,10 @@ export class MapEditor {
     $('map-open').onclick = () => this.open($('map-list').value);
     $('new-image').onchange = (e) => this.newImage(e.target.files[0]);
     $('draw').onclick = () => this.startDraw();
+    $('draw-hole').onclick = () => this.startDraw(true);
+    $('delete-hole').onclick = () => this.startPick('hole-delete', 'click inside the hole to delete');
+    $('add-junction').onclick = () => this.startPick('junction-add', 'click where the junction is');
+    $('delete-junction').onclick = () => this.startPick('junction-delete', 'click the junction to delete');
     $('edit').onclick = () => { this.map.pm.toggleGlobalEditMode(); };
     $('delete').onclick = () => { this.map.pm.toggleGlobalRemovalMode(); };
     $('undo').onclick = () => this.undo();
@@ -32,6 +50,7 @@ export class MapEditor {
     $('scale-apply').onclick = () => this.applyMpp(parseFloat($('mpp').value));
     this.map.on('pm:create', (e) => {
       if (!this.s.activeTab('map')) return;
+      if (this.drawingHole) { this.drawingHole = false; this.addHole(e.layer); return; }
       const cls = $('poly-class').value;
       this.adopt(e.layer, { cls, id: this.newId(cls), limit_kmh: cls === 'speed_limits' ? parseFloat($('limit-kmh').value) || 10 : undefined });
       this.changed();
@@ -48,7 +67,7 @@ export class MapEditor {
   // -- opening ------------------------------------------------------------
   async open(path) {
     const info = await get('/api/map', { path });
-    this.layers.clearLayers(); this.overlay.clearLayers(); this.history = [];
+    this.layers.clearLayers(); this.junctions.clearLayers(); this.overlay.clearLayers(); this.history = [];
     this.path = info.path;
     if (info.drawing) {
       this.drawing = info.drawing;
@@ -76,7 +95,7 @@ export class MapEditor {
     if (!name) { toast('give the new map a name first', 'error'); return; }
     try {
       const r = await post('/api/image', await file.arrayBuffer(), { name });
-      this.layers.clearLayers(); this.overlay.clearLayers(); this.history = [];
+      this.layers.clearLayers(); this.junctions.clearLayers(); this.overlay.clearLayers(); this.history = [];
       this.path = r.path;
       this.drawing = { format: 'gnc-cosim-drawing', format_version: 1, name, image: r.image.split('/').pop(),
         size_px: { width: r.width, height: r.height }, scale: { metres_per_pixel: 0.1 } };
@@ -98,6 +117,7 @@ export class MapEditor {
         layer.addTo(this.layers);
       }
     }
+    for (const j of d.junctions || []) this.addJunction(j);
     this.checkMarks();
   }
 
@@ -127,9 +147,11 @@ export class MapEditor {
     return `${stem}_${i}`;
   }
 
-  startDraw() {
+  startDraw(hole = false) {
     if (!this.drawing) { toast('open an image (new map) or a drawn map first', 'error'); return; }
-    const colour = CLASS_COLOURS[$('poly-class').value];
+    this.drawingHole = hole; this.pick = null;
+    const colour = hole ? HOLE_COLOUR : CLASS_COLOURS[$('poly-class').value];
+    if (hole) setStatus('draw the hole inside a road polygon');
     this.map.pm.enableDraw('Polygon', { snappable: false, templineStyle: { color: colour }, hintlineStyle: { color: colour, dashArray: '5 5' }, pathOptions: { color: colour } });
   }
 
@@ -147,6 +169,8 @@ export class MapEditor {
       d[m.cls].push(entry);
     }
     for (const cls of this.classes) if (!d[cls].length && !(this.drawing[cls] || []).length) delete d[cls];
+    d.junctions = this.junctions.getLayers().map((m) => ({ id: m.cosim.id, px: llToPx(m.getLatLng()), ...m.cosim.extra }));
+    if (!d.junctions.length && !(this.drawing.junctions || []).length) delete d.junctions;
     return d;
   }
 
@@ -158,7 +182,7 @@ export class MapEditor {
     if (this.history.length < 2) { toast('nothing to undo'); return; }
     this.history.pop();
     const d = JSON.parse(this.history[this.history.length - 1]);
-    this.layers.clearLayers();
+    this.layers.clearLayers(); this.junctions.clearLayers();
     this.drawing = { ...this.drawing, scale: d.scale };
     this.loadPolygons(d);
   }
@@ -181,6 +205,76 @@ export class MapEditor {
     if (bad.length) toast(`${bad[bad.length - 1]} lies outside every road`, 'error');
   }
 
+  // -- holes and junction hints --------------------------------------------
+  // A hole is one more ring of the road polygon that holds all its vertices (the format: roads only).
+  addHole(drawn) {
+    const ring = drawn.getLatLngs()[0];
+    drawn.remove();
+    const pts = ring.map(llToPx);
+    const road = this.layers.getLayers().find((l) => l.cosim && l.cosim.cls === 'roads'
+      && pts.every((q) => insideRing(q, l.getLatLngs()[0].map(llToPx)) && !l.getLatLngs().slice(1).some((h) => insideRing(q, h.map(llToPx)))));
+    if (!road) { toast('a hole must lie inside one road polygon (and outside its other holes)', 'error'); return; }
+    road.setLatLngs([...road.getLatLngs(), ring]);
+    if (road.pm && road.pm.enabled()) { road.pm.disable(); road.pm.enable(); }   // Geoman's vertex handles for the new ring
+    setStatus(`${road.cosim.id}: hole ${road.getLatLngs().length - 1} drawn`);
+    this.changed();
+  }
+
+  startPick(mode, text) {
+    if (!this.drawing) { toast('open an image (new map) or a drawn map first', 'error'); return; }
+    this.map.pm.disableDraw(); this.scalePick = null;
+    this.pick = mode;
+    setStatus(text);
+  }
+
+  onPick(ll) {
+    const mode = this.pick, q = llToPx(ll);
+    this.pick = null;
+    if (mode === 'junction-add') {
+      const typed = $('junction-id').value.trim();
+      const used = new Set(this.junctions.getLayers().map((m) => m.cosim.id));
+      if (typed && used.has(typed)) { toast(`junction ${typed} exists: give another id`, 'error'); return; }
+      let id = typed, i = 1;
+      while (!id || used.has(id)) id = `J_${i++}`;
+      this.addJunction({ id, px: q });
+      $('junction-id').value = '';
+      setStatus(`junction ${id} at [${q}]`);
+      this.changed();
+    } else if (mode === 'hole-delete') {
+      for (const road of this.layers.getLayers().filter((l) => l.cosim && l.cosim.cls === 'roads')) {
+        const rings = road.getLatLngs();
+        const k = rings.findIndex((h, i) => i > 0 && insideRing(q, h.map(llToPx)));
+        if (k > 0) {
+          road.setLatLngs(rings.filter((_, i) => i !== k));
+          setStatus(`${road.cosim.id}: hole ${k} deleted`);
+          this.changed();
+          return;
+        }
+      }
+      toast('no hole there: click inside the hole', 'error');
+    } else if (mode === 'junction-delete') {
+      toast('click on a junction marker to delete it', 'error');
+    }
+  }
+
+  // A junction hint: a draggable marker (not Geoman's: its own drag, and a click in delete mode removes it).
+  addJunction(j) {
+    const { id, px, ...extra } = j;
+    const icon = L.divIcon({ className: 'junction-hint', iconSize: [14, 14], html: `<span>${id}</span>` });
+    const m = L.marker(pxToLL(px), { icon, draggable: true, pmIgnore: true, title: `junction ${id}` });
+    m.cosim = { id, extra };
+    m.on('dragend', () => this.changed());
+    m.on('click', () => {
+      if (this.pick !== 'junction-delete') return;
+      this.pick = null;
+      this.junctions.removeLayer(m);
+      setStatus(`junction ${id} deleted`);
+      this.changed();
+    });
+    m.addTo(this.junctions);
+    return m;
+  }
+
   // -- scale --------------------------------------------------------------
   pickScale(mode) {
     if (!this.drawing) { toast('open an image first', 'error'); return; }
@@ -191,7 +285,9 @@ export class MapEditor {
   }
 
   onClick(e) {
-    if (!this.scalePick || !this.s.activeTab('map')) return;
+    if (!this.s.activeTab('map')) return;
+    if (this.pick) { this.onPick(e.latlng); return; }
+    if (!this.scalePick) return;
     const p = llToPx(e.latlng).map(Math.round);   // a scale point is a pixel centre
     this.scalePick.points.push(p);
     L.circleMarker(e.latlng, { radius: 5, color: '#ff00ff' }).addTo(this.scaleMarks);
