@@ -50,6 +50,8 @@ PATH_STRIDE = 10
 #: an unwatched run asks Zenoh whether a viewer subscribed every this many ticks (a viewer that joins
 #: misses at most these first frames; a watched run notices its viewer left as late)
 MATCH_EVERY_TICKS = 10
+#: after closing the live bus, this long for Zenoh's own threads to finish with it (see close())
+CLOSE_SETTLE_S = 0.3
 #: pacing modes a viewer may ask for
 MODES = ("fast", "realtime", "pause")
 
@@ -303,6 +305,9 @@ class LivePublisher:
                 # the requests' callback goes first, here, not from a Zenoh thread as the interpreter exits
                 self._sub.undeclare()
                 self._session.close()
+                # Zenoh tears the link down on its own threads, which may still touch Python objects: let it
+                # finish while the interpreter lives (else the process can abort as it exits)
+                time.sleep(CLOSE_SETTLE_S)
             except Exception:  # noqa: BLE001 - closing must not hide the run's outcome
                 pass
         for name in (LIVE_FILE_NAME, LIVE_USRPWD_FILE_NAME) + ((SECRET_FILE_NAME,) if self._own_secret else ()):
