@@ -40,3 +40,27 @@ class EchoNode(Node):
 
     def step(self, tick, inputs):
         return inputs
+
+
+class SetupClockNode(Node):
+    """Says when its set-up began and ended (monotonic clock: the tests serve it from a thread of their own
+    process); the set-up sleeps ``sleep_s`` and fails when asked to."""
+
+    name = "setup_clock"
+
+    def setup(self, config):
+        began = time.monotonic()
+        time.sleep(float(config.get("sleep_s", 0.0)))
+        if config.get("fail"):
+            raise ValueError("asked to fail its set-up")
+        self.config = config
+        return {"began": began, "ended": time.monotonic()}
+
+    def step(self, tick, inputs):
+        return {"tick": tick, "inputs": inputs, "config": self.config}
+
+
+class OtherSetupClockNode(SetupClockNode):
+    """The same, under another name (a second node of one run)."""
+
+    name = "other_setup_clock"

@@ -3,14 +3,16 @@
 The master talks to every transport the same way: ``open`` (find the nodes),
 ``setup``, ``step`` (one tick), ``call`` (extra operations), ``close``. Calls
 are sequential and lock-step: ``step(name, tick, ...)`` returns only once that
-node has answered that tick.
+node has answered that tick. Only the set-up goes wider: ``setup_many`` and
+``setup_and_step`` (guidance's set-up and first plan) let a transport to other
+processes send before it waits, so the nodes set up side by side.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 from cosim.bus import codec
 from cosim.bus.node import Node
@@ -57,6 +59,18 @@ class Transport(ABC):
     def setup(self, name: str, config: Any) -> Any:
         """Send node ``name`` its configuration; returns what its ``setup`` returned."""
         ...
+
+    def setup_many(self, configs: dict[str, Any]) -> dict[str, Any]:
+        """Set up several nodes ({name: config}); their answers by name. A transport to other processes sends
+        them all before it waits, so the nodes set up side by side; here, one after the other in that order."""
+        return {name: self.setup(name, config) for name, config in configs.items()}
+
+    def setup_and_step(self, name: str, config: Any, tick: int, inputs: Any, timeout_s: float | None = None,
+                       while_node_works: Callable[[], None] | None = None) -> tuple[Any, Any]:
+        """Set up node ``name``, then one call of it (a plan before tick 0); both answers. A transport to other
+        processes sends both, calls ``while_node_works`` (the master's own slow work, overlapping the node's),
+        then waits; here, set-up then step, and ``while_node_works`` is not called."""
+        return self.setup(name, config), self.step(name, tick, inputs, timeout_s=timeout_s)
 
     @abstractmethod
     def step(self, name: str, tick: int, inputs: Any, timeout_s: float | None = None) -> Any:

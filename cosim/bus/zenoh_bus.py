@@ -109,7 +109,8 @@ class ZenohTransport(Transport):
         self._pongs: dict[str, dict[str, Pong]] = {}
         self._replies: queue.SimpleQueue = queue.SimpleQueue()
         self._lock = threading.Lock()
-        self._expect: tuple[str, str, int] | None = None  # (node, instance, seq)
+        #: the replies awaited, by (node, instance, seq): one in the lock step, several for the set-ups sent at once
+        self._pending: set[tuple[str, str, int]] = set()
         self._seq = 0
         self._sub = None
         self._closed = False
@@ -186,10 +187,11 @@ class ZenohTransport(Transport):
             if env.run_id != self.run_id:
                 self.counters.foreign_dropped += 1
                 return
-            if self._expect is None or (env.node, env.instance, env.seq) != self._expect:
+            key = (env.node, env.instance, env.seq)
+            if key not in self._pending:
                 self.counters.stale_dropped += 1
                 return
-            self._expect = None
+            self._pending.discard(key)
         self._replies.put(env)
 
     # -- lifecycle ----------------------------------------------------------
@@ -198,7 +200,7 @@ class ZenohTransport(Transport):
         self.run_id = run_id
         names = list(names)
         self.session = self._listen()
-        self.on_listening(self.endpoint)
+        self.on_listening(self.endpoint)  # the child node processes start
         self._sub = self.session.declare_subscriber("cosim/node/*/rep", self._on_sample)
         # liveliness: nodes see this run's master go, the master sees a node's process or link go
         self._token = self.session.liveliness().declare_token(f"{ALIVE_MASTER}/{self.run_id}")
@@ -283,13 +285,20 @@ class ZenohTransport(Transport):
 
     def _request(self, name: str, kind: str, tick: int, payload: Any, op: str = "", timeout_s: float | None = None,
                  what: str = "") -> Any:
+        key = self._send_request(name, kind, tick, payload, op, timeout_s)
+        return self._await_replies({key: (name, what or kind)}, timeout_s or self.node_timeout_s)[key]
+
+    def _send_request(self, name: str, kind: str, tick: int, payload: Any, op: str = "",
+                      timeout_s: float | None = None) -> tuple[str, str, int]:
+        """Seal and send one request; returns the key its reply is awaited by."""
         if self.session is None or self._closed:
             raise NodeError(f"node {name}: the Zenoh transport is not open")
         instance = self._instances[name]
         with self._lock:
             self._seq += 1
             seq = self._seq
-            self._expect = (node_key(name), instance, seq)
+            key = (node_key(name), instance, seq)
+            self._pending.add(key)
         env = Envelope(kind=kind, node=node_key(name), run_id=self.run_id, tick=tick, seq=seq, instance=instance,
                        op=op, payload=payload)
         body = codec.encode(env)
@@ -306,34 +315,74 @@ class ZenohTransport(Transport):
             self.counters.messages_sent += 1
             if tick >= 0:
                 self.auth_clock.add(seal_ns=seal_ns)
-        timeout_s = timeout_s or self.node_timeout_s
+        return key
+
+    def _await_replies(self, awaited: dict[tuple[str, str, int], tuple[str, str]], timeout_s: float) -> dict:
+        """The payloads of the replies ``awaited`` ({key: (node name, what it was asked)}), by key. A node that
+        answers with an error, or not within ``timeout_s``, raises; the replies still awaited then count as
+        stale when they come."""
+        got: dict[tuple[str, str, int], Any] = {}
         deadline = time.monotonic() + timeout_s
-        while True:
-            remaining = deadline - time.monotonic()
-            try:
-                reply = self._replies.get(timeout=max(0.0, min(POLL_SLICE_S, remaining)))
-                break
-            except queue.Empty:
-                self._check_nodes()
-                if time.monotonic() >= deadline:
+        try:
+            while len(got) < len(awaited):
+                remaining = deadline - time.monotonic()
+                try:
+                    reply = self._replies.get(timeout=max(0.0, min(POLL_SLICE_S, remaining)))
+                except queue.Empty:
+                    self._check_nodes()
+                    if time.monotonic() >= deadline:
+                        name, what = next(v for k, v in awaited.items() if k not in got)
+                        extra = (f"; a message could not be decoded: {self._last_decode_error}"
+                                 if self._last_decode_error else "")
+                        raise NodeError(f"node {name} did not answer {what} within {timeout_s:g} s "
+                                        f"(transport.node_timeout_s){extra}") from None
+                    continue
+                key = (reply.node, reply.instance, reply.seq)
+                if key not in awaited:  # awaited by an earlier call that gave up on it: late
                     with self._lock:
-                        self._expect = None
-                    extra = (f"; a message could not be decoded: {self._last_decode_error}"
-                             if self._last_decode_error else "")
-                    raise NodeError(f"node {name} did not answer {what or kind} within {timeout_s:g} s "
-                                    f"(transport.node_timeout_s){extra}")
-        if reply.kind == ERROR:
-            raise _failure_error(name, what or kind, reply.payload)
-        return reply.payload
+                        self.counters.stale_dropped += 1
+                    continue
+                if reply.kind == ERROR:
+                    raise _failure_error(awaited[key][0], awaited[key][1], reply.payload)
+                got[key] = reply.payload
+        finally:
+            with self._lock:
+                self._pending.difference_update(awaited)
+        return got
 
     def _on_reply(self, reply) -> None:
         if reply.ok is not None:
             self._on_sample(reply.ok)
 
     def setup(self, name: str, config: Any) -> Any:
+        return self.setup_many({name: config})[name]
+
+    def setup_many(self, configs: dict[str, Any]) -> dict[str, Any]:
+        """Every node's set-up sent at once, then their replies collected: the nodes set up side by side."""
         # set-up may load a map, plan or tune: allow it the start-up time, not just a tick's timeout
-        return self._request(name, SETUP, -1, config, timeout_s=max(self.node_timeout_s, self.startup_timeout_s),
-                             what="setup")
+        timeout_s = max(self.node_timeout_s, self.startup_timeout_s)
+        keys = {name: self._send_request(name, SETUP, -1, config, timeout_s=timeout_s)
+                for name, config in configs.items()}
+        got = self._await_replies({key: (name, "setup") for name, key in keys.items()}, timeout_s)
+        return {name: got[key] for name, key in keys.items()}
+
+    def setup_and_step(self, name: str, config: Any, tick: int, inputs: Any, timeout_s: float | None = None,
+                       while_node_works: Callable[[], None] | None = None) -> tuple[Any, Any]:
+        """The set-up and the call sent back to back (the node answers them in order), ``while_node_works``
+        run, then both replies collected."""
+        setup_timeout_s = max(self.node_timeout_s, self.startup_timeout_s)
+        setup_key = self._send_request(name, SETUP, -1, config, timeout_s=setup_timeout_s)
+        try:
+            step_key = self._send_request(name, STEP, tick, inputs, timeout_s=timeout_s)
+            if while_node_works is not None:
+                while_node_works()
+        except BaseException:
+            with self._lock:
+                self._pending.discard(setup_key)
+            raise
+        got = self._await_replies({setup_key: (name, "setup"), step_key: (name, tick_label(tick))},
+                                  max(setup_timeout_s, timeout_s or self.node_timeout_s))
+        return got[setup_key], got[step_key]
 
     def step(self, name: str, tick: int, inputs: Any, timeout_s: float | None = None) -> Any:
         if tick == 0 and timeout_s is None:
