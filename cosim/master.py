@@ -182,7 +182,7 @@ class Master:
         self.net_file: Path | None = None
         self.fmu_file: Path | None = None
         self._lanes = None  # the net's LaneNetwork when resolving the route needed it already
-        #: SUMO's load of the net in a thread while guidance plans (Zenoh; see _load_sumo_while_planning)
+        #: SUMO's load of the net in a thread while guidance works (Zenoh; see _load_sumo_while_guidance_works)
         self._sumo_loader: ThreadPoolExecutor | None = None
         self._sumo_loading: Future | None = None
         #: (xmin, ymin, xmax, ymax) of the map window a guidance node elsewhere holds (None: it reads the map)
@@ -250,27 +250,33 @@ class Master:
         self._route_zones = frozenset(int(v) for v in np.unique(zi) if v)
 
     def _plan(self, tick: int, checkpoints_xy: np.ndarray, start_heading: float,
-              blocked_lane_ids: list[str] | None = None) -> PlanReply:
+              blocked_lane_ids: list[str] | None = None, setup: NodeSetup | None = None) -> PlanReply:
+        """A plan of the guidance node; with ``setup``, the node's set-up goes first (the first plan: over Zenoh
+        both are sent at once and SUMO loads its net while the node sets up and plans)."""
         req = PlanRequest(checkpoints_xy=np.asarray(checkpoints_xy, float), start_heading_rad=float(start_heading),
                           end_heading_rad=self.sc.route.end_heading_rad, blocked_lane_ids=list(blocked_lane_ids or []))
         # planning takes longer than a tick: it gets the start-up timeout
-        reply = self.transport.step("guidance", tick, req, timeout_s=max(self.sc.transport.node_timeout_s,
-                                                                          self.sc.transport.startup_timeout_s))
+        timeout_s = max(self.sc.transport.node_timeout_s, self.sc.transport.startup_timeout_s)
+        if setup is None:
+            reply = self.transport.step("guidance", tick, req, timeout_s=timeout_s)
+        else:
+            _, reply = self.transport.setup_and_step("guidance", setup, tick, req, timeout_s=timeout_s,
+                                                     while_node_works=self._load_sumo_while_guidance_works)
         for w in reply.warnings:
             self.record.warnings.append(f"plan at tick {tick}: {w}")
         return reply
 
-    def _load_sumo_while_planning(self) -> None:
-        """Over Zenoh, SUMO loads its net (seconds on a big one) in a thread while the guidance node plans in
-        its own process (libsumo holds the GIL while it loads: the master only waits for the plan meanwhile).
-        In process, SUMO loads when the bridge starts."""
+    def _load_sumo_while_guidance_works(self) -> None:
+        """Over Zenoh, SUMO loads its net (seconds on a big one) in a thread while the guidance node sets up and
+        plans in its own process (libsumo holds the GIL while it loads: both of the node's requests are sent
+        before, and the master only waits for them meanwhile). In process, SUMO loads when the bridge starts."""
         if self.bridge is None or self.transport.kind != "zenoh" or self.opt.gui:
             return
         self._sumo_loader = ThreadPoolExecutor(1, thread_name_prefix="sumo-load")
         self._sumo_loading = self._sumo_loader.submit(self.bridge.load)
 
     def _wait_for_sumo(self) -> None:
-        """The SUMO load started by :meth:`_load_sumo_while_planning` is over (its error, if any, raised)."""
+        """The SUMO load started by :meth:`_load_sumo_while_guidance_works` is over (its error, if any, raised)."""
         loading, self._sumo_loading = self._sumo_loading, None
         if self._sumo_loader is not None:
             self._sumo_loader.shutdown(wait=True)
@@ -310,10 +316,9 @@ class Master:
         rec.bus_run_id = f"{rec.run_id}.{uuid.uuid4().hex[:8]}"
         self.transport.open(rec.bus_run_id, RUN_NODES)
         cps = np.asarray(sc.route.checkpoints, float)
-        self.transport.setup("guidance", self._node_setup(self._grid_for("guidance", cps, REMOTE_PLAN_MARGIN_M),
-                                                          lanes=rec.lanes if wants_lanes(sc.planner) else None))
-        self._load_sumo_while_planning()
-        plan = self._plan(-1, cps, sc.route.start_heading_rad)
+        guidance = self._node_setup(self._grid_for("guidance", cps, REMOTE_PLAN_MARGIN_M),
+                                    lanes=rec.lanes if wants_lanes(sc.planner) else None)
+        plan = self._plan(-1, cps, sc.route.start_heading_rad, setup=guidance)
         rec.plan_metrics = plan.metrics
         path = plan.path
         self._set_path(0, plan)
@@ -323,10 +328,10 @@ class Master:
         stp, rec.stp = tuned_stp(path, sc, cache=self.opt.stp_cache)
         x0, y0, th0 = float(path.xy[0, 0]), float(path.xy[0, 1]), float(path.heading[0])
         self._last_est_xy = (x0, y0)
-        self.transport.setup("sensors", self._node_setup(self._grid_for("sensors", path.xy, REMOTE_SENSE_MARGIN_M),
-                                                         path=path))
-        self.transport.setup("navigation", self._node_setup(path=path, initial_pose=(x0, y0, th0)))
-        self.transport.setup("control", self._node_setup(path=path, stp=stp))
+        self.transport.setup_many({  # over Zenoh the three set up side by side
+            "sensors": self._node_setup(self._grid_for("sensors", path.xy, REMOTE_SENSE_MARGIN_M), path=path),
+            "navigation": self._node_setup(path=path, initial_pose=(x0, y0, th0)),
+            "control": self._node_setup(path=path, stp=stp)})
         self.vehicle = open_vehicle(sc.vehicle, x0, y0, th0, scenario_dir=self.scenario_dir)
         self.state = self.vehicle.state
         rec.initial_energy_J = float(self.state.energy_J)
