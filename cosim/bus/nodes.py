@@ -141,15 +141,31 @@ class ControlNode(Node):
         return super().call(op, payload)
 
 
-#: what each built-in node imports at set-up (see :func:`preload_part`)
+#: what each built-in node imports at set-up or at its first step (see :func:`preload_part`): guidance's
+#: routing net is a sumolib one (sumolib.net brings pyproj and lxml: ~0.6 s)
 PART_MODULES: dict[str, tuple[str, ...]] = {
-    "guidance": ("cosim.guidance",), "sensors": ("cosim.navigation.suite",),
+    "guidance": ("cosim.guidance", "sumolib.net"), "sensors": ("cosim.navigation.suite",),
     "navigation": ("cosim.navigation.estimator",), "control": ("cosim.control",)}
 
 
+def _warm_numba() -> None:
+    """numba's CPU target, set up as its first compiled call would (~0.3-0.8 s and ~40 MB, once a process):
+    a part's first step, or its set-up, then loads its kernels from the cache without this."""
+    import sys
+
+    if "numba" not in sys.modules:
+        return
+    from numba.core.compiler_lock import global_compiler_lock
+    from numba.core.registry import cpu_target
+
+    with global_compiler_lock:  # a compiled call in the node's own thread may be setting it up too
+        cpu_target.target_context.refresh()
+
+
 def preload_part(name: str):
-    """Import a built-in node's part in a background thread (a node process does it at start, so the imports
-    overlap the master's set-up instead of adding to it); the thread, or None for other nodes."""
+    """Import a built-in node's part (and set up numba's target when it uses numba) in a background thread
+    (a node process does it at start, so the work overlaps the master's set-up instead of adding to it);
+    the thread, or None for other nodes."""
     import threading
 
     modules = PART_MODULES.get(name)
@@ -162,6 +178,10 @@ def preload_part(name: str):
                 importlib.import_module(module)
             except Exception:  # noqa: BLE001 - the node's set-up imports it again and reports the error
                 return
+        try:
+            _warm_numba()
+        except Exception:  # noqa: BLE001 - the first compiled call does it again
+            pass
 
     thread = threading.Thread(target=load, name=f"preload-{name}", daemon=True)
     thread.start()
