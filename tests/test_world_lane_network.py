@@ -70,3 +70,25 @@ def test_the_routing_net_shares_a_node_per_junction_and_routes_as_one_with_a_nod
               for a in normal[::3] for b in normal[1::4]]
     assert sum(1 for r, _ in routes if r is not None and len(r) > 2) >= 20
     assert all(r == s for r, s in routes)
+
+
+def test_lanes_of_edge_are_the_edge_s_rows_by_lane_index(lanes):
+    assert (np.bincount(lanes.lane_edge, minlength=len(lanes.edge_ids)) > 1).any()  # some edges have two lanes
+    for er in range(len(lanes.edge_ids)):
+        rows = np.nonzero(lanes.lane_edge == er)[0]
+        want = rows[np.argsort(lanes.lane_index[rows], kind="stable")]
+        assert lanes.lanes_of_edge(er).tolist() == want.tolist()
+
+
+def test_building_the_routing_net_leaves_the_garbage_collector_as_it_was(lanes):
+    import gc
+
+    assert gc.isenabled()
+    routing_net(lanes)
+    assert gc.isenabled()
+    gc.disable()
+    try:
+        routing_net(lanes)
+        assert not gc.isenabled()
+    finally:
+        gc.enable()

@@ -87,16 +87,19 @@ class LaneGraph:
     def __init__(self, lanes: LaneNetwork, min_turn_radius_m: float):
         self.lanes = lanes
         self.min_turn_radius_m = float(min_turn_radius_m)
+        # segment lengths of all centre lines at once (a lane's are a slice: the same numbers as its own)
+        seg_all = segment_lengths(lanes.points)
+        start = lanes.lane_point_start
         normal = np.nonzero(~lanes.lane_internal)[0]
         a, b, owner, s0 = [], [], [], []
         for row in normal:
-            shp = lanes.shape(row)
-            if len(shp) < 2:
+            p0, p1 = int(start[row]), int(start[row + 1])
+            if p1 - p0 < 2:
                 continue
-            a.append(shp[:-1])
-            b.append(shp[1:])
-            owner.append(np.full(len(shp) - 1, row))
-            s0.append(arc_length(shp)[:-1])
+            a.append(lanes.points[p0:p1 - 1])
+            b.append(lanes.points[p0 + 1:p1])
+            owner.append(np.full(p1 - p0 - 1, row))
+            s0.append(np.concatenate([[0.0], np.cumsum(seg_all[p0:p1 - 1])])[:-1])
         self.seg_a = np.concatenate(a)
         self.seg_b = np.concatenate(b)
         self.seg_lane = np.concatenate(owner)
@@ -104,7 +107,8 @@ class LaneGraph:
         d = self.seg_b - self.seg_a
         self.seg_len2 = np.maximum(np.sum(d * d, axis=1), 1e-12)
         self.seg_heading = np.arctan2(d[:, 1], d[:, 0])
-        self.shape_length_m = np.array([float(segment_lengths(lanes.shape(k)).sum()) for k in range(len(lanes.lane_ids))])
+        self.shape_length_m = np.array([float(seg_all[start[k]:max(start[k], start[k + 1] - 1)].sum())
+                                        for k in range(len(lanes.lane_ids))])
         self.connection_usable = self._usable_connections()
         self.net = routing_net(lanes, self.connection_usable)
         # connections by (from lane) for the lane choice

@@ -14,6 +14,7 @@ router of our own. Reading the net file stays in :mod:`.net_lanes`.
 
 from __future__ import annotations
 
+import gc
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -62,10 +63,16 @@ class LaneNetwork:
         """Row of edge ``edge_id`` in edge_ids."""
         return self._edge_rows[edge_id]
 
+    @cached_property
+    def _lanes_by_edge(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lane rows sorted by edge row, then SUMO lane index, then row; and where each edge's run starts."""
+        order = np.lexsort((self.lane_index, self.lane_edge))  # stable: rows in ascending order within a tie
+        return order, np.searchsorted(self.lane_edge[order], np.arange(len(self.edge_ids) + 1))
+
     def lanes_of_edge(self, edge: int) -> np.ndarray:
         """Car lane rows of edge row ``edge``, by SUMO lane index."""
-        rows = np.nonzero(self.lane_edge == edge)[0]
-        return rows[np.argsort(self.lane_index[rows], kind="stable")]
+        order, start = self._lanes_by_edge
+        return order[start[edge]:start[edge + 1]]
 
 
 def load_lane_network(net_file) -> LaneNetwork:
@@ -148,6 +155,16 @@ def routing_net(lanes: LaneNetwork, connection_usable: np.ndarray | None = None)
     ``connection_usable`` (C,) bool leaves connections out (turnarounds too tight for the car).
     The lanes get no shapes: the router needs lengths only (shapes cost ~20 MB and 1 s on the 5 km grid).
     """
+    gc_was_on = gc.isenabled()
+    gc.disable()  # tens of thousands of long-lived objects: the collector's passes would more than double the time
+    try:
+        return _routing_net(lanes, connection_usable)
+    finally:
+        if gc_was_on:
+            gc.enable()
+
+
+def _routing_net(lanes: LaneNetwork, connection_usable: np.ndarray | None):
     from sumolib.net import Net
 
     net = Net()
