@@ -12,8 +12,9 @@ Two maps, both made here under --work (a temporary folder by default):
 Per map it prints: import time and peak memory; the plan time (lanes mode, best and median of 5)
 of a route of 1-2 km between two car lanes picked by distance; a run's set-up time and the peak
 memory of the master in-process and over Zenoh (each of the four node processes too), with the
-time from the start of `run_scenario` to tick 0; and the peak of libsumo alone loading the same
-net in the same Python. Every figure comes from its own process (peak = /proc VmHWM), so one does
+time from the start of `run_scenario` to tick 0, with where the set-up's time goes (over Zenoh SUMO's
+own net load runs in a thread while guidance sets up and plans: it overlaps that part); and the peak
+of libsumo alone loading the same net in the same Python. Every figure comes from its own process (peak = /proc VmHWM), so one does
 not inherit another's. Goals: master <= libsumo alone + 300 MB, each node <= 300 MB, Zenoh set-up
 <= 3 s, plan <= 0.1 s (and <= 50 ms for the campus's route of about 1 km).
 """
@@ -213,11 +214,20 @@ def _time_setup_parts() -> dict[str, float]:
     for cls in (InProcessTransport, ZenohTransport):
         cls.open = timed("transport open (node spawn + discovery)", cls.open)
         cls.setup = timed("node setup", cls.setup, by_arg=True)
-    master_mod.Master._plan = timed("first plan (guidance step)", master_mod.Master._plan)
+    many = ZenohTransport.setup_many  # the set-ups sent at once (ZenohTransport.setup sends one this way too)
+
+    def setup_many(self, configs):
+        if len(configs) == 1:
+            return many(self, configs)
+        return timed(f"node setups {'+'.join(configs)} (at once)", many)(self, configs)
+    ZenohTransport.setup_many = setup_many
+    master_mod.Master._plan = timed("guidance set-up and first plan", master_mod.Master._plan)
     master_mod.tuned_stp = timed("stp tuning", master_mod.tuned_stp)
     master_mod.open_vehicle = timed("vehicle FMU", master_mod.open_vehicle)
     SumoBridge.start = timed("SUMO bridge start", SumoBridge.start)
     SumoBridge._setup = timed("  of it bridge set-up (demand, ego, warm-up)", SumoBridge._setup)
+    # SUMO's own load of the net: over Zenoh in a thread while the nodes start (it overlaps the parts above)
+    SumoBridge.load = timed("SUMO's own net load (libsumo)", SumoBridge.load)
     parts["_done"] = done  # type: ignore[assignment]
     return parts
 
