@@ -371,15 +371,16 @@ class ZenohTransport(Transport):
         """The set-up and the call sent back to back (the node answers them in order), ``while_node_works``
         run, then both replies collected."""
         setup_timeout_s = max(self.node_timeout_s, self.startup_timeout_s)
-        setup_key = self._send_request(name, SETUP, -1, config, timeout_s=setup_timeout_s)
+        sent = [self._send_request(name, SETUP, -1, config, timeout_s=setup_timeout_s)]
         try:
-            step_key = self._send_request(name, STEP, tick, inputs, timeout_s=timeout_s)
+            sent.append(self._send_request(name, STEP, tick, inputs, timeout_s=timeout_s))
             if while_node_works is not None:
                 while_node_works()
         except BaseException:
-            with self._lock:
-                self._pending.discard(setup_key)
+            with self._lock:  # their replies, if they come, are stale
+                self._pending.difference_update(sent)
             raise
+        setup_key, step_key = sent
         got = self._await_replies({setup_key: (name, "setup"), step_key: (name, tick_label(tick))},
                                   max(setup_timeout_s, timeout_s or self.node_timeout_s))
         return got[setup_key], got[step_key]
