@@ -49,8 +49,9 @@ if name == "navigation":  # a tick's readings, decoded as the bus hands them ove
     assert abs(est.x - xy[0, 0]) < 5.0
 heavy = sorted({m.split(".")[0] for m in sys.modules} & set(sys.argv[2].split(",")))
 stats = "scipy.stats" in sys.modules
-hwm = int([l for l in open("/proc/self/status") if l.startswith("VmHWM")][0].split()[1]) / 1024
-print(json.dumps({"heavy": heavy, "scipy_stats": stats, "peak_mb": hwm}))
+status = {l.split(":")[0]: int(l.split()[1]) / 1024 for l in open("/proc/self/status") if l.startswith(("VmHWM", "RssFile"))}
+print(json.dumps({"heavy": heavy, "scipy_stats": stats, "peak_mb": status["VmHWM"],
+                  "peak_private_mb": status["VmHWM"] - status["RssFile"]}))
 """
 
 
@@ -62,15 +63,18 @@ def _set_up(name: str) -> dict:
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
-#: (node, heavy packages it needs, does it need scipy.stats, peak MB bound): measured 133, 110, 169 MB set up;
-#: when every node loaded every part, a node took 222-267 MB on the same set-up
-@pytest.mark.parametrize("name, allowed, stats, peak_mb", [
-    ("sensors", {"numba", "cv2"}, False, 180.0),    # grid sensors (numba) and the dynamic layer (OpenCV)
-    ("navigation", {"filterpy"}, True, 160.0),       # the filters; filterpy and the gate's chi2 need scipy.stats
-    ("control", {"numba"}, False, 215.0),
+#: (node, heavy packages it needs, does it need scipy.stats, bound on its private peak in MB): measured 58, 65-67
+#: and 68-72 MB set up. The private peak leaves out the pages of shared libraries and mapped files, which are
+#: shared between the processes and count more or less by the state of the page cache (a fresh venv's pages
+#: count 80 MB more for the same imports); the whole peak is held to the issue's 300 MB per node.
+@pytest.mark.parametrize("name, allowed, stats, private_mb", [
+    ("sensors", {"numba", "cv2"}, False, 100.0),    # grid sensors (numba) and the dynamic layer (OpenCV)
+    ("navigation", {"filterpy"}, True, 100.0),       # the filters; filterpy and the gate's chi2 need scipy.stats
+    ("control", {"numba"}, False, 110.0),
 ])
-def test_a_node_loads_only_its_part(name, allowed, stats, peak_mb):
+def test_a_node_loads_only_its_part(name, allowed, stats, private_mb):
     got = _set_up(name)
     assert set(got["heavy"]) <= allowed, got
     assert got["scipy_stats"] is stats, got
-    assert got["peak_mb"] < peak_mb, got
+    assert got["peak_private_mb"] < private_mb, got
+    assert got["peak_mb"] < 300.0, got
