@@ -108,3 +108,23 @@ def screenshot(page, folder: Path, name: str) -> Path:
         Path(keep).mkdir(parents=True, exist_ok=True)
         shutil.copy(out, Path(keep) / out.name)
     return out
+
+
+def click_px(page, c: float, r: float) -> None:
+    """A real mouse move and click on the map image's pixel (column c, row r)."""
+    x, y = page.evaluate("([c, r]) => window.studio.pxToPage(c, r)", [c, r])
+    page.mouse.move(x, y, steps=3)
+    page.mouse.click(x, y)
+
+
+def draw_polygon(page, cls: str, corners: list[tuple[float, float]], timeout: float = 30000) -> None:
+    """Draw one polygon of the drawing class `cls` by clicks on its corners (pixels), closed on the first, and
+    wait until the drawing holds it."""
+    count = f"(window.studio.editor.currentDrawing()['{cls}'] || []).length"
+    before = page.evaluate(count)
+    page.select_option("#poly-class", cls)
+    page.click("#draw")
+    for c, r in corners:
+        click_px(page, c, r)
+    click_px(page, *corners[0])  # back on the first vertex closes the polygon
+    wait_page(page, f"{count} === {before + 1}", timeout, ("#status", "#toasts"))

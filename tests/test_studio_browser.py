@@ -19,8 +19,8 @@ import cv2
 import numpy as np
 import pytest
 
-from studio_helpers import (CHROMIUM, CHROMIUM_ARGS, StudioServer, require_browser, screenshot, version_drift,
-                            wait_page)
+from studio_helpers import (CHROMIUM, CHROMIUM_ARGS, StudioServer, click_px, draw_polygon, require_browser,
+                            screenshot, version_drift, wait_page)
 
 pytestmark = pytest.mark.slow
 
@@ -75,23 +75,6 @@ def _shot(page, tmp_path: Path, name: str) -> Path:
     return screenshot(page, tmp_path, name)
 
 
-def _click_px(page, c: float, r: float) -> None:
-    x, y = page.evaluate("([c, r]) => window.studio.pxToPage(c, r)", [c, r])
-    page.mouse.move(x, y, steps=3)
-    page.mouse.click(x, y)
-
-
-def _draw(page, cls: str, corners: list[tuple[float, float]]) -> None:
-    count = f"(window.studio.editor.currentDrawing()['{cls}'] || []).length"
-    before = page.evaluate(count)
-    page.select_option("#poly-class", cls)
-    page.click("#draw")
-    for c, r in corners:
-        _click_px(page, c, r)
-    _click_px(page, *corners[0])  # back on the first vertex closes the polygon
-    _wait(page, f"{count} === {before + 1}")
-
-
 def test_draw_import_plan_run_live(studio, page, tmp_path):
     root = studio.root
     image = tmp_path / "sketch.png"
@@ -105,14 +88,14 @@ def test_draw_import_plan_run_live(studio, page, tmp_path):
     page.wait_for_selector("#map .leaflet-image-layer")
     page.fill("#scale-distance", "40")
     page.click("#scale-dist")
-    _click_px(page, 50, 100)
-    _click_px(page, 250, 100)
+    click_px(page, 50, 100)
+    click_px(page, 250, 100)
     _wait(page, "document.getElementById('scale-now').textContent.startsWith('0.2 m per pixel')")
 
     # a straight road 8 m wide, a crosswalk across it; a stop sign off the road is flagged, then undone
-    _draw(page, "roads", [(10, 80), (290, 80), (290, 120), (10, 120)])
-    _draw(page, "crosswalks", [(140, 78), (150, 78), (150, 122), (140, 122)])
-    _draw(page, "stop_signs", [(20, 20), (40, 20), (40, 40), (20, 40)])
+    draw_polygon(page, "roads", [(10, 80), (290, 80), (290, 120), (10, 120)])
+    draw_polygon(page, "crosswalks", [(140, 78), (150, 78), (150, 122), (140, 122)])
+    draw_polygon(page, "stop_signs", [(20, 20), (40, 20), (40, 40), (20, 40)])
     page.wait_for_selector(".mark-off-road")
     assert "stop_1 lies outside every road" in page.inner_text("#mark-flags")
     _shot(page, tmp_path, "studio_map_flagged")
@@ -138,7 +121,7 @@ def test_draw_import_plan_run_live(studio, page, tmp_path):
     page.click("#tab-scenario")
     page.fill("#scenario-name", "pw_route")
     for n, (c, r) in enumerate(((30, 106), (262, 106)), start=1):
-        _click_px(page, c, r)
+        click_px(page, c, r)
         _wait(page, f"window.studio.scenario.route.checkpoints.length === {n}")
     cps = page.evaluate("window.studio.scenario.route.checkpoints")
     assert cps[0][0] < 10 < 45 < cps[1][0], cps  # start at the west end, goal at the east end

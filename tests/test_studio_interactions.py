@@ -22,7 +22,8 @@ import cv2
 import numpy as np
 import pytest
 
-from studio_helpers import CHROMIUM, CHROMIUM_ARGS, PROJECT_ROOT, StudioServer, require_browser, screenshot, wait_page
+from studio_helpers import (CHROMIUM, CHROMIUM_ARGS, PROJECT_ROOT, StudioServer, click_px, draw_polygon,
+                            require_browser, screenshot, wait_page)
 
 pytestmark = pytest.mark.slow
 
@@ -82,10 +83,6 @@ def _click_at(page, at: tuple[float, float]) -> None:
     page.mouse.click(*at)
 
 
-def _click_px(page, c: float, r: float) -> None:
-    _click_at(page, _at_px(page, c, r))
-
-
 def _click_world(page, x: float, y: float) -> None:
     _click_at(page, _at_world(page, x, y))
 
@@ -113,8 +110,8 @@ def test_map_scale_two_points_latlon_edit_delete_undo(page, tmp_path):
     for sel, v in (("#lat1", "0"), ("#lon1", "0"), ("#lat2", "0"), ("#lon2", "0.0004")):
         page.fill(sel, v)
     page.click("#scale-geo")
-    _click_px(page, 50, 100)
-    _click_px(page, 250, 100)
+    click_px(page, 50, 100)
+    click_px(page, 250, 100)
     _wait(page, "document.getElementById('scale-now').textContent.startsWith('two points')")
     scale = page.evaluate("window.studio.editor.currentDrawing().scale")
     assert [p["px"] for p in scale["two_points"]] == [[50, 100], [250, 100]]
@@ -123,12 +120,8 @@ def test_map_scale_two_points_latlon_edit_delete_undo(page, tmp_path):
     assert page.evaluate("window.studio.current.frame.r") == pytest.approx(expected_mpp, rel=0.01)
 
     # a road, then Geoman's edit: its (290, 80) vertex dragged to (280, 60)
-    page.select_option("#poly-class", "roads")
-    page.click("#draw")
     corners = [(10, 80), (290, 80), (290, 120), (10, 120)]
-    for c, r in corners + corners[:1]:
-        _click_px(page, c, r)
-    _wait(page, "window.studio.editor.currentDrawing().roads && window.studio.editor.currentDrawing().roads.length === 1")
+    draw_polygon(page, "roads", corners)
     drawn = np.array(_polygons(page, "roads")[0])
     assert np.abs(drawn - corners).max() < 1.5
     page.click("#edit")
@@ -144,7 +137,7 @@ def test_map_scale_two_points_latlon_edit_delete_undo(page, tmp_path):
 
     # Geoman's delete: a click on the road removes it; undo brings back the edited road
     page.click("#delete")
-    _click_px(page, 150, 100)
+    click_px(page, 150, 100)
     page.click("#delete")  # removal mode off
     _wait(page, "!(window.studio.editor.currentDrawing().roads || []).length")
     page.click("#undo")
@@ -173,40 +166,36 @@ def test_map_holes_and_junction_hints_saved_and_imported(page, studio, tmp_path)
     _wait(page, "document.getElementById('scale-now').textContent.startsWith('0.2 m per pixel')")
 
     # a road block 56 m x 24 m with an island (a hole) 24 m x 8 m: a one-lane ring round it
-    page.select_option("#poly-class", "roads")
-    page.click("#draw")
     outer = [(10, 40), (290, 40), (290, 160), (10, 160)]
-    for c, r in outer + outer[:1]:
-        _click_px(page, c, r)
-    _wait(page, "(window.studio.editor.currentDrawing().roads || []).length === 1")
+    draw_polygon(page, "roads", outer)
     island = [(90, 80), (210, 80), (210, 120), (90, 120)]
     page.click("#draw-hole")
     for c, r in island + island[:1]:
-        _click_px(page, c, r)
+        click_px(page, c, r)
     _wait(page, "(window.studio.editor.currentDrawing().roads[0].holes || []).length === 1")
     # a second hole, deleted again by a click inside it
     page.click("#draw-hole")
     for c, r in [(240, 90), (270, 90), (270, 110), (240, 110), (240, 90)]:
-        _click_px(page, c, r)
+        click_px(page, c, r)
     _wait(page, "(window.studio.editor.currentDrawing().roads[0].holes || []).length === 2")
     page.click("#delete-hole")
-    _click_px(page, 255, 100)
+    click_px(page, 255, 100)
     _wait(page, "window.studio.editor.currentDrawing().roads[0].holes.length === 1")
     # a hole outside every road is refused
     page.click("#draw-hole")
     for c, r in [(20, 5), (40, 5), (40, 20), (20, 20), (20, 5)]:
-        _click_px(page, c, r)
+        click_px(page, c, r)
     _wait(page, "document.getElementById('toasts').textContent.includes('a hole must lie inside one road polygon')")
     assert len(page.evaluate("window.studio.editor.currentDrawing().roads[0].holes")) == 1
 
     # junction hints: one named, one numbered (then dragged), one placed and deleted
     page.fill("#junction-id", "J_west")
     page.click("#add-junction")
-    _click_px(page, 50, 100)
+    click_px(page, 50, 100)
     page.click("#add-junction")
-    _click_px(page, 150, 60)
+    click_px(page, 150, 60)
     page.click("#add-junction")
-    _click_px(page, 150, 140)
+    click_px(page, 150, 140)
     _wait(page, "(window.studio.editor.currentDrawing().junctions || []).length === 3")
     assert [j["id"] for j in page.evaluate("window.studio.editor.currentDrawing().junctions")] == ["J_west", "J_1", "J_2"]
     _drag(page, _marker_at(page, "junction J_1"), _at_px(page, 250, 100))
