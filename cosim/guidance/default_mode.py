@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cosim.guidance.lattice import Lattice, build_lattice, cells_admissible, segment_admissible
-from cosim.guidance.metrics import duration_s, speed_profile
+from cosim.guidance.metrics import duration_s, speed_profile, zone_speed_limits_mps
 from cosim.guidance.polyline_assembly import PolylineInput, SegmentOk, assemble_polyline
 from cosim.guidance.result import PathSamples, PlanningError, PlanRequest, PlanResult, RouteTrace, finish_plan
 from cosim.guidance.route_search import LatticeRoute, search_route
@@ -248,16 +248,3 @@ def _predicted_samples(req: PlanRequest, path: SmoothedPath, route: LatticeRoute
     return PathSamples(xy=xy, heading=path.heading, curvature=path.curvature, s_m=s_m, v_hat=v / v_max,
                        predicted_duration_s=dur, mean_velocity_kmh=3.6 * s_m[-1] / dur if dur > 0 else 0.0,
                        checkpoints_kept=route.kept, checkpoints_skipped=route.skipped)
-
-
-def zone_speed_limits_mps(grid: OccupancyGrid, xy: np.ndarray) -> np.ndarray | None:
-    """Per sample, the speed limit of the speed-limit zone it is in (m/s, inf outside), from the grid's zones."""
-    limits = {z.index: z.speed_limit_kmh / 3.6 for z in grid.zones
-              if z.code == 7 and z.speed_limit_kmh is not None}
-    if not limits or grid.zone_index is None:
-        return None
-    idx = grid.zone_at(xy)
-    out = np.full(len(xy), np.inf)
-    for k, v in limits.items():
-        out[idx == k] = v
-    return out

@@ -26,10 +26,9 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
-from cosim.guidance.default_mode import zone_speed_limits_mps
 from cosim.guidance.lane_corridor import lane_corridor
 from cosim.guidance.lane_route import LaneGraph, LaneRouteError
-from cosim.guidance.metrics import duration_s, speed_profile
+from cosim.guidance.metrics import duration_s, speed_profile, zone_speed_limits_mps
 from cosim.guidance.result import PathSamples, PlanningError, PlanRequest, PlanResult, RouteTrace, finish_plan
 from cosim.guidance.smoothing import sample_smoothed, simplify_polyline, smooth_polyline
 from cosim.world.lane_network import LaneNetwork

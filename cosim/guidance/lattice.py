@@ -21,6 +21,12 @@ MOVES_16 = np.array([(0, 1), (-1, 2), (-1, 1), (-2, 1), (-1, 0), (-2, -1), (-1, 
                      (0, -1), (1, -2), (1, -1), (2, -1), (1, 0), (2, 1), (1, 1), (1, 2)], dtype=np.int64)
 
 
+
+def grid_gap_px(resolution_m: float) -> int:
+    """Seed G3: planner node spacing ``floor(1/s)`` px (at least 1)."""
+    return max(1, int(math.floor(1.0 / resolution_m)))
+
+
 @dataclass
 class Lattice:
     """Planner nodes over a grid plus what the search core needs per node and heading."""

@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
+
+if TYPE_CHECKING:
+    from cosim.world.grid import OccupancyGrid
 
 #: lateral acceleration the predicted speed profile allows in curves (m/s^2)
 LATERAL_ACCEL_MPS2 = 2.0
@@ -103,18 +106,52 @@ def speed_profile(s_m: np.ndarray, curvature: np.ndarray, codes: np.ndarray, max
     return v, int(len(entries))
 
 
-@njit(cache=True)
 def _limit_accel(v: np.ndarray, ds: np.ndarray, a: float) -> None:
     """In place: forward (acceleration) and backward (braking) passes of v^2 <= v_prev^2 + 2 a ds."""
     two_a_ds = 2.0 * a * ds
-    for i in range(1, len(v)):
-        cap = math.sqrt(v[i - 1] * v[i - 1] + two_a_ds[i - 1])
-        if v[i] > cap:
+    _cap_forward(v, two_a_ds)
+    _cap_forward(v[::-1], two_a_ds[::-1])
+
+
+def _cap_forward(v: np.ndarray, two_a_ds: np.ndarray) -> None:
+    """In place, in order i = 1, 2, ...: ``v[i] = min(v[i], sqrt(v[i-1]^2 + two_a_ds[i-1]))``.
+
+    The same floating-point operations as the plain loop, so the same bits, but the loop runs only over
+    the samples a cap changes (the ramps): a sample can change only where the cap of the original
+    values bites, or right after a sample that changed.
+    """
+    if len(v) < 2:
+        return
+    bites = np.flatnonzero(v[1:] > np.sqrt(v[:-1] * v[:-1] + two_a_ds)) + 1
+    sqrt = math.sqrt
+    n = len(v)
+    done = 0  # samples below this index are final
+    for start in bites.tolist():
+        if start < done:
+            continue
+        i = start
+        prev = float(v[i - 1])
+        while i < n:
+            cap = sqrt(prev * prev + float(two_a_ds[i - 1]))
+            if not v[i] > cap:
+                break
             v[i] = cap
-    for i in range(len(v) - 2, -1, -1):
-        cap = math.sqrt(v[i + 1] * v[i + 1] + two_a_ds[i])
-        if v[i] > cap:
-            v[i] = cap
+            prev = cap
+            i += 1
+        done = i + 1
+
+
+def zone_speed_limits_mps(grid: OccupancyGrid, xy: np.ndarray) -> np.ndarray | None:
+    """Per sample, the speed limit of the speed-limit zone it is in (m/s, inf outside), from the grid's zones."""
+    limits = {z.index: z.speed_limit_kmh / 3.6 for z in grid.zones
+              if z.code == 7 and z.speed_limit_kmh is not None}
+    if not limits or grid.zone_index is None:
+        return None
+    idx = grid.zone_at(xy)
+    out = np.full(len(xy), np.inf)
+    for k, v in limits.items():
+        out[idx == k] = v
+    return out
 
 
 def duration_s(s_m: np.ndarray, v_mps: np.ndarray, n_stops: int = 0) -> float:

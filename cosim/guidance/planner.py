@@ -39,11 +39,9 @@ import time
 
 import numpy as np
 
-from cosim.guidance.default_mode import plan_default
 from cosim.guidance.lanes_mode import plan_lanes
+from cosim.guidance.lattice import grid_gap_px
 from cosim.guidance.result import PlanningError, PlanRequest, PlanResult
-from cosim.guidance.seed import grid_gap_px
-from cosim.guidance.seed_mode import plan_seed
 from cosim.scenario import PlannerConfig, VehicleConfig
 from cosim.world.grid import OccupancyGrid
 from cosim.world.lane_network import LaneNetwork
@@ -80,8 +78,14 @@ def plan_route(grid: OccupancyGrid, checkpoints_xy: np.ndarray, start_heading_ra
                       node_gap_cells=grid_gap_cells(grid, planner))
     if mode == "lanes":
         result = plan_lanes(req, lanes, blocked_lane_ids)
+    elif mode == "seed":  # the grid modes' searches are numba's (~100 MB, 0.5 s): lanes mode never loads them
+        from cosim.guidance.seed_mode import plan_seed
+
+        result = plan_seed(req)
     else:
-        result = plan_seed(req) if mode == "seed" else plan_default(req)
+        from cosim.guidance.default_mode import plan_default
+
+        result = plan_default(req)
     result.metrics.plan_time_s = time.perf_counter() - t0
     return result
 

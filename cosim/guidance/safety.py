@@ -22,7 +22,6 @@ import math
 
 import cv2
 import numpy as np
-from scipy import ndimage
 
 #: cv2.filter2D switches to a DFT (inexact) from this kernel area on; below it sums directly
 _CV2_DIRECT_MAX_AREA = 49
@@ -109,6 +108,8 @@ def seed_admissible(road: np.ndarray, resolution_m: float, forbidden_distance_m:
     eroded = cv2.erode(road_u8, disk.astype(np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0)
     if eroded.any() or int(disk.sum()) == 0:
         return eroded.astype(bool)
+    from scipy import ndimage  # the seed's rules only (lanes and grid plans never load it: ~19 MB, 0.3 s)
+
     road_i = road.astype(np.int32)
     count = ndimage.correlate(road_i, disk, mode="constant", cval=0) * road_i
     top = int(count.max())
@@ -129,6 +130,8 @@ def seed_safety_matrix(occupancy: np.ndarray, resolution_m: float,
     if kernel.size <= _CV2_DIRECT_MAX_AREA:
         conv = cv2.filter2D(adm_f, cv2.CV_64F, kernel, borderType=cv2.BORDER_CONSTANT)
     else:
+        from scipy import ndimage
+
         conv = ndimage.correlate(adm_f, kernel, mode="constant", cval=0.0)
     safe = np.round(conv / conv.max() * 255.0 * adm_f)
     return safe.astype(np.uint8)

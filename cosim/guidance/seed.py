@@ -15,17 +15,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cosim.guidance.core import LOSS_DISTANCE, LOSS_VELOCITY, SEED_MOVES, seed_backtrack, seed_search
+from cosim.guidance.lattice import grid_gap_px
 from cosim.world.polyline import segment_lengths
 
 #: move names in the seed's order; index = move code
 MOVE_NAMES = ("N", "NE", "E", "SE", "S", "SW", "W", "NW")
 #: orientation (deg, CCW on screen) of each move
 MOVE_ORIENTATION_DEG = (90, 45, 0, 315, 270, 225, 180, 135)
-
-
-def grid_gap_px(resolution_m: float) -> int:
-    """Seed G3: planner node spacing ``floor(1/s)`` px (at least 1)."""
-    return max(1, int(math.floor(1.0 / resolution_m)))
 
 
 def orientation_to_move(orientation_deg: float) -> int:
