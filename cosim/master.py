@@ -319,7 +319,8 @@ class Master:
                                                            else ()))
         # the bus tells runs apart by run id plus a random suffix: two runs of one scenario are still two runs
         rec.bus_run_id = f"{rec.run_id}.{uuid.uuid4().hex[:8]}"
-        self.transport.open(rec.bus_run_id, RUN_NODES)
+        # guidance plans first: the other nodes may still be starting while it does (and while SUMO loads)
+        self.transport.open(rec.bus_run_id, RUN_NODES, first=("guidance",))
         cps = np.asarray(sc.route.checkpoints, float)
         guidance = self._node_setup(self._grid_for("guidance", cps, REMOTE_PLAN_MARGIN_M),
                                     lanes=rec.lanes if wants_lanes(sc.planner) else None)

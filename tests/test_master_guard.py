@@ -18,7 +18,7 @@ from cosim.bus.zenoh_session import free_loopback_endpoint
 from cosim.errors import NodeError
 from cosim.report.runlog import read_log
 from cosim.vehicle.fmu import UNZIP_PREFIX, sweep_stale_unzip_dirs
-from tests.test_master_loop import ROOT, _children_of, scenario_copy
+from tests.test_master_loop import ROOT, _descendants_of, scenario_copy
 
 
 def _cosim(*args: str) -> subprocess.Popen:
@@ -130,7 +130,7 @@ def test_a_killed_guidance_node_ends_the_run_with_exit_4(tmp_path, started):
                   "--no-animation", "--no-progress")
     try:
         _wait_for_rows(proc, out)
-        victim = hand.pid if hand else next(p for p, cmd in _children_of(proc.pid).items()
+        victim = hand.pid if hand else next(p for p, cmd in _descendants_of(proc.pid).items()
                                             if " node guidance " in cmd + " ")
         os.kill(victim, signal.SIGKILL)
         t0 = time.monotonic()

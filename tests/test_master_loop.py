@@ -72,19 +72,30 @@ def test_same_seed_same_log_other_seed_other_log(tmp_path):
     assert r.summary["seed"] == 2
 
 
-def _children_of(pid: int) -> dict[int, str]:
-    out = {}
+def _descendants_of(pid: int) -> dict[int, str]:
+    """Every process below ``pid`` (the nodes are forked by a launcher: grandchildren) and its command line."""
+    parents, cmds = {}, {}
     for d in Path("/proc").iterdir():
         if not d.name.isdigit():
             continue
         try:
             stat = (d / "stat").read_text()
-            ppid = int(stat.rsplit(")", 1)[1].split()[1])
-            if ppid == pid:
-                out[int(d.name)] = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+            parents[int(d.name)] = int(stat.rsplit(")", 1)[1].split()[1])
+            cmds[int(d.name)] = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode()
         except (OSError, ValueError, IndexError):
             continue
+    out, frontier = {}, {pid}
+    while frontier:
+        frontier = {p for p, pp in parents.items() if pp in frontier and p not in out}
+        out.update({p: cmds[p] for p in frontier})
     return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return False
 
 
 @pytest.mark.slow
@@ -104,8 +115,9 @@ def test_killing_a_node_ends_the_run_naming_it(tmp_path):
                 break
             assert proc.poll() is None, proc.communicate()
             time.sleep(0.1)
-        sensors = [p for p, cmd in _children_of(proc.pid).items() if " node sensors " in cmd + " "]
-        assert len(sensors) == 1
+        below = _descendants_of(proc.pid)
+        sensors = [p for p, cmd in below.items() if " node sensors " in cmd + " "]
+        assert len(sensors) == 1, below
         t0 = time.monotonic()
         os.kill(sensors[0], signal.SIGKILL)
         _, err = proc.communicate(timeout=40)
@@ -123,8 +135,9 @@ def test_killing_a_node_ends_the_run_naming_it(tmp_path):
     import json
     summary = json.loads((out / "summary.json").read_text())
     assert summary["end_reason"] == "error" and "sensors" in summary["error"]
-    for pid in _children_of(proc.pid):
-        pytest.fail(f"child {pid} survived the master")
+    for pid, cmd in below.items():
+        if _alive(pid):
+            pytest.fail(f"process {pid} ({cmd}) survived the master")
 
 
 @pytest.mark.slow
@@ -246,7 +259,7 @@ def test_ctrl_c_stops_every_child_and_keeps_the_log(tmp_path):
                 break
             assert proc.poll() is None, proc.communicate()
             time.sleep(0.1)
-        children = _children_of(proc.pid)
+        children = _descendants_of(proc.pid)
         assert len([c for c in children.values() if " node " in c]) == 4
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=10)

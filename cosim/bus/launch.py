@@ -64,6 +64,7 @@ def make_transport(sc: Scenario, scenario_dir: Path | None, out_dir: Path, endpo
                                external_nodes=tc.external_nodes, secret=secret, secret_file=secret_file,
                                choose_port=own_port, on_listening=procs.start,
                                usrpwd_file=out_dir / USRPWD_FILE_NAME if usrpwd else None)
+    procs.prepare()  # the launcher loads what the nodes share while the master loads its world and listens
     return transport, procs
 
 

@@ -11,6 +11,8 @@ elsewhere, which then needs no map files).
 from __future__ import annotations
 
 import importlib
+import os
+import threading
 from typing import Any
 
 import numpy as np
@@ -146,6 +148,18 @@ class ControlNode(Node):
 PART_MODULES: dict[str, tuple[str, ...]] = {
     "guidance": ("cosim.guidance", "sumolib.net"), "sensors": ("cosim.navigation.suite",),
     "navigation": ("cosim.navigation.estimator",), "control": ("cosim.control",)}
+#: the node the master puts to work first (its plan runs while SUMO loads its net); the others' parts load
+#: at :data:`LATER_PARTS_NICE`, so on a machine of few cores SUMO's load and that plan get the cores first
+FIRST_PART = "guidance"
+LATER_PARTS_NICE = 10
+
+
+def lower_thread_priority(nice: int = LATER_PARTS_NICE) -> None:
+    """Raise the calling thread's nice value (Linux keeps one per thread); no-op where that is not possible."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), nice)
+    except (AttributeError, OSError):
+        pass
 
 
 def _warm_numba() -> None:
@@ -166,13 +180,13 @@ def preload_part(name: str):
     """Import a built-in node's part (and set up numba's target when it uses numba) in a background thread
     (a node process does it at start, so the work overlaps the master's set-up instead of adding to it);
     the thread, or None for other nodes."""
-    import threading
-
     modules = PART_MODULES.get(name)
     if not modules:
         return None
 
     def load() -> None:
+        if name != FIRST_PART:
+            lower_thread_priority()
         for module in modules:
             try:
                 importlib.import_module(module)

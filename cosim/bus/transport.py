@@ -51,8 +51,12 @@ class Transport(ABC):
         self.run_id = ""
 
     @abstractmethod
-    def open(self, run_id: str, names: Iterable[str]) -> None:
-        """Start a run ``run_id`` and make sure the nodes ``names`` are there (a missing one is a NodeError)."""
+    def open(self, run_id: str, names: Iterable[str], first: Iterable[str] | None = None) -> None:
+        """Start a run ``run_id`` with the nodes ``names`` (a missing one is a NodeError).
+
+        ``first``: the nodes to wait for now (default: all of them); each of the others is waited for when it
+        is first addressed, so the master can put the first node to work while the others still start.
+        """
         ...
 
     @abstractmethod
@@ -121,7 +125,7 @@ class InProcessTransport(Transport):
     def _io(self, value: Any) -> Any:
         return codec.roundtrip(value) if self.through_codec else value
 
-    def open(self, run_id: str, names: Iterable[str]) -> None:
+    def open(self, run_id: str, names: Iterable[str], first: Iterable[str] | None = None) -> None:
         self.run_id = run_id
         for name in names:
             self.nodes[name] = self._given.get(name) or make_node(name)

@@ -195,7 +195,7 @@ class ZenohTransport(Transport):
         self._replies.put(env)
 
     # -- lifecycle ----------------------------------------------------------
-    def open(self, run_id: str, names: Iterable[str]) -> None:
+    def open(self, run_id: str, names: Iterable[str], first: Iterable[str] | None = None) -> None:
         zenoh = zenoh_module()
         self.run_id = run_id
         names = list(names)
@@ -208,7 +208,7 @@ class ZenohTransport(Transport):
         for name in names:
             self._pubs[name] = self.session.declare_publisher(
                 f"cosim/node/{node_key(name)}/req", congestion_control=zenoh.CongestionControl.BLOCK, express=True)
-        self._discover(names)
+        self._discover(names if first is None else [n for n in names if n in set(first)])
 
     def _listen(self):
         """The master's session, listening on the endpoint (or, when ours to choose, another free loopback port:
@@ -293,6 +293,10 @@ class ZenohTransport(Transport):
         """Seal and send one request; returns the key its reply is awaited by."""
         if self.session is None or self._closed:
             raise NodeError(f"node {name}: the Zenoh transport is not open")
+        if name not in self._instances:
+            if name not in self._pubs:
+                raise NodeError(f"node {name} is not part of this run")
+            self._discover([name])  # a node not waited for at open (see Transport.open)
         instance = self._instances[name]
         with self._lock:
             self._seq += 1
@@ -361,6 +365,7 @@ class ZenohTransport(Transport):
         """Every node's set-up sent at once, then their replies collected: the nodes set up side by side."""
         # set-up may load a map, plan or tune: allow it the start-up time, not just a tick's timeout
         timeout_s = max(self.node_timeout_s, self.startup_timeout_s)
+        self._discover([name for name in configs if name not in self._instances])
         keys = {name: self._send_request(name, SETUP, -1, config, timeout_s=timeout_s)
                 for name, config in configs.items()}
         got = self._await_replies({key: (name, "setup") for name, key in keys.items()}, timeout_s)
