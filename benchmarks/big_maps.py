@@ -249,8 +249,8 @@ def step_run(scenario_file: Path, transport: str, out: Path) -> dict:
         if phase == "end" and tick == RUN_TICKS - 1:
             import psutil
 
-            for p in psutil.Process().children(recursive=True):
-                cmd = p.cmdline()
+            for p in psutil.Process().children(recursive=True):  # the launcher's children: `cosim node NAME ...`
+                cmd = " ".join(p.cmdline()).split()
                 if "node" in cmd:
                     nodes[cmd[cmd.index("node") + 1]] = vm_hwm_mb(p.pid)
 

@@ -317,6 +317,7 @@ class Master:
                                      out_dir=self.out_dir / "sumo", gui=self.opt.gui, lanes=rec.lanes,
                                      extra_sumo_args=tuple(self.sumo_material.sumo_args() if self.sumo_material
                                                            else ()))
+            self.bridge.import_api()
         # the bus tells runs apart by run id plus a random suffix: two runs of one scenario are still two runs
         rec.bus_run_id = f"{rec.run_id}.{uuid.uuid4().hex[:8]}"
         # guidance plans first: the other nodes may still be starting while it does (and while SUMO loads)

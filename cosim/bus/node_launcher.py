@@ -31,12 +31,23 @@ import threading
 import time
 import traceback
 
-#: imported before any fork: the bus and what every node's set-up decodes (numpy, the scenario's models)
+#: imported before any fork: the bus (with numpy); guidance is forked then
 SHARED_MODULES = ("cosim.bus.zenoh_node",)
+#: imported after guidance's fork, before the others': what every node's set-up decodes (the scenario's models)
+SHARED_AFTER_FIRST = ("cosim.scenario",)
 #: forked after numba's CPU target is set up in the launcher (their parts compile with numba)
 NUMBA_NODES = ("sensors", "control")
 #: a node still there this long after SIGTERM is killed
 STOP_GRACE_S = 2.0
+
+
+def _import_all(modules: tuple[str, ...]) -> None:
+    for module in modules:
+        if module not in sys.modules:
+            try:
+                importlib.import_module(module)
+            except Exception:  # noqa: BLE001 - the nodes' own imports report it in their logs
+                pass
 
 
 def _say(*words: object) -> None:
@@ -185,6 +196,7 @@ def main() -> int:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C reaches the master, which stops the nodes
     for module in SHARED_MODULES:
         importlib.import_module(module)
+    from cosim.bus.nodes import FIRST_PART
     commands = _Commands()
     line = commands.line()
     if not line.strip() or line.strip() == "stop":
@@ -195,10 +207,13 @@ def main() -> int:
     children = _Children()
     first = [n for n in nodes if n[0] not in NUMBA_NODES]
     later = [n for n in nodes if n[0] in NUMBA_NODES]
-    first.sort(key=lambda n: n[0] != "guidance")
+    first.sort(key=lambda n: n[0] != FIRST_PART)
     for name, log_path in first:
+        if name != FIRST_PART:
+            _import_all(SHARED_AFTER_FIRST)
         children.add(name, _fork(name, log_path, order))
     if later:
+        _import_all(SHARED_AFTER_FIRST)
         _preload_numba()
         for name, log_path in later:
             children.add(name, _fork(name, log_path, order))

@@ -13,14 +13,16 @@ from __future__ import annotations
 import importlib
 import os
 import threading
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from cosim.bus.messages import ControlInput, GridMessage, NodeSetup, PathUpdate, PlanReply, PlanRequest, PoseReset, SensorsInput
 from cosim.bus.node import EchoNode, Node
 from cosim.errors import CosimError
-from cosim.scenario import Scenario, scenario_from_dict
+
+if TYPE_CHECKING:
+    from cosim.scenario import Scenario
 
 # Each node imports its part when it is set up (not here): a node process loads the part it runs and
 # not the other three (numba, scipy.stats, sumolib are tens of MB each).
@@ -35,6 +37,8 @@ def grid_of(setup: NodeSetup, node: str):
 
 def scenario_of(setup: NodeSetup) -> Scenario:
     """The scenario the master sent (its folder, for paths relative to it, is ``setup.scenario_dir``)."""
+    from cosim.scenario import scenario_from_dict  # at set-up: a node answers discovery before it loads pydantic
+
     return scenario_from_dict(setup.scenario, where="<scenario sent by the master>")
 
 
@@ -146,8 +150,9 @@ class ControlNode(Node):
 #: what each built-in node imports at set-up or at its first step (see :func:`preload_part`): guidance's
 #: routing net is a sumolib one (sumolib.net brings pyproj and lxml: ~0.6 s)
 PART_MODULES: dict[str, tuple[str, ...]] = {
-    "guidance": ("cosim.guidance", "sumolib.net"), "sensors": ("cosim.navigation.suite",),
-    "navigation": ("cosim.navigation.estimator",), "control": ("cosim.control",)}
+    "guidance": ("cosim.scenario", "cosim.guidance", "sumolib.net"),
+    "sensors": ("cosim.scenario", "cosim.navigation.suite",),
+    "navigation": ("cosim.scenario", "cosim.navigation.estimator",), "control": ("cosim.scenario", "cosim.control",)}
 #: the node the master puts to work first (its plan runs while SUMO loads its net); the others' parts load
 #: at :data:`LATER_PARTS_NICE`, so on a machine of few cores SUMO's load and that plan get the cores first
 FIRST_PART = "guidance"

@@ -43,6 +43,8 @@ DEFAULT_PATTERN = PUBSUB
 
 #: How often the master re-sends its discovery ping while waiting for nodes.
 PING_PERIOD_S = 0.1
+#: discovery pings again at once on news (a pong, a node's token), but never more often than this
+MIN_PING_GAP_S = 0.01
 #: Slice of a wait between two supervision checks (child processes alive?).
 POLL_SLICE_S = 0.1
 
@@ -116,6 +118,7 @@ class ZenohTransport(Transport):
         self._closed = False
         self._last_decode_error = ""
         self._gone: dict[str, str] = {}
+        self._news = threading.Event()  # a pong or a node's liveliness token came: discovery looks again at once
 
     # -- receiving ----------------------------------------------------------
     def _on_sample(self, sample) -> None:
@@ -141,6 +144,7 @@ class ZenohTransport(Transport):
     def _on_liveliness(self, sample) -> None:
         zenoh = zenoh_module()
         if sample.kind != zenoh.SampleKind.DELETE:
+            self._news.set()  # a node came up: ping it now rather than at the next period
             return
         parts = str(sample.key_expr).split("/")
         key, instance = parts[-2], parts[-1]
@@ -181,6 +185,7 @@ class ZenohTransport(Transport):
             if env.kind == PONG:
                 if isinstance(env.payload, Pong) and env.run_id == self.run_id:
                     self._pongs.setdefault(env.node, {})[env.payload.instance] = env.payload
+                    self._news.set()
                 elif env.run_id != self.run_id:
                     self.counters.foreign_dropped += 1
                 return
@@ -245,6 +250,7 @@ class ZenohTransport(Transport):
     def _discover(self, names: list[str]) -> None:
         deadline = time.monotonic() + self.startup_timeout_s
         announced = False
+        last_pings = 0.0
         external_announce_at = time.monotonic() + 1.0
         while True:
             missing = []
@@ -273,10 +279,13 @@ class ZenohTransport(Transport):
                     f"{f' --secret-file {self.secret_file}' if self.secret_file else ''}` "
                     "or check the endpoint and firewall")
             self._check_nodes()
+            self._news.clear()
+            time.sleep(max(0.0, last_pings + MIN_PING_GAP_S - time.monotonic()))  # news wakes it, at a bounded rate
+            last_pings = time.monotonic()
             for name in missing:
                 self._send(name, Envelope(kind=PING, node=node_key(name), run_id=self.run_id,
                                           payload=Ping(secret_file=str(self.secret_file or ""))))
-            time.sleep(PING_PERIOD_S)
+            self._news.wait(PING_PERIOD_S)
 
     def _send(self, name: str, env: Envelope) -> None:
         self._pubs[name].put(self._sealer.seal(codec.encode(env)))

@@ -102,6 +102,11 @@ class SumoBridge:
             raise missing_package("libsumo", "SUMO traffic") from None
         return libsumo
 
+    def import_api(self) -> None:
+        """Import libsumo (or traci) now, while the node launcher loads what the nodes share: a big module
+        (~0.2 s) that would otherwise add to SUMO's load, which the master waits for."""
+        self._open_api()
+
     def load(self) -> None:
         """Start SUMO on the net (SUMO's own load of it: seconds on a big net); :meth:`start` then adds the
         demand and the ego. The master calls it while its nodes start, so the two overlap. Idempotent."""
@@ -177,10 +182,9 @@ class SumoBridge:
 
     def _check_frames(self) -> None:
         """Grid and net must share one frame: most car lanes run over drivable cells."""
-        mids = car_lane_midpoints(self._lanes)
+        mids = car_lane_midpoints(self._lanes, at_most=300)
         if not len(mids):
             raise SumoError(f"{self.net_file} has no lane a passenger car may use")
-        mids = mids[:: max(1, len(mids) // 300)]
         on_road = float(np.mean(self.grid.lookup(mids) != Code.OFF_ROAD))
         if on_road < MIN_LANES_ON_GRID_ROAD:
             raise SumoError(

@@ -82,10 +82,13 @@ def lane_matcher(lanes: LaneNetwork) -> LaneMatcher:
     return LaneMatcher.from_shapes(segments)
 
 
-def car_lane_midpoints(lanes: LaneNetwork) -> np.ndarray:
-    """(N, 2) the middle vertex of every car lane (the mean of a straight one's ends), internal ones too."""
+def car_lane_midpoints(lanes: LaneNetwork, at_most: int | None = None) -> np.ndarray:
+    """(N, 2) the middle vertex of every car lane (the mean of a straight one's ends), internal ones too;
+    with ``at_most``, of every k-th lane only (k = N // at_most), as ``mids[::k]`` of all would give."""
+    n = len(lanes.lane_ids)
+    every = max(1, n // at_most) if at_most else 1
     mids = []
-    for row in range(len(lanes.lane_ids)):
+    for row in range(0, n, every):
         shp = lanes.shape(row)
         mids.append(shp[len(shp) // 2] if len(shp) > 2 else shp.mean(axis=0))
     return np.asarray(mids, float).reshape(-1, 2)
