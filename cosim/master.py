@@ -524,13 +524,15 @@ class Master:
 
     def close(self) -> None:
         """Release everything (each step guarded: closing must not hide the run's outcome)."""
-        for fn in (lambda: self.log and self.log.close(parquet=self.record.error is None),  # a failed run exits fast
+        for fn in (lambda: self.log and self.log.close(parquet=False),  # the CSV first: nothing is lost after it
                    self._write_paths,
                    self._write_traffic,
                    lambda: self.transport.close(),
                    self._wait_for_sumo,  # a load still running ends before SUMO is closed
-                   lambda: self.bridge and self.bridge.close(),
-                   lambda: self.vehicle and self.vehicle.close()):
+                   lambda: self.bridge and self.bridge.close(),  # SUMO's net freed before the reports load theirs
+                   lambda: self.vehicle and self.vehicle.close(),
+                   # a failed run exits fast
+                   lambda: self.log and self.record.error is None and self.log.write_parquet()):
             try:
                 fn()
             except Exception as e:  # noqa: BLE001

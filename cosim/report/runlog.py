@@ -135,8 +135,13 @@ class RunLog:
             self.flush()
             self._file.close()
             if self.parquet if parquet is None else parquet:
-                from cosim.report.parquet import write_log_parquet
-                write_log_parquet(self.path)
+                self.write_parquet()
+
+    def write_parquet(self) -> None:
+        """log.parquet from the closed CSV (when the log was made with ``parquet``)."""
+        if self.parquet:
+            from cosim.report.parquet import write_log_parquet
+            write_log_parquet(self.path)
 
     def __enter__(self) -> "RunLog":
         return self

@@ -10,6 +10,7 @@ command line is ``sumo_command.py``, the demand ``sumo_demand.py``, the scripted
 
 from __future__ import annotations
 
+import ctypes
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -33,6 +34,18 @@ from cosim.world.state import TrafficSnapshot, VehicleState
 
 #: below this share of car lanes on drivable grid cells, grid and net are from different maps
 MIN_LANES_ON_GRID_ROAD = 0.3
+
+
+def return_freed_memory() -> None:
+    """Give the heap's free pages back to the system (glibc's ``malloc_trim``; nothing elsewhere).
+
+    SUMO frees its net when it closes, but glibc keeps those pages (about 225 MB for a 5 km grid): what
+    the process does next (a run's reports) would add to its peak instead of reusing them.
+    """
+    try:
+        ctypes.CDLL(None).malloc_trim(0)
+    except (AttributeError, OSError):
+        pass
 
 
 class SumoBridge:
@@ -168,7 +181,7 @@ class SumoBridge:
             api.simulation.step()
             self._track_departures()
         self._time_offset_s = api.simulation.getTime()
-        self._ego = EgoInSumo(api, lane_matcher(self._lanes), front_offset_m=self.ego_front_offset_m,
+        self._ego = EgoInSumo(api, lambda: lane_matcher(self._lanes), front_offset_m=self.ego_front_offset_m,
                               fallback_edges=trips, net_name=str(self.net_file))
         self._ego.edges = self._ego.route_of_plan(route_edges) or self._ego.route_along(ego_path_xy, ego_state)
         self._links = LinkWatch(api, crossings)
@@ -295,6 +308,7 @@ class SumoBridge:
                 self.api.close()
             except Exception:  # noqa: BLE001 - closing a dead SUMO must not raise
                 pass
+            return_freed_memory()
         self.api, self._started = None, False  # a closed bridge may be started again
         if SumoBridge._active is self:
             SumoBridge._active = None

@@ -8,7 +8,7 @@ at lights; off the network it stays in SUMO (remote-controlled, off-road).
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -25,16 +25,24 @@ EGO_MATCH_M = 4.0
 class EgoInSumo:
     """The ego's SUMO vehicle in one running SUMO."""
 
-    def __init__(self, api: Any, matcher: LaneMatcher, *, front_offset_m: float, fallback_edges: list[str],
-                 net_name: str):
+    def __init__(self, api: Any, make_matcher: Callable[[], LaneMatcher], *, front_offset_m: float,
+                 fallback_edges: list[str], net_name: str):
         self.api = api
-        self.matcher = matcher
+        self._make_matcher = make_matcher  # built on first use: a lanes-mode plan gives the route itself
+        self._matcher: LaneMatcher | None = None
         self.front_offset_m = front_offset_m
         self.fallback_edges = fallback_edges
         self.net_name = net_name
         self.in_sumo = False
         self.route_n = 0
         self.edges: list[str] = []
+
+    @property
+    def matcher(self) -> LaneMatcher:
+        """The matcher of points onto the car lanes (a grid plan's route, a pose's lane)."""
+        if self._matcher is None:
+            self._matcher = self._make_matcher()
+        return self._matcher
 
     def route_along(self, path_xy: np.ndarray, state: VehicleState) -> list[str]:
         """A connected SUMO route following the planned path (gaps filled by SUMO's router)."""
