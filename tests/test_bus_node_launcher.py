@@ -118,3 +118,13 @@ def test_a_node_set_up_before_the_others_joined(launched):
     got = tr.setup_many({"echo": None})
     assert set(got) == {"echo"} and "echo" in tr._instances
     assert tr.step(COUNTER, 0, 1.0)["tick"] == 0
+
+
+def test_no_child_nodes_start_no_launcher(tmp_path):
+    """Every node started by hand (transport.external_nodes lists all): nothing is launched or supervised."""
+    procs = NodeProcesses([], free_loopback_endpoint(), log_dir=tmp_path, secret=SECRET)
+    procs.prepare()
+    procs.start()
+    procs.check()
+    assert procs._launcher is None and not (tmp_path / "node_launcher.log").exists()
+    procs.stop()

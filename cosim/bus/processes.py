@@ -59,7 +59,7 @@ class NodeProcesses:
 
     def prepare(self) -> None:
         """Start the launcher, which loads what the nodes share until :meth:`start` (call it early)."""
-        if self._launcher is not None:
+        if self._launcher is not None or not self.names:  # every node started by hand: nothing to launch
             return
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         env.pop(SECRET_ENV, None)
@@ -83,7 +83,7 @@ class NodeProcesses:
         """Start every child node, connecting to ``endpoint`` (default: the one given at construction)."""
         if endpoint:
             self.endpoint = endpoint
-        if self._ordered:
+        if self._ordered or not self.names:
             return
         self.prepare()
         order = {"endpoint": self.endpoint, "config_file": str(self.config_file) if self.config_file else None,
