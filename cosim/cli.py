@@ -465,16 +465,11 @@ def node(
 
     from cosim.bus.auth import SECRET_ENV, SecretSource
     from cosim.bus.nodes import make_node
-    from cosim.bus.processes import USRPWD_ENV
     from cosim.bus.zenoh_node import serve_node
 
     make_node(name)  # an unknown name fails here, before connecting
     secrets = SecretSource(secret_file, os.environ.get(SECRET_ENV))
-    parent = os.environ.get("COSIM_NODE_PARENT_PID")
-    code = serve_node(name, connect, secrets, config_file=zenoh_config,
-                      once=once or os.environ.get("COSIM_NODE_ONCE") == "1",
-                      parent_pid=int(parent) if parent else None,
-                      zenoh_usrpwd=os.environ.get(USRPWD_ENV) == "1" and secret_file is None)
+    code = serve_node(name, connect, secrets, config_file=zenoh_config, once=once)
     raise typer.Exit(code)
 
 

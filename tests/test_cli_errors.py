@@ -213,8 +213,7 @@ def test_the_console_script_prints_the_message_without_a_traceback(tmp_path):
     """The installed `cosim` itself (not only main()): a bad input is one message and exit code 2."""
     p = tmp_path / "bad.toml"
     p.write_text('map = "track"\n[route\n')
-    env = {k: v for k, v in os.environ.items() if k != "COSIM_NODE_PARENT_PID"}
-    r = subprocess.run([str(COSIM), "check", str(p)], capture_output=True, text=True, env=env, timeout=60)
+    r = subprocess.run([str(COSIM), "check", str(p)], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert r.stderr.startswith(f"error: {p}: not valid TOML")
 
