@@ -277,8 +277,13 @@ class SumoBridge:
         t_run = self.time_s
         snap = self._watch.snapshot(t_run, self._walkers.arrays(t_run))
         if self._ego.in_sumo:
-            self._links.count_road_users()
-            snap.ego_link = self._links.facts()
+            if self.use_subscriptions:  # the departures followed: at least as many as SUMO runs, not asked
+                walkers = len(self._walkers.in_sumo)  # each a person and a shadow vehicle
+                self._links.count_road_users(others=len(self._watch.vehicles) + walkers,
+                                             persons=len(self._watch.persons) + walkers)
+            else:
+                self._links.count_road_users()
+            snap.ego_link = self._links.facts(self._ego.routes_given, self._watch.light_states)
             snap.ego_leader_id = self._links.leader_id()
         return snap
 

@@ -34,6 +34,8 @@ class EgoInSumo:
         self.net_name = net_name
         self.in_sumo = False
         self.route_n = 0
+        #: counts every route SUMO was given for the ego (insertions and replacements)
+        self.routes_given = 0
         self.edges: list[str] = []
 
     def route_along(self, path_xy: np.ndarray, state: VehicleState) -> list[str]:
@@ -97,6 +99,7 @@ class EgoInSumo:
         except traci_exception(self.api):
             return False
         self.edges = route
+        self.routes_given += 1
         return True
 
     def front_xy(self, state: VehicleState) -> tuple[float, float]:
@@ -111,6 +114,7 @@ class EgoInSumo:
         api.vehicle.add(EGO_ID, rid, typeID=EGO_TYPE, depart="now", departSpeed="0")
         api.vehicle.setSpeedMode(EGO_ID, 0)
         api.vehicle.setLaneChangeMode(EGO_ID, 0)
+        self.routes_given += 1
         self.in_sumo = True
         self._move_raw(state)
 

@@ -6,6 +6,11 @@ SUMO knows the ego's approach because its route is the planned lane route (``ego
 responds to whom. Persons are gathered from the crossings the link's internal lane passes over
 (found once per internal lane from the net's shapes): on the crossing, or walking on a walking area
 beside it with the crossing as their next edge. No rule is applied here: control judges the facts.
+
+Cost per tick (the facts are gathered every tick): the ego's lane and its position on it (two cheap
+getters); the link list only once per stay on a lane, as SUMO's first link from a lane follows from the
+lane and the route alone (its best lanes), except the state letter, which for a signalised link is the
+light's state at the link's index (the snapshot's state strings) and fixed for every other link.
 """
 
 from __future__ import annotations
@@ -48,20 +53,29 @@ class LinkWatch:
         self._crossings_of_via: dict[str, tuple[tuple[str, tuple[str, ...]], ...]] = {}
         self._lane_length_m: dict[str, float] = {}
         self._junction_of_via: dict[str, str] = {}
+        #: the ego's first link from the lane it stays on: ((lane, route given), (internal lane, state letter,
+        #: (light, link index) when a light sets the letter) or None when the lane has no link); forgotten when
+        #: the ego leaves the lane (another lane, a junction, off the net) or gets another route
+        self._first_link_key: tuple[str, int] | None = None
+        self._first_link_entry: tuple[str, str, tuple[str, int] | None] | None = None
+        #: internal lane -> (light, link index) of every signalised link (None: not gathered yet)
+        self._light_of_via: dict[str, tuple[str, int]] | None = None
         #: this step: SUMO runs a vehicle besides the ego / has any person (no: no leader, foe or walker to ask
         #: for); the persons are counted when first asked (None: not yet this step)
         self._others_driving = True
         self._persons_walking: bool | None = None
 
-    def count_road_users(self) -> None:
-        """Count this step's vehicles in SUMO (one cheap call after each step, before the facts); the persons
-        are counted only when a link in reach asks for its crossings (most ticks have none).
+    def count_road_users(self, others: int | None = None, persons: int | None = None) -> None:
+        """Count this step's road users, after each step and before the facts.
 
+        ``others`` / ``persons``: at least as many vehicles besides the ego / persons as SUMO runs, when the
+        caller follows its departures and arrivals (the bridge's subscriptions), so SUMO is not asked; None:
+        SUMO is asked (the vehicles now, the persons only when a link in reach asks for its crossings).
         A leader or junction foe is a running vehicle and a person on a crossing a running person, so when
         the ego drives alone (or no one walks) those queries are skipped: their answer is known to be empty.
         """
-        self._others_driving = self.api.vehicle.getIDCount() > 1
-        self._persons_walking = None
+        self._others_driving = (others > 0) if others is not None else self.api.vehicle.getIDCount() > 1
+        self._persons_walking = (persons > 0) if persons is not None else None
 
     def _anyone_walking(self) -> bool:
         if self._persons_walking is None:
@@ -130,25 +144,78 @@ class LinkWatch:
             return ""
         return str(found[0]) if found and found[0] else ""
 
-    def facts(self) -> LinkFacts | None:
-        """The ego's next link within :data:`LINK_LOOKAHEAD_M` (None: none, or the ego is on a junction)."""
+    def _light_links(self) -> dict[str, tuple[str, int]]:
+        """Internal lane -> (light, link index) of every link a traffic light controls (gathered once)."""
+        if self._light_of_via is None:
+            api, found = self.api, {}
+            for tls in api.trafficlight.getIDList():
+                for index, links in enumerate(api.trafficlight.getControlledLinks(tls)):
+                    for _from_lane, _to_lane, via in links:
+                        if via:
+                            found[via] = (tls, index)
+            self._light_of_via = found
+        return self._light_of_via
+
+    def _asked_first_link(self) -> tuple[str, str] | None:
+        """(internal lane, state letter) of the ego's first link, asked of SUMO (None: no link)."""
+        links = self.api.vehicle.getNextLinks(EGO_ID)
+        if not links:
+            return None
+        # (lane, priority, open, foe, internal lane, state, direction, length)
+        return (links[0][4], links[0][5]) if links[0][4] else None
+
+    def _first_link(self, lane: str, route_given: int, light_states: dict[str, str]) -> tuple[str, str] | None:
+        """(internal lane, state letter) of the ego's first link from ``lane`` (None: no link).
+
+        SUMO's link list is asked on the first tick in reach of a lane's end; while the ego stays on that lane
+        with that route the link is the same (SUMO's best lanes change only with the lane's edge or the route:
+        a route SUMO gives the ego itself, by moveToXY off its route, starts on another lane). Only the letter
+        of a signalised link changes: the light's state at the link's index (``light_states``, else asked).
+        """
+        key = (lane, route_given)
+        if key != self._first_link_key:
+            link = self._asked_first_link()
+            self._first_link_key = key
+            self._first_link_entry = None if link is None else (*link, self._light_links().get(link[0]))
+            return link
+        entry = self._first_link_entry
+        if entry is None:
+            return None
+        via, state, light = entry
+        if light is not None:
+            tls, index = light
+            tls_state = light_states.get(tls)
+            if tls_state is None:
+                tls_state = self.api.trafficlight.getRedYellowGreenState(tls)
+            state = tls_state[index]
+        return via, state
+
+    def facts(self, route_given: int | None = None, light_states: dict[str, str] | None = None) -> LinkFacts | None:
+        """The ego's next link within :data:`LINK_LOOKAHEAD_M` (None: none, or the ego is on a junction).
+
+        ``route_given``: how many routes SUMO was given for the ego so far (insertions and replacements;
+        the first link of a lane is then kept while the ego stays on it); None: the link list is asked every
+        tick. ``light_states``: the state strings of the lights the caller has this step (id -> state).
+        """
         api = self.api
         try:
             lane = api.vehicle.getLaneID(EGO_ID)
+            if self._first_link_key is not None and self._first_link_key[0] != lane:
+                self._first_link_key = None  # it left the lane: a link known of it may not hold when it is back
             if not lane or lane.startswith(":"):
                 return None            # off the net, or on the junction: committed
             # the first link leaves the ego's lane at its end (the tuple's last figure is the link's own length)
             distance_m = self._lane_length(lane) - api.vehicle.getLanePosition(EGO_ID)
             if distance_m > LINK_LOOKAHEAD_M:
                 return None            # too far for any link to matter: its list is not asked for
-            links = api.vehicle.getNextLinks(EGO_ID)
+            link = self._asked_first_link() if route_given is None else \
+                self._first_link(lane, route_given, light_states or {})
         except traci_exception(api):
+            self._first_link_key = None
             return None
-        if not links:
+        if link is None:
             return None
-        _lane, _prio, _open, _foe, via, state, _direction, _link_length_m = links[0]
-        if not via:
-            return None
+        via, state = link
         junction = self._junction(via)
         prefix = f":{junction}_"
         foes = []

@@ -72,6 +72,8 @@ class TrafficWatch:
         self.use_subscriptions = use_subscriptions
         self.vehicles: dict[str, tuple[float, float]] = {}   # id -> (length, width), in depart order
         self.persons: dict[str, None] = {}
+        #: this step's state string of each light of the grid's light zones (light id -> SUMO's state)
+        self.light_states: dict[str, str] = {}
 
     def subscribe(self) -> None:
         """Subscribe to departures/arrivals and to the grid's lights (nothing without subscriptions)."""
@@ -117,7 +119,8 @@ class TrafficWatch:
                 for tls in sorted({t for t, _ in self.light_links.values()})}
 
     def snapshot(self, t_run_s: float, scripted) -> TrafficSnapshot:
-        lights = light_colours(self.light_links, self._tls_states())
+        self.light_states = self._tls_states()
+        lights = light_colours(self.light_links, self.light_states)
         raw = self._raw_subscribed() if self.use_subscriptions else self._raw_getters()
         return build_snapshot(t_run_s, lights, *raw, scripted)
 
