@@ -53,11 +53,13 @@ class LinkWatch:
         self._crossings_of_via: dict[str, tuple[tuple[str, tuple[str, ...]], ...]] = {}
         self._lane_length_m: dict[str, float] = {}
         self._junction_of_via: dict[str, str] = {}
-        #: the ego's first link from the lane it stays on: ((lane, route given), (internal lane, state letter,
-        #: (light, link index) when a light sets the letter) or None when the lane has no link); forgotten when
-        #: the ego leaves the lane (another lane, a junction, off the net) or gets another route
-        self._first_link_key: tuple[str, int] | None = None
-        self._first_link_entry: tuple[str, str, tuple[str, int] | None] | None = None
+        #: the ego's first link from the lane it stays on (``_link_lane``, None: none known) with its route
+        #: (``_link_route``: the count of routes given): (internal lane, state letter, (light, link index) when
+        #: a light sets the letter), or None when the lane has no link; forgotten when the ego leaves the lane
+        #: (another lane, a junction, off the net) or gets another route
+        self._link_lane: str | None = None
+        self._link_route = -1
+        self._link_entry: tuple[str, str, tuple[str, int] | None] | None = None
         #: internal lane -> (light, link index) of every signalised link (None: not gathered yet)
         self._light_of_via: dict[str, tuple[str, int]] | None = None
         #: this step: SUMO runs a vehicle besides the ego / has any person (no: no leader, foe or walker to ask
@@ -164,21 +166,22 @@ class LinkWatch:
         # (lane, priority, open, foe, internal lane, state, direction, length)
         return (links[0][4], links[0][5]) if links[0][4] else None
 
-    def _first_link(self, lane: str, route_given: int, light_states: dict[str, str]) -> tuple[str, str] | None:
-        """(internal lane, state letter) of the ego's first link from ``lane`` (None: no link).
+    def _learn_first_link(self, lane: str, route_given: int) -> tuple[str, str] | None:
+        """Ask SUMO for the ego's first link from ``lane``, and keep it while the ego stays there on this route.
 
-        SUMO's link list is asked on the first tick in reach of a lane's end; while the ego stays on that lane
-        with that route the link is the same (SUMO's best lanes change only with the lane's edge or the route:
-        a route SUMO gives the ego itself, by moveToXY off its route, starts on another lane). Only the letter
-        of a signalised link changes: the light's state at the link's index (``light_states``, else asked).
+        While the ego stays on a lane with one route the link is the same: SUMO's best lanes change only with
+        the lane's edge or the route (a route SUMO gives the ego itself, by moveToXY off its route, starts on
+        another lane). Only the letter of a signalised link changes (:meth:`_known_first_link`).
         """
-        key = (lane, route_given)
-        if key != self._first_link_key:
-            link = self._asked_first_link()
-            self._first_link_key = key
-            self._first_link_entry = None if link is None else (*link, self._light_links().get(link[0]))
-            return link
-        entry = self._first_link_entry
+        link = self._asked_first_link()
+        self._link_lane, self._link_route = lane, route_given
+        self._link_entry = None if link is None else (*link, self._light_links().get(link[0]))
+        return link
+
+    def _known_first_link(self, light_states: dict[str, str]) -> tuple[str, str] | None:
+        """The kept first link, its letter now: a light's state at the link's index (``light_states``, else
+        asked), fixed for every other link."""
+        entry = self._link_entry
         if entry is None:
             return None
         via, state, light = entry
@@ -200,18 +203,24 @@ class LinkWatch:
         api = self.api
         try:
             lane = api.vehicle.getLaneID(EGO_ID)
-            if self._first_link_key is not None and self._first_link_key[0] != lane:
-                self._first_link_key = None  # it left the lane: a link known of it may not hold when it is back
+            if lane != self._link_lane:
+                self._link_lane = None  # it left the lane: a link known of it may not hold when it is back
             if not lane or lane.startswith(":"):
                 return None            # off the net, or on the junction: committed
-            # the first link leaves the ego's lane at its end (the tuple's last figure is the link's own length)
-            distance_m = self._lane_length(lane) - api.vehicle.getLanePosition(EGO_ID)
+            # the first link leaves the ego's lane at its end
+            length_m = self._lane_length_m.get(lane)
+            distance_m = (self._lane_length(lane) if length_m is None else length_m) - \
+                api.vehicle.getLanePosition(EGO_ID)
             if distance_m > LINK_LOOKAHEAD_M:
                 return None            # too far for any link to matter: its list is not asked for
-            link = self._asked_first_link() if route_given is None else \
-                self._first_link(lane, route_given, light_states or {})
+            if route_given is None:
+                link = self._asked_first_link()
+            elif lane == self._link_lane and route_given == self._link_route:
+                link = self._known_first_link(light_states or {})
+            else:
+                link = self._learn_first_link(lane, route_given)
         except traci_exception(api):
-            self._first_link_key = None
+            self._link_lane = None
             return None
         if link is None:
             return None
@@ -225,5 +234,6 @@ class LinkWatch:
                 continue
             foes.append(JunctionFoe(str(foe_id), float(ego_d), float(foe_d), float(ego_exit), float(foe_exit),
                                     float(api.vehicle.getSpeed(foe_id)), bool(ego_resp)))
+        persons = () if self._persons_walking is False else self._crossing_persons(via)  # False: no one walks
         return LinkFacts(state=str(state), distance_m=float(distance_m), junction_id=junction, via_lane=str(via),
-                         foes=tuple(foes), crossing_person_ids=self._crossing_persons(via))
+                         foes=tuple(foes), crossing_person_ids=persons)
