@@ -1,4 +1,5 @@
-"""The car lanes of a SUMO net, read once and cached on disk: a run on a big net need not parse its XML.
+"""The car lanes of a SUMO net, read once and cached on disk: a run, `cosim show` and `cosim scenario new`
+on a big net need not parse its XML (the street names are in the arrays too).
 
 Reading a net with sumolib costs seconds and a few hundred MB on a large map (5 km x 5 km: 5.5 s,
 180 MB); the :class:`~cosim.world.lane_network.LaneNetwork` made from it is a few MB of arrays. This
@@ -20,7 +21,7 @@ from cosim import paths
 from cosim.world.lane_network import LaneNetwork, load_lane_network
 
 #: fields held as lists of strings (the rest are numpy arrays, and ``name``)
-_STRING_LISTS = ("lane_ids", "edge_ids", "conn_dir")
+_STRING_LISTS = ("lane_ids", "edge_ids", "edge_names", "conn_dir")
 
 
 def lane_cache_file(net_file: str | Path) -> Path:

@@ -202,3 +202,16 @@ def write_rect_drawing(folder: Path, size_m: float, roads: dict[str, tuple[float
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "drawing.json").write_text(json.dumps(d))
     return folder
+
+
+def sumolib_street_names(net_file) -> dict[str, list[str]]:
+    """Street name -> car edge ids, read straight from the net with sumolib: the reference for the names
+    the lane cache keeps (same streets, same edges, same order)."""
+    from cosim.world.net_lanes import read_net
+
+    out: dict[str, list[str]] = {}
+    for e in read_net(net_file).getEdges(withInternal=False):
+        name = (e.getName() or "").strip()
+        if name and any(lane.allows("passenger") for lane in e.getLanes()):
+            out.setdefault(name, []).append(e.getID())
+    return out

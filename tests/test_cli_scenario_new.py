@@ -101,6 +101,33 @@ def test_a_street_name_is_a_point(osm_campuses, tmp_path, monkeypatch, capsys):
     assert_on_lane_centres(out, net)
 
 
+def test_street_names_come_from_the_lane_cache_with_no_net_parse(osm_campuses, tmp_path, monkeypatch, capsys):
+    """The cached lanes give the campuses' streets as sumolib's edges do (names with accents too), and a
+    street's scenario is written without parsing the net once the cache exists."""
+    import sumolib.net
+
+    from cosim import lane_cache, paths
+    from cosim.world.checkpoint_formats import street_names
+    from sumo_helpers import sumolib_street_names
+
+    monkeypatch.setattr(paths, "RUNS_DIR", tmp_path / "runs")
+    for name, (_, net_file) in osm_campuses.items():
+        reference = sumolib_street_names(net_file)
+        lane_cache.cached_lane_network(net_file)  # what a run (or a show) writes first
+        assert list(street_names(lane_cache.cached_lane_network(net_file)).items()) == list(reference.items()), name
+        assert len(reference) >= 5, name
+    assert "Andrés de Artieda" in street_names(lane_cache.cached_lane_network(osm_campuses["uce_quito"][1]))
+    map_dir, net = osm_campuses["uce_quito"]
+    monkeypatch.setattr(sumolib.net, "readNet", lambda *a, **k: (_ for _ in ()).throw(AssertionError("parsed")))
+    out = tmp_path / "streets.toml"
+    code, stdout, err = run_cli(monkeypatch, capsys, "scenario", "new", str(map_dir), "--from", "bolivia",
+                                "--to", "N23", "--out", str(out))
+    assert code == 0, err
+    assert "street 'Bolivia'" in stdout and "street 'N23'" in stdout
+    cps = load_scenario(out).route.checkpoints
+    assert len(cps) == 2 and math.dist(cps[0], cps[1]) > 100.0
+
+
 #: per campus: start and goal (lat, lon) about 400 m apart along its streets
 CAMPUS_POINTS = {
     "uce_quito": ("-0.2025624,-78.5059334", "-0.2008806,-78.5049273"),

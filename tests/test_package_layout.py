@@ -25,7 +25,7 @@ ALLOWED = {
     "errors": set(), "paths": set(), "cosim": BASE,
     "world": BASE, "scenario": BASE,
     "guidance": ALGORITHMS, "navigation": ALGORITHMS, "control": ALGORITHMS,
-    "bus": ADAPTERS, "traffic": ADAPTERS, "vehicle": ADAPTERS, "report": ADAPTERS,
+    "bus": ADAPTERS, "traffic": ADAPTERS, "vehicle": ADAPTERS, "report": ADAPTERS | {"lane_cache"},
     "master": LOOP, "tick_rules": LOOP, "run_identity": LOOP, "stp_cache": LOOP, "lane_cache": ALGORITHMS,
     "run_guard": BASE,
     "sweep": LOOP, "studio": LOOP | {"sweep"},

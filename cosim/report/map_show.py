@@ -13,9 +13,12 @@ import numpy as np
 
 from cosim import paths
 from cosim.errors import CosimError
+from cosim.lane_cache import cached_lane_network
 from cosim.report.scenario_check import load_map_of, resolve_scenario_route
 from cosim.scenario import Scenario, ScenarioError, load_scenario, net_file_of_map, resolve_scenario_path
+from cosim.world.checkpoint_formats import street_names
 from cosim.world.grid import OccupancyGrid
+from cosim.world.lane_network import LaneNetwork
 from cosim.world.polyline import polyline_length
 
 
@@ -55,16 +58,14 @@ class ShowResult:
 SHOW_ROUTE_MARGIN_M = 30.0
 
 
-def _street_labels(streets: dict[str, list[str]], lanes, window) -> list[tuple[str, np.ndarray]]:
+def _street_labels(lanes: LaneNetwork, window) -> list[tuple[str, np.ndarray]]:
     """One label per street: the middle of its longest car edge inside the window."""
     from cosim.world.polyline import point_at_fraction
 
     out = []
-    for name, edges in sorted(streets.items()):
+    for name, edges in sorted(street_names(lanes).items()):
         mids = []
         for e in edges:
-            if e not in lanes.edge_ids:
-                continue
             shape = lanes.shape(int(lanes.lanes_of_edge(lanes.edge_row(e))[0]))
             mids.append((polyline_length(shape), point_at_fraction(shape, 0.5)))
         for _, mid in sorted(mids, key=lambda t: -t[0]):
@@ -111,14 +112,7 @@ def show(target: str, out: str | Path, around: str | None = None, radius_m: floa
     grid, sc, map_dir = resolve_show_target(target)
     warnings: list[str] = []
     net = net_file_of_map(map_dir)
-    lanes, streets = None, {}
-    if net is not None:
-        from cosim.world.checkpoint_formats import street_names
-        from cosim.world.lane_network import lane_network_from_net
-        from cosim.world.net_lanes import read_net
-
-        sumo_net = read_net(net)
-        lanes, streets = lane_network_from_net(sumo_net, name=grid.name), street_names(sumo_net)
+    lanes = cached_lane_network(net) if net is not None else None  # the run's lane cache: no XML parse
     window = parse_around(around, radius_m) if around is not None else None
     if around is None and radius_m is not None:
         raise ScenarioError("--radius needs --around X,Y (the centre, world metres)")
@@ -154,7 +148,7 @@ def show(target: str, out: str | Path, around: str | None = None, radius_m: floa
                         "--around X,Y --radius R shows the cells themselves")
     try:
         img = render_map(drawn, window_xy_m=drawn_window, lanes=lanes,
-                         street_labels=_street_labels(streets, lanes, window) if lanes is not None else None,
+                         street_labels=_street_labels(lanes, window) if lanes is not None else None,
                          title=title, **kwargs)
         path_out = write_png(out, img)
     except ValueError as e:

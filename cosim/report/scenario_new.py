@@ -21,6 +21,7 @@ import numpy as np
 
 from cosim import paths
 from cosim.errors import CosimError, MissingPartError
+from cosim.lane_cache import cached_lane_network
 from cosim.scenario import Scenario, ScenarioError, net_file_of_map, scenario_from_dict
 from cosim.world.checkpoint_formats import find_street, latlon_point
 from cosim.world.grid import OccupancyGrid
@@ -63,8 +64,7 @@ def resolve_map(map_ref: str) -> tuple[Path, str]:
                         "import one with `cosim import osm FILE --name NAME`")
 
 
-def place_point(text: str, option: str, grid: OccupancyGrid, net_file: Path, graph,
-                xy_mode: bool) -> tuple[list, str]:
+def place_point(text: str, option: str, grid: OccupancyGrid, graph, xy_mode: bool) -> tuple[list, str]:
     """The lane snaps to try for one --from/--to/--via value (best first), and how it was read (notes).
 
     A street: the middle of each of its car edges, longest first. A point: the nearest car lane, then
@@ -75,9 +75,9 @@ def place_point(text: str, option: str, grid: OccupancyGrid, net_file: Path, gra
     lanes = graph.lanes
     pair = parse_point(text)
     if pair is None:
-        street = find_street(net_file, text, option)
+        street = find_street(lanes, text, option)
         rows = sorted(((float(lanes.lane_length_m[lanes.lanes_of_edge(lanes.edge_row(e))[0]]), e)
-                       for e in street.edges if e in lanes.edge_ids), reverse=True)[:MAX_STREET_EDGES]
+                       for e in street.edges), reverse=True)[:MAX_STREET_EDGES]
         snaps = [graph.nearest(point_at_fraction(lanes.shape(int(lanes.lanes_of_edge(lanes.edge_row(e))[0])), 0.5))
                  for _, e in rows]
         return snaps, f"{option} {text!r}: street {street.name!r} ({len(rows)} car edges)"
@@ -157,7 +157,6 @@ def new_scenario(map_ref: str, start: str, goal: str, via: list[str], out: Path,
                  name: str | None = None) -> NewScenario:
     """Write a scenario from ``start`` to ``goal`` through ``via`` on ``map_ref`` into ``out`` (see the module)."""
     from cosim.guidance.lanes_mode import lane_graph, min_turn_radius_m
-    from cosim.world.lane_network import load_lane_network
 
     out = Path(out)
     if out.suffix != ".toml":
@@ -170,11 +169,11 @@ def new_scenario(map_ref: str, start: str, goal: str, via: list[str], out: Path,
     if net_file is None:
         raise MissingPartError(f"map {map_dir.name!r} has no SUMO net (sumo_nets/{map_dir.name}/): `cosim scenario new` "
                                "places the checkpoints on its lanes; import the map with `cosim import osm`")
-    lanes = load_lane_network(net_file)
+    lanes = cached_lane_network(net_file)  # the run's lane cache: the street names too, no XML parse
     base = scenario_from_dict({"name": name or out.stem, "map": map_value})
     graph = lane_graph(lanes, min_turn_radius_m(base.vehicle))
     texts = [("--from", start)] + [(f"--via[{i}]", v) for i, v in enumerate(via)] + [("--to", goal)]
-    placed = [place_point(t, o, grid, net_file, graph, xy_mode) for o, t in texts]
+    placed = [place_point(t, o, grid, graph, xy_mode) for o, t in texts]
     found = _first_good_plan([snaps for snaps, _ in placed], graph, grid, base, lanes)
     if isinstance(found, str):
         raise ScenarioError(f"no route from --from {start!r} to --to {goal!r} on the lanes of {net_file.name}: "

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -87,29 +86,25 @@ def lane_point(lanes: LaneNetwork | None, pos_m: float, field: str, edge: str | 
 
 @dataclass(frozen=True)
 class Street:
-    """A named street of the net: its car edges (ids) and their car lanes' rows."""
+    """A named street of the net: the ids of its car edges, in the net's order."""
 
     name: str
     edges: list[str]
 
 
-def street_names(net) -> dict[str, list[str]]:
-    """Street name -> the ids of its car edges, from a sumolib net (OSM names are kept by netconvert)."""
-    from cosim.world.net_lanes import car_edges
-
+def street_names(lanes: LaneNetwork) -> dict[str, list[str]]:
+    """Street name -> the ids of its normal car edges, in the net's order (OSM names are kept by netconvert)."""
     out: dict[str, list[str]] = {}
-    for e in car_edges(net):
-        name = (e.getName() or "").strip()
-        if name:
-            out.setdefault(name, []).append(e.getID())
+    for edge_id, internal, name in zip(lanes.edge_ids, lanes.edge_internal, lanes.edge_names):
+        name = name.strip()
+        if name and not internal:
+            out.setdefault(name, []).append(edge_id)
     return out
 
 
-def find_street(net_file: str | Path, name: str, field: str) -> Street:
+def find_street(lanes: LaneNetwork, name: str, field: str) -> Street:
     """The net's street called ``name`` (case and spaces ignored; else the one street whose name contains it)."""
-    from cosim.world.net_lanes import read_net
-
-    streets = street_names(read_net(net_file))
+    streets = street_names(lanes)
     key = " ".join(name.lower().split())
     exact = [n for n in streets if " ".join(n.lower().split()) == key]
     partial = [n for n in streets if key in n.lower()]
@@ -118,7 +113,7 @@ def find_street(net_file: str | Path, name: str, field: str) -> Street:
         return Street(hits[0], streets[hits[0]])
     if not hits:
         known = ", ".join(sorted(streets)[:12]) or "none: the net keeps no street names"
-        raise CheckpointFormatError(f"{field}: no street named {name!r} in {Path(net_file).name} "
+        raise CheckpointFormatError(f"{field}: no street named {name!r} in the net {lanes.name!r} "
                                     f"(its streets: {known}{', ...' if len(streets) > 12 else ''}); give "
                                     "lat,lon or, with --xy, x,y")
     raise CheckpointFormatError(f"{field}: {name!r} matches several streets ({', '.join(sorted(hits))}); "

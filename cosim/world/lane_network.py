@@ -3,7 +3,8 @@
 :class:`LaneNetwork` is what lane-level guidance needs of a net and nothing
 more: every lane a passenger car may use (normal and internal), its centre
 line, width and speed, and every car connection with the internal lanes it
-passes through a junction. It is plain data (numpy arrays and lists), so the
+passes through a junction, and each edge's street name (what `cosim show` labels and
+`cosim scenario new --from STREET` looks up). It is plain data (numpy arrays and lists), so the
 master sends it to a guidance node by value: a node on another machine needs
 no net file.
 
@@ -27,7 +28,7 @@ from cosim.world.net_lanes import CAR_VCLASS, is_car_lane, read_net
 class LaneNetwork:
     """Car lanes and connections of a SUMO net (world frame = the net's frame, metres)."""
 
-    SCHEMA_VERSION = 1
+    SCHEMA_VERSION = 2  # 2: edge_names
 
     lane_ids: list[str]
     lane_edge: np.ndarray           # (L,) int, row of edge_ids
@@ -40,6 +41,7 @@ class LaneNetwork:
     points: np.ndarray              # (P, 2) float
     edge_ids: list[str]
     edge_internal: np.ndarray       # (E,) bool
+    edge_names: list[str]           # (E,) the street's name (OSM names kept by netconvert), "" for none
     conn_from_lane: np.ndarray      # (C,) int, a normal car lane
     conn_to_lane: np.ndarray        # (C,) int, a normal car lane
     conn_dir: list[str]             # SUMO's direction: s, l, r, L, R, t (turnaround)
@@ -86,7 +88,7 @@ def lane_network_from_net(net, name: str = "") -> LaneNetwork:
     """The car lanes and connections of a sumolib net read with internal lanes (:func:`.net_lanes.read_net`)."""
     lane_rows: dict[str, int] = {}
     lane_ids, lane_edge, lane_index, widths, speeds, lengths, internal, starts, pts = [], [], [], [], [], [], [], [0], []
-    edge_ids, edge_internal = [], []
+    edge_ids, edge_internal, edge_names = [], [], []
     for e in net.getEdges(withInternal=True):
         fn = e.getFunction()
         if fn not in ("", "internal"):
@@ -97,6 +99,7 @@ def lane_network_from_net(net, name: str = "") -> LaneNetwork:
         er = len(edge_ids)
         edge_ids.append(e.getID())
         edge_internal.append(fn == "internal")
+        edge_names.append(e.getName() or "")
         for l in lanes:
             shp = np.asarray(l.getShape(), dtype=float)[:, :2]
             lane_rows[l.getID()] = len(lane_ids)
@@ -132,7 +135,7 @@ def lane_network_from_net(net, name: str = "") -> LaneNetwork:
         lane_length_m=np.asarray(lengths, float), lane_internal=np.asarray(internal, bool),
         lane_point_start=np.asarray(starts, int),
         points=np.concatenate(pts) if pts else np.zeros((0, 2)), edge_ids=edge_ids,
-        edge_internal=np.asarray(edge_internal, bool), conn_from_lane=np.asarray(c_from, int),
+        edge_internal=np.asarray(edge_internal, bool), edge_names=edge_names, conn_from_lane=np.asarray(c_from, int),
         conn_to_lane=np.asarray(c_to, int), conn_dir=c_dir, conn_via_start=np.asarray(via_start, int),
         via_lanes=np.asarray(via, int), name=name)
 
