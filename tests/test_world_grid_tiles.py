@@ -106,3 +106,32 @@ def test_in_memory_rasterising_refuses_what_tiles_take(monkeypatch):
     monkeypatch.setattr(net_raster, "MAX_IN_MEMORY_CELLS", 1000)
     with pytest.raises(CosimError, match="write it as tiles"):
         rasterise_net(paths.SUMO_NETS_DIR / "track" / "track.net.xml", RasterOptions(resolution_m=0.2))
+
+
+def _rss_file_kb() -> int:
+    """This process's resident file-backed pages (kB): what a memory-mapped layer adds when read."""
+    with open("/proc/self/status") as f:
+        return next(int(line.split()[1]) for line in f if line.startswith("RssFile:"))
+
+
+def test_an_overview_of_a_tiled_grid_holds_a_band_of_its_tiles_not_the_layer(tmp_path):
+    """The pages of the tile rows passed are let go (the page cache keeps them): the process holds a band."""
+    rng = np.random.default_rng(5)
+    shape, t = (6144, 6144), 256                      # 36 MiB of noisy tiles, none constant
+    w = TileWriter(tmp_path, "codes", shape, np.uint8, t)
+    full = np.zeros(shape, np.uint8)
+    for r0 in range(0, shape[0], t):
+        band = rng.integers(0, 8, w.band_shape(), dtype=np.uint8)
+        full[r0:r0 + t] = band
+        w.write_band(band)
+    w.close()
+    grid = TiledGrid(codes=TiledArray(tmp_path, "codes", shape, np.uint8, t), resolution_m=0.2,
+                     origin_xy_m=(0.0, 0.0))
+    assert grid.codes.nbytes_on_disk == shape[0] * shape[1]
+    before = _rss_file_kb()
+    ov = grid.overview(512)                            # k = 12: bands of 12 rows, 21 bands a tile row
+    grew_mib = (_rss_file_kb() - before) / 1024
+    assert np.array_equal(ov.codes, full.reshape(512, 12, 512, 12).max(axis=(1, 3)))
+    assert grew_mib < 8.0, grew_mib                    # without letting go: the whole 36 MiB
+    grid.codes.release_pages()
+    assert np.array_equal(grid.codes[100:400, 5000:6000], full[100:400, 5000:6000])  # reads map again

@@ -235,11 +235,14 @@ class OccupancyGrid:
         h, w = math.ceil(rows / k), math.ceil(cols / k)
         out = np.zeros((h, w), np.uint8)
         band = np.zeros((k, w * k), np.uint8)
+        release_every = max(1, self.codes.tile_px // k) if self.tiled else 0  # bands a tile row
         for i in range(h):
             a, b = r0 + i * k, min(r1, r0 + (i + 1) * k)
             band[:] = 0
             band[:b - a, :cols] = self.codes[a:b, c0:c1]
             out[i] = band.reshape(k, w, k).max(axis=(0, 2))
+            if release_every and (i + 1) % release_every == 0:
+                self.codes.release_pages()  # the tile rows passed: memory holds a band, not the map
         res = self.resolution_m
         shift = 0.5 * (k - 1) * res
         return OccupancyGrid(codes=out, resolution_m=k * res,

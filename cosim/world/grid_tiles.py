@@ -14,6 +14,7 @@ import never holds the whole layer either. Pure storage: no transform, no codes 
 
 from __future__ import annotations
 
+import mmap
 from pathlib import Path
 
 import numpy as np
@@ -66,9 +67,10 @@ class TiledArray:
         size = data_path.stat().st_size if data_path.is_file() else 0
         if size < need:
             raise ValueError(f"{data_path}: {size} bytes, its index needs {need}; re-import the map")
+        mapped = np.memmap(data_path, dtype=self.dtype, mode="r", shape=(n_slots, t, t)) if n_slots else None
+        self._mapping = mapped._mmap if mapped is not None else None  # the mmap.mmap, for release_pages
         # a plain ndarray over the mapping (a memmap subclass costs per slice, and reads are many and small)
-        self._data = (np.memmap(data_path, dtype=self.dtype, mode="r", shape=(n_slots, t, t)).view(np.ndarray)
-                      if n_slots else np.zeros((0, t, t), self.dtype))
+        self._data = mapped.view(np.ndarray) if mapped is not None else np.zeros((0, t, t), self.dtype)
         #: cells handed out by reads so far (what tests check: windows, never the whole layer)
         self.cells_read = 0
 
@@ -82,6 +84,12 @@ class TiledArray:
 
     def __len__(self) -> int:
         return self.shape[0]
+
+    def release_pages(self) -> None:
+        """Unmap the file pages read so far from this process (they stay in the system's page cache and map
+        again when read): a pass over the whole layer, such as an overview, then holds a band of it."""
+        if self._mapping is not None and hasattr(mmap, "MADV_DONTNEED"):
+            self._mapping.madvise(mmap.MADV_DONTNEED)
 
     # -- reads -----------------------------------------------------------------
     def read(self, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
