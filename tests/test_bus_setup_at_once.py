@@ -7,6 +7,7 @@ import time
 
 import pytest
 
+from cosim.bus.messages import PONG
 from cosim.bus.transport import InProcessTransport
 from cosim.bus.zenoh_bus import ZenohTransport
 from cosim.bus.zenoh_node import NodeServer
@@ -62,14 +63,23 @@ def test_a_failed_set_up_among_several_is_named_and_the_late_replies_count_as_st
 
 def test_setup_and_step_sends_both_before_the_masters_own_work(served):
     tr, servers = served
-    before = servers[COUNTER]._handled  # the discovery's pings
+    server = servers[COUNTER]
+    answered = []  # the kinds of the node's answers other than discovery's (a late ping's pong may come too)
+    reply = server._reply
+
+    def counting_reply(env, query):
+        if env.kind != PONG:
+            answered.append(env.kind)
+        return reply(env, query)
+
+    server._reply = counting_reply
     handled = []
 
     def while_node_works():  # the node answers both requests while the master is busy here
         deadline = time.monotonic() + 30.0
-        while servers[COUNTER]._handled < before + 2 and time.monotonic() < deadline:
+        while len(answered) < 2 and time.monotonic() < deadline:
             time.sleep(0.01)
-        handled.append(servers[COUNTER]._handled - before)
+        handled.append(len(answered))
 
     setup_reply, step_reply = tr.setup_and_step(COUNTER, {"seed": 5}, 0, 0.0, while_node_works=while_node_works)
     assert handled == [2]

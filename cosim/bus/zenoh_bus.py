@@ -18,6 +18,7 @@ forged or replayed. The node side is cosim.bus.zenoh_node.
 
 from __future__ import annotations
 
+import math
 import os
 import queue
 import sys
@@ -119,6 +120,8 @@ class ZenohTransport(Transport):
         self._last_decode_error = ""
         self._gone: dict[str, str] = {}
         self._news = threading.Event()  # a pong or a node's liveliness token came: discovery looks again at once
+        self._token_at: dict[str, float] = {}  # node key -> when its last liveliness token appeared
+        self._node_keys: frozenset[str] = frozenset()
 
     # -- receiving ----------------------------------------------------------
     def _on_sample(self, sample) -> None:
@@ -143,11 +146,13 @@ class ZenohTransport(Transport):
 
     def _on_liveliness(self, sample) -> None:
         zenoh = zenoh_module()
-        if sample.kind != zenoh.SampleKind.DELETE:
-            self._news.set()  # a node came up: ping it now rather than at the next period
-            return
         parts = str(sample.key_expr).split("/")
         key, instance = parts[-2], parts[-1]
+        if sample.kind != zenoh.SampleKind.DELETE:
+            if key in self._node_keys:  # only this run's nodes (a stranger's tokens are not kept)
+                self._token_at[key] = time.monotonic()
+                self._news.set()  # a node came up: ping it now rather than at the next period
+            return
         with self._lock:
             for name, inst in self._instances.items():
                 if inst == instance and node_key(name) == key:
@@ -204,6 +209,7 @@ class ZenohTransport(Transport):
         zenoh = zenoh_module()
         self.run_id = run_id
         names = list(names)
+        self._node_keys = frozenset(node_key(n) for n in names)
         self.session = self._listen()
         self.on_listening(self.endpoint)  # the child node processes start
         self._sub = self.session.declare_subscriber("cosim/node/*/rep", self._on_sample)
@@ -250,7 +256,7 @@ class ZenohTransport(Transport):
     def _discover(self, names: list[str]) -> None:
         deadline = time.monotonic() + self.startup_timeout_s
         announced = False
-        last_pings = 0.0
+        last_round, pinged = 0.0, {}
         external_announce_at = time.monotonic() + 1.0
         while True:
             missing = []
@@ -280,11 +286,15 @@ class ZenohTransport(Transport):
                     "or check the endpoint and firewall")
             self._check_nodes()
             self._news.clear()
-            time.sleep(max(0.0, last_pings + MIN_PING_GAP_S - time.monotonic()))  # news wakes it, at a bounded rate
-            last_pings = time.monotonic()
+            time.sleep(max(0.0, last_round + MIN_PING_GAP_S - time.monotonic()))  # news wakes it, at a bounded rate
+            last_round = now = time.monotonic()
             for name in missing:
-                self._send(name, Envelope(kind=PING, node=node_key(name), run_id=self.run_id,
-                                          payload=Ping(secret_file=str(self.secret_file or ""))))
+                # a node is pinged every period, and at once when its token shows it came up since its last ping
+                sent = pinged.get(name, -math.inf)
+                if now - sent >= PING_PERIOD_S or self._token_at.get(node_key(name), -math.inf) > sent:
+                    pinged[name] = now
+                    self._send(name, Envelope(kind=PING, node=node_key(name), run_id=self.run_id,
+                                              payload=Ping(secret_file=str(self.secret_file or ""))))
             self._news.wait(PING_PERIOD_S)
 
     def _send(self, name: str, env: Envelope) -> None:
