@@ -205,7 +205,7 @@ def plan_scenario(scenario, scenario_dir: Path | None,
     from cosim.guidance import plan_route
     from cosim.guidance.planner import wants_lanes
     from cosim.scenario import resolve_map_dir, resolve_net_file
-    from cosim.world.lane_network import load_lane_network
+    from cosim.lane_cache import cached_lane_network
 
     if grid is None:
         grid = OccupancyGrid.load(resolve_map_dir(scenario, scenario_dir))
@@ -214,7 +214,7 @@ def plan_scenario(scenario, scenario_dir: Path | None,
     result = plan_route(grid, np.asarray(route.checkpoints, dtype=float).reshape(-1, 2),
                         route.start_heading_rad, route.end_heading_rad,
                         scenario.planner, scenario.vehicle,
-                        lanes=load_lane_network(net_file) if net_file is not None else None)
+                        lanes=cached_lane_network(net_file) if net_file is not None else None)
     return grid, result
 
 

@@ -104,8 +104,8 @@ def resolve_scenario_route(sc: Scenario, scenario_dir: Path | None, grid: Occupa
     if lanes is None and route_needs_lanes(sc.route):
         net = resolve_net_file(sc, scenario_dir)
         if net is not None:
-            from cosim.world.lane_network import load_lane_network
-            lanes = load_lane_network(net)
+            from cosim.lane_cache import cached_lane_network
+            lanes = cached_lane_network(net)
     try:
         route = resolve_route(sc.route, georef, lanes, sc.vehicle, map_name)
     except CheckpointFormatError as e:
@@ -483,13 +483,13 @@ def _lanes_of(sc: Scenario, scenario_dir: Path, rep: CheckReport):
     """(LaneNetwork, LaneGraph) of the scenario's net when the planner plans on lanes; (None, None) else."""
     from cosim.guidance.lanes_mode import lane_graph, min_turn_radius_m
     from cosim.guidance.planner import wants_lanes
-    from cosim.world.lane_network import load_lane_network
+    from cosim.lane_cache import cached_lane_network
 
     net = resolve_net_file(sc, scenario_dir)
     if net is None or not wants_lanes(sc.planner):
         return None, None
     try:
-        lanes = load_lane_network(net)
+        lanes = cached_lane_network(net)
     except CosimError as e:
         rep.errors.append(f"{rep.where}: {e}")
         return None, None
