@@ -2,9 +2,10 @@
 
 Four fresh Pythons importing numpy, pydantic, the bus and numba each cost the set-up of a run about
 4 s of CPU on a machine whose cores SUMO's net load also needs. This launcher imports the bus once
-(:data:`SHARED_MODULES`) and forks guidance and navigation from there, then sets up numba's target
-and forks the two nodes that compile with it (:data:`NUMBA_NODES`), so each node process loads only
-its own part on top. Guidance, the node the master waits for first, is forked first.
+(:data:`SHARED_MODULES`) and forks guidance, the node the master waits for first; then it loads the
+scenario's models (:data:`SHARED_AFTER_FIRST`) and forks navigation; then it sets up numba's target
+and forks the two nodes that compile with it (:data:`NUMBA_NODES`). Each node process loads only its
+own part on top.
 
 It runs as ``python -m cosim.bus.node_launcher`` (started by :class:`.processes.NodeProcesses`), and
 talks to the master over its standard streams, one line each way at a time:
@@ -57,13 +58,13 @@ def _say(*words: object) -> None:
 def _preload_numba() -> None:
     """numba and its CPU target, in a thread of low priority (the nodes that need it are not the first the
     master needs); the nodes are forked from the main thread afterwards, at normal priority."""
-    from cosim.bus.nodes import _warm_numba, lower_thread_priority
+    from cosim.bus.nodes import warm_numba, lower_thread_priority
 
     def load() -> None:
         lower_thread_priority()
         try:
             importlib.import_module("numba")
-            _warm_numba()
+            warm_numba()
         except Exception:  # noqa: BLE001 - each node's own import then reports the problem in its log
             pass
 

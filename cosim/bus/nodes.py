@@ -167,7 +167,7 @@ def lower_thread_priority(nice: int = LATER_PARTS_NICE) -> None:
         pass
 
 
-def _warm_numba() -> None:
+def warm_numba() -> None:
     """numba's CPU target, set up as its first compiled call would (~0.3-0.8 s and ~40 MB, once a process):
     a part's first step, or its set-up, then loads its kernels from the cache without this."""
     import sys
@@ -198,7 +198,7 @@ def preload_part(name: str):
             except Exception:  # noqa: BLE001 - the node's set-up imports it again and reports the error
                 return
         try:
-            _warm_numba()
+            warm_numba()
         except Exception:  # noqa: BLE001 - the first compiled call does it again
             pass
 
