@@ -15,6 +15,7 @@ from cosim.bus.processes import NodeProcesses
 from cosim.bus.zenoh_bus import ZenohTransport
 from cosim.bus.zenoh_session import free_loopback_endpoint
 from cosim.errors import NodeError
+from tests.test_master_loop import _alive
 
 COUNTER = "tests.bus_helpers:CounterNode"
 SECRET = new_secret()
@@ -22,13 +23,6 @@ SECRET = new_secret()
 
 def _stat(pid: int) -> list[str]:
     return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-
-
-def _alive(pid: int) -> bool:
-    try:
-        return _stat(pid)[0] != "Z"
-    except (OSError, IndexError):
-        return False
 
 
 def _wait(cond, timeout_s: float = 30.0) -> bool:

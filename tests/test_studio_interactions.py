@@ -70,6 +70,22 @@ def _wait(page, js: str, timeout: float = 10000) -> None:
     wait_page(page, js, timeout, ("#status", "#toasts", "#scenario-errors", "#scale-now", "#run-status"))
 
 
+def _load_replay(page, run: str) -> None:
+    """The replay tab showing the run folder ``run`` (e.g. runs/NAME) alone."""
+    page.click("#tab-replay")
+    _wait(page, f"[...document.querySelectorAll('#replay-a option')].some((o) => o.value === '{run}')")
+    page.select_option("#replay-a", run)
+    page.select_option("#replay-b", "")
+    page.click("#replay-load")
+    _wait(page, f"document.getElementById('replay-info').textContent.includes('{run.split('/')[-1]}')")
+
+
+def _replay_to_end(page) -> None:
+    page.focus("#replay-slider")
+    page.keyboard.press("End")
+    _wait(page, "+document.getElementById('replay-slider').value === +document.getElementById('replay-slider').max")
+
+
 def _at_px(page, c: float, r: float) -> tuple[float, float]:
     return tuple(page.evaluate("([c, r]) => window.studio.pxToPage(c, r)", [c, r]))
 
@@ -413,11 +429,7 @@ def test_attach_to_a_terminal_run_and_replay_its_lights(page, studio, tmp_path):
     lights = read_light_states(out)
     assert lights, "the run kept no light states"
     ticks = sorted(lights)
-    page.click("#tab-replay")
-    page.select_option("#replay-a", "runs/terminal_run")
-    page.select_option("#replay-b", "")
-    page.click("#replay-load")
-    _wait(page, "document.getElementById('replay-info').textContent.includes('terminal_run')")
+    _load_replay(page, "runs/terminal_run")
     colours = {"r": "#ff2020", "y": "#ffd000", "g": "#20d040"}
 
     def shown() -> list[str]:
@@ -425,9 +437,7 @@ def test_attach_to_a_terminal_run_and_replay_its_lights(page, studio, tmp_path):
                                 .filter((f) => ['#ff2020', '#ffd000', '#20d040'].includes(f))""")
 
     assert sorted(shown()) == sorted(colours[c] for c in lights[ticks[0]].values())
-    page.focus("#replay-slider")
-    page.keyboard.press("End")
-    _wait(page, "+document.getElementById('replay-slider').value === +document.getElementById('replay-slider').max")
+    _replay_to_end(page)
     assert sorted(shown()) == sorted(colours[c] for c in lights[ticks[-1]].values())
     reds = [t for t in ticks if "r" in lights[t].values()]
     assert reds, "no red light in the run"
@@ -464,15 +474,8 @@ def test_studio_run_replay_shows_traffic_and_lights(page, studio, tmp_path):
     vehicles, persons = traffic[last]
     assert len(vehicles) > 0 and len(persons) > 0, (len(vehicles), len(persons))
 
-    page.click("#tab-replay")
-    _wait(page, f"[...document.querySelectorAll('#replay-a option')].some((o) => o.value === '{run}')")
-    page.select_option("#replay-a", run)
-    page.select_option("#replay-b", "")
-    page.click("#replay-load")
-    _wait(page, f"document.getElementById('replay-info').textContent.includes('{run.split('/')[-1]}')")
-    page.focus("#replay-slider")
-    page.keyboard.press("End")
-    _wait(page, "+document.getElementById('replay-slider').value === +document.getElementById('replay-slider').max")
+    _load_replay(page, run)
+    _replay_to_end(page)
 
     def fills(selector: str) -> list[str]:
         return page.evaluate(f"[...document.querySelectorAll('{selector}')].map((p) => p.getAttribute('fill'))")

@@ -129,18 +129,17 @@ class NodeProcesses:
 
     def check(self) -> None:
         """Raise NodeError if a child node process has exited (or the launcher before starting them all)."""
+        launcher_gone = self._launcher is not None and self._launcher.poll() is not None
         with self._changed:
+            if launcher_gone:  # its last reports may still be in the pipe
+                self._changed.wait_for(lambda: self._done, 2.0)
             for name in self.names:
                 if name in self._exits:
                     rc = self._exits[name]
                     where = f"; its output is in {self.log_path(name)}" if self.log_dir else ""
                     how = f"was killed by signal {-rc}" if rc < 0 else f"exited with code {rc}"
                     raise NodeError(f"node {name} (pid {self._pids.get(name)}) {how} during the run{where}")
-        if self._launcher is not None and self._launcher.poll() is not None:
-            with self._changed:  # its last reports may still be in the pipe
-                self._changed.wait_for(lambda: self._done, 2.0)
-                if any(name in self._exits for name in self.names):
-                    return self.check()
+        if launcher_gone:
             raise NodeError(f"the run's nodes are gone: {self._launcher_problem()}")
 
     def stop(self, timeout_s: float = 2.0) -> None:
