@@ -27,7 +27,8 @@ import cv2
 import numpy as np
 
 from cosim.navigation import SensorSuite, make_estimator
-from cosim.navigation.filters import FastEKF, FilterpyEKF, FilterpyUKF
+from cosim.navigation.filterpy_cores import FilterpyEKF, FilterpyUKF
+from cosim.navigation.filters import FastEKF
 from cosim.navigation.footprints import CarGeometry, camera_points
 from cosim.navigation.grid_sensors import GridSampler
 from cosim.scenario import scenario_from_dict

@@ -63,13 +63,13 @@ def _set_up(name: str) -> dict:
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
-#: (node, heavy packages it needs, does it need scipy.stats, bound on its private peak in MB): measured 58, 65-67
+#: (node, heavy packages it needs, does it need scipy.stats, bound on its private peak in MB): measured 58, 37
 #: and 68-72 MB set up. The private peak leaves out the pages of shared libraries and mapped files, which are
 #: shared between the processes and count more or less by the state of the page cache (a fresh venv's pages
 #: count 80 MB more for the same imports); the whole peak is held to the issue's 300 MB per node.
 @pytest.mark.parametrize("name, allowed, stats, private_mb", [
     ("sensors", {"numba", "cv2"}, False, 100.0),    # grid sensors (numba) and the dynamic layer (OpenCV)
-    ("navigation", {"filterpy"}, True, 100.0),       # the filters; filterpy and the gate's chi2 need scipy.stats
+    ("navigation", set(), False, 60.0),             # the fast EKF: filterpy (and its scipy.stats) only for its cores
     ("control", {"numba"}, False, 110.0),
 ])
 def test_a_node_loads_only_its_part(name, allowed, stats, private_mb):

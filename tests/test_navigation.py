@@ -170,6 +170,18 @@ def test_single_outliers_are_gated_not_kidnaps():
     assert rejected == 10
 
 
+def test_gate_is_scipys_chi_square_quantile_bit_for_bit():
+    """The gate loads scipy.special alone; its quantile is scipy.stats.chi2.ppf's own, so logs stay the same."""
+    from scipy.stats import chi2
+
+    from cosim.navigation.estimator import chi2_quantile
+
+    for p in np.concatenate([np.linspace(0.5, 0.999999, 2001), [0.9, 0.95, 0.99, 0.997, 0.999]]):
+        for dof in (1, 3):
+            assert chi2_quantile(float(p), dof) == float(chi2.ppf(p, dof))
+    assert chi2_quantile(0.99, 3) == pytest.approx(11.3449, abs=1e-4)     # a table's value
+
+
 def test_gps_latency_compensated():
     """A fix measured 0.5 s ago (1.5 m behind at 3 m/s) is carried forward by dead reckoning."""
     sc = scenario(seed=2, sensors={"gps_latency_s": 0.5})

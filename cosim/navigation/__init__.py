@@ -13,7 +13,7 @@ import importlib
 _HOME = {
     "PathProgress": "energy", "energy_speed_cap_mps": "energy",
     "FILTERS": "estimator", "Estimator": "estimator", "EstimatorError": "estimator", "make_estimator": "estimator",
-    "FastEKF": "filters", "FilterpyEKF": "filters", "FilterpyUKF": "filters",
+    "FastEKF": "filters", "FilterpyEKF": "filterpy_cores", "FilterpyUKF": "filterpy_cores",
     "CarGeometry": "footprints", "body_points": "footprints", "camera_points": "footprints",
     "lidar_points": "footprints",
     "BreakupZones": "gps", "GpsFix": "gps", "GpsReceiver": "gps", "points_in_polygon": "gps",

@@ -22,18 +22,25 @@ from collections import deque
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.stats import chi2
+from scipy.special import gammaincinv
 
 from cosim.errors import CosimError
 from cosim.navigation.energy import PathProgress, energy_speed_cap_mps
-from cosim.navigation.filters import FastEKF, FilterpyEKF, FilterpyUKF
+from cosim.navigation.filters import FastEKF
 from cosim.scenario import Scenario
 from cosim.world.state import Estimate, ReferencePath, wrap_angle
 
 if TYPE_CHECKING:  # pragma: no cover
     from cosim.navigation.suite import SensorReadings
 
-FILTERS = {"ekf": FastEKF, "ekf_filterpy": FilterpyEKF, "ukf": FilterpyUKF}
+#: the filter cores by ``navigation.filter`` name; filterpy's (the reference and the UKF) load filterpy
+#: only when a run picks one
+FILTERS = {"ekf": "FastEKF", "ekf_filterpy": "FilterpyEKF", "ukf": "FilterpyUKF"}
+
+
+def chi2_quantile(p: float, dof: int) -> float:
+    """The chi-square quantile ``scipy.stats.chi2.ppf(p, dof)``, bit for bit, without loading scipy.stats (~0.8 s)."""
+    return float(2.0 * gammaincinv(dof / 2, p))
 
 
 class EstimatorError(CosimError, ValueError):
@@ -52,8 +59,8 @@ class Estimator:
         odo_sigma = nav.odometry_sigma_m if nav.odometry_sigma_m is not None else 3.0 * s.odometry_drift_m + 1e-3
         self.q_pos = odo_sigma ** 2
         self.q_theta = max(s.visual_odometry_sigma_rad, 1e-6) ** 2
-        self.gate_d2_pose = float(chi2.ppf(nav.gate_probability, 3))
-        self.gate_d2_heading = float(chi2.ppf(nav.gate_probability, 1))
+        self.gate_d2_pose = chi2_quantile(nav.gate_probability, 3)
+        self.gate_d2_heading = chi2_quantile(nav.gate_probability, 1)
         self.kidnap_fixes = nav.kidnap_fixes
         self.reset_sigma_m = max(1.0, 3.0 * s.gps_sigma_m)
         self.reset_sigma_rad = max(0.1, 3.0 * s.compass_sigma_rad)
@@ -178,8 +185,11 @@ def make_estimator(scenario: Scenario, initial_pose: tuple[float, float, float],
         P0 = np.asarray(initial_covariance, float)
         if P0.shape != (3, 3) or not np.allclose(P0, P0.T) or np.any(np.linalg.eigvalsh(P0) <= 0):
             raise EstimatorError("initial_covariance must be a symmetric positive-definite 3x3 matrix")
-    if name == "ukf":
-        core = FilterpyUKF(pose, P0, dt_s=scenario.simulation.dt_s)
+    if name == "ekf":
+        core = FastEKF(pose, P0)
     else:
-        core = FILTERS[name](pose, P0)
+        from cosim.navigation import filterpy_cores
+
+        core_class = getattr(filterpy_cores, FILTERS[name])
+        core = core_class(pose, P0, dt_s=scenario.simulation.dt_s) if name == "ukf" else core_class(pose, P0)
     return Estimator(core, scenario, path)
