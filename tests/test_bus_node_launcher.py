@@ -48,7 +48,7 @@ def launched(tmp_path):
         procs.stop()
 
 
-def test_one_launcher_forks_every_node_in_its_own_session_named_and_without_the_secret_in_sight(launched):
+def test_one_launcher_forks_every_node_in_its_own_process_group_named_and_without_the_secret_in_sight(launched):
     procs, tr, tmp_path = launched
     tr.open("run-L", [COUNTER, "echo"])
     tr.setup(COUNTER, {"seed": 1})
@@ -57,7 +57,8 @@ def test_one_launcher_forks_every_node_in_its_own_session_named_and_without_the_
     for name in (COUNTER, "echo"):
         pid = procs.pid(name)
         assert int(_stat(pid)[1]) == launcher            # forked by the launcher
-        assert os.getsid(pid) == pid                     # a session of its own: a terminal's Ctrl-C is the master's
+        assert os.getpgid(pid) == pid                    # a group of its own: a terminal's Ctrl-C is the master's
+        assert os.getsid(pid) == os.getsid(0)            # the master's session: its nice values weigh against SUMO's
         cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
         # the secret came in its environment (it answered sealed frames), never on its command line
         assert f"cosim node {name} --connect" in cmdline and SECRET.hex() not in cmdline

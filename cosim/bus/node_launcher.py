@@ -3,7 +3,8 @@
 Four fresh Pythons importing numpy, pydantic, the bus and numba each cost the set-up of a run about
 4 s of CPU on a machine whose cores SUMO's net load also needs. This launcher imports the bus once
 (:data:`SHARED_MODULES`) and forks guidance, the node the master waits for first; then it loads the
-scenario's models (:data:`SHARED_AFTER_FIRST`) and forks navigation; then it sets up numba's target
+scenario's models (:data:`SHARED_AFTER_FIRST`; before guidance's fork when the master is not listening
+yet, which is the usual case) and forks navigation; then it sets up numba's target
 and forks the two nodes that compile with it (:data:`NUMBA_NODES`). Each node process loads only its
 own part on top.
 
@@ -16,8 +17,12 @@ talks to the master over its standard streams, one line each way at a time:
 * out: ``started NAME PID`` per node, ``exited NAME CODE`` per node that ended (CODE as
   ``subprocess`` gives it: negative for a signal), ``done`` before it exits.
 
-Each node runs in its own session, writes to its own log and gets the run's secret from the
-environment the launcher got (never on a command line). It shows in ``ps`` as ``cosim node NAME``.
+Each node runs in its own process group (a terminal's Ctrl-C reaches the master alone, which stops
+the run), writes to its own log and gets the run's secret from the environment the launcher got (never
+on a command line). It shows in ``ps`` as ``cosim node NAME``. The launcher and the nodes stay in the
+master's session: Linux schedules a session's processes as one group (autogroup), and a nice value
+weighs only against threads of the same group, so the lower priority of the later parts' loading
+yields the cores to SUMO's net load only when they share the master's session.
 """
 
 from __future__ import annotations
@@ -34,7 +39,8 @@ import traceback
 
 #: imported before any fork: the bus (with numpy); guidance is forked then
 SHARED_MODULES = ("cosim.bus.zenoh_node",)
-#: imported after guidance's fork, before the others': what every node's set-up decodes (the scenario's models)
+#: what every node's set-up decodes (the scenario's models): imported while the launcher waits for the master's
+#: order, or else after guidance's fork (guidance then loads it itself), before the others'
 SHARED_AFTER_FIRST = ("cosim.scenario",)
 #: forked after numba's CPU target is set up in the launcher (their parts compile with numba)
 NUMBA_NODES = ("sensors", "control")
@@ -74,8 +80,8 @@ def _preload_numba() -> None:
 
 
 def _run_node(name: str, log_path: str | None, order: dict, launcher_pid: int) -> int:
-    """In the forked child: its own session, streams and title, then the node's server until the run ends."""
-    os.setsid()
+    """In the forked child: its own process group, streams and title, then the node's server until the run ends."""
+    os.setpgid(0, 0)
     for sig in (signal.SIGTERM, signal.SIGCHLD, signal.SIGHUP):
         signal.signal(sig, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -199,6 +205,8 @@ def main() -> int:
         importlib.import_module(module)
     from cosim.bus.nodes import FIRST_PART
     commands = _Commands()
+    if not commands.ready(0.0):  # the master is not listening yet: what guidance shares with the others, now
+        _import_all(SHARED_AFTER_FIRST)
     line = commands.line()
     if not line.strip() or line.strip() == "stop":
         _say("done")

@@ -75,7 +75,7 @@ class NodeProcesses:
             err = self._launcher_log = open(self.launcher_log_path, "w")
         self._launcher = subprocess.Popen([sys.executable, "-m", "cosim.bus.node_launcher"], env=env, cwd=cwd,
                                           stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=err,
-                                          start_new_session=True)
+                                          process_group=0)
         self._reader = threading.Thread(target=self._read_reports, name="node-launcher-reports", daemon=True)
         self._reader.start()
 
