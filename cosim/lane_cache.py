@@ -31,6 +31,14 @@ def lane_cache_file(net_file: str | Path) -> Path:
     return paths.RUNS_DIR / ".cache" / "lanes" / f"{key}.npz"
 
 
+def lane_cache_holds(net_file: str | Path) -> bool:
+    """Whether the cache holds this net's lanes (then reading them costs no parse of the net)."""
+    try:
+        return lane_cache_file(net_file).is_file()
+    except OSError:
+        return False
+
+
 def cached_lane_network(net_file: str | Path, cache: bool = True) -> LaneNetwork:
     """``load_lane_network(net_file)``, from the cache when the net file is the one cached."""
     if not cache:

@@ -30,11 +30,12 @@ import numpy as np
 
 from cosim import paths
 from cosim.bus.launch import make_transport, remove_run_secrets
-from cosim.bus.messages import ControlInput, GridFiles, GridMessage, NodeSetup, PathUpdate, PlanReply, PlanRequest, SensorsInput
+from cosim.bus.messages import (ControlInput, GridFiles, GridMessage, LaneFiles, NodeSetup, PathUpdate, PlanReply,
+                                PlanRequest, SensorsInput)
 from cosim.bus.node import RUN_NODES
 from cosim.bus.transport import Transport
 from cosim.errors import CosimError, Interrupted
-from cosim.lane_cache import cached_lane_network
+from cosim.lane_cache import cached_lane_network, lane_cache_holds
 from cosim.guidance.planner import wants_lanes
 from cosim.navigation import PathProgress, SensorReadings, kidnap_pose
 from cosim.report.outcome import write_outcome_report
@@ -54,6 +55,7 @@ from cosim.traffic import SumoBridge
 from cosim.vehicle import open_vehicle, resolve_fmu_path
 from cosim.vehicle.fmu import sweep_stale_unzip_dirs
 from cosim.world.grid import OccupancyGrid, shared_grid
+from cosim.world.lane_network import LaneNetwork
 from cosim.world.sumo_material import SumoMaterial, load_sumo_material
 from cosim.world.state import ControlCommand, Estimate, ReferencePath, TrafficSnapshot, VehicleState
 
@@ -247,6 +249,15 @@ class Master:
             return window
         return GridFiles(str(self.map_dir.resolve()))
 
+    def _lanes_for_guidance(self) -> LaneNetwork | LaneFiles | None:
+        """A guidance node started here reads the lanes from the lane cache; one elsewhere (or in this
+        process, where nothing is copied) gets them by value."""
+        lanes = self.record.lanes
+        if (lanes is None or self.transport.kind != "zenoh" or "guidance" in self.sc.transport.external_nodes
+                or not lane_cache_holds(self.net_file)):
+            return lanes
+        return LaneFiles(str(Path(self.net_file).resolve()))
+
     def _set_path(self, tick: int, reply: PlanReply) -> None:
         path = reply.path
         self.record.paths.append((tick, path))
@@ -324,7 +335,7 @@ class Master:
         self.transport.open(rec.bus_run_id, RUN_NODES, first=("guidance",))
         cps = np.asarray(sc.route.checkpoints, float)
         guidance = self._node_setup(self._grid_for("guidance", cps, REMOTE_PLAN_MARGIN_M),
-                                    lanes=rec.lanes if wants_lanes(sc.planner) else None)
+                                    lanes=self._lanes_for_guidance() if wants_lanes(sc.planner) else None)
         plan = self._plan(-1, cps, sc.route.start_heading_rad, setup=guidance)
         rec.plan_metrics = plan.metrics
         path = plan.path
@@ -335,20 +346,29 @@ class Master:
         stp, rec.stp = tuned_stp(path, sc, cache=self.opt.stp_cache)
         x0, y0, th0 = float(path.xy[0, 0]), float(path.xy[0, 1]), float(path.heading[0])
         self._last_est_xy = (x0, y0)
-        self.transport.setup_many({  # over Zenoh the three set up side by side
+        # over Zenoh the three set up side by side, while the master opens the FMU and starts the traffic
+        self.transport.setup_many({
             "sensors": self._node_setup(self._grid_for("sensors", path.xy, REMOTE_SENSE_MARGIN_M), path=path),
             "navigation": self._node_setup(path=path, initial_pose=(x0, y0, th0)),
-            "control": self._node_setup(path=path, stp=stp)})
+            "control": self._node_setup(path=path, stp=stp)},
+            while_nodes_work=lambda: self._start_vehicle_and_traffic(path, (x0, y0, th0), plan.route_edges))
+        self.log = RunLog(self.out_dir / "log.csv", flush_every=self.opt.log_flush_every)
+
+    def _start_vehicle_and_traffic(self, path: ReferencePath, start_pose: tuple[float, float, float],
+                                   route_edges: list[str]) -> None:
+        """The FMU at the path's start, then SUMO's demand and the ego (over Zenoh SUMO has loaded its net
+        while guidance planned)."""
+        sc, rec = self.sc, self.record
+        x0, y0, th0 = start_pose
         self.vehicle = open_vehicle(sc.vehicle, x0, y0, th0, scenario_dir=self.scenario_dir)
         self.state = self.vehicle.state
         rec.initial_energy_J = float(self.state.energy_J)
         if self.bridge is not None:
             self._wait_for_sumo()
-            self.bridge.start(path.xy, self.state, route_edges=plan.route_edges)
+            self.bridge.start(path.xy, self.state, route_edges=route_edges)
         else:
             rec.warnings.append(f"map {sc.map!r} has no SUMO net (sumo_nets/{Path(sc.map).name}/): "
                                 "no traffic, lights follow the seed's cycle")
-        self.log = RunLog(self.out_dir / "log.csv", flush_every=self.opt.log_flush_every)
 
     # -- one tick -------------------------------------------------------------
     def _tick(self, k: int) -> bool:

@@ -173,3 +173,42 @@ def test_the_lanes_of_a_net_come_from_the_cache_once_read(tmp_path, monkeypatch)
             assert np.array_equal(b, c) and b.dtype == c.dtype and np.array_equal(a, c), f.name
         else:
             assert a == b == c, f.name
+
+
+class NodesElsewhereTransport(RecordingTransport):
+    """The recording transport, taken by the master for one to node processes (what it sends is chosen so)."""
+
+    kind = "zenoh"
+
+
+def _guidance_lanes_and_path(sc, sc_file: Path, out: Path, transport: RecordingTransport):
+    master = Master(sc, sc_file.parent, transport, out, RunOptions(progress=False, plots=False, animation=False,
+                                                                    max_ticks=5))
+    result = master.run()
+    assert result.summary["error"] is None, result.summary["error"]
+    return transport.setups["guidance"].lanes, transport.made["guidance"].lanes, master.record.paths[0][1]
+
+
+def test_a_guidance_node_on_this_machine_reads_the_lanes_from_the_cache_one_elsewhere_gets_them(tmp_path):
+    import dataclasses
+
+    import numpy as np
+
+    from cosim.bus.messages import LaneFiles
+    from cosim.world.lane_network import LaneNetwork
+
+    sc_file = street_grid_scenario(tmp_path, "streets", blocks=3, block_m=100.0)
+    sc = load_scenario(sc_file)
+    _, in_process, in_process_path = _guidance_lanes_and_path(sc, sc_file, tmp_path / "a", RecordingTransport())
+    sent, here, here_path = _guidance_lanes_and_path(sc, sc_file, tmp_path / "b", NodesElsewhereTransport())
+    assert isinstance(sent, LaneFiles)                       # a path, not megabytes of lanes
+    assert Path(sent.net_file) == (tmp_path / "sumo_nets" / "streets" / "streets.net.xml").resolve()
+    assert len(codec.encode(sent)) < 1024
+    for f in dataclasses.fields(LaneNetwork):                # the node read the very lanes the master holds
+        a, b = getattr(in_process, f.name), getattr(here, f.name)
+        assert np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b, f.name
+    assert np.array_equal(here_path.xy, in_process_path.xy)
+    far = dataclasses.replace(sc, transport=dataclasses.replace(sc.transport, external_nodes=["guidance"]))
+    sent, _, far_path = _guidance_lanes_and_path(far, sc_file, tmp_path / "c", NodesElsewhereTransport())
+    assert isinstance(sent, LaneNetwork)                     # a node elsewhere has no net file to read
+    assert np.array_equal(far_path.xy, in_process_path.xy)

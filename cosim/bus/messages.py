@@ -141,6 +141,23 @@ class GridFiles:
 
 @register_type
 @dataclass
+class LaneFiles:
+    """Where the net is, for a node on the master's machine: it reads the car lanes from the lane cache
+    the master has filled (a few MB on a big map that the master then need not encode, seal and send
+    before SUMO starts loading)."""
+
+    SCHEMA_VERSION = 1
+
+    net_file: str
+
+    def to_lanes(self) -> LaneNetwork:
+        from cosim.lane_cache import cached_lane_network
+
+        return cached_lane_network(self.net_file)
+
+
+@register_type
+@dataclass
 class NodeSetup:
     """What every node gets at setup: the scenario (plain data, as run) and, for the nodes that read the
     map, its grid: :class:`GridFiles` (a node on the master's machine) or the window it needs by value
@@ -150,7 +167,7 @@ class NodeSetup:
     (control) are filled in for the nodes that need them.
     """
 
-    SCHEMA_VERSION = 3  # 2: lanes; 3: grid by path or window, only to the nodes that read it
+    SCHEMA_VERSION = 4  # 2: lanes; 3: grid by path or window, only to the nodes that read it; 4: lanes by path
 
     scenario: dict
     grid: GridMessage | GridFiles | None
@@ -158,8 +175,9 @@ class NodeSetup:
     path: ReferencePath | None = None
     initial_pose: tuple | None = None
     stp: float | None = None
-    #: the map's car lanes by value, for guidance in lanes mode (a node elsewhere needs no net file)
-    lanes: LaneNetwork | None = None
+    #: the map's car lanes, for guidance in lanes mode: where they are cached (a node on the master's
+    #: machine) or by value (a node elsewhere needs no net file)
+    lanes: LaneNetwork | LaneFiles | None = None
 
 
 @register_type

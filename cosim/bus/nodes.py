@@ -17,7 +17,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cosim.bus.messages import ControlInput, GridMessage, NodeSetup, PathUpdate, PlanReply, PlanRequest, PoseReset, SensorsInput
+from cosim.bus.messages import (ControlInput, GridMessage, LaneFiles, NodeSetup, PathUpdate, PlanReply, PlanRequest,
+                                PoseReset, SensorsInput)
 from cosim.bus.node import EchoNode, Node
 from cosim.errors import CosimError
 
@@ -53,7 +54,7 @@ class GuidanceNode(Node):
         self._plan_route = plan_route
         self.scenario = scenario_of(config)
         self.grid = grid_of(config, self.name)
-        self.lanes = config.lanes
+        self.lanes = config.lanes.to_lanes() if isinstance(config.lanes, LaneFiles) else config.lanes
         return None
 
     def step(self, tick: int, inputs: PlanRequest) -> PlanReply:
