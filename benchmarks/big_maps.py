@@ -216,10 +216,11 @@ def _time_setup_parts() -> dict[str, float]:
         cls.setup = timed("node setup", cls.setup, by_arg=True)
     many = ZenohTransport.setup_many  # the set-ups sent at once (ZenohTransport.setup sends one this way too)
 
-    def setup_many(self, configs):
+    def setup_many(self, configs, while_nodes_work=None):
         if len(configs) == 1:
-            return many(self, configs)
-        return timed(f"node setups {'+'.join(configs)} (at once)", many)(self, configs)
+            return many(self, configs, while_nodes_work)
+        label = f"node setups {'+'.join(configs)} (at once{', the FMU and bridge meanwhile' if while_nodes_work else ''})"
+        return timed(label, many)(self, configs, while_nodes_work)
     ZenohTransport.setup_many = setup_many
     master_mod.Master._plan = timed("guidance set-up and first plan", master_mod.Master._plan)
     master_mod.tuned_stp = timed("stp tuning", master_mod.tuned_stp)

@@ -89,11 +89,42 @@ def test_setup_and_step_sends_both_before_the_masters_own_work(served):
     assert [tr.step(COUNTER, k, float(k))["total"] for k in (1, 2)] == ref[1:]
 
 
+def test_setup_many_runs_the_masters_work_while_the_nodes_set_up(served):
+    tr, _ = served
+    during = []
+
+    def while_nodes_work():  # both set-ups (1 s each) are under way while the master works here
+        time.sleep(0.3)
+        during.append(time.monotonic())
+
+    got = tr.setup_many({CLOCK: {"sleep_s": 1.0, "who": "a"}, OTHER: {"sleep_s": 1.0, "who": "b"}},
+                        while_nodes_work=while_nodes_work)
+    assert len(during) == 1
+    for reply in got.values():
+        assert reply["began"] < during[0] < reply["ended"]
+
+
+def test_setup_many_that_fails_in_the_masters_work_drops_the_nodes_replies(served):
+    tr, _ = served
+
+    def while_nodes_work():
+        raise RuntimeError("the FMU lacks a variable")
+
+    with pytest.raises(RuntimeError, match="lacks a variable"):
+        tr.setup_many({CLOCK: {"sleep_s": 0.2}}, while_nodes_work=while_nodes_work)
+    deadline = time.monotonic() + 30.0  # the node's reply still comes, to a call that gave up
+    while tr.counters.stale_dropped < 1 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert tr.counters.stale_dropped == 1
+
+
 def test_in_process_setup_many_and_setup_and_step_give_the_same_answers():
     t = InProcessTransport()
     t.open("ref", [COUNTER, CLOCK])
-    got = t.setup_many({CLOCK: {"who": "a"}})
+    after = []
+    got = t.setup_many({CLOCK: {"who": "a"}}, while_nodes_work=lambda: after.append(time.monotonic()))
     assert got[CLOCK]["ended"] >= got[CLOCK]["began"]
+    assert after and after[0] >= got[CLOCK]["ended"]  # in process: the set-ups, then the master's work
     called = []
     _, step_reply = t.setup_and_step(COUNTER, {"seed": 5}, 0, 0.0, while_node_works=lambda: called.append(1))
     assert step_reply["total"] == _reference_totals(1)[0]

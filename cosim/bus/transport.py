@@ -64,10 +64,16 @@ class Transport(ABC):
         """Send node ``name`` its configuration; returns what its ``setup`` returned."""
         ...
 
-    def setup_many(self, configs: dict[str, Any]) -> dict[str, Any]:
-        """Set up several nodes ({name: config}); their answers by name. A transport to other processes sends
-        them all before it waits, so the nodes set up side by side; here, one after the other in that order."""
-        return {name: self.setup(name, config) for name, config in configs.items()}
+    def setup_many(self, configs: dict[str, Any],
+                   while_nodes_work: Callable[[], None] | None = None) -> dict[str, Any]:
+        """Set up several nodes ({name: config}) and run ``while_nodes_work`` (the master's own set-up work);
+        the nodes' answers by name. A transport to other processes sends them all, runs ``while_nodes_work``,
+        then waits, so the nodes set up side by side and alongside the master; here, one after the other
+        in that order, then ``while_nodes_work``."""
+        got = {name: self.setup(name, config) for name, config in configs.items()}
+        if while_nodes_work is not None:
+            while_nodes_work()
+        return got
 
     def setup_and_step(self, name: str, config: Any, tick: int, inputs: Any, timeout_s: float | None = None,
                        while_node_works: Callable[[], None] | None = None) -> tuple[Any, Any]:

@@ -380,13 +380,23 @@ class ZenohTransport(Transport):
     def setup(self, name: str, config: Any) -> Any:
         return self.setup_many({name: config})[name]
 
-    def setup_many(self, configs: dict[str, Any]) -> dict[str, Any]:
-        """Every node's set-up sent at once, then their replies collected: the nodes set up side by side."""
+    def setup_many(self, configs: dict[str, Any],
+                   while_nodes_work: Callable[[], None] | None = None) -> dict[str, Any]:
+        """Every node's set-up sent at once, ``while_nodes_work`` run, then their replies collected: the nodes
+        set up side by side, and alongside the master's own work."""
         # set-up may load a map, plan or tune: allow it the start-up time, not just a tick's timeout
         timeout_s = max(self.node_timeout_s, self.startup_timeout_s)
         self._discover([name for name in configs if name not in self._instances])
-        keys = {name: self._send_request(name, SETUP, -1, config, timeout_s=timeout_s)
-                for name, config in configs.items()}
+        keys: dict[str, Any] = {}
+        try:
+            for name, config in configs.items():
+                keys[name] = self._send_request(name, SETUP, -1, config, timeout_s=timeout_s)
+            if while_nodes_work is not None:
+                while_nodes_work()
+        except BaseException:
+            with self._lock:  # their replies, if they come, are stale
+                self._pending.difference_update(keys.values())
+            raise
         got = self._await_replies({key: (name, "setup") for name, key in keys.items()}, timeout_s)
         return {name: got[key] for name, key in keys.items()}
 

@@ -54,19 +54,18 @@ def trip_edges(api: Any, lanes: LaneNetwork) -> tuple[list[str], np.ndarray]:
         return [], np.zeros(0)
     ids = [lanes.edge_ids[e] for e in normal]
     index = {eid: i for i, eid in enumerate(ids)}
-    car_lane = set(lanes.lane_ids)
+    # the edge (its place in ids) of each car lane, from the cached lanes: no SUMO call per link
+    edge_of_car_lane = {lid: index.get(lanes.edge_ids[e]) for lid, e in zip(lanes.lane_ids, lanes.lane_edge.tolist())}
     rows, cols = [], []
     for i, e in enumerate(normal):
         reached = set()
         for row in lanes.lanes_of_edge(e):
             for link in api.lane.getLinks(lanes.lane_ids[int(row)]):
-                to_lane = link[0]
-                if to_lane in car_lane:
-                    j = index.get(api.lane.getEdgeID(to_lane))
-                    if j is not None and j not in reached:
-                        reached.add(j)
-                        rows.append(i)
-                        cols.append(j)
+                j = edge_of_car_lane.get(link[0])
+                if j is not None and j not in reached:
+                    reached.add(j)
+                    rows.append(i)
+                    cols.append(j)
     lengths = np.array([api.lane.getLength(f"{eid}_0") for eid in ids], float)
     keep = largest_strong_component(len(ids), rows, cols, lengths)
     return [eid for eid, k in zip(ids, keep) if k], lengths[keep]
