@@ -7,6 +7,7 @@ module that breaks the direction fails here, naming the import.
 from __future__ import annotations
 
 import ast
+import os
 import subprocess
 import sys
 from collections import defaultdict
@@ -25,7 +26,8 @@ ALLOWED = {
     "errors": set(), "paths": set(), "cosim": BASE,
     "world": BASE, "scenario": BASE,
     "guidance": ALGORITHMS, "navigation": ALGORITHMS, "control": ALGORITHMS,
-    "bus": ADAPTERS, "traffic": ADAPTERS, "vehicle": ADAPTERS, "report": ADAPTERS | {"lane_cache"},
+    # the bus's LaneFiles reads the lane cache, as its GridFiles opens the map's files
+    "bus": ADAPTERS | {"lane_cache"}, "traffic": ADAPTERS, "vehicle": ADAPTERS, "report": ADAPTERS | {"lane_cache"},
     "master": LOOP, "tick_rules": LOOP, "run_identity": LOOP, "stp_cache": LOOP, "lane_cache": ALGORITHMS,
     "run_guard": BASE,
     "sweep": LOOP, "studio": LOOP | {"sweep"},
@@ -103,3 +105,17 @@ def test_the_traffic_bridge_does_not_load_opencv():
     out = subprocess.run([sys.executable, "-c", "import sys, cosim.traffic.bridge; print('cv2' in sys.modules)"],
                          capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_blas_runs_on_one_thread_unless_the_user_says_otherwise():
+    """numpy's and scipy's OpenBLAS workers spin at load (~0.1 s of CPU each): cosim keeps BLAS to the
+    thread that calls it, in the master and every node, unless OPENBLAS_NUM_THREADS is set."""
+    code = "import os, cosim, numpy, scipy.linalg; print(len(os.listdir('/proc/self/task')))"
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    threads = subprocess.run([sys.executable, "-c", code], env=env, cwd=PACKAGE.parent, capture_output=True,
+                             text=True, check=True).stdout.strip()
+    assert threads == "1"
+    code = "import os, cosim; print(os.environ['OPENBLAS_NUM_THREADS'])"
+    mine = subprocess.run([sys.executable, "-c", code], env=dict(env, OPENBLAS_NUM_THREADS="2"), cwd=PACKAGE.parent,
+                          capture_output=True, text=True, check=True).stdout.strip()
+    assert mine == "2"
