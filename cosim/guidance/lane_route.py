@@ -78,6 +78,41 @@ class LaneRoute:
     warnings: list[str]
 
 
+def _segments_of(first_point: np.ndarray, n_seg: np.ndarray, lane: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(index of each segment's first point, its lane) for lanes of ``n_seg`` segments from ``first_point``."""
+    total = int(n_seg.sum())
+    lane_start = np.repeat(np.cumsum(n_seg) - n_seg, n_seg)
+    return np.repeat(first_point, n_seg) + (np.arange(total) - lane_start), np.repeat(lane, n_seg)
+
+
+def _running_start(seg_len: np.ndarray, n_seg: np.ndarray) -> np.ndarray:
+    """Per lane, the arc length at each segment's start (0, a, a + b, ...): lane by lane ``np.cumsum``'s
+    sums, added in the same order, so the same numbers bit for bit."""
+    out = np.zeros(len(seg_len))
+    lane_start = np.cumsum(n_seg) - n_seg
+    for j in range(1, int(n_seg.max(initial=0))):
+        at = lane_start[n_seg > j] + j
+        out[at] = out[at - 1] + seg_len[at - 1]
+    return out
+
+
+def _lane_sums(seg_all: np.ndarray, first_point: np.ndarray, n_seg: np.ndarray) -> np.ndarray:
+    """Per lane, the sum of its ``n_seg`` segment lengths from ``first_point`` (0 for none), bit for bit as
+    each lane's own ``ndarray.sum``: numpy adds fewer than :data:`_SEQUENTIAL_SUM_BELOW` numbers one after
+    the other from 0 (done here for all lanes at once), more pairwise (those lanes are summed one by one)."""
+    out = np.zeros(len(n_seg))
+    for j in range(min(int(n_seg.max(initial=0)), _SEQUENTIAL_SUM_BELOW)):
+        short = np.nonzero((n_seg > j) & (n_seg < _SEQUENTIAL_SUM_BELOW))[0]
+        out[short] += seg_all[first_point[short] + j]
+    for k in np.nonzero(n_seg >= _SEQUENTIAL_SUM_BELOW)[0]:
+        out[k] = float(seg_all[first_point[k]:first_point[k] + n_seg[k]].sum())
+    return out
+
+
+#: numpy sums shorter arrays than this one number after the other (pairwise_sum's first branch)
+_SEQUENTIAL_SUM_BELOW = 8
+
+
 class LaneGraph:
     """A :class:`LaneNetwork` made ready to plan on: segment arrays for snapping and sumolib's routing net.
 
@@ -90,31 +125,24 @@ class LaneGraph:
         # segment lengths of all centre lines at once (a lane's are a slice: the same numbers as its own)
         seg_all = segment_lengths(lanes.points)
         start = lanes.lane_point_start
-        normal = np.nonzero(~lanes.lane_internal)[0]
-        a, b, owner, s0 = [], [], [], []
-        for row in normal:
-            p0, p1 = int(start[row]), int(start[row + 1])
-            if p1 - p0 < 2:
-                continue
-            a.append(lanes.points[p0:p1 - 1])
-            b.append(lanes.points[p0 + 1:p1])
-            owner.append(np.full(p1 - p0 - 1, row))
-            s0.append(np.concatenate([[0.0], np.cumsum(seg_all[p0:p1 - 1])])[:-1])
-        self.seg_a = np.concatenate(a)
-        self.seg_b = np.concatenate(b)
-        self.seg_lane = np.concatenate(owner)
-        self.seg_s0 = np.concatenate(s0)
+        n_seg = np.maximum(np.diff(start) - 1, 0)         # segments per lane
+        normal = np.nonzero(~lanes.lane_internal & (n_seg > 0))[0]
+        first, self.seg_lane = _segments_of(start[normal], n_seg[normal], normal)
+        self.seg_a = lanes.points[first]
+        self.seg_b = lanes.points[first + 1]
+        self.seg_s0 = _running_start(seg_all[first], n_seg[normal])
         d = self.seg_b - self.seg_a
         self.seg_len2 = np.maximum(np.sum(d * d, axis=1), 1e-12)
         self.seg_heading = np.arctan2(d[:, 1], d[:, 0])
-        self.shape_length_m = np.array([float(seg_all[start[k]:max(start[k], start[k + 1] - 1)].sum())
-                                        for k in range(len(lanes.lane_ids))])
+        self.shape_length_m = _lane_sums(seg_all, start[:-1], n_seg)
         self.connection_usable = self._usable_connections()
         self.net = routing_net(lanes, self.connection_usable)
         # connections by (from lane) for the lane choice
-        self.conns_from: dict[int, list[int]] = {}
-        for c in np.nonzero(self.connection_usable)[0]:
-            self.conns_from.setdefault(int(lanes.conn_from_lane[c]), []).append(int(c))
+        usable = np.nonzero(self.connection_usable)[0]
+        by_lane = usable[np.argsort(lanes.conn_from_lane[usable], kind="stable")]
+        lane_of, first = np.unique(lanes.conn_from_lane[by_lane], return_index=True)
+        self.conns_from: dict[int, list[int]] = dict(zip(lane_of.tolist(), (
+            part.tolist() for part in np.split(by_lane, first[1:]))))
 
     def _usable_connections(self) -> np.ndarray:
         """Every connection but the turnarounds whose lanes lie closer than the car's turning diameter."""
