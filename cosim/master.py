@@ -30,14 +30,15 @@ import numpy as np
 
 from cosim import paths
 from cosim.bus.launch import make_transport, remove_run_secrets
-from cosim.bus.messages import (ControlInput, GridFiles, GridMessage, LaneFiles, NodeSetup, PathUpdate, PlanReply,
-                                PlanRequest, SensorsInput)
+from cosim.bus.messages import (ControlInput, GridFiles, GridMessage, NodeSetup, PathUpdate, PlanReply, PlanRequest,
+                                SensorsInput)
 from cosim.bus.node import RUN_NODES
 from cosim.bus.transport import Transport
 from cosim.errors import CosimError, Interrupted
-from cosim.lane_cache import cached_lane_network, lane_cache_holds
+from cosim.lane_cache import cached_lane_network
 from cosim.guidance.planner import wants_lanes
 from cosim.navigation import PathProgress, SensorReadings, kidnap_pose
+from cosim.node_inputs import REMOTE_PLAN_MARGIN_M, REMOTE_SENSE_MARGIN_M, NodeInputs
 from cosim.report.outcome import write_outcome_report
 from cosim.report.outputs import write_figures
 from cosim.report.run_files import write_paths, write_traffic
@@ -55,7 +56,6 @@ from cosim.traffic import SumoBridge
 from cosim.vehicle import open_vehicle, resolve_fmu_path
 from cosim.vehicle.fmu import sweep_stale_unzip_dirs
 from cosim.world.grid import OccupancyGrid, shared_grid
-from cosim.world.lane_network import LaneNetwork
 from cosim.world.sumo_material import SumoMaterial, load_sumo_material
 from cosim.world.state import ControlCommand, Estimate, ReferencePath, TrafficSnapshot, VehicleState
 
@@ -64,22 +64,8 @@ DEFAULT_SCENARIO = "campus_lights_stops"
 PROGRESS_EVERY = 10
 #: ... searched this far ahead of the last progress point (more than PROGRESS_EVERY ticks at top speed)
 PROGRESS_WINDOW_M = 20.0
-#: a node started on another machine gets the grid window this far around the checkpoints (guidance: the
-#: lanes may go around blocks) or the path (sensors), not the whole map
-REMOTE_PLAN_MARGIN_M = 300.0
-REMOTE_SENSE_MARGIN_M = 60.0
-#: ... and a new window when a replan's checkpoints come closer than this to the edge of the one it holds
-REMOTE_REPLAN_INSET_M = 150.0
 #: parts of a tick, timed: master = the loop's own work (progress, replans, zones, the log row)
 COMPONENTS = ("traffic", "sensors", "navigation", "control", "vehicle", "ego", "master")
-
-
-def window_holds(bounds_xy_m: tuple[float, float, float, float], xy: np.ndarray, inset_m: float) -> bool:
-    """Do all points lie inside the window ``bounds_xy_m`` (xmin, ymin, xmax, ymax), ``inset_m`` from its edges?"""
-    xy = np.asarray(xy, float).reshape(-1, 2)
-    x0, y0, x1, y1 = bounds_xy_m
-    return bool(np.all((xy[:, 0] >= x0 + inset_m) & (xy[:, 0] <= x1 - inset_m)
-                       & (xy[:, 1] >= y0 + inset_m) & (xy[:, 1] <= y1 - inset_m)))
 
 
 @dataclass
@@ -190,8 +176,8 @@ class Master:
         #: SUMO's load of the net in a thread while guidance works (Zenoh; see _load_sumo_while_guidance_works)
         self._sumo_loader: ThreadPoolExecutor | None = None
         self._sumo_loading: Future | None = None
-        #: (xmin, ymin, xmax, ymax) of the map window a guidance node elsewhere holds (None: it reads the map)
-        self._guidance_window_m: tuple[float, float, float, float] | None = None
+        #: what each node gets of the map and the lanes (set up once the world is loaded)
+        self.node_inputs: NodeInputs | None = None
         #: the map's own SUMO route and additional files (`cosim import sumocfg`), loaded on top of the scenario's
         self.sumo_material: SumoMaterial | None = None
         # the parts in this process
@@ -240,24 +226,6 @@ class Master:
         return NodeSetup(scenario=scenario_to_dict(self.sc), grid=grid,
                          scenario_dir=str(self.scenario_dir or Path.cwd()), **extra)
 
-    def _grid_for(self, node: str, near_xy: np.ndarray, margin_m: float) -> GridMessage | GridFiles:
-        """A node started here opens the map's files; one started elsewhere gets the window near the route."""
-        if self.transport.kind == "zenoh" and node in self.sc.transport.external_nodes:
-            window = GridMessage.from_grid(self.grid.around(near_xy, margin_m))
-            if node == "guidance":
-                self._guidance_window_m = window.to_grid().bounds_xy_m
-            return window
-        return GridFiles(str(self.map_dir.resolve()))
-
-    def _lanes_for_guidance(self) -> LaneNetwork | LaneFiles | None:
-        """A guidance node started here reads the lanes from the lane cache; one elsewhere (or in this
-        process, where nothing is copied) gets them by value."""
-        lanes = self.record.lanes
-        if (lanes is None or self.transport.kind != "zenoh" or "guidance" in self.sc.transport.external_nodes
-                or not lane_cache_holds(self.net_file)):
-            return lanes
-        return LaneFiles(str(Path(self.net_file).resolve()))
-
     def _set_path(self, tick: int, reply: PlanReply) -> None:
         path = reply.path
         self.record.paths.append((tick, path))
@@ -301,12 +269,11 @@ class Master:
             loading.result()
 
     def _widen_guidance_window(self, tick: int, cps: np.ndarray) -> None:
-        """A guidance node elsewhere holds a window of the map: send it the window around a replan's
-        checkpoints when they leave the one it holds (a kidnapped car, a detour), else the plan is off its map."""
-        if self._guidance_window_m is None or window_holds(self._guidance_window_m, cps, REMOTE_REPLAN_INSET_M):
-            return
-        grid = self._grid_for("guidance", cps, REMOTE_PLAN_MARGIN_M)
-        self.transport.call("guidance", "replace_grid", grid, tick)
+        """A guidance node elsewhere holds a window of the map: send it the window a replan needs, else the
+        plan is off its map."""
+        grid = self.node_inputs.guidance_window_for_replan(cps)
+        if grid is not None:
+            self.transport.call("guidance", "replace_grid", grid, tick)
 
     def _checkpoint_indices(self, path: ReferencePath, checkpoints: np.ndarray) -> list[int]:
         out = []
@@ -333,9 +300,12 @@ class Master:
         rec.bus_run_id = f"{rec.run_id}.{uuid.uuid4().hex[:8]}"
         # guidance plans first: the other nodes may still be starting while it does (and while SUMO loads)
         self.transport.open(rec.bus_run_id, RUN_NODES, first=("guidance",))
+        inputs = self.node_inputs = NodeInputs(
+            self.grid, self.map_dir, self.net_file, rec.lanes, frozenset(sc.transport.external_nodes),
+            in_process=self.transport.kind != "zenoh")
         cps = np.asarray(sc.route.checkpoints, float)
-        guidance = self._node_setup(self._grid_for("guidance", cps, REMOTE_PLAN_MARGIN_M),
-                                    lanes=self._lanes_for_guidance() if wants_lanes(sc.planner) else None)
+        guidance = self._node_setup(inputs.grid_for("guidance", cps, REMOTE_PLAN_MARGIN_M),
+                                    lanes=inputs.lanes_for_guidance() if wants_lanes(sc.planner) else None)
         plan = self._plan(-1, cps, sc.route.start_heading_rad, setup=guidance)
         rec.plan_metrics = plan.metrics
         path = plan.path
@@ -348,7 +318,7 @@ class Master:
         self._last_est_xy = (x0, y0)
         # over Zenoh the three set up side by side, while the master opens the FMU and starts the traffic
         self.transport.setup_many({
-            "sensors": self._node_setup(self._grid_for("sensors", path.xy, REMOTE_SENSE_MARGIN_M), path=path),
+            "sensors": self._node_setup(inputs.grid_for("sensors", path.xy, REMOTE_SENSE_MARGIN_M), path=path),
             "navigation": self._node_setup(path=path, initial_pose=(x0, y0, th0)),
             "control": self._node_setup(path=path, stp=stp)},
             while_nodes_work=lambda: self._start_vehicle_and_traffic(path, (x0, y0, th0), plan.route_edges))

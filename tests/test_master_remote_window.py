@@ -10,7 +10,7 @@ from cosim.bus import codec
 from cosim.bus.messages import GridMessage, NodeSetup, PlanRequest
 from cosim.bus.nodes import make_node
 from cosim.errors import CosimError
-from cosim.master import REMOTE_PLAN_MARGIN_M, REMOTE_REPLAN_INSET_M, window_holds
+from cosim.node_inputs import REMOTE_PLAN_MARGIN_M, REMOTE_REPLAN_INSET_M, window_holds
 from cosim.scenario import scenario_from_dict, scenario_to_dict
 from cosim.world.grid import OccupancyGrid
 

@@ -21,14 +21,14 @@ BASE = {"errors", "paths", "cosim"}
 ALGORITHMS = BASE | {"world", "scenario"}
 ADAPTERS = ALGORITHMS | {"guidance", "navigation", "control"}
 LOOP = ADAPTERS | {"bus", "traffic", "vehicle", "report", "master", "tick_rules", "run_identity", "stp_cache",
-                   "lane_cache", "run_guard"}
+                   "lane_cache", "run_guard", "node_inputs"}
 ALLOWED = {
     "errors": set(), "paths": set(), "cosim": BASE,
     "world": BASE, "scenario": BASE,
     "guidance": ALGORITHMS, "navigation": ALGORITHMS, "control": ALGORITHMS,
     # the bus's LaneFiles reads the lane cache, as its GridFiles opens the map's files
     "bus": ADAPTERS | {"lane_cache"}, "traffic": ADAPTERS, "vehicle": ADAPTERS, "report": ADAPTERS | {"lane_cache"},
-    "master": LOOP, "tick_rules": LOOP, "run_identity": LOOP, "stp_cache": LOOP, "lane_cache": ALGORITHMS,
+    "master": LOOP, "node_inputs": ADAPTERS | {"bus", "lane_cache"}, "tick_rules": LOOP, "run_identity": LOOP, "stp_cache": LOOP, "lane_cache": ALGORITHMS,
     "run_guard": BASE,
     "sweep": LOOP, "studio": LOOP | {"sweep"},
     "cli": LOOP | {"sweep", "studio"},
