@@ -47,9 +47,12 @@ class SetupClockNode(Node):
     process); the set-up sleeps ``sleep_s`` and fails when asked to."""
 
     name = "setup_clock"
+    #: (node name, monotonic time) of every set-up as it begins
+    began_at: list = []
 
     def setup(self, config):
         began = time.monotonic()
+        SetupClockNode.began_at.append((self.name, began))
         time.sleep(float(config.get("sleep_s", 0.0)))
         if config.get("fail"):
             raise ValueError("asked to fail its set-up")

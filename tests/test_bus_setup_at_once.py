@@ -90,11 +90,16 @@ def test_setup_and_step_sends_both_before_the_masters_own_work(served):
 
 
 def test_setup_many_runs_the_masters_work_while_the_nodes_set_up(served):
+    from tests.bus_helpers import SetupClockNode
+
     tr, _ = served
+    SetupClockNode.began_at.clear()
     during = []
 
-    def while_nodes_work():  # both set-ups (1 s each) are under way while the master works here
-        time.sleep(0.3)
+    def while_nodes_work():  # both set-ups (1 s each) have begun, and are still under way, while the master works
+        deadline = time.monotonic() + 30.0
+        while len(SetupClockNode.began_at) < 2 and time.monotonic() < deadline:
+            time.sleep(0.01)
         during.append(time.monotonic())
 
     got = tr.setup_many({CLOCK: {"sleep_s": 1.0, "who": "a"}, OTHER: {"sleep_s": 1.0, "who": "b"}},
