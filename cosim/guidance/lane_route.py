@@ -140,9 +140,9 @@ class LaneGraph:
         # connections by (from lane) for the lane choice
         usable = np.nonzero(self.connection_usable)[0]
         by_lane = usable[np.argsort(lanes.conn_from_lane[usable], kind="stable")]
-        lane_of, first = np.unique(lanes.conn_from_lane[by_lane], return_index=True)
+        lane_of, lane_starts = np.unique(lanes.conn_from_lane[by_lane], return_index=True)
         self.conns_from: dict[int, list[int]] = dict(zip(lane_of.tolist(), (
-            part.tolist() for part in np.split(by_lane, first[1:]))))
+            part.tolist() for part in np.split(by_lane, lane_starts[1:]))))
 
     def _usable_connections(self) -> np.ndarray:
         """Every connection but the turnarounds whose lanes lie closer than the car's turning diameter."""
