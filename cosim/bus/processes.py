@@ -1,10 +1,10 @@
 """Node processes started by the master, and their supervision.
 
-The master starts one launcher process (``python -m cosim.bus.node_launcher``, in its own session,
-so a Ctrl-C in the terminal reaches only the master, which then stops the nodes itself). It loads
-what the nodes share while the master sets up, and forks each node once the master listens
-(``start(endpoint)``: the port may have been chosen again). Each node runs in a session of its own
-and shows in ``ps`` as ``cosim node NAME``; it gets the run's bus secret in its environment
+The master starts one launcher process (``python -m cosim.bus.node_launcher``, in its own process
+group, so a Ctrl-C in the terminal reaches only the master, which then stops the nodes itself). It
+loads what the nodes share while the master sets up, and forks each node once the master listens
+(``start(endpoint)``: the port may have been chosen again). Each node runs in a process group of its
+own, all in the master's session (see the launcher on why), and shows in ``ps`` as ``cosim node NAME``; it gets the run's bus secret in its environment
 (``COSIM_BUS_SECRET``), never on a command line where ``ps`` would show it. ``check()`` raises
 :class:`NodeError` naming a node that exited, as the launcher reports it; the transport calls it
 between 0.1 s wait slices, so a dead node is noticed well within a second.

@@ -18,6 +18,7 @@ forged or replayed. The node side is cosim.bus.zenoh_node.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import queue
@@ -377,6 +378,18 @@ class ZenohTransport(Transport):
         if reply.ok is not None:
             self._on_sample(reply.ok)
 
+    @contextlib.contextmanager
+    def _sending(self):
+        """Collects the keys of the requests sent in the block (the master's own work may run there too);
+        when the block raises, their replies, should they come, are stale."""
+        sent: list = []
+        try:
+            yield sent
+        except BaseException:
+            with self._lock:
+                self._pending.difference_update(sent)
+            raise
+
     def setup(self, name: str, config: Any) -> Any:
         return self.setup_many({name: config})[name]
 
@@ -387,16 +400,12 @@ class ZenohTransport(Transport):
         # set-up may load a map, plan or tune: allow it the start-up time, not just a tick's timeout
         timeout_s = max(self.node_timeout_s, self.startup_timeout_s)
         self._discover([name for name in configs if name not in self._instances])
-        keys: dict[str, Any] = {}
-        try:
+        with self._sending() as sent:
             for name, config in configs.items():
-                keys[name] = self._send_request(name, SETUP, -1, config, timeout_s=timeout_s)
+                sent.append(self._send_request(name, SETUP, -1, config, timeout_s=timeout_s))
             if while_nodes_work is not None:
                 while_nodes_work()
-        except BaseException:
-            with self._lock:  # their replies, if they come, are stale
-                self._pending.difference_update(keys.values())
-            raise
+        keys = dict(zip(configs, sent))
         got = self._await_replies({key: (name, "setup") for name, key in keys.items()}, timeout_s)
         return {name: got[key] for name, key in keys.items()}
 
@@ -405,15 +414,11 @@ class ZenohTransport(Transport):
         """The set-up and the call sent back to back (the node answers them in order), ``while_node_works``
         run, then both replies collected."""
         setup_timeout_s = max(self.node_timeout_s, self.startup_timeout_s)
-        sent = [self._send_request(name, SETUP, -1, config, timeout_s=setup_timeout_s)]
-        try:
+        with self._sending() as sent:
+            sent.append(self._send_request(name, SETUP, -1, config, timeout_s=setup_timeout_s))
             sent.append(self._send_request(name, STEP, tick, inputs, timeout_s=timeout_s))
             if while_node_works is not None:
                 while_node_works()
-        except BaseException:
-            with self._lock:  # their replies, if they come, are stale
-                self._pending.difference_update(sent)
-            raise
         setup_key, step_key = sent
         got = self._await_replies({setup_key: (name, "setup"), step_key: (name, tick_label(tick))},
                                   max(setup_timeout_s, timeout_s or self.node_timeout_s))
